@@ -1,0 +1,23 @@
+"""fusebench — a benchmark harness for pixel-level image fusion.
+
+>>> import fusebench
+>>> pair = fusebench.load_dataset("bars")[0]
+>>> fused = fusebench.fuse(pair.sources, "laplacian", levels=4)
+>>> fusebench.score("ssim", fused, reference=pair.reference, data_range=pair.data_range)  # doctest: +SKIP
+"""
+
+from .api import fuse, list_algorithms, list_datasets, list_metrics, load_dataset, score
+from .datasets.sample import Sample
+from .errors import (FuseBenchError, ImageReadError, InputError, ParameterError, SuiteError,
+                     UnknownNameError)
+from .images import read_image, write_image
+from .registry import register_algorithm, register_dataset, register_metric
+
+__version__ = "0.1.0"
+
+__all__ = [
+    "FuseBenchError", "ImageReadError", "InputError", "ParameterError", "Sample", "SuiteError",
+    "UnknownNameError", "fuse", "list_algorithms", "list_datasets", "list_metrics", "load_dataset",
+    "read_image", "register_algorithm", "register_dataset", "register_metric", "score",
+    "write_image",
+]

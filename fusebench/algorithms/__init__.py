@@ -1,0 +1,3 @@
+"""Built-in fusion algorithms (SPEC §2). Importing this package registers them."""
+
+from . import baselines, pyramids, steerable, wavelets  # noqa: F401  (registration)

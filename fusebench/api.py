@@ -1,0 +1,157 @@
+"""The public functions: fuse, score, and the registry listings."""
+
+from __future__ import annotations
+
+import inspect
+from typing import Any, Mapping, Sequence
+
+import numpy as np
+
+from .color import is_colour, luminance, with_chroma_of
+from .errors import FuseBenchError, InputError
+from .images import check_image, check_sources
+from .registry import ALGORITHMS, DATASETS, METRICS, Plugin
+
+
+def fuse(sources: Sequence[np.ndarray], algorithm: str, *, variant: str | None = None,
+         **params: Any) -> np.ndarray:
+    """Fuse registered source images with a fusion algorithm.
+
+    Parameters
+    ----------
+    sources : sequence of ndarray
+        Two or more images of one H × W, grey (H, W) or RGB (H, W, 3), in their native scale.
+    algorithm : str
+        Registered name, optionally ``"name:variant"`` (see :func:`list_algorithms`).
+    variant : str, optional
+        Variant, instead of the ``name:variant`` form.
+    **params
+        Algorithm parameters (e.g. ``levels=4``, ``rule="max-abs"``).
+
+    Returns
+    -------
+    ndarray of float64
+        The raw fused image: (H, W), or (H, W, 3) when a source is colour — the luminance of all
+        sources is fused and the colour sources' chrominance restored (averaged if several).
+    """
+    plugin = ALGORITHMS.get(algorithm, variant)
+    kwargs = plugin.bind(params)
+    checked = check_sources(sources)
+    fused_y = np.asarray(plugin.func([luminance(s) for s in checked], **kwargs), dtype=np.float64)
+    expected = checked[0].shape[:2]
+    if fused_y.shape != expected:
+        raise FuseBenchError(f"algorithm {plugin.key} returned shape {fused_y.shape}, expected {expected}")
+    if not np.all(np.isfinite(fused_y)):
+        raise FuseBenchError(f"algorithm {plugin.key} produced NaN/Inf values")
+    return with_chroma_of(fused_y, checked)
+
+
+def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | None = None,
+          reference: np.ndarray | None = None, data_range: float = 255, variant: str | None = None,
+          features: Any = None, **params: Any) -> float:
+    """Score a fused image with a registered metric.
+
+    Parameters
+    ----------
+    metric : str
+        Registered name, optionally ``"name:variant"`` (see :func:`list_metrics`).
+    fused : ndarray
+        The fused image, (H, W) or (H, W, 3).
+    sources : sequence of ndarray, optional
+        The source images; required by blind metrics.
+    reference : ndarray, optional
+        The ground truth; required by reference metrics.
+    data_range : float
+        255, 65535, or 1.0 for normalised float data; sets PSNR's peak, SSIM's constants and
+        the histogram bins.
+    variant : str, optional
+        Variant, instead of the ``name:variant`` form.
+    features : optional
+        A feature cache shared between metrics (phase congruency, gradients).
+    **params
+        Metric parameters.
+
+    Returns
+    -------
+    float
+        Colour images are scored on their luminance unless the metric declares colour support.
+    """
+    plugin = METRICS.get(metric, variant)
+    kwargs = plugin.bind(params)
+    if not data_range or data_range <= 0:
+        raise InputError(f"data_range must be positive, got {data_range!r}")
+    fused = check_image(fused, "fused image")
+    to_grey = (lambda image: image) if plugin.meta["colour"] else luminance
+    supplied: dict[str, Any] = {"fused": to_grey(fused), "data_range": float(data_range),
+                                "features": features}
+    if plugin.meta["kind"] == "reference":
+        if reference is None:
+            raise InputError(f"metric {plugin.key} needs a reference image")
+        reference = check_image(reference, "reference image")
+        if reference.shape != fused.shape:
+            raise InputError(f"reference {reference.shape} and fused image {fused.shape} differ in shape")
+        supplied["reference"] = to_grey(reference)
+    else:
+        if sources is None:
+            raise InputError(f"metric {plugin.key} needs the source images")
+        checked = check_sources(sources)
+        if checked[0].shape[:2] != fused.shape[:2]:
+            raise InputError(f"sources {checked[0].shape[:2]} and fused image {fused.shape[:2]} differ in size")
+        supplied["sources"] = [to_grey(s) for s in checked]
+    accepted = inspect.signature(plugin.func).parameters
+    value = plugin.func(**{k: v for k, v in supplied.items() if k in accepted}, **kwargs)
+    return float(value)
+
+
+def _describe(plugin: Plugin) -> dict[str, Any]:
+    return {"name": plugin.name, "variant": plugin.variant, "description": plugin.description,
+            "params": plugin.params, **plugin.meta}
+
+
+def list_algorithms() -> list[dict[str, Any]]:
+    """Every registered algorithm variant with its parameters and metadata."""
+    return [_describe(p) for p in ALGORITHMS]
+
+
+def list_metrics() -> list[dict[str, Any]]:
+    """Every registered metric variant with its metadata (direction, kind, range, needs, citation)."""
+    return [_describe(p) for p in METRICS]
+
+
+def list_datasets() -> list[dict[str, Any]]:
+    """Every registered dataset with its parameters and metadata."""
+    return [_describe(p) for p in DATASETS]
+
+
+def load_dataset(name: str, **params: Any):
+    """Samples of a registered dataset (see :class:`fusebench.datasets.Sample`).
+
+    Parameters
+    ----------
+    name : str
+        Registered dataset name (see :func:`list_datasets`).
+    **params
+        Dataset parameters (e.g. ``seed``, ``size``).
+
+    Returns
+    -------
+    list of Sample
+    """
+    plugin = DATASETS.get(name)
+    return list(plugin.func(**plugin.bind(params)))
+
+
+def is_applicable(metric: Plugin, has_reference: bool) -> bool:
+    """Whether a metric can score a sample: reference metrics need a ground truth."""
+    return metric.meta["kind"] == "blind" or has_reference
+
+
+def colour_note(sources: Mapping[str, np.ndarray] | Sequence[np.ndarray]) -> str:
+    """A sentence for reports on how colour was handled, or '' for grey sources."""
+    images = list(sources.values()) if isinstance(sources, Mapping) else list(sources)
+    count = sum(is_colour(s) for s in images)
+    if count == 0:
+        return ""
+    if count == 1:
+        return "luminance (BT.601 Y) fused; chrominance of the colour source restored"
+    return "luminance (BT.601 Y) fused; chrominance averaged over the colour sources"

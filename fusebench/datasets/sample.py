@@ -1,0 +1,40 @@
+"""The unit every dataset yields."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+
+@dataclass
+class Sample:
+    """One fusion problem.
+
+    Attributes
+    ----------
+    id : str
+        Stable identifier within its dataset (e.g. ``"camera/halves"``).
+    sources : list of ndarray
+        Two or more float64 images of one H × W in their native scale.
+    reference : ndarray or None
+        Ground-truth fused image, when the dataset has one.
+    data_range : float
+        255, 65535 or 1.0.
+    source_names : tuple of str
+        Modality or role of each source (``("visible", "infrared")``, ``("near", "far")``).
+    meta : dict
+        Anything else the generator knows: ground-truth masks, parameters, achieved RMSE.
+    """
+
+    id: str
+    sources: list[np.ndarray]
+    reference: np.ndarray | None = None
+    data_range: float = 255.0
+    source_names: tuple[str, ...] = ()
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.source_names:
+            self.source_names = tuple(f"source{i + 1}" for i in range(len(self.sources)))

@@ -1,0 +1,28 @@
+"""One exception family for every error a user can cause.
+
+The CLI turns any :class:`FuseBenchError` into a single line on stderr and exit code 2.
+"""
+
+
+class FuseBenchError(Exception):
+    """Base class of every error fusebench raises for bad input or usage."""
+
+
+class InputError(FuseBenchError, ValueError):
+    """Bad image data: wrong shape or dtype, NaN/Inf, mismatched sources, too small for the levels."""
+
+
+class ImageReadError(FuseBenchError, OSError):
+    """A file that cannot be read as an image (missing, unreadable, truncated, unsupported)."""
+
+
+class UnknownNameError(FuseBenchError, LookupError):
+    """An algorithm, metric, dataset, variant or parameter name that is not registered."""
+
+
+class ParameterError(FuseBenchError, ValueError):
+    """A parameter value of the wrong type or outside its allowed choices."""
+
+
+class SuiteError(FuseBenchError):
+    """A benchmark suite file that cannot be read or is inconsistent."""

@@ -1,0 +1,224 @@
+"""Reading, writing and checking images (SPEC §1).
+
+Arrays are float64 in the file's native scale (0–255 for 8-bit, 0–65535 for 16-bit, 0–1 for float
+files) and travel with their ``data_range``. PNG goes through pypng, which keeps 16-bit colour
+(Pillow silently reduces it to 8 bits); BMP, JPEG and TIFF go through imageio.
+"""
+
+from __future__ import annotations
+
+import os
+import tempfile
+from pathlib import Path
+from typing import Sequence
+
+import numpy as np
+
+from .errors import ImageReadError, InputError
+
+SUPPORTED_SUFFIXES = (".png", ".bmp", ".jpg", ".jpeg", ".tif", ".tiff")
+INTEGER_RANGES = {255: np.uint8, 65535: np.uint16}
+
+
+def read_image(path: str | os.PathLike) -> tuple[np.ndarray, float]:
+    """Read a grey or RGB image file.
+
+    Parameters
+    ----------
+    path : str or path-like
+        PNG, BMP, JPEG or TIFF file, 8 or 16 bits per channel (or float TIFF in [0, 1]).
+
+    Returns
+    -------
+    image : ndarray of float64, shape (H, W) or (H, W, 3)
+        Values in the file's native scale. Colour files whose three channels are equal (infrared
+        stored as RGB) are returned grey; an alpha channel is dropped.
+    data_range : float
+        255, 65535 or 1.0.
+
+    Raises
+    ------
+    ImageReadError
+        Missing, unreadable, truncated or unsupported file.
+    """
+    path = Path(path)
+    if path.suffix.lower() not in SUPPORTED_SUFFIXES:
+        raise ImageReadError(f"{path}: unsupported image format {path.suffix!r} "
+                             f"(supported: {', '.join(SUPPORTED_SUFFIXES)})")
+    if not path.is_file():
+        raise ImageReadError(f"{path}: no such file")
+    try:
+        raw = _read_png(path) if path.suffix.lower() == ".png" else _read_other(path)
+    except ImageReadError:
+        raise
+    except Exception as exc:  # every decoder has its own exception types
+        raise ImageReadError(f"{path}: cannot read image ({exc})") from None
+    return _to_float(raw, path)
+
+
+def _read_png(path: Path) -> np.ndarray:
+    import png
+
+    width, height, rows, info = png.Reader(filename=str(path)).asDirect()
+    dtype = np.uint16 if info["bitdepth"] > 8 else np.uint8
+    data = np.vstack([np.asarray(row, dtype=dtype) for row in rows])
+    planes = info["planes"]
+    if info["bitdepth"] not in (8, 16):  # 1/2/4-bit grey: scale to 8 bits
+        data = (data.astype(np.float64) * 255 / (2 ** info["bitdepth"] - 1)).round().astype(np.uint8)
+    return data.reshape(height, width, planes) if planes > 1 else data.reshape(height, width)
+
+
+def _read_other(path: Path) -> np.ndarray:
+    import imageio.v3 as iio
+
+    data = np.asarray(iio.imread(path))
+    if data.ndim == 3 and data.shape[0] in (1, 3, 4) and data.shape[-1] not in (1, 3, 4):
+        raise ImageReadError(f"{path}: multi-page or planar images are not supported")
+    return data
+
+
+def _to_float(raw: np.ndarray, path: Path) -> tuple[np.ndarray, float]:
+    if raw.ndim == 3:
+        if raw.shape[2] in (2, 4):  # drop alpha
+            raw = raw[..., :-1]
+        if raw.shape[2] == 1:
+            raw = raw[..., 0]
+        elif raw.shape[2] == 3 and np.array_equal(raw[..., 0], raw[..., 1]) and np.array_equal(
+                raw[..., 0], raw[..., 2]):
+            raw = raw[..., 0]
+    if raw.ndim not in (2, 3) or (raw.ndim == 3 and raw.shape[2] != 3):
+        raise ImageReadError(f"{path}: unsupported image shape {raw.shape}")
+    if raw.dtype == np.uint8 or raw.dtype == bool:
+        return raw.astype(np.float64) * (255 if raw.dtype == bool else 1), 255.0
+    if raw.dtype == np.uint16:
+        return raw.astype(np.float64), 65535.0
+    if raw.dtype in (np.float32, np.float64):
+        image = raw.astype(np.float64)
+        check_finite(image, str(path))
+        if image.min() < 0 or image.max() > 1:
+            raise ImageReadError(f"{path}: float image values must lie in [0, 1] "
+                                 f"(found {image.min():g} … {image.max():g})")
+        return image, 1.0
+    raise ImageReadError(f"{path}: unsupported pixel type {raw.dtype} (8/16-bit integer or float)")
+
+
+def write_image(path: str | os.PathLike, image: np.ndarray, data_range: float = 255) -> Path:
+    """Write an image losslessly at the bit depth implied by ``data_range``.
+
+    Values are clipped to ``[0, data_range]`` and rounded for integer ranges (255 → 8-bit,
+    65535 → 16-bit). ``data_range=1.0`` writes a float32 TIFF (use a ``.tif`` name). The file
+    is written to a temporary name and renamed, so a failure leaves nothing half-written.
+
+    Parameters
+    ----------
+    path : str or path-like
+        Target; the suffix selects the format.
+    image : ndarray, shape (H, W) or (H, W, 3)
+    data_range : float
+        255, 65535 or 1.0.
+
+    Returns
+    -------
+    Path
+        The written path.
+    """
+    path = Path(path)
+    suffix = path.suffix.lower()
+    image = np.asarray(image, dtype=np.float64)
+    check_image(image, str(path))
+    if data_range in INTEGER_RANGES:
+        data = np.clip(np.round(image), 0, data_range).astype(INTEGER_RANGES[data_range])
+    elif data_range == 1.0:
+        if suffix not in (".tif", ".tiff"):
+            raise InputError(f"{path}: float images (data_range=1.0) are written as .tif only")
+        data = np.clip(image, 0, 1).astype(np.float32)
+    else:
+        raise InputError(f"{path}: data_range must be 255, 65535 or 1.0, not {data_range!r}")
+    if suffix not in SUPPORTED_SUFFIXES:
+        raise InputError(f"{path}: unsupported image format {path.suffix!r}")
+    if data.dtype == np.uint16 and suffix in (".bmp", ".jpg", ".jpeg"):
+        raise InputError(f"{path}: {suffix} cannot hold 16-bit images; use .png or .tif")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=suffix, dir=path.parent)
+    os.close(fd)
+    try:
+        _write(Path(tmp), data, suffix)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def _write(path: Path, data: np.ndarray, suffix: str) -> None:
+    if suffix == ".png":
+        import png
+
+        height, width = data.shape[:2]
+        planes = 1 if data.ndim == 2 else 3
+        writer = png.Writer(width, height, greyscale=planes == 1, bitdepth=data.dtype.itemsize * 8)
+        with open(path, "wb") as handle:
+            writer.write(handle, data.reshape(height, width * planes))
+    elif suffix in (".tif", ".tiff"):
+        import tifffile
+
+        tifffile.imwrite(path, data)
+    else:
+        import imageio.v3 as iio
+
+        iio.imwrite(path, data, extension=suffix)
+
+
+def check_finite(image: np.ndarray, name: str) -> None:
+    """Raise :class:`InputError` naming ``name`` if ``image`` holds NaN or Inf."""
+    if not np.all(np.isfinite(image)):
+        bad = int(np.size(image) - np.count_nonzero(np.isfinite(image)))
+        raise InputError(f"{name}: contains {bad} NaN/Inf value(s)")
+
+
+def check_image(image: np.ndarray, name: str) -> np.ndarray:
+    """Validate one image array (numeric, (H, W) or (H, W, 3), finite) and return it as float64."""
+    array = np.asarray(image)
+    if array.dtype.kind not in "uifb":
+        raise InputError(f"{name}: unsupported array dtype {array.dtype}")
+    if array.ndim not in (2, 3) or (array.ndim == 3 and array.shape[2] != 3) or 0 in array.shape:
+        raise InputError(f"{name}: expected an (H, W) or (H, W, 3) image, got shape {array.shape}")
+    array = array.astype(np.float64, copy=False)
+    check_finite(array, name)
+    return array
+
+
+def check_sources(sources: Sequence[np.ndarray], names: Sequence[str] | None = None,
+                  minimum: int = 2) -> list[np.ndarray]:
+    """Validate a list of source images: at least ``minimum``, each valid, all of one H × W."""
+    if isinstance(sources, np.ndarray):
+        raise InputError("sources must be a list of images, not a single array")
+    sources = list(sources)
+    if len(sources) < minimum:
+        raise InputError(f"need at least {minimum} source images, got {len(sources)}")
+    names = list(names) if names is not None else [f"source {i + 1}" for i in range(len(sources))]
+    checked = [check_image(s, n) for s, n in zip(sources, names)]
+    shapes = {s.shape[:2] for s in checked}
+    if len(shapes) > 1:
+        listing = ", ".join(f"{n}: {s.shape[0]}×{s.shape[1]}" for s, n in zip(checked, names))
+        raise InputError(f"sources differ in size ({listing}); register or crop them first")
+    return checked
+
+
+def is_integer_range(data_range: float) -> bool:
+    """True for the integer image ranges (8- and 16-bit)."""
+    return data_range in INTEGER_RANGES
+
+
+def output_image(fused: np.ndarray, data_range: float, output: str = "image") -> np.ndarray:
+    """What the metrics see of a raw fused array (SPEC §1, "Fused output").
+
+    ``output="image"`` clips to ``[0, data_range]`` and, for integer ranges, rounds; ``"raw"``
+    returns the array unchanged.
+    """
+    if output == "raw":
+        return fused
+    if output != "image":
+        raise InputError(f"output must be 'image' or 'raw', not {output!r}")
+    clipped = np.clip(fused, 0, data_range)
+    return np.round(clipped) if is_integer_range(data_range) else clipped

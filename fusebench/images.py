@@ -71,7 +71,8 @@ def _read_png(path: Path) -> np.ndarray:
 def _read_other(path: Path) -> np.ndarray:
     import imageio.v3 as iio
 
-    data = np.asarray(iio.imread(path))
+    plugin = "tifffile" if path.suffix.lower() in (".tif", ".tiff") else "pillow"
+    data = np.asarray(iio.imread(path, plugin=plugin))
     if data.ndim == 3 and data.shape[0] in (1, 3, 4) and data.shape[-1] not in (1, 3, 4):
         raise ImageReadError(f"{path}: multi-page or planar images are not supported")
     return data
@@ -166,7 +167,7 @@ def _write(path: Path, data: np.ndarray, suffix: str) -> None:
     else:
         import imageio.v3 as iio
 
-        iio.imwrite(path, data, extension=suffix)
+        iio.imwrite(path, data, plugin="pillow", extension=suffix)
 
 
 def check_finite(image: np.ndarray, name: str) -> None:

@@ -1,0 +1,1 @@
+"""Example fusebench plugin package (see docs/plugins.md of fusebench)."""

@@ -78,7 +78,7 @@ def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | Non
     """
     plugin = METRICS.get(metric, variant)
     kwargs = plugin.bind(params)
-    if not data_range or data_range <= 0:
+    if not (np.isfinite(data_range) and data_range > 0):
         raise InputError(f"data_range must be positive, got {data_range!r}")
     fused = check_image(fused, "fused image")
     to_grey = (lambda image: image) if plugin.meta["colour"] else luminance
@@ -88,7 +88,8 @@ def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | Non
         if reference is None:
             raise InputError(f"metric {plugin.key} needs a reference image")
         reference = check_image(reference, "reference image")
-        if reference.shape != fused.shape:
+        compared = slice(None) if plugin.meta["colour"] else slice(0, 2)
+        if reference.shape[compared] != fused.shape[compared]:
             raise InputError(f"reference {reference.shape} and fused image {fused.shape} differ in shape")
         supplied["reference"] = to_grey(reference)
     else:

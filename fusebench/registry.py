@@ -104,13 +104,22 @@ def _coerce(plugin: Plugin, name: str, value: Any) -> Any:
         if isinstance(default, float):
             return float(text)
         if isinstance(default, (tuple, list)):
-            return tuple(_literal(part) for part in text.split(",") if part.strip())
+            # elements take the type of the default's elements; names stay text ("01" is not 1)
+            parts = [part.strip() for part in text.split(",") if part.strip()]
+            element = type(default[0]) if default and not isinstance(default[0], str) else str
+            return tuple(_coerce_element(element, part) for part in parts)
     except ValueError:
         raise ParameterError(
             f"{plugin.kind} {plugin.key}: {name}={value!r} is not a valid "
             f"{type(default).__name__}"
         ) from None
     return _literal(text)
+
+
+def _coerce_element(element: type, text: str) -> Any:
+    if element is bool:
+        return _literal(text)
+    return element(text)
 
 
 def _literal(text: str) -> Any:

@@ -30,12 +30,13 @@ def test_parameters_come_from_the_signature(registry):
 
 def test_bind_coerces_strings_to_the_default_type(registry):
     @registry.register("blend")
-    def blend(sources, *, weight=0.5, levels=4, rule="max-abs", flip=False, sizes=(3, 5)):
+    def blend(sources, *, weight=0.5, levels=4, rule="max-abs", flip=False, sizes=(3, 5), names=()):
         return sources[0]
 
-    bound = registry.get("blend").bind(
-        {"weight": "0.25", "levels": "3", "rule": "consistency", "flip": "yes", "sizes": "7,9"})
-    assert bound == {"weight": 0.25, "levels": 3, "rule": "consistency", "flip": True, "sizes": (7, 9)}
+    bound = registry.get("blend").bind({"weight": "0.25", "levels": "3", "rule": "consistency",
+                                        "flip": "yes", "sizes": "7,9", "names": "01, b"})
+    assert bound == {"weight": 0.25, "levels": 3, "rule": "consistency", "flip": True,
+                     "sizes": (7, 9), "names": ("01", "b")}
     with pytest.raises(ParameterError, match="levels='three' is not a valid int"):
         registry.get("blend").bind({"levels": "three"})
 

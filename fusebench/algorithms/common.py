@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import numbers
+
 from ..errors import InputError, ParameterError
 
 
@@ -19,7 +21,7 @@ def check_levels(shape: tuple[int, ...], levels: int, algorithm: str, coarsest: 
     coarsest : int
         Smallest side, in pixels, the coarsest level may have.
     """
-    if isinstance(levels, bool) or not isinstance(levels, int) or levels < 1:
+    if isinstance(levels, bool) or not isinstance(levels, numbers.Integral) or levels < 1:
         raise ParameterError(f"{algorithm}: levels must be a positive integer, got {levels!r}")
     smallest = min(shape[:2])
     if smallest < coarsest * 2**levels:

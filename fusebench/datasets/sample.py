@@ -17,7 +17,8 @@ class Sample:
     id : str
         Stable identifier within its dataset (e.g. ``"camera/halves"``).
     sources : list of ndarray
-        Two or more float64 images of one H × W in their native scale.
+        Two or more float64 images of one H × W in their native scale; empty when the sample
+        brings ready-made images to score instead (``meta["candidates"]``).
     reference : ndarray or None
         Ground-truth fused image, when the dataset has one.
     data_range : float
@@ -26,6 +27,8 @@ class Sample:
         Modality or role of each source (``("visible", "infrared")``, ``("near", "far")``).
     meta : dict
         Anything else the generator knows: ground-truth masks, parameters, achieved RMSE.
+        ``meta["candidates"]`` (label → image) holds images to score as if fused, with no fusion
+        (the equal-RMSE distortion set).
     """
 
     id: str

@@ -1,3 +1,8 @@
-"""Built-in fusion-quality metrics (SPEC §4). Importing this package registers them."""
+"""Built-in fusion-quality metrics (SPEC §4). Importing this package registers them.
 
-from . import reference  # noqa: F401  (registration)
+Modules by family: :mod:`.error` (rmse, nlse, psnr, corr), :mod:`.information` (histograms,
+entropy, mutual information; de, mi), :mod:`.structural` (Gaussian-window statistics, SSIM map;
+ssim).
+"""
+
+from . import error, information, structural  # noqa: F401  (registration)

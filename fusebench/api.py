@@ -142,9 +142,9 @@ def load_dataset(name: str, **params: Any):
     return list(plugin.func(**plugin.bind(params)))
 
 
-def is_applicable(metric: Plugin, has_reference: bool) -> bool:
-    """Whether a metric can score a sample: reference metrics need a ground truth."""
-    return metric.meta["kind"] == "blind" or has_reference
+def is_applicable(metric: Plugin, *, has_reference: bool, has_sources: bool) -> bool:
+    """Whether a metric can score a sample: reference metrics need a ground truth, blind ones sources."""
+    return has_reference if metric.meta["kind"] == "reference" else has_sources
 
 
 def colour_note(sources: Mapping[str, np.ndarray] | Sequence[np.ndarray]) -> str:

@@ -1,0 +1,185 @@
+"""Result tables in the thesis' layout (SPEC §7): rows metrics, columns algorithms.
+
+Building a table (:func:`build_tables`) is separate from rendering it (:func:`render_text`), so
+every report format starts from the same :class:`DatasetTable`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Mapping
+
+import numpy as np
+import pandas as pd
+
+from ..registry import METRICS
+
+SIGNIFICANT_DIGITS = 4
+MAX_EXTRA_DIGITS = 4
+BEST_MARK = "*"
+MEAN_RANK_LABEL = "mean rank"
+
+
+@dataclass(frozen=True)
+class DatasetTable:
+    """The summary of one dataset.
+
+    Attributes
+    ----------
+    dataset : str
+        Dataset label.
+    samples : int
+        Number of samples scored.
+    means : pandas.DataFrame
+        Mean over samples; index = metric labels (``name`` or ``name:variant``), columns =
+        algorithm labels, both in run order.
+    directions : pandas.Series
+        Metric label → ``"higher"`` or ``"lower"`` (which is better).
+    best : pandas.DataFrame of bool
+        Same shape as ``means``: the best value(s) of each row.
+    mean_ranks : pandas.Series
+        Algorithm label → mean rank over samples and metrics (1 = best).
+    note : str
+        Colour note ('' for grey sources).
+    """
+
+    dataset: str
+    samples: int
+    means: pd.DataFrame
+    directions: pd.Series
+    best: pd.DataFrame
+    mean_ranks: pd.Series
+    note: str = ""
+
+
+def metric_label(metric: str, variant: str) -> str:
+    """``name``, or ``name:variant`` when the variant is not the metric's default."""
+    return metric if variant == METRICS.default_variant(metric) else f"{metric}:{variant}"
+
+
+def metric_direction(metric: str, variant: str) -> str:
+    """``"higher"`` or ``"lower"``, from the metric's registered metadata."""
+    return METRICS.get(metric, variant).meta["direction"]
+
+
+def build_tables(results: pd.DataFrame, colour_notes: Mapping[str, str] | None = None
+                 ) -> list[DatasetTable]:
+    """One :class:`DatasetTable` per dataset of a results table, in run order.
+
+    Parameters
+    ----------
+    results : pandas.DataFrame
+        Columns dataset, sample, algorithm, metric, variant, value (as ``results.csv``).
+    colour_notes : mapping, optional
+        Dataset label → colour note; defaults to ``results.attrs["colour_notes"]``.
+    """
+    if colour_notes is None:
+        colour_notes = results.attrs.get("colour_notes", {})
+    pairs = results[["metric", "variant"]].drop_duplicates()
+    labels = {(m, v): metric_label(m, v) for m, v in pairs.itertuples(index=False)}
+    directions = {labels[m, v]: metric_direction(m, v) for m, v in labels}
+    labelled = results.assign(metric=[labels[m, v] for m, v in zip(results["metric"], results["variant"])])
+    tables = []
+    for dataset, rows in labelled.groupby("dataset", sort=False):
+        means = mean_table(rows)
+        row_directions = pd.Series({label: directions[label] for label in means.index}, dtype=object)
+        tables.append(DatasetTable(
+            dataset=str(dataset), samples=rows["sample"].nunique(), means=means,
+            directions=row_directions, best=best_marks(means, row_directions),
+            mean_ranks=mean_ranks(rows, row_directions), note=colour_notes.get(dataset, ""),
+        ))
+    return tables
+
+
+def mean_table(results: pd.DataFrame) -> pd.DataFrame:
+    """Mean value per (metric, algorithm) over samples, rows and columns in order of appearance.
+
+    A NaN (undefined) value makes its cell NaN rather than silently averaging fewer samples.
+    """
+    means = (results.groupby(["metric", "algorithm"], sort=False)["value"]
+             .agg(lambda values: values.mean(skipna=False))
+             .unstack("algorithm"))
+    return means.reindex(index=pd.unique(results["metric"]), columns=pd.unique(results["algorithm"]))
+
+
+def best_marks(means: pd.DataFrame, directions: Mapping[str, str]) -> pd.DataFrame:
+    """True where a cell holds the best value of its row (ties all marked; NaN never best).
+
+    ``inf`` counts as the largest value, so a perfect PSNR is best for a "higher" metric.
+    """
+    higher = pd.Series([directions[label] == "higher" for label in means.index], index=means.index)
+    best = means.max(axis=1).where(higher, means.min(axis=1))
+    return means.eq(best, axis=0) & means.notna()
+
+
+def mean_ranks(results: pd.DataFrame, directions: Mapping[str, str]) -> pd.Series:
+    """Mean rank per algorithm: ranked per (sample, metric), 1 = best, ties averaged.
+
+    Ranks are averaged over every (sample, metric) an algorithm was scored on; NaN values are
+    not ranked.
+    """
+    lower_is_better = results["metric"].map(lambda label: directions[label] == "lower")
+    badness = results["value"].where(lower_is_better, -results["value"])
+    ranks = badness.groupby([results["sample"], results["metric"]]).rank(method="average")
+    return ranks.groupby(results["algorithm"], sort=False).mean().reindex(pd.unique(results["algorithm"]))
+
+
+def render_text(table: DatasetTable) -> str:
+    """Plain-text rendering for the terminal: aligned columns, the best per row marked ``*``."""
+    # algorithm labels get the width of a mark, so they line up with the digits below them
+    header = ["metric", "better", *(f"{label} " for label in table.means.columns)]
+    body = [[label, table.directions[label], *_number_cells(table.means.loc[label], table.best.loc[label])]
+            for label in table.means.index]
+    ranks = table.mean_ranks
+    footer = [MEAN_RANK_LABEL, "lower", *_number_cells(ranks, ranks.eq(ranks.min()))]
+    widths = [max(len(row[i]) for row in [header, *body, footer]) for i in range(len(header))]
+
+    def line(cells: list[str]) -> str:
+        # labels left-aligned, numbers right-aligned; a marked cell keeps its digits in line
+        return "  ".join(cell.ljust(width) if i < 2 else cell.rjust(width)
+                         for i, (cell, width) in enumerate(zip(cells, widths))).rstrip()
+
+    plural = "" if table.samples == 1 else "s"
+    rule = "-" * len(line(header))
+    lines = [f"{table.dataset} ({table.samples} sample{plural})", line(header), rule,
+             *map(line, body), rule, line(footer),
+             f"{BEST_MARK} best per row; mean rank over samples and metrics, 1 = best"]
+    if table.note:
+        lines.append(f"colour: {table.note}")
+    return "\n".join(lines)
+
+
+def _number_cells(values: pd.Series, best: pd.Series) -> list[str]:
+    """Formatted values, the best followed by BEST_MARK and the others by a space."""
+    cells = _format_row(values.to_numpy(dtype=float), best)
+    return [cell + (BEST_MARK if is_best else " ") for cell, is_best in zip(cells, best)]
+
+
+def _format_row(values: np.ndarray, best: pd.Series) -> list[str]:
+    """One number format per row, SIGNIFICANT_DIGITS for its largest finite magnitude.
+
+    Digits are added (up to MAX_EXTRA_DIGITS) while an unmarked cell would read exactly like a
+    marked one, so a mark is never given to one of two numbers that look equal.
+    """
+    kind, precision = _row_format(values)
+    for extra in range(MAX_EXTRA_DIGITS + 1):
+        cells = [_format_number(value, f".{precision + extra}{kind}") for value in values]
+        shown_best = {cell for cell, is_best in zip(cells, best) if is_best}
+        if not any(cell in shown_best for cell, is_best in zip(cells, best) if not is_best):
+            break
+    return cells
+
+
+def _row_format(values: np.ndarray) -> tuple[str, int]:
+    """(format type, precision): fixed decimals, or scientific for very large/small magnitudes."""
+    finite = np.abs(values[np.isfinite(values)])
+    largest = finite.max() if finite.size else 0.0
+    if largest == 0:
+        return "f", SIGNIFICANT_DIGITS
+    if largest >= 1e6 or largest < 1e-4:
+        return "g", SIGNIFICANT_DIGITS  # reads better than a row of zeros
+    return "f", int(np.clip(SIGNIFICANT_DIGITS - 1 - np.floor(np.log10(largest)), 0, 6))
+
+
+def _format_number(value: float, spec: str) -> str:
+    return format(value, spec) if np.isfinite(value) else str(value)  # 'inf', '-inf', 'nan'

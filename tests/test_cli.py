@@ -1,0 +1,237 @@
+"""The fusebench command, in-process through main() and as the installed console script."""
+
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+import tifffile
+
+import fusebench
+from fusebench import cli
+from fusebench.images import output_image, read_image, write_image
+
+CONSOLE_SCRIPT = Path(sys.executable).with_name("fusebench")
+
+TINY_SUITE = """
+[suite]
+name = "tiny"
+metrics = ["rmse", "ssim"]
+
+[[datasets]]
+name = "bars"
+size = 32
+
+[[algorithms]]
+name = "average"
+
+[[algorithms]]
+name = "laplacian"
+levels = 2
+"""
+
+
+def run_main(capsys, *argv):
+    """(exit code, stdout, stderr) of main(argv)."""
+    code = cli.main([str(arg) for arg in argv])
+    captured = capsys.readouterr()
+    return code, captured.out, captured.err
+
+
+def run_console_script(*argv, cwd=None):
+    """(exit code, stdout, stderr) of the installed ``fusebench`` command."""
+    if not CONSOLE_SCRIPT.is_file():
+        pytest.skip(f"console script not installed at {CONSOLE_SCRIPT}")
+    done = subprocess.run([str(CONSOLE_SCRIPT), *map(str, argv)], capture_output=True, text=True,
+                          cwd=cwd, timeout=120)
+    return done.returncode, done.stdout, done.stderr
+
+
+@pytest.fixture(params=["main", "console script"])
+def fusebench_command(request, capsys):
+    """Runs a command line either through main() or through the console script."""
+    if request.param == "main":
+        return lambda *argv, cwd=None: run_main(capsys, *argv)
+    return run_console_script
+
+
+@pytest.fixture
+def images(tmp_path):
+    """Two 8-bit grey sources, a reference and a few broken files, written to tmp_path."""
+    rng = np.random.default_rng(3)
+    a, b = rng.integers(0, 256, (2, 24, 20)).astype(float)
+    paths = {"a": write_image(tmp_path / "a.png", a), "b": write_image(tmp_path / "b.png", b),
+             "reference": write_image(tmp_path / "reference.png", np.maximum(a, b)),
+             "narrow": write_image(tmp_path / "narrow.png", a[:, :-2]),
+             "deep": write_image(tmp_path / "deep.png", b * 257, 65535)}
+    nan_image = np.full((24, 20), 0.5, dtype=np.float32)
+    nan_image[3, 4] = np.nan
+    tifffile.imwrite(tmp_path / "nan.tif", nan_image)
+    truncated = paths["b"].read_bytes()
+    (tmp_path / "truncated.png").write_bytes(truncated[:len(truncated) // 2])
+    return {**paths, "nan": tmp_path / "nan.tif", "truncated": tmp_path / "truncated.png"}
+
+
+def assert_one_error_line(code, err, *fragments):
+    assert code == 2
+    lines = err.splitlines()
+    assert len(lines) == 1 and lines[0].startswith("fusebench: error: "), err
+    for fragment in fragments:
+        assert fragment in lines[0]
+
+
+# --- list ------------------------------------------------------------------------------------
+
+def test_list_shows_variants_parameters_and_metric_metadata(fusebench_command):
+    code, out, err = fusebench_command("list")
+    assert code == 0 and err == ""
+    for heading in ("algorithms (", "metrics (", "datasets ("):
+        assert heading in out
+    assert "rolp:toet" in out and "rolp:rockinger (default)" in out
+    assert "levels=4" in out and "rule=max-abs {max-abs|salience-match|consistency}" in out
+    assert "lower is better; reference; range [0, inf]" in out  # rmse
+    rmse_line = next(line for line in out.splitlines() if line.strip().startswith("rmse "))
+    assert "mean" in rmse_line.lower()  # the one-line description follows the name
+
+
+def test_list_of_one_kind(capsys):
+    code, out, _ = run_main(capsys, "list", "datasets")
+    assert code == 0 and out.startswith("datasets (") and "algorithms (" not in out
+    assert "size=128" in out  # bars' default
+
+
+# --- fuse and score --------------------------------------------------------------------------
+
+def test_fuse_writes_the_clipped_fused_image(fusebench_command, images, tmp_path):
+    out_path = tmp_path / "out" / "fused.png"
+    code, out, err = fusebench_command("fuse", images["a"], images["b"], "-a", "laplacian",
+                                       "--param", "levels=2", "-p", "rule=consistency", "-o", out_path)
+    assert code == 0 and err == "", err
+    assert str(out_path) in out
+    written, data_range = read_image(out_path)
+    sources = [read_image(images[key])[0] for key in "ab"]
+    expected = fusebench.fuse(sources, "laplacian", levels=2, rule="consistency")
+    assert data_range == 255
+    np.testing.assert_array_equal(written, output_image(expected, 255))
+
+
+def test_score_prints_the_value(fusebench_command, images):
+    fused = images["a"]
+    code, out, err = fusebench_command("score", "ssim", "--fused", fused, "--reference", images["reference"])
+    assert code == 0 and err == "", err
+    image, reference = read_image(fused)[0], read_image(images["reference"])[0]
+    assert float(out) == fusebench.score("ssim", image, reference=reference, data_range=255)
+
+
+@fusebench.register_metric("t_cli_spread", direction="higher", kind="blind")
+def spread(fused, sources, power=1.0):
+    """Fused standard deviation over the sources' largest (test plugin, in-process only)."""
+    return (np.std(fused) / max(np.std(s) for s in sources)) ** power
+
+
+def test_score_of_a_blind_metric_with_parameters(capsys, images):
+    code, out, _ = run_main(capsys, "score", "t_cli_spread", "--fused", images["a"],
+                            "--sources", images["a"], images["b"], "--param", "power=2")
+    a, b = (read_image(images[key])[0] for key in "ab")
+    assert code == 0 and float(out) == pytest.approx(spread(a, [a, b], power=2.0))
+
+
+@pytest.mark.parametrize("case, argv, fragments", [
+    ("different shapes", ["fuse", "{a}", "{narrow}", "-a", "average"], ["differ in size", "narrow.png: 24×18"]),
+    ("NaN in a float TIFF", ["fuse", "{a}", "{nan}", "-a", "average"], ["nan.tif", "NaN"]),
+    ("truncated PNG", ["fuse", "{a}", "{truncated}", "-a", "average"], ["truncated.png", "cannot read"]),
+    ("unknown algorithm", ["fuse", "{a}", "{b}", "-a", "lapalcian"], ["unknown algorithm 'lapalcian'; valid:"]),
+    ("unknown parameter", ["fuse", "{a}", "{b}", "-a", "laplacian", "--param", "levls=2"],
+     ["unknown parameter(s) levls; valid: base_rule, levels, rule"]),
+    ("bad parameter value", ["fuse", "{a}", "{b}", "-a", "laplacian", "--param", "levels=two"],
+     ["levels='two' is not a valid int"]),
+    ("mixed bit depths", ["fuse", "{a}", "{deep}", "-a", "average"], ["differ in data range"]),
+    ("one source", ["fuse", "{a}", "-a", "average"], ["at least 2 source images"]),
+    ("no reference", ["score", "rmse", "--fused", "{a}", "--sources", "{a}", "{b}"], ["needs a reference"]),
+    ("missing file", ["score", "rmse", "--fused", "{a}", "--reference", "{missing}"], ["missing.png: no such file"]),
+])
+def test_bad_input_gives_one_error_line_and_no_output(fusebench_command, images, tmp_path, case, argv,
+                                                      fragments):
+    out_path = tmp_path / "fused.png"
+    paths = {**images, "missing": tmp_path / "missing.png"}
+    argv = [arg.format(**paths) for arg in argv] + (["-o", out_path] if argv[0] == "fuse" else [])
+    before = set(tmp_path.iterdir())
+    code, out, err = fusebench_command(*argv)
+    assert_one_error_line(code, err, *fragments)
+    assert out == ""
+    assert set(tmp_path.iterdir()) == before  # no output file, no temporary left behind
+
+
+@pytest.mark.parametrize("argv", [["fuse", "a.png", "b.png", "-o", "x.png"],  # no -a
+                                  ["fuse", "a.png", "b.png", "-a", "average", "-o", "x.png", "-p", "levels"],
+                                  ["list", "plugins"], ["frobnicate"], []])
+def test_usage_errors_exit_with_2(capsys, argv):
+    code, out, err = run_main(capsys, *argv)
+    assert code == 2 and out == "" and "usage: fusebench" in err
+
+
+def test_help_exits_with_0(capsys):
+    code, out, _ = run_main(capsys, "run", "--help")
+    assert code == 0 and "suites/quickstart.toml" in out and "--output DIR" in out
+
+
+# --- run -------------------------------------------------------------------------------------
+
+def test_run_prints_tables_and_writes_results(fusebench_command, tmp_path):
+    suite = tmp_path / "tiny.toml"
+    suite.write_text(TINY_SUITE)
+    code, out, err = fusebench_command("run", suite, "--output", tmp_path / "run", "--quiet")
+    assert code == 0 and err == "", err
+    lines = out.splitlines()
+    assert lines[0] == "bars (1 sample)"
+    assert lines[1].split() == ["metric", "better", "average", "laplacian(levels=2)"]
+    assert any(line.startswith("mean rank") for line in lines)
+    assert f"results: {tmp_path / 'run' / 'results.csv'}" in lines
+    results = pd.read_csv(tmp_path / "run" / "results.csv")
+    assert len(results) == 2 * 2 and set(results["metric"]) == {"rmse", "ssim"}
+    assert (tmp_path / "run" / "fused" / "bars" / "bars" / "laplacian(levels=2).png").is_file()
+
+
+def test_run_without_suite_uses_the_quickstart_of_the_current_directory(capsys, tmp_path, monkeypatch):
+    (tmp_path / "suites").mkdir()
+    (tmp_path / "suites" / "quickstart.toml").write_text(TINY_SUITE)
+    monkeypatch.chdir(tmp_path)
+    code, out, _ = run_main(capsys, "run", "-q")
+    assert code == 0 and "results: runs/tiny/results.csv" in out
+    assert (tmp_path / "runs" / "tiny" / "results.csv").is_file()
+
+
+def test_the_source_checkout_quickstart_is_found_and_valid(tmp_path):
+    from fusebench.bench import load_suite
+
+    found = cli.find_default_suite(cwd=tmp_path)
+    assert found == Path(fusebench.__file__).resolve().parents[1] / "suites" / "quickstart.toml"
+    suite = load_suite(found)
+    assert [a.name for a in suite.algorithms] == ["laplacian", "gradient", "rolp", "dwt", "sidwt",
+                                                  "steerable", "average", "pca"]
+    assert [m.name for m in suite.metrics] == ["rmse", "nlse", "psnr", "corr", "de", "mi", "ssim"]
+
+
+def test_run_without_any_quickstart_is_a_clear_error(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(fusebench, "__file__", str(tmp_path / "site-packages" / "fusebench" / "__init__.py"))
+    code, _, err = run_main(capsys, "run")
+    assert_one_error_line(code, err, "no SUITE given and no suites/quickstart.toml found", "pass a suite file")
+
+
+def test_run_with_a_bad_suite_names_it(fusebench_command, tmp_path):
+    suite = tmp_path / "bad.toml"
+    suite.write_text(TINY_SUITE.replace('name = "average"', 'name = "averag"'))
+    code, _, err = fusebench_command("run", suite, "--output", tmp_path / "run")
+    assert_one_error_line(code, err, f"{suite}: algorithms #1 (averag): unknown algorithm 'averag'")
+    assert not (tmp_path / "run").exists()
+
+
+def test_run_says_when_a_dataset_had_nothing_to_score(capsys, tmp_path):
+    suite = tmp_path / "no-reference.toml"
+    suite.write_text(TINY_SUITE + '\n[[datasets]]\nname = "irvis"\nimages = ["camera"]\nsize = 32\n')
+    code, out, _ = run_main(capsys, "run", suite, "--output", tmp_path / "run", "-q")
+    assert code == 0 and "bars (1 sample)" in out
+    assert "irvis: nothing scored (no metric of the suite applies" in out

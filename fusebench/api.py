@@ -10,6 +10,7 @@ import numpy as np
 from .color import is_colour, luminance, with_chroma_of
 from .errors import FuseBenchError, InputError
 from .images import check_image, check_sources
+from .metrics.features import FeatureCache
 from .registry import ALGORITHMS, DATASETS, METRICS, Plugin
 
 
@@ -66,8 +67,10 @@ def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | Non
         the histogram bins.
     variant : str, optional
         Variant, instead of the ``name:variant`` form.
-    features : optional
-        A feature cache shared between metrics (phase congruency, gradients).
+    features : FeatureCache, optional
+        Cache of per-image features (phase congruency, gradients) shared between calls; pass one
+        to score several metrics or fused images of one sample without recomputing the sources'
+        features. Default: a fresh cache for this call.
     **params
         Metric parameters.
 
@@ -83,7 +86,7 @@ def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | Non
     fused = check_image(fused, "fused image")
     to_grey = (lambda image: image) if plugin.meta["colour"] else luminance
     supplied: dict[str, Any] = {"fused": to_grey(fused), "data_range": float(data_range),
-                                "features": features}
+                                "features": features if features is not None else FeatureCache()}
     if plugin.meta["kind"] == "reference":
         if reference is None:
             raise InputError(f"metric {plugin.key} needs a reference image")

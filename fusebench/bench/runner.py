@@ -30,6 +30,7 @@ from ..api import colour_note, fuse, is_applicable, load_dataset, score
 from ..datasets.sample import Sample
 from ..errors import FuseBenchError, SuiteError
 from ..images import output_image, write_image
+from ..metrics.features import FeatureCache
 from ..registry import METRICS, Plugin
 from .suite import PluginConfig, Suite
 
@@ -77,11 +78,14 @@ def run_suite(suite: Suite, progress: bool = True) -> pd.DataFrame:
             if notes:
                 colour_notes[dataset.label] = "; ".join(sorted(notes))
             for sample in samples:
+                # one cache per sample: the sources' features are computed once for all images
+                features = FeatureCache()
                 for label, params_json, make_image in _scored_images(sample, suite):
                     bar.set_postfix_str(f"{dataset.label} {sample.id} {label}", refresh=False)
                     path = _image_path(suite.output, dataset.label, sample, label)
                     try:
-                        scores = _write_and_score(make_image, path, sample, suite.output_mode, metrics)
+                        scores = _write_and_score(make_image, path, sample, suite.output_mode, metrics,
+                                                  features)
                     except FuseBenchError as exc:
                         raise FuseBenchError(
                             f"dataset {dataset.label}, sample {sample.id}, {label}: {exc}") from exc
@@ -96,8 +100,8 @@ def run_suite(suite: Suite, progress: bool = True) -> pd.DataFrame:
 
 
 def _write_and_score(make_image: Callable[[], np.ndarray], path: Path, sample: Sample,
-                     output_mode: str, metrics: list[tuple[PluginConfig, Plugin]]
-                     ) -> list[tuple[str, str, float]]:
+                     output_mode: str, metrics: list[tuple[PluginConfig, Plugin]],
+                     features: FeatureCache) -> list[tuple[str, str, float]]:
     """Make one image, write it, and score it: (metric, variant, value) per applicable metric.
 
     Reference metrics need the sample's reference; blind metrics need its sources (a candidate
@@ -108,7 +112,7 @@ def _write_and_score(make_image: Callable[[], np.ndarray], path: Path, sample: S
     view = output_image(raw, sample.data_range, output_mode)
     return [(config.name, config.variant,
              score(config.key, view, sources=sample.sources, reference=sample.reference,
-                   data_range=sample.data_range, **config.params))
+                   data_range=sample.data_range, features=features, **config.params))
             for config, plugin in metrics
             if is_applicable(plugin, has_reference=sample.reference is not None,
                              has_sources=len(sample.sources) > 0)]

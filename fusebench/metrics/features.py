@@ -1,0 +1,113 @@
+"""The feature cache: expensive per-image intermediates computed once and shared by every metric.
+
+A metric that needs phase congruency or gradients takes the ``features`` argument and asks it,
+instead of computing them itself::
+
+    pc = features.phase_congruency(fused, preset="liu2007")
+
+Entries are keyed by the image content (a hash of its bytes, shape and dtype), the feature name and
+its parameters, so the sources' features are computed once per sample however many algorithms and
+metrics use them. With ``directory`` set, results are also kept on disk, keyed additionally by the
+fusebench version, and reused across runs.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+import os
+import pickle
+import tempfile
+from collections import Counter
+from pathlib import Path
+from typing import Any, Callable
+
+import numpy as np
+
+
+def image_digest(image: np.ndarray) -> str:
+    """Content hash of an array (values, shape and dtype)."""
+    array = np.ascontiguousarray(image)
+    digest = hashlib.blake2b(array.view(np.uint8), digest_size=16)
+    digest.update(repr((array.shape, array.dtype.str)).encode())
+    return digest.hexdigest()
+
+
+class FeatureCache:
+    """Per-image features, computed on first request and reused afterwards.
+
+    Parameters
+    ----------
+    directory : str or path-like, optional
+        Also store features on disk here (pickles named by a hash of image, feature, parameters
+        and fusebench version), so later runs reuse them.
+
+    Attributes
+    ----------
+    computed : collections.Counter
+        How many times each feature was actually computed (not served from the cache).
+    """
+
+    def __init__(self, directory: str | os.PathLike | None = None):
+        self.directory = Path(directory) if directory is not None else None
+        self.computed: Counter[str] = Counter()
+        self._memory: dict[str, Any] = {}
+
+    def get(self, feature: str, compute: Callable[..., Any], image: np.ndarray, **params: Any) -> Any:
+        """``compute(image, **params)``, cached under ``feature`` and the image content.
+
+        Parameters
+        ----------
+        feature : str
+            Name of the feature (part of the key).
+        compute : callable
+            ``compute(image, **params)``; its result must be treated as read-only by callers.
+        image : ndarray
+        **params
+            Parameters of the feature (part of the key; must be JSON-serialisable).
+        """
+        from .. import __version__
+
+        key_text = json.dumps([feature, image_digest(image), params, __version__], sort_keys=True,
+                              default=str)
+        key = hashlib.blake2b(key_text.encode(), digest_size=16).hexdigest()
+        if key in self._memory:
+            return self._memory[key]
+        value = self._load(key)
+        if value is None:
+            value = compute(image, **params)
+            self.computed[feature] += 1
+            self._store(key, value)
+        self._memory[key] = value
+        return value
+
+    def phase_congruency(self, image: np.ndarray, preset: str = "liu2007", **params: Any):
+        """Phase congruency of ``image`` (see :func:`fusebench.phase_congruency`), cached."""
+        from .phase_congruency import phase_congruency
+
+        return self.get("phase_congruency", phase_congruency, image, preset=preset, **params)
+
+    def clear(self) -> None:
+        """Forget the in-memory entries (the disk cache stays)."""
+        self._memory.clear()
+
+    def _load(self, key: str) -> Any:
+        if self.directory is None:
+            return None
+        path = self.directory / f"{key}.pkl"
+        try:
+            with open(path, "rb") as handle:
+                return pickle.load(handle)
+        except FileNotFoundError:
+            return None
+        except Exception:  # damaged or written by an incompatible version: recompute
+            return None
+
+    def _store(self, key: str, value: Any) -> None:
+        if self.directory is None:
+            return
+        self.directory.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".pkl", dir=self.directory)
+        with os.fdopen(fd, "wb") as handle:
+            pickle.dump(value, handle, protocol=pickle.HIGHEST_PROTOCOL)
+        os.replace(tmp, self.directory / f"{key}.pkl")

@@ -1,0 +1,54 @@
+"""The feature cache: computed once per image content and parameters, optionally on disk."""
+
+import numpy as np
+
+from fusebench.metrics.features import FeatureCache, image_digest
+
+
+def gradient_x(image, *, scale=1.0):
+    return np.diff(image, axis=1) * scale
+
+
+def test_same_content_is_computed_once():
+    cache = FeatureCache()
+    image = np.arange(20.0).reshape(4, 5)
+    first = cache.get("gx", gradient_x, image)
+    second = cache.get("gx", gradient_x, image.copy())  # another array, same content
+    assert second is first
+    assert cache.computed["gx"] == 1
+    np.testing.assert_array_equal(first, np.ones((4, 4)))
+
+
+def test_parameters_and_content_are_part_of_the_key():
+    cache = FeatureCache()
+    image = np.arange(20.0).reshape(4, 5)
+    np.testing.assert_array_equal(cache.get("gx", gradient_x, image, scale=2.0), np.full((4, 4), 2.0))
+    cache.get("gx", gradient_x, image, scale=1.0)
+    cache.get("gx", gradient_x, image + 1)
+    cache.get("gx", gradient_x, image.astype(np.float32))
+    assert cache.computed["gx"] == 4
+
+
+def test_digest_tells_shape_and_dtype_apart():
+    image = np.zeros((4, 6))
+    assert image_digest(image) != image_digest(image.reshape(6, 4))
+    assert image_digest(image) != image_digest(image.astype(np.float32))
+    assert image_digest(image) == image_digest(np.zeros((4, 6)))
+
+
+def test_disk_cache_is_reused_by_a_new_cache(tmp_path):
+    image = np.arange(12.0).reshape(3, 4)
+    FeatureCache(tmp_path).get("gx", gradient_x, image)
+    later = FeatureCache(tmp_path)
+    np.testing.assert_array_equal(later.get("gx", gradient_x, image), np.ones((3, 3)))
+    assert later.computed["gx"] == 0
+
+
+def test_damaged_disk_entry_is_recomputed(tmp_path):
+    image = np.arange(12.0).reshape(3, 4)
+    FeatureCache(tmp_path).get("gx", gradient_x, image)
+    for entry in tmp_path.glob("*.pkl"):
+        entry.write_bytes(b"garbage")
+    again = FeatureCache(tmp_path)
+    np.testing.assert_array_equal(again.get("gx", gradient_x, image), np.ones((3, 3)))
+    assert again.computed["gx"] == 1

@@ -81,3 +81,34 @@ def test_a_broken_plugin_warns_and_the_rest_still_works(tmp_path):
     assert done.returncode == 0, done.stderr
     assert "cannot load algorithm plugin 'broken'" in done.stderr
     assert int(done.stdout) >= 10
+
+
+def test_a_suite_can_name_plugins(plugin_env, tmp_path):
+    suite = tmp_path / "plugins.toml"
+    suite.write_text(textwrap.dedent(f"""
+        [suite]
+        name = "plugins"
+        output = "{(tmp_path / 'run').as_posix()}"
+        metrics = ["ssim", "spatial_frequency"]
+
+        [[datasets]]
+        name = "squares"
+        count = 2
+        size = 48
+
+        [[algorithms]]
+        name = "local_variance"
+
+        [[algorithms]]
+        name = "average"
+    """))
+    done = subprocess.run([sys.executable, "-m", "fusebench", "run", str(suite), "--quiet"],
+                          env=plugin_env, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
+    import pandas as pd
+
+    results = pd.read_csv(tmp_path / "run" / "results.csv")
+    assert len(results) == 2 * 2 * 2
+    means = results.groupby(["metric", "algorithm"])["value"].mean()
+    assert means["ssim", "local_variance"] > means["ssim", "average"]
+    assert "local_variance" in done.stdout and "spatial_frequency" in done.stdout

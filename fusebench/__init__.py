@@ -11,6 +11,7 @@ from .datasets.sample import Sample
 from .errors import (FuseBenchError, ImageReadError, InputError, ParameterError, SuiteError,
                      UnknownNameError)
 from .images import read_image, write_image
+from .metrics.phase_congruency import phase_congruency
 from .registry import register_algorithm, register_dataset, register_metric
 
 __version__ = "0.1.0"
@@ -18,6 +19,6 @@ __version__ = "0.1.0"
 __all__ = [
     "FuseBenchError", "ImageReadError", "InputError", "ParameterError", "Sample", "SuiteError",
     "UnknownNameError", "fuse", "list_algorithms", "list_datasets", "list_metrics", "load_dataset",
-    "read_image", "register_algorithm", "register_dataset", "register_metric", "score",
+    "phase_congruency", "read_image", "register_algorithm", "register_dataset", "register_metric", "score",
     "write_image",
 ]

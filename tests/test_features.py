@@ -52,3 +52,12 @@ def test_damaged_disk_entry_is_recomputed(tmp_path):
     again = FeatureCache(tmp_path)
     np.testing.assert_array_equal(again.get("gx", gradient_x, image), np.ones((3, 3)))
     assert again.computed["gx"] == 1
+
+
+def test_digest_is_remembered_per_array_object():
+    cache = FeatureCache()
+    image = np.arange(12.0).reshape(3, 4)
+    assert cache.digest(image) == image_digest(image)
+    assert id(image) in cache._digests
+    other = image + 0  # equal content, another object: same digest, computed afresh
+    assert cache.digest(other) == cache.digest(image)

@@ -6,3 +6,5 @@ ssim).
 """
 
 from . import error, information, structural  # noqa: F401  (registration)
+from . import pc_metrics  # noqa: F401  (registration: pref, fssim, pblind, fblind, pblind_prime)
+from . import gradient, piella  # noqa: F401  (registration: qabf, piella_q, piella_qw, piella_qe)

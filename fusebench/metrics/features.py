@@ -18,6 +18,7 @@ import json
 import os
 import pickle
 import tempfile
+import weakref
 from collections import Counter
 from pathlib import Path
 from typing import Any, Callable
@@ -52,6 +53,22 @@ class FeatureCache:
         self.directory = Path(directory) if directory is not None else None
         self.computed: Counter[str] = Counter()
         self._memory: dict[str, Any] = {}
+        # Hashing a 512×512 image costs ~2.5 ms and metrics look the same arrays up many times,
+        # so digests are remembered per array object (arrays given to the cache must not change).
+        self._digests: dict[int, tuple[weakref.ref, str]] = {}
+
+    def digest(self, image: np.ndarray) -> str:
+        """:func:`image_digest` of ``image``, remembered while the array object lives."""
+        known = self._digests.get(id(image))
+        if known is not None and known[0]() is image:
+            return known[1]
+        value = image_digest(image)
+        try:
+            reference = weakref.ref(image)
+        except TypeError:  # not weak-referenceable (e.g. a list): just do not remember
+            return value
+        self._digests[id(image)] = (reference, value)
+        return value
 
     def get(self, feature: str, compute: Callable[..., Any], image: np.ndarray, **params: Any) -> Any:
         """``compute(image, **params)``, cached under ``feature`` and the image content.
@@ -68,7 +85,7 @@ class FeatureCache:
         """
         from .. import __version__
 
-        key_text = json.dumps([feature, image_digest(image), params, __version__], sort_keys=True,
+        key_text = json.dumps([feature, self.digest(image), params, __version__], sort_keys=True,
                               default=str)
         key = hashlib.blake2b(key_text.encode(), digest_size=16).hexdigest()
         if key in self._memory:
@@ -90,6 +107,7 @@ class FeatureCache:
     def clear(self) -> None:
         """Forget the in-memory entries (the disk cache stays)."""
         self._memory.clear()
+        self._digests.clear()
 
     def _load(self, key: str) -> Any:
         if self.directory is None:

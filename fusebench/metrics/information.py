@@ -156,3 +156,37 @@ def mi(fused: np.ndarray, reference: np.ndarray, data_range: float) -> float:
         needed: empty histogram cells are skipped).
     """
     return mutual_information(reference, fused, data_range)
+
+
+MI_UNITS = {"bits": 2.0, "nats": math.e}
+QU_2002 = ("G. Qu, D. Zhang, P. Yan, Information measure for performance of image fusion, "
+           "Electronics Letters 38(7), 313–315, 2002")
+
+
+@register_metric("mi_qu", direction="higher", kind="blind", range=(0.0, math.inf), citation=QU_2002,
+                 variants={"default": {"unit": "bits"}, "nats": {"unit": "nats"}})
+def mi_qu(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
+          unit: str = "bits") -> float:
+    """Qu's fusion mutual information Σ_i MI(S_i, F), 256×256 joint histograms.
+
+    Parameters
+    ----------
+    fused : ndarray
+    sources : list of ndarray
+        Two or more images of the fused image's shape; the sum runs over all of them.
+    data_range : float
+        L; histograms span ``[0, L]`` (see the module docstring for the binning).
+    unit : {"bits", "nats"}
+        Logarithm base 2 (variant ``default``) or e (variant ``nats``), pinned by the variant;
+        nats = bits · ln 2.
+
+    Returns
+    -------
+    float
+        In [0, Σ_i H(S_i)] ⊂ [0, N · 8] bits: each term is at most the source's entropy, reached
+        when F determines S_i (e.g. F = S_i), so identical sources and fused image give the
+        maximum N · H(F). Constant images give 0 (no guard needed).
+    """
+    base = MI_UNITS[unit]
+    return float(sum(mutual_information(source, fused, data_range, base=base)
+                     for source in sources))

@@ -1,0 +1,659 @@
+"""Phase-congruency fusion metrics of Liu's thesis (SPEC §4.1, §4.2).
+
+With a reference: ``pref`` (5×5-window correlation of PC maps) and ``fssim`` (SSIM with its
+structure term computed on PC maps). Blind: ``pblind`` and ``fblind`` (the same comparisons made
+against every source, keeping the best) and ``pblind_prime`` (P′blind of Zhao, Laganière & Liu,
+Liu's toolbox ``metricZhao.m``, "Q_P").
+
+Every metric takes phase congruency from the harness' feature cache (``features``), never
+computing it itself, so each distinct image's PC is computed once per preset however many metrics
+and fused images use it. The default preset is ``liu2007``. Two more per-image intermediates are
+kept in the cache because they do not depend on the image compared with: ``"fssim_moments"``
+(an image's Gaussian-window moments of intensity and PC, shared by ``fssim`` and ``fblind``) and
+``"pblind_prime_sources"`` (the sources' masked feature maps and their moments, keyed by the
+stacked sources), so a further fused image of the same sample costs only its own share.
+
+The shared pieces are plain functions: :func:`window_correlations` (the ``pref`` window rule, also
+used by ``pblind``), :func:`fssim_map` (``fssim`` and ``fblind``), and
+:func:`pblind_prime_sources` with :func:`pblind_prime_score` (``pblind_prime``).
+
+Several sources. The blind definitions are written for two sources and generalise to N ≥ 2 by
+taking the maximum over the sources: ``pblind`` compares the fused PC with every source's and
+with their pointwise maximum, ``fblind`` takes the pointwise maximum of the N FSSIM maps, and
+``pblind_prime`` the maximum over the N masked sources and the "max" image (each feature of the
+max image taken from the source of largest PC). No metric here needs refusing: each reduces to
+its two-source definition for N = 2.
+
+Maximum values. ``pref`` and ``fssim`` are 1 when the fused image equals the reference. ``pblind``
+and ``fblind`` are 1 when the fused image equals *any* source, because each keeps the best match
+over the sources: by their definitions, copying one source scores the maximum. ``pblind_prime``
+does not reach 1 for identical images in general: the sources' feature maps are masked
+(P > threshold) while the fused map is not, so windows across a mask border differ.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from functools import partial
+from typing import Sequence
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+from ..errors import InputError
+from ..registry import register_metric
+from .common import LIU_2007_THESIS
+from .features import FeatureCache
+from .phase_congruency import PRESETS
+from .structural import WINDOW_SIZE, WindowStatistics, _window_filter, ssim_constants
+
+PREF_WINDOW = 5
+PC_CONSTANT = 1e-4  # C3 of fssim's PC term and C of P′blind
+FEATURE_THRESHOLD = 0.1  # P′blind's mask threshold on PC (metricZhao.m's fea_threshold)
+FEATURES = ("pc", "M", "m")  # P′blind's feature maps: PC, maximum and minimum moment
+# A window's scatter Σ(x − x̄)² computed as Σx² − (Σx)²/n loses about log10(Σx²/scatter) digits;
+# below this ratio the window is recomputed from its centred values.
+CANCELLATION_LIMIT = 1e-6
+
+ZHAO_2007 = ("J. Zhao, R. Laganière, Z. Liu, Performance assessment of combinative pixel-level "
+             "image fusion based on an absolute feature measurement, Int. J. Innovative "
+             "Computing, Information and Control 3(6A), 1433–1447, 2007")
+
+
+# --- the pref window rule (pref, pblind) ---------------------------------------------------------
+
+def window_sums(image: np.ndarray, size: int) -> np.ndarray:
+    """Sums over every ``size`` × ``size`` window lying wholly inside ``image`` (stride 1).
+
+    Summed directly over shifted slices (separably) rather than by differences of cumulative
+    sums: no running total, so the round-off stays that of a ``size``-term sum and the sum of an
+    all-zero window of a non-negative map is exactly 0 (a tiny positive value cannot vanish
+    against a large running total).
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W)
+    size : int
+
+    Returns
+    -------
+    ndarray, shape (H − size + 1, W − size + 1)
+    """
+    rows, cols = image.shape
+    along_rows = image[:, :cols - size + 1].copy()
+    for shift in range(1, size):
+        along_rows += image[:, shift:cols - size + 1 + shift]
+    sums = along_rows[:rows - size + 1].copy()
+    for shift in range(1, size):
+        sums += along_rows[shift:rows - size + 1 + shift]
+    return sums
+
+
+def _centred_window_statistics(first: np.ndarray, second: np.ndarray, size: int,
+                               rows: np.ndarray, cols: np.ndarray):
+    """Scatters, cross scatter and equality of the windows at (``rows``, ``cols``), centred.
+
+    Each window is first offset by its top-left value, so a constant window becomes exactly zero
+    and its scatter exactly 0; the two-pass centring then keeps near-constant windows accurate.
+    """
+    windows = [sliding_window_view(image, (size, size))[rows, cols] for image in (first, second)]
+    deviations = []
+    for window in windows:
+        offset = window - window[:, :1, :1]
+        deviations.append(offset - offset.mean(axis=(1, 2), keepdims=True))
+    dev_first, dev_second = deviations
+    return ((dev_first * dev_first).sum(axis=(1, 2)), (dev_second * dev_second).sum(axis=(1, 2)),
+            (dev_first * dev_second).sum(axis=(1, 2)),
+            np.all(windows[0] == windows[1], axis=(1, 2)))
+
+
+@dataclass(frozen=True)
+class MapWindows:
+    """One map's side of the ``pref`` window rule, computed once however many maps it meets.
+
+    Attributes
+    ----------
+    image : ndarray, shape (H, W)
+        The map.
+    size : int
+        Window side.
+    sums, squares : ndarray, shape (H − size + 1, W − size + 1)
+        Σx and Σx² per window.
+    scatter : ndarray
+        One-pass Σ(x − x̄)² = Σx² − (Σx)²/n per window.
+    """
+
+    image: np.ndarray
+    size: int
+    sums: np.ndarray
+    squares: np.ndarray
+    scatter: np.ndarray
+
+
+def map_windows(image: np.ndarray, size: int = PREF_WINDOW) -> MapWindows:
+    """The per-window sums of one non-negative map (see :class:`MapWindows`).
+
+    Raises
+    ------
+    InputError
+        A map not 2-D, smaller than the window, or with negative values.
+    """
+    image = np.asarray(image, dtype=np.float64)
+    if image.ndim != 2 or min(image.shape) < size:
+        raise InputError(f"the {size}×{size} window rule needs 2-D maps of at least {size}×{size}, "
+                         f"got shape {image.shape}")
+    if image.min() < 0:
+        raise InputError("the window rule is defined for non-negative (phase-congruency) maps")
+    sums, squares = window_sums(image, size), window_sums(image * image, size)
+    return MapWindows(image=image, size=size, sums=sums, squares=squares,
+                      scatter=squares - sums * sums / (size * size))
+
+
+def correlate_windows(first: MapWindows, second: MapWindows) -> np.ndarray:
+    """The ``pref`` window rule between two maps' :class:`MapWindows` (see
+    :func:`window_correlations`)."""
+    if first.image.shape != second.image.shape or first.size != second.size:
+        raise InputError(f"maps differ in shape: {first.image.shape} and {second.image.shape}")
+    size = first.size
+    cross = (window_sums(first.image * second.image, size)
+             - first.sums * second.sums / (size * size))
+    empty_first, empty_second = first.sums == 0, second.sums == 0
+    correlated = ~(empty_first | empty_second)
+    cancelled = correlated & ((first.scatter <= CANCELLATION_LIMIT * first.squares)
+                              | (second.scatter <= CANCELLATION_LIMIT * second.squares))
+    equal = np.zeros_like(cancelled)
+    scatter_first, scatter_second = first.scatter, second.scatter
+    rows, cols = np.nonzero(cancelled)
+    if rows.size:  # the maps' arrays are shared: correct copies
+        scatter_first, scatter_second = scatter_first.copy(), scatter_second.copy()
+        (scatter_first[rows, cols], scatter_second[rows, cols], cross[rows, cols],
+         equal[rows, cols]) = _centred_window_statistics(first.image, second.image, size,
+                                                         rows, cols)
+
+    flat = (scatter_first == 0) | (scatter_second == 0)
+    # Only correlated, non-flat windows keep this ratio; elsewhere it may divide by zero.
+    with np.errstate(divide="ignore", invalid="ignore"):
+        normalised = np.clip(cross / np.sqrt(scatter_first * scatter_second), -1.0, 1.0)
+    return np.where(correlated, np.where(flat, equal, normalised), empty_first & empty_second)
+
+
+def window_correlations(first: np.ndarray, second: np.ndarray,
+                        size: int = PREF_WINDOW) -> np.ndarray:
+    """The ``pref`` window rule for two PC maps, at every window position (stride 1, valid).
+
+    With a = Σ first, b = Σ second over the window:
+
+    - a + b = 0 (both windows all zero: no feature in either) → r = 1;
+    - a·b = 0 (exactly one window all zero: a feature in one only) → r = 0; tested as a = 0 or
+      b = 0, so that a product of two tiny sums cannot underflow to zero;
+    - either window of zero variance (constant, not zero) → r = 1 when the windows are equal,
+      else 0;
+    - otherwise r = the zero-mean normalised cross-correlation
+      Σ(x − x̄)(y − ȳ) / √(Σ(x − x̄)² Σ(y − ȳ)²).
+
+    The rule is symmetric in its two maps. Zero tests are exact: sums of non-negative values are
+    0 only for all-zero windows, and a window whose one-pass scatter has lost more than six digits
+    to cancellation (constant windows included) is recomputed from its centred values, where a
+    constant window has scatter exactly 0. Round-off beyond ±1 is clipped.
+
+    Parameters
+    ----------
+    first, second : ndarray, shape (H, W)
+        Non-negative maps (phase congruency), at least ``size`` × ``size``.
+    size : int
+        Window side (5 for ``pref`` and ``pblind``).
+
+    Returns
+    -------
+    ndarray, shape (H − size + 1, W − size + 1)
+        r in [−1, 1] per window.
+
+    Raises
+    ------
+    InputError
+        Maps of different shapes, not 2-D, smaller than the window, or with negative values.
+    """
+    return correlate_windows(map_windows(first, size), map_windows(second, size))
+
+
+# --- the FSSIM map (fssim, fblind) ---------------------------------------------------------------
+
+def _standard_deviation(variance: np.ndarray) -> np.ndarray:
+    # E[x²] − μ² can be a round-off below zero in a flat window (see WindowStatistics).
+    return np.sqrt(np.maximum(variance, 0.0))
+
+
+def fssim_map(intensity: WindowStatistics, congruency: WindowStatistics,
+              data_range: float) -> np.ndarray:
+    """FSSIM per window: l·c·f, SSIM with its structure term taken from PC maps.
+
+    l = (2μ_Rμ_F + C1)/(μ_R² + μ_F² + C1) and c = (2σ_Rσ_F + C2)/(σ_R² + σ_F² + C2) on the
+    intensities, f = (σ_{P_R P_F} + C3)/(σ_{P_R}σ_{P_F} + C3) on the PC maps, C1 = (0.01 L)²,
+    C2 = (0.03 L)², C3 = 1e-4, with the statistics of the ``ssim`` window (11×11 Gaussian,
+    σ = 1.5, 'valid').
+
+    Guards: none needed — every denominator holds a positive constant. Variances are clamped at 0
+    before their square roots. Two flat PC windows (e.g. constant images, whose PC is all zero)
+    give f = C3/C3 = 1.
+
+    Parameters
+    ----------
+    intensity : WindowStatistics
+        ``window_statistics(reference, fused)`` of the intensities (the reference, or a source
+        for ``fblind``).
+    congruency : WindowStatistics
+        The same for their overall PC maps.
+    data_range : float
+        L, which sets C1 and C2.
+
+    Returns
+    -------
+    ndarray
+        In [−1, 1]; 1 where the two images' windows are identical. Symmetric in the two images.
+    """
+    c1, c2 = ssim_constants(data_range)
+    luminance = ((2 * intensity.mean_x * intensity.mean_y + c1)
+                 / (intensity.mean_x ** 2 + intensity.mean_y ** 2 + c1))
+    sd_reference = _standard_deviation(intensity.var_x)
+    sd_fused = _standard_deviation(intensity.var_y)
+    contrast = (2 * sd_reference * sd_fused + c2) / (sd_reference ** 2 + sd_fused ** 2 + c2)
+    structure = ((congruency.cov_xy + PC_CONSTANT)
+                 / (_standard_deviation(congruency.var_x) * _standard_deviation(congruency.var_y)
+                    + PC_CONSTANT))
+    return luminance * contrast * structure
+
+
+# --- statistics sharing one image's moments (fssim, fblind, pblind_prime) ------------------------
+
+def window_moments(image: np.ndarray, shape: str) -> tuple[np.ndarray, np.ndarray]:
+    """Gaussian-window mean and variance E[x²] − μ² of one map, as in :func:`window_statistics`.
+
+    Computed once for a map compared with several others (the fused image against every source),
+    then combined by :func:`paired_statistics`.
+    """
+    image = np.asarray(image, dtype=np.float64)  # integer images would overflow in x²
+    if shape == "valid" and min(image.shape) < WINDOW_SIZE:
+        raise InputError(f"a {image.shape[0]}×{image.shape[1]} image is smaller than the "
+                         f"{WINDOW_SIZE}×{WINDOW_SIZE} window")
+    mean = _window_filter(image, shape)
+    return mean, _window_filter(image * image, shape) - mean * mean
+
+
+def paired_statistics(x: np.ndarray, y: np.ndarray, x_moments: tuple[np.ndarray, np.ndarray],
+                      y_moments: tuple[np.ndarray, np.ndarray], shape: str) -> WindowStatistics:
+    """``window_statistics(x, y, shape)`` from the maps' :func:`window_moments`: one more filter."""
+    (mean_x, var_x), (mean_y, var_y) = x_moments, y_moments
+    product = np.multiply(x, y, dtype=np.float64)  # integer images would overflow
+    covariance = _window_filter(product, shape) - mean_x * mean_y
+    return WindowStatistics(mean_x=mean_x, mean_y=mean_y, var_x=var_x, var_y=var_y,
+                            cov_xy=covariance)
+
+
+@dataclass(frozen=True)
+class FssimSide:
+    """One image's side of the FSSIM statistics, kept in the feature cache as ``"fssim_moments"``.
+
+    Attributes
+    ----------
+    pc : ndarray
+        The image's overall PC map.
+    intensity, congruency : tuple of ndarray
+        :func:`window_moments` ('valid') of the intensities and of the PC map.
+    """
+
+    pc: np.ndarray
+    intensity: tuple
+    congruency: tuple
+
+
+def _compute_fssim_side(features: FeatureCache, image: np.ndarray, preset: str) -> FssimSide:
+    pc = features.phase_congruency(image, preset=preset).pc
+    return FssimSide(pc=pc, intensity=window_moments(image, "valid"),
+                     congruency=window_moments(pc, "valid"))
+
+
+def _fssim_map_between(features: FeatureCache, first: np.ndarray, second: np.ndarray,
+                       preset: str, data_range: float) -> np.ndarray:
+    """:func:`fssim_map` of two images; each image's own moments come from the cache, so only
+    the two cross moments are filtered per pair."""
+    first_side, second_side = (
+        features.get("fssim_moments", partial(_compute_fssim_side, features), image, preset=preset)
+        for image in (first, second))
+    return fssim_map(
+        paired_statistics(first, second, first_side.intensity, second_side.intensity, "valid"),
+        paired_statistics(first_side.pc, second_side.pc, first_side.congruency,
+                          second_side.congruency, "valid"),
+        data_range)
+
+
+# --- P′blind (pblind_prime) ----------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class FeatureCandidates:
+    """The source side of P′blind for one feature map (PC, M or m).
+
+    Attributes
+    ----------
+    maps : tuple of ndarray
+        Masked candidate maps X·m_X: the N sources, then the max image.
+    masks : tuple of bool ndarray
+        Their masks m_X (Fortran-ordered, the layout of the window filters' output).
+    means : tuple of ndarray
+        Their Gaussian-window means μ_X ('same', zero-padded).
+    deviations : tuple of ndarray
+        √|σ_X²| of the same windows.
+    """
+
+    maps: tuple
+    masks: tuple
+    means: tuple
+    deviations: tuple
+
+
+@dataclass(frozen=True)
+class PblindPrimeSources:
+    """Everything of P′blind that depends on the sources only, reused for every fused image.
+
+    Attributes
+    ----------
+    candidates : dict
+        :class:`FeatureCandidates` by feature name ("pc", "M", "m").
+    feature_count : int
+        |m_max|, the number of pixels where some source's PC exceeds the threshold.
+    threshold : float
+        The feature threshold on PC.
+    """
+
+    candidates: dict
+    feature_count: int
+    threshold: float
+
+
+def pblind_prime_sources(source_features: Sequence,
+                         threshold: float = FEATURE_THRESHOLD) -> PblindPrimeSources:
+    """The sources' side of P′blind: masks, the "max" image, masked maps and their moments.
+
+    Following SPEC §4.2 and ``metricZhao.m``: masks m_i = P_i > threshold; the "max" image has
+    P_max = max_i P_i and, at each pixel, the M and m of the source with the largest PC (ties go
+    to the later source, as ``metricZhao.m``'s ``mask = pc1 > pc2`` gives them to the second);
+    m_max = P_max > threshold, which is the union of the m_i. Candidates are the N masked sources
+    and the masked max image (three for two sources, as ``metricZhao.m``).
+
+    Parameters
+    ----------
+    source_features : sequence
+        Each source's phase-congruency result, with attributes ``pc``, ``M`` and ``m``
+        (arrays of one shape H × W).
+    threshold : float
+        Feature threshold on PC.
+
+    Returns
+    -------
+    PblindPrimeSources
+    """
+    congruency = np.stack([source.pc for source in source_features])
+    # argmax takes the first maximum; counting from the end gives ties to the later source.
+    winner = len(congruency) - 1 - np.argmax(congruency[::-1], axis=0)
+    masks = (*(congruency > threshold), congruency.max(axis=0) > threshold)
+    # The masks meet the filters' (Fortran-ordered) outputs in best_masked_correlation.
+    window_layout_masks = tuple(np.asfortranarray(mask) for mask in masks)
+    candidates = {}
+    for feature in FEATURES:
+        maps = np.stack([getattr(source, feature) for source in source_features])
+        max_map = np.take_along_axis(maps, winner[np.newaxis], axis=0)[0]
+        masked = tuple(np.where(mask, feature_map, 0.0)
+                       for feature_map, mask in zip((*maps, max_map), masks))
+        means, variances = zip(*(window_moments(m, "same") for m in masked))
+        candidates[feature] = FeatureCandidates(
+            maps=masked, masks=window_layout_masks, means=means,
+            deviations=tuple(np.sqrt(np.abs(variance)) for variance in variances))
+    return PblindPrimeSources(candidates=candidates, feature_count=int(np.count_nonzero(masks[-1])),
+                              threshold=threshold)
+
+
+def best_masked_correlation(fused_map: np.ndarray, candidates: FeatureCandidates) -> np.ndarray:
+    """P′blind's per-pixel score of one feature: the best local correlation over the candidates.
+
+    For each candidate X (a masked source or the masked max image) and the unmasked fused map F,
+    with Gaussian-window statistics (11×11, σ = 1.5, zero-padded 'same'):
+    C_X = (σ_XF + C)/(√|σ_X² σ_F²| + C), C = 1e-4, where X's mask is set and 0 elsewhere; the
+    result is the pointwise maximum over the candidates (including those zeros, as
+    ``metricZhao.m``). The absolute value under the root (as ``metricZhao.m``) absorbs
+    round-off-negative variances; C > 0 keeps the ratio finite. The root is taken as
+    √|σ_X²|·√|σ_F²| (equal up to rounding), so that each factor is computed once.
+
+    Parameters
+    ----------
+    fused_map : ndarray, shape (H, W)
+        A feature map of the fused image (PC, M or m), unmasked.
+    candidates : FeatureCandidates
+        The same feature's candidates, from :func:`pblind_prime_sources`.
+
+    Returns
+    -------
+    ndarray, shape (H, W)
+        In [−1, 1] (up to round-off); 0 where no candidate's mask is set.
+    """
+    fused_mean, fused_variance = window_moments(fused_map, "same")
+    fused_deviation = np.sqrt(np.abs(fused_variance))
+    best = None
+    # In place, through scratch arrays kept in the layout of their operands: the filters return
+    # transposed (Fortran-ordered) arrays, and an operation mixing layouts runs several times
+    # slower than the same one on matching layouts.
+    product = np.empty_like(fused_map)
+    scratch = np.empty_like(fused_mean)
+    for masked, mask, mean, deviation in zip(candidates.maps, candidates.masks, candidates.means,
+                                             candidates.deviations):
+        ratio = _window_filter(np.multiply(masked, fused_map, out=product), "same")
+        ratio -= np.multiply(mean, fused_mean, out=scratch)  # σ_XF, as in paired_statistics
+        ratio += PC_CONSTANT
+        denominator = np.multiply(deviation, fused_deviation, out=scratch)
+        denominator += PC_CONSTANT
+        ratio /= denominator
+        ratio *= mask  # the ratio is finite (denominator ≥ C): this zeroes it off the mask
+        best = ratio if best is None else np.maximum(best, ratio, out=best)
+    return best
+
+
+def pblind_prime_score(sources: PblindPrimeSources, fused_features) -> float:
+    """P′blind = P_PC · P_M · P_m of a fused image, P_k = Σ best correlation / |m_max|.
+
+    The sum of :func:`best_masked_correlation` runs over all pixels (it is 0 outside m_max). With
+    two sources this is exactly ``metricZhao.m``'s computation; with N the maximum runs over N + 1
+    candidates.
+
+    Guard: when |m_max| = 0 (no source has a feature above the threshold, e.g. constant sources,
+    whose PC is all zero) ``metricZhao.m`` divides 0 by 0. Here the value is then 1 if the fused
+    image has no feature above the threshold either (nothing to preserve and nothing invented),
+    else 0 — the ``pref`` rule "both empty → 1, one empty → 0" applied to the whole image.
+
+    Parameters
+    ----------
+    sources : PblindPrimeSources
+        From :func:`pblind_prime_sources`.
+    fused_features
+        The fused image's phase-congruency result (attributes ``pc``, ``M``, ``m``).
+
+    Returns
+    -------
+    float
+        In [−1, 1]: every C_X ≤ 1 (Cauchy–Schwarz) and the sum runs over the pixels of m_max.
+    """
+    if sources.feature_count == 0:
+        return 0.0 if np.any(fused_features.pc > sources.threshold) else 1.0
+    value = 1.0
+    for feature, candidates in sources.candidates.items():
+        best = best_masked_correlation(getattr(fused_features, feature), candidates)
+        value *= float(best.sum()) / sources.feature_count
+    return value
+
+
+# --- the registered metrics ----------------------------------------------------------------------
+
+def _phase_congruency(features: FeatureCache, images: Sequence[np.ndarray], preset: str) -> list:
+    return [features.phase_congruency(image, preset=preset) for image in images]
+
+
+def _prepare_pblind_prime_sources(features: FeatureCache, stacked_sources: np.ndarray,
+                                  preset: str, threshold: float) -> PblindPrimeSources:
+    """Cache entry of P′blind's source side; the sources' PC itself comes from the cache."""
+    return pblind_prime_sources(_phase_congruency(features, stacked_sources, preset), threshold)
+
+
+_PC_METRIC = {"needs": ("phase_congruency",), "choices": {"preset": tuple(PRESETS)}}
+
+
+@register_metric("pref", direction="higher", kind="reference", range=(0.0, 1.0),
+                 citation=LIU_2007_THESIS, **_PC_METRIC)
+def pref(fused: np.ndarray, reference: np.ndarray, features: FeatureCache,
+         preset: str = "liu2007") -> float:
+    """Phase-congruency similarity to the reference: mean |r| of the 5×5 window rule.
+
+    r per 5×5 window position (stride 1, valid) of the PC maps P_R, P_F, by
+    :func:`window_correlations` (whose guards make constant images, with all-zero PC, score 1
+    against each other).
+
+    Parameters
+    ----------
+    fused, reference : ndarray, shape (H, W)
+        Images of one shape, at least 5×5.
+    features : FeatureCache
+        Supplies the phase congruency.
+    preset : {"liu2007", "kovesi2010"}
+        Phase-congruency preset.
+
+    Returns
+    -------
+    float
+        In [0, 1]; 1 when F = R.
+    """
+    pc_reference, pc_fused = _phase_congruency(features, [reference, fused], preset)
+    return float(np.mean(np.abs(window_correlations(pc_reference.pc, pc_fused.pc))))
+
+
+@register_metric("fssim", direction="higher", kind="reference", range=(-1.0, 1.0),
+                 citation=LIU_2007_THESIS, **_PC_METRIC)
+def fssim(fused: np.ndarray, reference: np.ndarray, data_range: float, features: FeatureCache,
+          preset: str = "liu2007") -> float:
+    """Feature SSIM: mean of the SSIM map whose structure term compares PC maps.
+
+    See :func:`fssim_map` (the ``ssim`` window and constants, C3 = 1e-4 on PC).
+
+    Parameters
+    ----------
+    fused, reference : ndarray, shape (H, W)
+        Images of one shape, at least 11×11.
+    data_range : float
+        L, which sets C1 and C2.
+    features : FeatureCache
+        Supplies the phase congruency and keeps each image's window moments.
+    preset : {"liu2007", "kovesi2010"}
+        Phase-congruency preset.
+
+    Returns
+    -------
+    float
+        In [−1, 1]; 1 when F = R.
+    """
+    return float(np.mean(_fssim_map_between(features, reference, fused, preset, data_range)))
+
+
+@register_metric("pblind", direction="higher", kind="blind", range=(0.0, 1.0),
+                 citation=LIU_2007_THESIS, **_PC_METRIC)
+def pblind(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache,
+           preset: str = "liu2007") -> float:
+    """Blind PC similarity: mean over 5×5 windows of the best |r| against the sources and their max.
+
+    Per window position, r_X by the ``pref`` rule (:func:`window_correlations`) between P_F and
+    P_X for X = each source and the pointwise maximum P_M = max_i P_i; window score
+    max_X |r_X|.
+
+    Parameters
+    ----------
+    fused : ndarray, shape (H, W)
+        At least 5×5.
+    sources : sequence of ndarray
+        Two or more images of the fused image's shape.
+    features : FeatureCache
+        Supplies the phase congruency.
+    preset : {"liu2007", "kovesi2010"}
+        Phase-congruency preset.
+
+    Returns
+    -------
+    float
+        In [0, 1]; 1 when F equals any source (module docstring).
+    """
+    *pc_sources, pc_fused = _phase_congruency(features, [*sources, fused], preset)
+    source_maps = [pc.pc for pc in pc_sources]
+    fused_windows = map_windows(pc_fused.pc)
+    best = None
+    for candidate in (*source_maps, np.maximum.reduce(source_maps)):
+        score = np.abs(correlate_windows(map_windows(candidate), fused_windows))
+        best = score if best is None else np.maximum(best, score, out=best)
+    return float(np.mean(best))
+
+
+@register_metric("fblind", direction="higher", kind="blind", range=(-1.0, 1.0),
+                 citation=LIU_2007_THESIS, **_PC_METRIC)
+def fblind(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
+           features: FeatureCache, preset: str = "liu2007") -> float:
+    """Blind FSSIM: mean over windows of the pointwise maximum of the sources' FSSIM maps.
+
+    The FSSIM map (:func:`fssim_map`) of F against each source S_i, with the PC maps P_i, P_F.
+
+    Parameters
+    ----------
+    fused : ndarray, shape (H, W)
+        At least 11×11.
+    sources : sequence of ndarray
+        Two or more images of the fused image's shape.
+    data_range : float
+        L, which sets C1 and C2 of :func:`fssim_map`.
+    features : FeatureCache
+        Supplies the phase congruency and keeps each image's window moments.
+    preset : {"liu2007", "kovesi2010"}
+        Phase-congruency preset.
+
+    Returns
+    -------
+    float
+        In [−1, 1]; 1 when F equals any source (module docstring).
+    """
+    maps = [_fssim_map_between(features, source, fused, preset, data_range) for source in sources]
+    return float(np.mean(np.maximum.reduce(maps)))
+
+
+@register_metric("pblind_prime", direction="higher", kind="blind", range=(-1.0, 1.0),
+                 citation=ZHAO_2007, **_PC_METRIC)
+def pblind_prime(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache,
+                 preset: str = "liu2007", threshold: float = FEATURE_THRESHOLD) -> float:
+    """P′blind (Zhao, Laganière, Liu 2007; "Q_P" of Liu's toolbox): PC and moment preservation.
+
+    Local correlations of the masked PC, maximum- and minimum-moment maps of the sources (and of
+    their "max" image) with the fused image's; product of the three normalised sums. See
+    :func:`pblind_prime_sources` and :func:`pblind_prime_score`.
+
+    Parameters
+    ----------
+    fused : ndarray, shape (H, W)
+    sources : sequence of ndarray
+        Two or more images of the fused image's shape.
+    features : FeatureCache
+        Supplies the phase congruency and its moments, and keeps the sources' side.
+    preset : {"liu2007", "kovesi2010"}
+        Phase-congruency preset (SPEC: liu2007).
+    threshold : float
+        Feature threshold on PC (0.1).
+
+    Returns
+    -------
+    float
+        In [−1, 1]; below 1 even for identical images (module docstring). Guard for sources
+        without features: :func:`pblind_prime_score`.
+    """
+    source_side = features.get("pblind_prime_sources",
+                               partial(_prepare_pblind_prime_sources, features),
+                               np.stack(sources), preset=preset, threshold=threshold)
+    (pc_fused,) = _phase_congruency(features, [fused], preset)
+    return pblind_prime_score(source_side, pc_fused)

@@ -1,0 +1,698 @@
+"""Phase congruency of an image (SPEC §3): Kovesi's log-Gabor energy model, two generations.
+
+:func:`phase_congruency` returns a :class:`PhaseCongruency` with the overall PC map, the
+per-orientation maps, the maximum and minimum moments of the PC covariance and the orientation.
+
+Presets
+-------
+``liu2007`` (default)
+    Kovesi's ``phasecong2`` generation as used in Liu's thesis and toolbox (``myphasecong3.m``):
+    Gaussian angular spread, noise threshold from the median of the smallest-scale energy squared
+    propagated through the filter bank, spread width ΣA/(max A + ε)/nscale, moments with
+    b = S_xy/norient. It follows SPEC §3 step by step. Where the SPEC and the MATLAB code differ,
+    the SPEC is followed:
+
+    - the low-pass filter is built on the same frequency grid as the log-Gabor filters and shifted
+      with ``ifftshift`` (the toolbox's ``lowpassfilter`` divides odd sizes by N instead of N − 1
+      and centres with ``fftshift``, which puts it one sample off centre for odd sizes; even sizes
+      are identical);
+    - ``PC_o`` is defined as 0 where ΣA_o = 0 (MATLAB gives 0/0 = NaN there).
+
+``kovesi2010``
+    Kovesi's ``phasecong3``: raised-cosine angular spread (no ``dThetaOnSigma``), noise from the
+    median of the smallest-scale amplitude with a geometric sum over scales, threshold
+    max(T, ε) as in phasepack, width (ΣA/(max A + ε) − 1)/(nscale − 1), moments with
+    b = 4·S_xy/norient, orientation from the summed odd-energy vector. ``phasepack.phasecong``
+    (a port of phasecong3) is the test oracle. phasecong3 has no overall PC map; ``pc`` is the
+    same normalised weighted energy as in ``liu2007`` (step 6).
+
+Both presets take ``noiseMethod``: −1 median (default), −2 the mode of the smallest-scale
+amplitude histogram (50 bins over [0, max], as phasecong3's ``rayleighmode``; phasepack bins over
+[min, max]), ≥ 0 a fixed threshold used as T directly (no 1/1.7 rescaling in ``liu2007``).
+
+Choices where the SPEC is silent
+--------------------------------
+- ``orientation`` is in degrees in [0, 180), anticlockwise, not rounded (the MATLAB codes return
+  ``round`` of it). ``liu2007``: the principal axis of the moments, atan2(b, a − c)/2, with this
+  generation's b, as phasecong2's ``or``; ``kovesi2010``: phasecong3's feature orientation
+  atan2(Σ sin φ_o ΣO_o, Σ cos φ_o ΣO_o).
+- The moments follow the formula literally, so where PC = 0, M = ε/2 and m = −ε/2; in general
+  M ≥ 0 and m ≥ −ε/2 (m ≥ 0 up to the ε in d).
+- A constant image has no response (every filter is zero at zero frequency); it is returned
+  without transforms so that FFT round-off cannot pose as structure: PC maps 0.
+- The ε guards are absolute (1e-4), so PC is exactly invariant to a brightness offset but
+  invariant to contrast scaling only where the responses are large against ε: 8- and 16-bit
+  data in their native scale are unaffected; images scaled to [0, 1] differ measurably from the
+  same image in 0–255 (see ``docs/performance.md``).
+
+Computation
+-----------
+The image is real, so one ``rfft2`` gives its spectrum on the half plane. Each filter F is split
+into its symmetric part F_e and antisymmetric part F_o under k → −k; then
+e = Re(ifft2(Î·F)) = irfft2(Î·F_e) and o = Im(ifft2(Î·F)) = irfft2(−i·Î·F_o), two real inverse
+transforms on the half plane instead of one complex transform on the full plane. The radial
+factor is symmetric, so only the angular spread needs splitting. With f_s = Re(ifft2(F_s))·√(HW),
+Parseval gives Σ_x f_i f_j = Σ_k F_e,i F_e,j, so ``liu2007``'s noise energy
+N² = 2p(Σ_x Σ_s f_s² + 2 Σ_x Σ_{i<j} f_i f_j) = 2p Σ_k (Σ_s F_e,s)² is computed from the filters,
+once per shape. The filter bank of a shape and parameter set is cached (:data:`FILTER_CACHE_BYTES`).
+
+Orientations are processed one at a time (and in parallel threads when memory allows); only the
+nscale responses of the orientation in hand are held. The per-pixel arithmetic runs in row
+blocks that stay in the CPU cache. Results do not depend on the number of threads.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+import os
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any, Callable, Mapping, Sequence
+
+import numpy as np
+from scipy import fft
+
+from ..errors import InputError, ParameterError, UnknownNameError
+from ..images import check_image
+
+EPSILON = 1e-4
+LOWPASS_CUTOFF = 0.45
+LOWPASS_ORDER = 15
+#: Filter banks up to this size are kept (least recently used, a few shapes) for later images.
+FILTER_CACHE_BYTES = 128 * 2**20
+CACHED_BANKS = 4
+#: Memory allowed for the working sets of parallel threads beyond the first.
+PARALLEL_EXTRA_BYTES = 256 * 2**20
+#: Pixels per block of the per-pixel arithmetic: its temporaries stay in the CPU's L2 cache,
+#: and each NumPy call is long enough for parallel threads not to queue for the GIL.
+BLOCK_ELEMENTS = 32768
+MODE_HISTOGRAM_BINS = 50
+
+
+@dataclass(frozen=True, eq=False)
+class PhaseCongruency:
+    """Phase congruency maps of one image (read-only arrays, shared by the feature cache).
+
+    Attributes
+    ----------
+    pc : ndarray, shape (H, W)
+        Overall phase congruency Σ_o W_o·max(E_o − T_o, 0) / (Σ_o ΣA_o + ε), in [0, 1].
+    pc_orient : ndarray, shape (norient, H, W)
+        Per-orientation PC_o = W_o·max(E_o − T_o, 0) / ΣA_o (0 where ΣA_o = 0), in [0, 1].
+        ``pc = Σ_o PC_o·ΣA_o / (Σ_o ΣA_o + ε)``: a weighted mean of the orientations.
+    M, m : ndarray, shape (H, W)
+        Maximum and minimum moments of the PC covariance (edge and corner strength).
+    orientation : ndarray, shape (H, W)
+        Degrees in [0, 180), anticlockwise (see the module notes for each preset).
+    preset : str
+    params : mapping
+        Every parameter of the preset with its value (defaults filled in).
+    """
+
+    pc: np.ndarray
+    pc_orient: np.ndarray
+    M: np.ndarray
+    m: np.ndarray
+    orientation: np.ndarray
+    preset: str
+    params: Mapping[str, float]
+
+
+# --- presets: what differs between the two generations -------------------------------------------
+
+
+def _gaussian_spread(angular_distance: np.ndarray, params: Mapping[str, float]) -> np.ndarray:
+    """phasecong2: exp(−Δθ²/(2σ_θ²)), σ_θ = (π/norient)/dThetaOnSigma."""
+    sigma = math.pi / params["norient"] / params["dThetaOnSigma"]
+    return np.exp(-angular_distance**2 / (2 * sigma**2))
+
+
+def _raised_cosine_spread(angular_distance: np.ndarray, params: Mapping[str, float]) -> np.ndarray:
+    """phasecong3: (1 + cos(min(Δθ·norient/2, π)))/2, one period across the orientation spacing."""
+    scaled = np.clip(angular_distance * (params["norient"] / 2), 0, math.pi)
+    return (np.cos(scaled) + 1) / 2
+
+
+def _propagated_threshold(sigma: float, noise_gain: float, params: Mapping[str, float]) -> float:
+    """phasecong2: τ = √(N²/2) with N² = 2μ_n·Σ_k(Σ_s F_e,s)²/Σ_k F_1², μ_n = 2σ²; T over 1.7."""
+    tau = sigma * math.sqrt(2 * noise_gain)
+    return (tau * math.sqrt(math.pi / 2) + params["k"] * math.sqrt((2 - math.pi / 2) * tau**2)) / 1.7
+
+
+def _geometric_threshold(sigma: float, noise_gain: float, params: Mapping[str, float]) -> float:
+    """phasecong3: the smallest scale's Rayleigh σ summed geometrically over the scales."""
+    inverse_mult = 1 / params["mult"]
+    total_tau = sigma * (1 - inverse_mult ** params["nscale"]) / (1 - inverse_mult)
+    mean = total_tau * math.sqrt(math.pi / 2)
+    spread = total_tau * math.sqrt((4 - math.pi) / 2)
+    return max(mean + params["k"] * spread, EPSILON)
+
+
+@dataclass(frozen=True)
+class _Preset:
+    """The parts of the algorithm in which the two generations differ."""
+
+    name: str
+    defaults: Mapping[str, float]
+    angular_spread: Callable[[np.ndarray, Mapping[str, float]], np.ndarray]
+    threshold: Callable[[float, float, Mapping[str, float]], float]
+    # width = (ΣA/(max A + ε) − width_offset) / (nscale − width_offset)
+    width_offset: int
+    # b = xy_factor·S_xy/norient
+    xy_factor: float
+    # "moments": principal axis of the moments; "energy": direction of the summed odd energy
+    orientation_from: str
+    # liu2007's median is of the energy squared, phasecong3's of the amplitude
+    median_of_squares: bool
+    minimum_nscale: int
+
+    def resolve(self, params: Mapping[str, Any]) -> dict[str, float]:
+        """Defaults overridden by ``params``, validated."""
+        unknown = sorted(set(params) - set(self.defaults))
+        if unknown:
+            raise UnknownNameError(
+                f"phase congruency preset {self.name!r}: unknown parameter(s) {', '.join(unknown)}; "
+                f"valid: {', '.join(self.defaults)}")
+        resolved = {name: _number(name, value) for name, value in {**self.defaults, **params}.items()}
+        for name in ("nscale", "norient"):
+            resolved[name] = _integer(name, resolved[name])
+        checks = {
+            "nscale": (resolved["nscale"] >= self.minimum_nscale, f"≥ {self.minimum_nscale}"),
+            "norient": (resolved["norient"] >= 1, "≥ 1"),
+            "minWaveLength": (resolved["minWaveLength"] >= 2, "≥ 2 (pixels)"),
+            "mult": (resolved["mult"] > 1, "> 1"),
+            "sigmaOnf": (0 < resolved["sigmaOnf"] < 1, "in (0, 1)"),
+            "k": (resolved["k"] >= 0, "≥ 0"),
+            "cutOff": (0 <= resolved["cutOff"] <= 1, "in [0, 1]"),
+            "noiseMethod": (resolved["noiseMethod"] in (-1, -2) or resolved["noiseMethod"] >= 0,
+                            "−1 (median), −2 (mode) or a fixed threshold ≥ 0"),
+        }
+        if "dThetaOnSigma" in resolved:
+            checks["dThetaOnSigma"] = (resolved["dThetaOnSigma"] > 0, "> 0")
+        for name, (valid, requirement) in checks.items():
+            if not valid:
+                raise ParameterError(f"phase congruency preset {self.name!r}: {name}="
+                                     f"{resolved[name]!r} must be {requirement}")
+        return resolved
+
+
+def _number(name: str, value: Any) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.integer, np.floating)):
+        raise ParameterError(f"phase congruency: {name} must be a number, got {value!r}")
+    if not math.isfinite(value):
+        raise ParameterError(f"phase congruency: {name} must be finite, got {value!r}")
+    return float(value)
+
+
+def _integer(name: str, value: float) -> int:
+    if not value.is_integer():
+        raise ParameterError(f"phase congruency: {name} must be an integer, got {value!r}")
+    return int(value)
+
+
+_COMMON_DEFAULTS = {"nscale": 4, "norient": 6, "minWaveLength": 3.0, "mult": 2.1, "sigmaOnf": 0.55}
+_THRESHOLD_DEFAULTS = {"k": 2.0, "cutOff": 0.5, "g": 10.0, "noiseMethod": -1}
+
+PRESETS: dict[str, _Preset] = {
+    "liu2007": _Preset(
+        name="liu2007",
+        defaults={**_COMMON_DEFAULTS, "dThetaOnSigma": 1.2, **_THRESHOLD_DEFAULTS},
+        angular_spread=_gaussian_spread, threshold=_propagated_threshold, width_offset=0,
+        xy_factor=1.0, orientation_from="moments", median_of_squares=True, minimum_nscale=1,
+    ),
+    "kovesi2010": _Preset(
+        name="kovesi2010",
+        defaults={**_COMMON_DEFAULTS, **_THRESHOLD_DEFAULTS},
+        angular_spread=_raised_cosine_spread, threshold=_geometric_threshold, width_offset=1,
+        xy_factor=4.0, orientation_from="energy", median_of_squares=False, minimum_nscale=2,
+    ),
+}
+
+
+# --- the filter bank -------------------------------------------------------------------------------
+
+
+def frequency_grid(rows: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
+    """Normalised frequency of each DFT index along the columns (x) and the rows (y), SPEC §3 step 1.
+
+    Even N: (−N/2 … N/2 − 1)/N; odd N: (−(N−1)/2 … (N−1)/2)/(N − 1); then ``ifftshift`` so that
+    index 0 holds zero frequency. The 2-D grid is their outer combination, r = √(x² + y²),
+    θ = atan2(−y, x).
+
+    Returns
+    -------
+    x : ndarray, shape (cols,)
+    y : ndarray, shape (rows,)
+    """
+    return _axis_frequencies(cols), _axis_frequencies(rows)
+
+
+def _axis_frequencies(size: int) -> np.ndarray:
+    if size % 2:
+        values = np.arange(-(size - 1) / 2, (size - 1) / 2 + 1) / (size - 1)
+    else:
+        values = np.arange(-size / 2, size / 2) / size
+    return np.fft.ifftshift(values)
+
+
+_FILTER_PARAMS = ("nscale", "norient", "minWaveLength", "mult", "sigmaOnf", "dThetaOnSigma")
+
+
+@dataclass(frozen=True)
+class _BankKey:
+    """What the filters depend on: image shape, preset and the filter parameters."""
+
+    shape: tuple[int, int]
+    preset: str
+    params: tuple[tuple[str, float], ...]
+
+    @property
+    def half_plane_bytes(self) -> int:
+        rows, cols = self.shape
+        return rows * (cols // 2 + 1) * 8
+
+    @property
+    def nbytes(self) -> int:
+        """Size of the materialised bank: an even and an odd half-plane filter per scale and angle."""
+        params = dict(self.params)
+        return 2 * int(params["nscale"]) * int(params["norient"]) * self.half_plane_bytes
+
+
+class _ScaleProducts(Sequence):
+    """radial[s]·angular for each scale s, computed when accessed (for banks too large to keep)."""
+
+    def __init__(self, radial: Sequence[np.ndarray], angular: np.ndarray):
+        self._radial = radial
+        self._angular = angular
+
+    def __len__(self) -> int:
+        return len(self._radial)
+
+    def __getitem__(self, scale: int) -> np.ndarray:
+        return self._radial[scale] * self._angular
+
+
+@dataclass(frozen=True, eq=False)
+class _OrientationFilters:
+    """The filters of one orientation on the half plane (rows × (cols//2 + 1)).
+
+    ``even[s]`` and ``odd[s]`` are the parts of scale s's filter that are symmetric and
+    antisymmetric under k → −k. ``noise_gain`` = Σ_k(Σ_s F_e,s)² / Σ_k F_1², full-plane sums.
+    """
+
+    angle: float
+    even: Sequence[np.ndarray]
+    odd: Sequence[np.ndarray]
+    noise_gain: float
+
+
+class _HalfPlaneGrid:
+    """Radial log-Gabor filters and polar angles on the half plane of one image shape."""
+
+    def __init__(self, key: _BankKey):
+        rows, cols = key.shape
+        self.params = dict(key.params)
+        self.spread = PRESETS[key.preset].angular_spread
+        x, y = frequency_grid(rows, cols)
+        half = cols // 2 + 1
+        # The angular spread is needed at k and at −k (index negation, exact on the DFT grid).
+        negated_x = x[(-np.arange(half)) % cols]
+        negated_y = y[(-np.arange(rows)) % rows]
+        self.angles = tuple(np.arctan2(-column_y[:, np.newaxis], row_x[np.newaxis, :])
+                            for row_x, column_y in ((x[:half], y), (negated_x, negated_y)))
+
+        radius = np.sqrt(x[np.newaxis, :half] ** 2 + y[:, np.newaxis] ** 2)
+        lowpass = 1 / (1 + (radius / LOWPASS_CUTOFF) ** (2 * LOWPASS_ORDER))
+        radius[0, 0] = 1  # avoids ln 0 at zero frequency, where every filter is then set to 0
+        log_radius = np.log(radius, out=radius)
+        denominator = 2 * math.log(self.params["sigmaOnf"]) ** 2
+        self.radial = []
+        for scale in range(self.params["nscale"]):
+            centre = 1 / (self.params["minWaveLength"] * self.params["mult"] ** scale)
+            radial = np.exp(-((log_radius - math.log(centre)) ** 2) / denominator)
+            radial *= lowpass
+            radial[0, 0] = 0
+            radial.flags.writeable = False
+            self.radial.append(radial)
+        # Full-plane sums of symmetric quantities from the half plane: every column except
+        # 0 (and cols/2 for even cols) also stands for its mirror image.
+        self.column_weights = np.full(half, 2.0)
+        self.column_weights[0] = 1
+        if cols % 2 == 0:
+            self.column_weights[-1] = 1
+        self.radial_sum = np.sum(self.radial, axis=0)
+
+    def orientation(self, index: int, materialise: bool) -> _OrientationFilters:
+        """Filters of orientation ``index`` (angle index·π/norient), as arrays or computed lazily."""
+        angle = index * math.pi / self.params["norient"]
+        symmetric, antisymmetric = self._angular_parts(angle)
+        noise_energy = np.sum(self.column_weights * (self.radial_sum * symmetric) ** 2)
+        smallest_power = np.sum(self.column_weights
+                                * self.radial[0] ** 2 * (symmetric**2 + antisymmetric**2))
+        even, odd = _ScaleProducts(self.radial, symmetric), _ScaleProducts(self.radial, antisymmetric)
+        if materialise:
+            even, odd = _read_only(list(even)), _read_only(list(odd))
+        return _OrientationFilters(angle, even, odd, float(noise_energy / smallest_power))
+
+    def _angular_parts(self, angle: float) -> tuple[np.ndarray, np.ndarray]:
+        """(S(k) + S(−k))/2 and (S(k) − S(−k))/2 of the angular spread S, in row blocks."""
+        symmetric, antisymmetric = np.empty_like(self.radial_sum), np.empty_like(self.radial_sum)
+        for rows in _row_blocks(symmetric.shape):
+            at_k, at_minus_k = (self.spread(_angular_distance(theta[rows], angle), self.params)
+                                for theta in self.angles)
+            np.add(at_k, at_minus_k, out=symmetric[rows])
+            np.subtract(at_k, at_minus_k, out=antisymmetric[rows])
+        symmetric /= 2
+        antisymmetric /= 2
+        return symmetric, antisymmetric
+
+
+def _read_only(arrays: list[np.ndarray]) -> tuple[np.ndarray, ...]:
+    for array in arrays:
+        array.flags.writeable = False
+    return tuple(arrays)
+
+
+def _angular_distance(theta: np.ndarray, angle: float) -> np.ndarray:
+    """|Δθ| = |atan2(sin θ cos φ − cos θ sin φ, cos θ cos φ + sin θ sin φ)|, wrap-around safe."""
+    sin_theta, cos_theta = np.sin(theta), np.cos(theta)
+    sin_difference = sin_theta * math.cos(angle) - cos_theta * math.sin(angle)
+    cos_difference = cos_theta * math.cos(angle) + sin_theta * math.sin(angle)
+    return np.abs(np.arctan2(sin_difference, cos_difference))
+
+
+@functools.lru_cache(maxsize=CACHED_BANKS)
+def _cached_bank(key: _BankKey) -> tuple[_OrientationFilters, ...]:
+    grid = _HalfPlaneGrid(key)
+    return tuple(grid.orientation(index, materialise=True)
+                 for index in range(dict(key.params)["norient"]))
+
+
+def _filter_source(key: _BankKey) -> Callable[[int], _OrientationFilters]:
+    """Orientation index → its filters: from the cache for small banks, else built on demand."""
+    if key.nbytes <= FILTER_CACHE_BYTES:
+        return _cached_bank(key).__getitem__
+    return functools.partial(_HalfPlaneGrid(key).orientation, materialise=False)
+
+
+# --- the computation -------------------------------------------------------------------------------
+
+
+def phase_congruency(image: np.ndarray, preset: str = "liu2007", *, workers: int | None = None,
+                     **params: Any) -> PhaseCongruency:
+    """Phase congruency maps of a grey image (SPEC §3).
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W)
+        Grey image of any real dtype and scale, H, W ≥ 2. Convert colour images first.
+    preset : {"liu2007", "kovesi2010"}
+        ``liu2007``: Kovesi's phasecong2 generation as in Liu's thesis; ``kovesi2010``:
+        phasecong3.
+    workers : int, optional
+        Threads for the Fourier transforms (default: the CPUs available to the process; fewer
+        for large images, to bound memory). The result is identical for every value.
+    **params
+        nscale (4), norient (6), minWaveLength (3), mult (2.1), sigmaOnf (0.55),
+        dThetaOnSigma (1.2, ``liu2007`` only), k (2), cutOff (0.5), g (10),
+        noiseMethod (−1 median, −2 mode, ≥ 0 a fixed threshold).
+
+    Returns
+    -------
+    PhaseCongruency
+
+    Raises
+    ------
+    UnknownNameError
+        Unknown preset or parameter (the message lists the valid ones).
+    ParameterError
+        A parameter value out of range.
+    InputError
+        Not a 2-D real image of at least 2 × 2, or NaN/Inf values.
+    """
+    spec = PRESETS.get(preset)
+    if spec is None:
+        raise UnknownNameError(f"unknown phase congruency preset {preset!r}; "
+                               f"valid: {', '.join(PRESETS)}")
+    resolved = spec.resolve(params)
+    image = check_image(image, "phase congruency input")
+    if image.ndim != 2 or min(image.shape) < 2:
+        raise InputError(f"phase congruency needs a 2-D image of at least 2 × 2, got shape "
+                         f"{image.shape}")
+    key = _BankKey(image.shape, spec.name,
+                   tuple((name, resolved[name]) for name in _FILTER_PARAMS if name in resolved))
+    cpus = _available_cpus(workers)
+    lanes = _lane_count(cpus, image.size, resolved)
+    pc_orient = np.zeros((resolved["norient"], *image.shape))
+    with ThreadPoolExecutor(lanes) as pool:
+        if np.ptp(image) > 0:
+            lane_sums = _orientation_passes(image, spec, resolved, key, cpus, lanes, pool,
+                                            pc_orient)
+        else:
+            # No filter responds to zero frequency: a constant image has no response at all
+            # (skipping the transforms keeps FFT round-off from posing as structure).
+            lane_sums = [_Sums(image.shape, spec.orientation_from == "energy")]
+        maps = [np.empty(image.shape) for _ in range(4)]
+        list(pool.map(functools.partial(_combine_block, pc_orient, lane_sums, spec, maps),
+                      _row_blocks(image.shape)))
+    for array in (pc_orient, *maps):
+        array.flags.writeable = False
+    pc, maximum, minimum, orientation = maps
+    return PhaseCongruency(pc=pc, pc_orient=pc_orient, M=maximum, m=minimum,
+                           orientation=orientation, preset=spec.name, params=resolved)
+
+
+def _available_cpus(workers: int | None) -> int:
+    if workers is None:
+        return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ParameterError(f"phase congruency: workers must be a positive integer, got {workers!r}")
+    return workers
+
+
+def _lane_count(cpus: int, pixels: int, params: Mapping[str, float]) -> int:
+    """Threads that share out the orientations: CPUs, capped by norient and by memory."""
+    lane_bytes = (2 * params["nscale"] + 4) * pixels * 8  # responses, buffer, sums, scratch
+    return max(1, min(cpus, params["norient"], 1 + PARALLEL_EXTRA_BYTES // lane_bytes))
+
+
+class _Sums:
+    """One lane's sums over its orientations: weighted energy, ΣA, (kovesi2010) ΣO vector."""
+
+    def __init__(self, shape: tuple[int, int], with_energy_vector: bool):
+        self.energy = np.zeros(shape)
+        self.amplitude = np.zeros(shape)
+        self.energy_vector = (np.zeros(shape), np.zeros(shape)) if with_energy_vector else ()
+
+
+def _orientation_passes(image: np.ndarray, spec: _Preset, params: Mapping[str, float],
+                        key: _BankKey, cpus: int, lanes: int, pool: ThreadPoolExecutor,
+                        pc_orient: np.ndarray) -> list[_Sums]:
+    """PC of every orientation into ``pc_orient``; returns each lane's sums.
+
+    Orientations are dealt out round-robin to the lanes, one thread each; a lane reuses its
+    buffers from one orientation to the next.
+    """
+    spectrum = fft.rfft2(image, workers=cpus)
+    odd_spectrum = spectrum * -1j
+    filters_of = _filter_source(key)
+
+    def run(lane: int) -> _Sums:
+        worker = _Lane(spectrum, odd_spectrum, spec, params, image.shape)
+        for index in range(lane, params["norient"], lanes):
+            worker.add_orientation(filters_of(index), pc_orient[index])
+        return worker.sums
+
+    return list(pool.map(run, range(lanes)))
+
+
+class _Lane:
+    """One thread's orientations: transforms, noise threshold and per-pixel arithmetic."""
+
+    def __init__(self, spectrum: np.ndarray, odd_spectrum: np.ndarray, spec: _Preset,
+                 params: Mapping[str, float], shape: tuple[int, int]):
+        self.spectrum, self.odd_spectrum = spectrum, odd_spectrum
+        self.spec, self.params, self.shape = spec, params, shape
+        self.buffer = np.empty_like(spectrum)
+        self.even: list = [None] * params["nscale"]
+        self.odd: list = [None] * params["nscale"]
+        self.sums = _Sums(shape, spec.orientation_from == "energy")
+        self.blocks = _row_blocks(shape)
+        block_rows = self.blocks[0].stop - self.blocks[0].start
+        self.scratch = np.empty((_BLOCK_TEMPORARIES, block_rows, shape[1]))
+
+    def add_orientation(self, filters: _OrientationFilters, pc_out: np.ndarray) -> None:
+        """PC of one orientation into ``pc_out``, its sums into :attr:`sums`."""
+        for scale in range(self.params["nscale"]):
+            self._respond(self.even, scale, self.spectrum, filters.even[scale])
+            self._respond(self.odd, scale, self.odd_spectrum, filters.odd[scale])
+        threshold = self._noise_threshold(filters.noise_gain)
+        for rows in self.blocks:
+            scratch = self.scratch[:, :rows.stop - rows.start]
+            _orientation_block([e[rows] for e in self.even], [o[rows] for o in self.odd],
+                               threshold, self.spec, self.params, filters.angle, pc_out[rows],
+                               self.sums, rows, scratch)
+
+    def _respond(self, responses: list, scale: int, spectrum: np.ndarray,
+                 half_filter: np.ndarray) -> None:
+        """responses[scale] = irfft2(spectrum·half_filter): columns in place, then rows."""
+        np.multiply(spectrum, half_filter, out=self.buffer)
+        transformed = fft.ifft(self.buffer, axis=0, overwrite_x=True)
+        # Release the previous orientation's response first so that the allocator hands its
+        # pages to the new one: touching fresh pages costs more than the row pass itself.
+        responses[scale] = None
+        responses[scale] = fft.irfft(transformed, n=self.shape[1], axis=1, overwrite_x=True)
+
+    def _noise_threshold(self, noise_gain: float) -> float:
+        """T_o from the smallest scale's responses (SPEC §3 step 4; phasecong3 for kovesi2010)."""
+        method = self.params["noiseMethod"]
+        if method >= 0:
+            return method
+        even, odd = self.even[0], self.odd[0]
+        # |EO|² in the transform buffer's memory, free now and at least as large
+        energy_squared = self.buffer.view(np.float64).reshape(-1)[:even.size].reshape(even.shape)
+        for rows in self.blocks:
+            odd_squared = np.multiply(odd[rows], odd[rows], out=self.scratch[0, :rows.stop - rows.start])
+            np.multiply(even[rows], even[rows], out=energy_squared[rows])
+            energy_squared[rows] += odd_squared
+        if method == -2:
+            sigma = _rayleigh_mode(np.sqrt(energy_squared, out=energy_squared))
+        else:
+            sigma = _median_rayleigh_sigma(energy_squared, self.spec.median_of_squares)
+        return self.spec.threshold(sigma, noise_gain, self.params)
+
+
+def _row_blocks(shape: tuple[int, ...]) -> list[slice]:
+    rows, cols = shape
+    step = max(1, BLOCK_ELEMENTS // cols)
+    return [slice(start, min(start + step, rows)) for start in range(0, rows, step)]
+
+
+def _median_rayleigh_sigma(energy_squared: np.ndarray, median_of_squares: bool) -> float:
+    """Rayleigh σ of the amplitude from the median (reorders ``energy_squared`` in place).
+
+    A Rayleigh amplitude has median σ√(ln 4) and its square the median 2σ² ln 2. ``liu2007``
+    takes the median of |EO|² (μ_n = −median/ln ½ = 2σ²), phasecong3 the median of |EO|; they
+    differ only in averaging the two middle values of an even count.
+    """
+    values = energy_squared.reshape(-1)
+    upper_index = values.size // 2
+    values.partition(upper_index)
+    upper = float(values[upper_index])
+    lower = upper if values.size % 2 else float(values[:upper_index].max())
+    if median_of_squares:
+        return math.sqrt((lower + upper) / 2 / math.log(4))
+    return (math.sqrt(lower) + math.sqrt(upper)) / 2 / math.sqrt(math.log(4))
+
+
+def _rayleigh_mode(amplitude: np.ndarray) -> float:
+    """Centre of the fullest of 50 histogram bins over [0, max] (phasecong3's ``rayleighmode``)."""
+    top = float(amplitude.max())
+    if top == 0:
+        return 0.0
+    counts, edges = np.histogram(amplitude, bins=MODE_HISTOGRAM_BINS, range=(0, top))
+    peak = int(np.argmax(counts))
+    return float(edges[peak] + edges[peak + 1]) / 2
+
+
+_BLOCK_TEMPORARIES = 7
+
+
+def _orientation_block(even: list[np.ndarray], odd: list[np.ndarray], threshold: float,
+                       spec: _Preset, params: Mapping[str, float], angle: float,
+                       pc_out: np.ndarray, sums: _Sums, rows: slice,
+                       scratch: np.ndarray) -> None:
+    """SPEC §3 steps 3, 5 and 6 for a block of rows of one orientation, added into ``sums``.
+
+    ``scratch`` holds the block's temporaries (_BLOCK_TEMPORARIES arrays of the block's shape).
+    """
+    sum_even, sum_odd, sum_amplitude, max_amplitude, deviation, amplitude, work = scratch
+    _sum(even, out=sum_even)
+    _sum(odd, out=sum_odd)
+    for scale, (e, o) in enumerate(zip(even, odd)):
+        np.multiply(e, e, out=amplitude)
+        amplitude += np.multiply(o, o, out=work)
+        np.sqrt(amplitude, out=amplitude)
+        if scale:
+            sum_amplitude += amplitude
+            np.maximum(max_amplitude, amplitude, out=max_amplitude)
+        else:
+            sum_amplitude[...] = amplitude
+            max_amplitude[...] = amplitude
+        # |e·φo − o·φe| times X, with the mean phase vector φ = (Σe, Σo)/X
+        np.multiply(e, sum_odd, out=amplitude)
+        amplitude -= np.multiply(o, sum_even, out=work)
+        if scale:
+            deviation += np.abs(amplitude, out=amplitude)
+        else:
+            np.abs(amplitude, out=deviation)
+    if sums.energy_vector:
+        sums.energy_vector[0][rows] += np.multiply(sum_odd, math.cos(angle), out=work)
+        sums.energy_vector[1][rows] += np.multiply(sum_odd, math.sin(angle), out=work)
+    # E = Σ_s(e·φe + o·φo − |e·φo − o·φe|) = ((Σe)² + (Σo)² − deviation)/X, X = √(…) + ε
+    energy = np.multiply(sum_even, sum_even, out=sum_even)
+    energy += np.multiply(sum_odd, sum_odd, out=work)
+    norm = np.sqrt(energy, out=work)
+    norm += EPSILON
+    energy -= deviation
+    energy /= norm
+    energy -= threshold
+    np.maximum(energy, 0, out=energy)
+    # W = 1/(1 + exp((cutOff − width)·g)), width = (ratio − offset)/(nscale − offset) with
+    # ratio = ΣA/(max A + ε): the exponent is one multiply-add of the ratio.
+    divisor = params["nscale"] - spec.width_offset
+    exponent = np.add(max_amplitude, EPSILON, out=max_amplitude)
+    np.divide(sum_amplitude, exponent, out=exponent)
+    exponent *= -params["g"] / divisor
+    exponent += params["g"] * (params["cutOff"] + spec.width_offset / divisor)
+    denominator = np.exp(exponent, out=exponent)
+    denominator += 1
+    weighted = np.divide(energy, denominator, out=energy)
+    sums.energy[rows] += weighted
+    sums.amplitude[rows] += sum_amplitude
+    # PC_o = weighted/ΣA; where ΣA = 0 every response and so the energy is 0, and PC_o = 0
+    np.divide(weighted, np.maximum(sum_amplitude, np.finfo(float).tiny, out=sum_amplitude),
+              out=pc_out)
+
+
+def _sum(arrays: list[np.ndarray], out: np.ndarray) -> np.ndarray:
+    """Σ arrays into ``out``, added in list order."""
+    np.copyto(out, arrays[0])
+    for array in arrays[1:]:
+        out += array
+    return out
+
+
+def _combine_block(pc_orient: np.ndarray, lane_sums: list[_Sums], spec: _Preset,
+                   maps: list[np.ndarray], rows: slice) -> None:
+    """pc, M, m and orientation for a block of rows (SPEC §3 steps 6 and 7).
+
+    a = Σ_o (PC_o cos φ_o)²/(norient/2), c = Σ_o (PC_o sin φ_o)²/(norient/2) and
+    b = xy_factor·Σ_o (PC_o cos φ_o)(PC_o sin φ_o)/norient are one matrix product with PC_o².
+    The lanes' sums are added in lane order.
+    """
+    pc, maximum, minimum, orientation = (array[rows] for array in maps)
+    energy = _sum([sums.energy[rows] for sums in lane_sums], out=np.empty_like(pc))
+    amplitude = _sum([sums.amplitude[rows] for sums in lane_sums], out=np.empty_like(pc))
+    amplitude += EPSILON
+    np.divide(energy, amplitude, out=pc)
+
+    norient, _, cols = pc_orient.shape
+    angles = np.arange(norient) * math.pi / norient
+    weights = np.stack([np.cos(angles) ** 2 / (norient / 2), np.sin(angles) ** 2 / (norient / 2),
+                        np.cos(angles) * np.sin(angles) * (spec.xy_factor / norient)])
+    squared = np.square(pc_orient[:, rows]).reshape(norient, -1)
+    a, c, b = (weights @ squared).reshape(3, -1, cols)
+    d = np.sqrt(b * b + (a - c) ** 2) + EPSILON
+    np.add(a + c, d, out=maximum)
+    maximum /= 2
+    np.subtract(a + c, d, out=minimum)
+    minimum /= 2
+    if spec.orientation_from == "moments":
+        axis = np.degrees(np.arctan2(b, a - c) / 2)
+        orientation[...] = np.where(axis < 0, axis + 180, axis)
+    else:
+        vector_x = _sum([sums.energy_vector[0][rows] for sums in lane_sums], out=energy)
+        vector_y = _sum([sums.energy_vector[1][rows] for sums in lane_sums], out=amplitude)
+        orientation[...] = np.degrees(np.mod(np.arctan2(vector_y, vector_x), math.pi))

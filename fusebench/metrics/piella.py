@@ -1,0 +1,478 @@
+"""Piella & Heijmans' fusion quality indices ``piella_q``, ``piella_qw``, ``piella_qe`` (SPEC §4.2).
+
+Each sliding window w compares the fused image F with every source S_i by a similarity index
+and weighs the sources by their local saliency s_i (the window variance)::
+
+    q(w)  = Σ_i λ_i(w) sim(S_i, F | w),      λ_i = s_i / Σ_j s_j
+    Q     = mean_w q(w)
+    Q_W   = Σ_w c(w) q(w),                   c(w) = max_i s_i(w) / Σ_w′ max_i s_i(w′)
+    Q_E   = Q_W(S, F) · Q_W(S′, F′)^α,       S′, F′ gradient-magnitude images, α = 1
+
+Variants (pinned by the parameter ``implementation``):
+
+``default`` (Piella & Heijmans 2003, as SPEC)
+    sim = UIQI Q0 = 4 σ_xy μ_x μ_y / ((σ_x² + σ_y²)(μ_x² + μ_y²)) in 8×8 windows with uniform
+    weights, stride 1, 'valid'; edge images: the mirror-boundary Sobel magnitude of
+    :mod:`.gradient` (the very feature ``qabf`` uses, shared through the cache).
+``liu2012`` (Liu's toolbox ``metricPeilla.m``)
+    sim = the ``ssim`` map (11×11 Gaussian σ = 1.5, 'valid', :func:`.structural.ssim_map`) of
+    (F, S_i); s_i = the same windows' σ_i²; edge images: Prewitt magnitude with zero padding
+    (:func:`.gradient.prewitt_magnitude`).
+
+Several sources: λ_i = s_i / Σ_j s_j and c uses max_i s_i; for N = 2 these are the papers'
+λ = s_A/(s_A + s_B), 1 − λ and max(s_A, s_B). Nothing here is two-source only.
+
+Guards, in the order applied:
+
+- Flat windows (all values equal) get variance and covariance exactly 0. E[x²] − μ² leaves
+  round-off of either sign there (a third of constant 11×11 Gaussian windows do), which
+  would make λ an arbitrary ratio of round-off; flatness is tested exactly (no change between
+  neighbours inside the window). Round-off below 0 in nearly flat windows is clamped to 0.
+- Zero saliency: where Σ_j s_j = 0, λ_i = 1/N (SPEC: ½ for two). ``liu2012`` does this as the
+  toolbox does, adding 0.5 to every σ_i² there; the added 0.5 also enters c (the toolbox takes
+  max over the guarded variances), so all-flat windows keep a small weight in ``liu2012``'s Q_W
+  and none in the default's.
+- Q0's zero denominator (both windows flat, or both of zero mean): 1 if the windows are equal,
+  else 0. SSIM needs no guard (C1, C2 > 0).
+- Q_W with Σ_w max_i s_i = 0 (only when every source is constant; default only): c is uniform,
+  Q_W = Q.
+
+Where the public code differs (fusebench follows the SPEC):
+
+- ``metricPeilla.m``'s ``ssim_index`` fixes L = 255; here C1 = (0.01 L)², C2 = (0.03 L)² with
+  L = ``data_range``, identical for 8-bit images.
+- The toolbox's Q_E line is ``Qe = Q*Qw^alpha`` in a branch that never assigns ``Q`` (the
+  published file stops with an undefined-variable error); circulating copies use ``Qw*Qw^alpha``
+  (the edge Q_W squared) or ``Qw^alpha``. fusebench computes Piella's Q_W(S, F) · Q_W(S′, F′)
+  with α = 1 in both variants.
+- The toolbox's exact-zero test ``sigma1_sq + sigma2_sq == 0`` sees round-off on flat windows
+  of non-zero level and then takes λ from that round-off (e.g. λ = 1 for a flat grey source
+  beside an all-black one); fusebench applies the guard (flat detection above). Values can
+  differ only where every source is flat over a window while the fused image's similarity to
+  them differs, and there the toolbox's own value depends on the platform's round-off (two
+  transcriptions of it, 2-D correlation in scipy and GNU Octave, differ by 0.2 on a synthetic
+  image with such windows). On natural images fusebench and the toolbox agree to ~1e-14.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+from scipy import ndimage
+
+from ..errors import InputError
+from ..registry import register_metric
+from .features import FeatureCache
+from .gradient import LIU_2012_TPAMI, gradients, prewitt_magnitude
+from .structural import GAUSSIAN_KERNEL, WINDOW_SIZE, WindowStatistics, ssim_map
+
+BOX_WINDOW = 8
+LIU_FLAT_SALIENCY = 0.5  # metricPeilla.m's "test*0.5"
+
+PIELLA_2003 = ("G. Piella, H. Heijmans, A new quality metric for image fusion, Proc. IEEE Int. "
+               "Conf. Image Processing (ICIP), vol. 3, 173–176, 2003")
+
+
+# --- window statistics ---------------------------------------------------------------------------
+
+def sliding_runs(values: np.ndarray, length: int, axis: int,
+                 combine: Callable[[np.ndarray, np.ndarray], np.ndarray] = np.add) -> np.ndarray:
+    """``combine`` reduced over every run of ``length`` consecutive entries along ``axis``.
+
+    Built by doubling: runs of 1, 2, 4, … entries, combined by the binary digits of ``length``,
+    so about log2(length) array operations. Every output combines its own inputs directly (no
+    running total): with ``np.add`` a run of integers sums exactly; with ``np.logical_or`` it tells
+    whether a run holds a True value.
+
+    Returns
+    -------
+    ndarray
+        ``values`` shortened to n − length + 1 along ``axis`` (the runs lying inside).
+    """
+    def part(array: np.ndarray, start: int, stop: int | None) -> np.ndarray:
+        index = [slice(None)] * array.ndim
+        index[axis] = slice(start, stop)
+        return array[tuple(index)]
+
+    count = values.shape[axis] - length + 1
+    reduced = None
+    offset, width, runs = 0, 1, values  # runs: ``width`` consecutive entries combined
+    remaining = length
+    while True:
+        if remaining & 1:
+            piece = part(runs, offset, offset + count)
+            reduced = piece if reduced is None else combine(reduced, piece)
+            offset += width
+        remaining >>= 1
+        if not remaining:
+            return reduced
+        runs = combine(part(runs, 0, -width), part(runs, width, None))
+        width *= 2
+
+
+def any_in_windows(mask: np.ndarray, rows: int, cols: int) -> np.ndarray:
+    """True for every ``rows`` × ``cols`` window lying inside ``mask`` that holds a True value."""
+    along_rows = sliding_runs(mask, cols, axis=1, combine=np.logical_or)
+    return sliding_runs(along_rows, rows, axis=0, combine=np.logical_or)
+
+
+def flat_windows(image: np.ndarray, size: int) -> np.ndarray:
+    """True for every ``size`` × ``size`` window (valid, stride 1) whose values are all equal.
+
+    A window is flat when no horizontally or vertically adjacent pair inside it differs: an
+    exact test, where a computed variance leaves round-off.
+    """
+    across = image[:, 1:] != image[:, :-1]
+    down = image[1:, :] != image[:-1, :]
+    return ~(any_in_windows(across, size, size - 1) | any_in_windows(down, size - 1, size))
+
+
+def box_mean(image: np.ndarray) -> np.ndarray:
+    """Mean over every 8×8 window lying inside the image (uniform weights, 'valid', stride 1).
+
+    A running mean along the rows (``uniform_filter1d``, cropped to the windows inside), then
+    direct sums of 8 rows (:func:`sliding_runs`, contiguous memory). Sums of integers are exact
+    either way and 1/8 is a power of two, so the 8×8 moments of integer images are exact.
+    """
+    start = BOX_WINDOW // 2  # ndimage centres an n-tap window at n // 2
+    row_means = ndimage.uniform_filter1d(image, BOX_WINDOW, axis=1)
+    inside = row_means[:, start:start + image.shape[1] - BOX_WINDOW + 1]
+    return sliding_runs(inside, BOX_WINDOW, axis=0) / BOX_WINDOW
+
+
+def gaussian_mean(image: np.ndarray) -> np.ndarray:
+    """``filter2(fspecial('gaussian', 11, 1.5), image, 'valid')``: the ``ssim`` window's mean.
+
+    The kernel and the two passes (rows, then columns) of :mod:`.structural`'s window filter, so
+    the values are ``ssim``'s; laid out for speed: the column pass filters a transposed copy
+    (``ndimage`` is about 3× faster along contiguous memory) and the result is C-contiguous again,
+    like every other map here (arithmetic between C- and F-ordered arrays is several times
+    slower).
+    """
+    start = WINDOW_SIZE // 2  # ndimage centres an n-tap kernel at n // 2
+    rows, cols = image.shape
+    inside_rows = slice(start, start + rows - WINDOW_SIZE + 1)
+    inside_cols = slice(start, start + cols - WINDOW_SIZE + 1)
+    along_rows = ndimage.correlate1d(image, GAUSSIAN_KERNEL, axis=1)[:, inside_cols]
+    down = ndimage.correlate1d(np.ascontiguousarray(along_rows.T), GAUSSIAN_KERNEL, axis=1)
+    return np.ascontiguousarray(down[:, inside_rows].T)
+
+
+# window name → (side, local mean over the valid windows)
+WINDOWS: dict[str, tuple[int, Callable[[np.ndarray], np.ndarray]]] = {
+    "box8": (BOX_WINDOW, box_mean),
+    "gaussian11": (WINDOW_SIZE, gaussian_mean),
+}
+
+
+@dataclass(frozen=True)
+class LocalMoments:
+    """Per-window mean and variance of one image (valid windows, stride 1).
+
+    Attributes
+    ----------
+    image : ndarray
+        The image described (a grey image or an edge map); cross moments need it.
+    window : str
+        Key of :data:`WINDOWS`.
+    mean, variance : ndarray
+        Local mean and biased variance E[x²] − μ²; exactly 0 on flat windows, never negative.
+    flat : ndarray of bool
+        Windows whose values are all equal.
+    """
+
+    image: np.ndarray
+    window: str
+    mean: np.ndarray
+    variance: np.ndarray
+    flat: np.ndarray
+
+
+def local_moments(image: np.ndarray, window: str) -> LocalMoments:
+    """:class:`LocalMoments` of an image in the 8×8 box (``"box8"``) or 11×11 Gaussian window.
+
+    Raises
+    ------
+    InputError
+        A non-2-D image or one smaller than the window.
+    """
+    size, local_mean = WINDOWS[window]
+    image = np.array(image, dtype=np.float64)  # a copy: the cache keeps it with the moments
+    image.flags.writeable = False
+    if image.ndim != 2 or min(image.shape) < size:
+        raise InputError(f"Piella's index needs 2-D images of at least {size}×{size}, "
+                         f"got shape {image.shape}")
+    mean = local_mean(image)
+    flat = flat_windows(image, size)
+    variance = local_mean(image * image) - mean * mean
+    variance[flat] = 0.0
+    np.maximum(variance, 0.0, out=variance)
+    return LocalMoments(image, window, mean, variance, flat)
+
+
+def local_covariance(first: LocalMoments, second: LocalMoments) -> np.ndarray:
+    """E[xy] − μ_x μ_y per window; exactly 0 where either window is flat."""
+    _, local_mean = WINDOWS[first.window]
+    covariance = local_mean(first.image * second.image) - first.mean * second.mean
+    covariance[first.flat | second.flat] = 0.0
+    return covariance
+
+
+# --- similarity indices --------------------------------------------------------------------------
+
+def uiqi_map(first: LocalMoments, second: LocalMoments, covariance: np.ndarray) -> np.ndarray:
+    """Wang & Bovik's universal image quality index Q0 per window, with the zero guard.
+
+    Q0 = 4 σ_xy μ_x μ_y / ((σ_x² + σ_y²)(μ_x² + μ_y²)); where the denominator is 0, 1 if the two
+    windows are equal and 0 otherwise.
+    """
+    numerator = 4.0 * covariance * first.mean * second.mean
+    denominator = ((first.variance + second.variance)
+                   * (first.mean * first.mean + second.mean * second.mean))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        quality = numerator / denominator
+    undefined = denominator == 0
+    if undefined.any():
+        size, _ = WINDOWS[first.window]
+        equal = ~any_in_windows(first.image != second.image, size, size)
+        quality[undefined] = equal[undefined]
+    return quality
+
+
+def _uiqi_similarity(fused: LocalMoments, source: LocalMoments, covariance: np.ndarray,
+                     data_range: float) -> np.ndarray:
+    return uiqi_map(source, fused, covariance)
+
+
+def _ssim_similarity(fused: LocalMoments, source: LocalMoments, covariance: np.ndarray,
+                     data_range: float) -> np.ndarray:
+    """``ssim_index(fuse, img)`` of metricPeilla.m: the fused image first."""
+    statistics = WindowStatistics(mean_x=fused.mean, mean_y=source.mean, var_x=fused.variance,
+                                  var_y=source.variance, cov_xy=covariance)
+    return ssim_map(statistics, data_range)
+
+
+def _sobel_magnitude(features: FeatureCache, image: np.ndarray) -> np.ndarray:
+    return gradients(features, image, "mirror").magnitude
+
+
+@dataclass(frozen=True)
+class PiellaImplementation:
+    """What one implementation of Piella's indices does differently.
+
+    Attributes
+    ----------
+    window : str
+        Key of :data:`WINDOWS`.
+    similarity : callable
+        ``(fused moments, source moments, covariance, data_range) -> map``.
+    flat_saliency : float
+        Added to every source's saliency where all are zero (0: λ = 1/N there, c weight 0).
+    edges : str
+        Key of :data:`EDGE_MAPS`, the gradient-magnitude images of Q_E.
+    """
+
+    window: str
+    similarity: Callable[[LocalMoments, LocalMoments, np.ndarray, float], np.ndarray]
+    flat_saliency: float
+    edges: str
+
+
+# edge-map name → (features, image) -> gradient-magnitude image
+EDGE_MAPS: dict[str, Callable[[FeatureCache, np.ndarray], np.ndarray]] = {
+    "sobel": _sobel_magnitude,
+    "prewitt": lambda features, image: prewitt_magnitude(image),
+}
+
+IMPLEMENTATIONS = {
+    "piella2003": PiellaImplementation("box8", _uiqi_similarity, 0.0, "sobel"),
+    "liu2012": PiellaImplementation("gaussian11", _ssim_similarity, LIU_FLAT_SALIENCY, "prewitt"),
+}
+
+
+# --- the indices ---------------------------------------------------------------------------------
+
+def _moments(features: FeatureCache, image: np.ndarray, implementation: PiellaImplementation,
+             of_edges: bool) -> LocalMoments:
+    """The cached moments of an image or of its edge map (keyed by the image itself)."""
+    if not of_edges:
+        return features.get("window_moments", local_moments, image, window=implementation.window)
+    edge_map = EDGE_MAPS[implementation.edges]
+    return features.get("edge_window_moments",
+                        lambda original, window, edges: local_moments(edge_map(features, original),
+                                                                      window),
+                        image, window=implementation.window, edges=implementation.edges)
+
+
+def saliency_weights(saliencies: Sequence[np.ndarray],
+                     flat_saliency: float) -> tuple[list[np.ndarray], np.ndarray]:
+    """λ_i = s_i / Σ_j s_j per window, and the Q_W weight max_i s_i (before normalisation).
+
+    Parameters
+    ----------
+    saliencies : sequence of ndarray
+        s_i per window, one map per source.
+    flat_saliency : float
+        Added to every s_i where Σ_j s_j = 0 (Liu's 0.5); λ_i = 1/N there in any case.
+
+    Returns
+    -------
+    lambdas : list of ndarray
+        One map per source.
+    weight : ndarray
+    """
+    total = sum(saliencies)
+    if flat_saliency:
+        added = flat_saliency * (total == 0)
+        saliencies = [saliency + added for saliency in saliencies]
+        total = sum(saliencies)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        lambdas = [saliency / total for saliency in saliencies]
+    undefined = total == 0
+    if undefined.any():
+        for lam in lambdas:
+            lam[undefined] = 1.0 / len(lambdas)
+    return lambdas, np.maximum.reduce(saliencies)
+
+
+def window_quality(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
+                   features: FeatureCache, implementation: PiellaImplementation,
+                   of_edges: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    """q(w) = Σ_i λ_i sim(S_i, F | w) and the Q_W weight max_i s_i(w), per window.
+
+    Parameters
+    ----------
+    fused : ndarray, shape (H, W)
+    sources : sequence of ndarray, shape (H, W)
+    data_range : float
+        L, for the SSIM constants.
+    features : FeatureCache
+        Keeps every image's window moments (and edge maps).
+    implementation : PiellaImplementation
+    of_edges : bool
+        Compare the images' gradient-magnitude maps instead of the images.
+    """
+    fused_moments = _moments(features, fused, implementation, of_edges)
+    source_moments = [_moments(features, source, implementation, of_edges) for source in sources]
+    lambdas, weight = saliency_weights([m.variance for m in source_moments],
+                                       implementation.flat_saliency)
+    quality = np.zeros_like(fused_moments.mean)
+    for lam, moments in zip(lambdas, source_moments):
+        covariance = local_covariance(fused_moments, moments)
+        quality += lam * implementation.similarity(fused_moments, moments, covariance, data_range)
+    return quality, weight
+
+
+def _weighted_mean(quality: np.ndarray, weight: np.ndarray) -> float:
+    """Σ_w c(w) q(w) with c = weight / Σ weight; uniform c when every weight is 0."""
+    total = weight.sum()
+    if total == 0:  # every source constant: no window is more salient than another
+        return float(quality.mean())
+    return float(np.sum(weight * quality) / total)
+
+
+def _weighted_index(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
+                    features: FeatureCache, implementation: PiellaImplementation,
+                    of_edges: bool = False) -> float:
+    """Q_W of the images (or of their edge maps)."""
+    return _weighted_mean(*window_quality(fused, sources, data_range, features, implementation,
+                                          of_edges))
+
+
+_PIELLA = {"direction": "higher", "kind": "blind", "range": (-1.0, 1.0)}
+
+
+def _register_variants(name: str, needs: tuple[str, ...] = ()):
+    """Register a Piella index twice: ``default`` (Piella 2003) and ``liu2012`` (Liu's toolbox)."""
+    def decorator(func):
+        register_metric(name, variants={"default": {"implementation": "piella2003"}},
+                        citation=PIELLA_2003, needs=needs, **_PIELLA)(func)
+        register_metric(name, variants={"liu2012": {"implementation": "liu2012"}},
+                        citation=f"{PIELLA_2003}; {LIU_2012_TPAMI}", needs=needs, **_PIELLA)(func)
+        return func
+    return decorator
+
+
+@_register_variants("piella_q")
+def piella_q(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
+             features: FeatureCache, implementation: str = "piella2003") -> float:
+    """Piella's fusion quality index Q: mean over windows of Σ_i λ_i sim(S_i, F).
+
+    ``default``: UIQI in 8×8 windows; ``liu2012``: SSIM maps (11×11 Gaussian), i.e.
+    metricPeilla.m with sw = 1. See the module docstring for λ, N sources and the guards.
+
+    Parameters
+    ----------
+    fused : ndarray, shape (H, W)
+    sources : sequence of ndarray, shape (H, W)
+        At least 8×8 (``default``) or 11×11 (``liu2012``).
+    data_range : float
+        L (SSIM constants of ``liu2012``).
+    features : FeatureCache
+    implementation : {"piella2003", "liu2012"}
+        Pinned by the variant.
+
+    Returns
+    -------
+    float
+        In [−1, 1]; 1 when the fused image equals every source.
+    """
+    quality, _ = window_quality(fused, sources, data_range, features,
+                                IMPLEMENTATIONS[implementation])
+    return float(quality.mean())
+
+
+@_register_variants("piella_qw")
+def piella_qw(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
+              features: FeatureCache, implementation: str = "piella2003") -> float:
+    """Piella's weighted fusion quality index Q_W: windows weighted by max_i s_i.
+
+    ``default``: UIQI in 8×8 windows; ``liu2012``: metricPeilla.m with sw = 2 (the weight uses the
+    guarded variances). See the module docstring.
+
+    Parameters
+    ----------
+    fused : ndarray, shape (H, W)
+    sources : sequence of ndarray, shape (H, W)
+    data_range : float
+    features : FeatureCache
+    implementation : {"piella2003", "liu2012"}
+        Pinned by the variant.
+
+    Returns
+    -------
+    float
+        In [−1, 1]; 1 when the fused image equals every source.
+    """
+    return _weighted_index(fused, sources, data_range, features, IMPLEMENTATIONS[implementation])
+
+
+@_register_variants("piella_qe", needs=("gradients",))
+def piella_qe(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
+              features: FeatureCache, implementation: str = "piella2003") -> float:
+    """Piella's edge-dependent fusion quality index Q_E = Q_W(S, F) · Q_W(S′, F′), α = 1.
+
+    S′, F′: mirror-boundary Sobel magnitudes (``default``, the gradients ``qabf`` uses) or
+    zero-padded Prewitt magnitudes (``liu2012``). On the toolbox's own Q_E line see the module
+    docstring.
+
+    Parameters
+    ----------
+    fused : ndarray, shape (H, W)
+    sources : sequence of ndarray, shape (H, W)
+    data_range : float
+    features : FeatureCache
+        Shares the Sobel gradients with ``qabf``.
+    implementation : {"piella2003", "liu2012"}
+        Pinned by the variant.
+
+    Returns
+    -------
+    float
+        In [−1, 1]; 1 when the fused image equals every source.
+    """
+    chosen = IMPLEMENTATIONS[implementation]
+    return (_weighted_index(fused, sources, data_range, features, chosen)
+            * _weighted_index(fused, sources, data_range, features, chosen, of_edges=True))

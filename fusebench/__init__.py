@@ -19,6 +19,6 @@ __version__ = "0.1.0"
 __all__ = [
     "FuseBenchError", "ImageReadError", "InputError", "ParameterError", "Sample", "SuiteError",
     "UnknownNameError", "fuse", "list_algorithms", "list_datasets", "list_metrics", "load_dataset",
-    "phase_congruency", "read_image", "register_algorithm", "register_dataset", "register_metric", "score",
-    "write_image",
+    "phase_congruency", "read_image", "register_algorithm", "register_dataset", "register_metric",
+    "score", "write_image",
 ]

@@ -18,15 +18,15 @@ from skimage import data
 import fusebench
 from fusebench.errors import InputError, ParameterError, UnknownNameError
 from fusebench.metrics.features import FeatureCache
-from fusebench.metrics.phase_congruency import (EPSILON, PRESETS, _BankKey, _HalfPlaneGrid,
-                                                _rayleigh_mode, frequency_grid, phase_congruency)
+from fusebench.metrics.phase_congruency import (_FILTER_PARAMS, EPSILON, PRESETS, _BankKey,
+                                                _HalfPlaneGrid, _rayleigh_mode, frequency_grid,
+                                                phase_congruency)
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")  # phasepack warns that pyfftw is missing
     import phasepack
 
 TOLERANCE = 1e-10
-_FILTER_NAMES = ("nscale", "norient", "minWaveLength", "mult", "sigmaOnf", "dThetaOnSigma")
 
 
 @pytest.fixture(scope="module")
@@ -55,7 +55,7 @@ def axis_degrees(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     return np.minimum(difference, 180 - difference)
 
 
-# --- kovesi2010 against phasepack -------------------------------------------------------------------
+# --- kovesi2010 against phasepack ----------------------------------------------------------------
 
 
 @pytest.mark.parametrize("image_name", ["camera", "odd_crop"])
@@ -99,7 +99,7 @@ def test_mode_noise_method_runs_for_both_presets(camera):
         assert np.all(np.isfinite(result.pc)) and 0 <= result.pc.min() <= result.pc.max() <= 1
 
 
-# --- liu2007 against a transcription of SPEC §3 ------------------------------------------------------
+# --- liu2007 against a transcription of SPEC §3 ---------------------------------------------------
 
 
 def spec_filters(shape, preset="liu2007", nscale=4, norient=6, minWaveLength=3, mult=2.1,
@@ -220,9 +220,9 @@ def test_frequency_grid_of_a_4_by_5_image():
 @pytest.mark.parametrize("preset", list(PRESETS))
 @pytest.mark.parametrize("shape", [(4, 5), (16, 16), (9, 12)])
 def test_half_plane_filters_are_the_symmetric_and_antisymmetric_parts(preset, shape):
-    """The module keeps F_e = (F(k) + F(−k))/2 and F_o = (F(k) − F(−k))/2 on the rfft half plane."""
+    """The module keeps F_e = (F(k) + F(−k))/2 and F_o = (F(k) − F(−k))/2 on the half plane."""
     params = PRESETS[preset].resolve({})
-    filter_params = tuple((name, params[name]) for name in _FILTER_NAMES if name in params)
+    filter_params = tuple((name, params[name]) for name in _FILTER_PARAMS if name in params)
     grid = _HalfPlaneGrid(_BankKey(shape, preset, filter_params))
     rows, cols = shape
     negated = np.ix_((-np.arange(rows)) % rows, (-np.arange(cols)) % cols)
@@ -239,7 +239,7 @@ def test_half_plane_filters_are_the_symmetric_and_antisymmetric_parts(preset, sh
 
 def test_radial_filter_at_a_hand_computed_frequency():
     params = PRESETS["liu2007"].resolve({})
-    key = _BankKey((64, 64), "liu2007", tuple((name, params[name]) for name in _FILTER_NAMES))
+    key = _BankKey((64, 64), "liu2007", tuple((name, params[name]) for name in _FILTER_PARAMS))
     radial = _HalfPlaneGrid(key).radial[0]  # scale 1: f0 = 1/3
     # along the positive x axis column j holds frequency j/64; the filter peaks next to 1/3
     assert int(np.argmax(radial[0])) == round(64 / 3)
@@ -270,7 +270,7 @@ def test_overall_pc_is_a_weighted_mean_of_the_orientations(camera, preset):
 
 @pytest.mark.parametrize("preset", list(PRESETS))
 def test_moments(camera, preset):
-    """M ≥ m with M − m = d ≥ ε; M ≥ ε/2 and m ≥ −ε/2 (−ε/2 exactly where PC = 0)."""
+    """M − m = d ≥ ε; M ≥ ε/2 and m ≥ −ε/2, with m = −ε/2 and M = ε/2 where PC = 0."""
     result = phase_congruency(camera, preset)
     assert np.all(result.M - result.m >= EPSILON * (1 - 1e-9))
     assert result.M.min() >= EPSILON / 2 * (1 - 1e-9)
@@ -296,8 +296,9 @@ def test_a_step_edge_is_congruent_and_flat_regions_are_not(preset):
     flat = np.concatenate([result.pc[:, 16:112], result.pc[:, 144:240]], axis=1)
     assert flat.max() < 0.1
     assert flat.max() < result.pc[:, 128].min() / 10
-    # the vertical edge is seen by the filter across it, orientation 0
-    assert np.argmax(result.pc_orient[:, 32, 128]) == 0
+    # orientation 0 is a vertical edge, 90 a horizontal one
+    assert axis_degrees(result.orientation[32, 128], 0) < 1
+    assert axis_degrees(phase_congruency(image.T, preset).orientation[128, 32], 90) < 1
 
 
 @pytest.mark.parametrize("preset", list(PRESETS))

@@ -32,7 +32,7 @@ amplitude histogram (50 bins over [0, max], as phasecong3's ``rayleighmode``; ph
 
 Choices where the SPEC is silent
 --------------------------------
-- ``orientation`` is in degrees in [0, 180), anticlockwise, not rounded (the MATLAB codes return
+- ``orientation`` is in degrees in [0, 180], anticlockwise, not rounded (the MATLAB codes return
   ``round`` of it). ``liu2007``: the principal axis of the moments, atan2(b, a − c)/2, with this
   generation's b, as phasecong2's ``or``; ``kovesi2010``: phasecong3's feature orientation
   atan2(Σ sin φ_o ΣO_o, Σ cos φ_o ΣO_o).
@@ -48,17 +48,23 @@ Choices where the SPEC is silent
 Computation
 -----------
 The image is real, so one ``rfft2`` gives its spectrum on the half plane. Each filter F is split
-into its symmetric part F_e and antisymmetric part F_o under k → −k; then
-e = Re(ifft2(Î·F)) = irfft2(Î·F_e) and o = Im(ifft2(Î·F)) = irfft2(−i·Î·F_o), two real inverse
-transforms on the half plane instead of one complex transform on the full plane. The radial
-factor is symmetric, so only the angular spread needs splitting. With f_s = Re(ifft2(F_s))·√(HW),
-Parseval gives Σ_x f_i f_j = Σ_k F_e,i F_e,j, so ``liu2007``'s noise energy
-N² = 2p(Σ_x Σ_s f_s² + 2 Σ_x Σ_{i<j} f_i f_j) = 2p Σ_k (Σ_s F_e,s)² is computed from the filters,
-once per shape. The filter bank of a shape and parameter set is cached (:data:`FILTER_CACHE_BYTES`).
+into its parts F_e and F_o that are symmetric and antisymmetric under k → −k; then
+e = Re(ifft2(Î·F)) = irfft2(Î·F_e) and o = Im(ifft2(Î·F)) = irfft2(−i·Î·F_o): two real
+inverse transforms on the half plane, together as costly as one complex transform on the full
+plane but with contiguous real outputs. The radial factor is symmetric, so only the angular
+spread needs splitting. With f_s = Re(ifft2(F_s))·√(HW), Parseval gives
+Σ_x f_i f_j = Σ_k F_e,i F_e,j, so ``liu2007``'s noise energy
+N² = 2p(Σ_x Σ_s f_s² + 2 Σ_x Σ_{i<j} f_i f_j) = 2p Σ_k (Σ_s F_e,s)² comes from the filters, once
+per shape; E_o uses Σ_s(e·φe + o·φo) = ((Σe)² + (Σo)²)/X. The filter bank of a shape and
+parameter set is cached (:data:`FILTER_CACHE_BYTES`, :data:`CACHED_BANKS`; clear
+with ``_cached_bank.cache_clear()``); larger banks are built one orientation at a time.
 
-Orientations are processed one at a time (and in parallel threads when memory allows); only the
-nscale responses of the orientation in hand are held. The per-pixel arithmetic runs in row
-blocks that stay in the CPU cache. Results do not depend on the number of threads.
+Orientations are dealt out to threads ("lanes", as many as CPUs while their working sets fit in
+:data:`PARALLEL_EXTRA_BYTES`); a lane holds only the 2·nscale responses of the orientation in
+hand and reuses its buffers. The per-pixel arithmetic runs in row blocks that stay in the CPU
+cache. ``pc_orient``, ``M``, ``m`` and ``liu2007``'s orientation do not depend on the number of
+threads; ``pc`` and ``kovesi2010``'s orientation add the lanes' partial sums, so they are
+bit-identical for a given number of threads and differ between thread counts by rounding only.
 """
 
 from __future__ import annotations
@@ -104,7 +110,7 @@ class PhaseCongruency:
     M, m : ndarray, shape (H, W)
         Maximum and minimum moments of the PC covariance (edge and corner strength).
     orientation : ndarray, shape (H, W)
-        Degrees in [0, 180), anticlockwise (see the module notes for each preset).
+        Degrees in [0, 180], anticlockwise; 0 is a vertical edge (see the module notes).
     preset : str
     params : mapping
         Every parameter of the preset with its value (defaults filled in).
@@ -129,15 +135,16 @@ def _gaussian_spread(angular_distance: np.ndarray, params: Mapping[str, float]) 
 
 
 def _raised_cosine_spread(angular_distance: np.ndarray, params: Mapping[str, float]) -> np.ndarray:
-    """phasecong3: (1 + cos(min(Δθ·norient/2, π)))/2, one period across the orientation spacing."""
+    """phasecong3: (1 + cos(min(Δθ·norient/2, π)))/2, one period over two orientation steps."""
     scaled = np.clip(angular_distance * (params["norient"] / 2), 0, math.pi)
     return (np.cos(scaled) + 1) / 2
 
 
 def _propagated_threshold(sigma: float, noise_gain: float, params: Mapping[str, float]) -> float:
-    """phasecong2: τ = √(N²/2) with N² = 2μ_n·Σ_k(Σ_s F_e,s)²/Σ_k F_1², μ_n = 2σ²; T over 1.7."""
+    """phasecong2: τ = √(N²/2), N² = 2μ_n·Σ_k(Σ_s F_e,s)²/Σ_k F_1², μ_n = 2σ²; T over 1.7."""
     tau = sigma * math.sqrt(2 * noise_gain)
-    return (tau * math.sqrt(math.pi / 2) + params["k"] * math.sqrt((2 - math.pi / 2) * tau**2)) / 1.7
+    mean, spread = tau * math.sqrt(math.pi / 2), math.sqrt((2 - math.pi / 2) * tau**2)
+    return (mean + params["k"] * spread) / 1.7
 
 
 def _geometric_threshold(sigma: float, noise_gain: float, params: Mapping[str, float]) -> float:
@@ -172,9 +179,10 @@ class _Preset:
         unknown = sorted(set(params) - set(self.defaults))
         if unknown:
             raise UnknownNameError(
-                f"phase congruency preset {self.name!r}: unknown parameter(s) {', '.join(unknown)}; "
-                f"valid: {', '.join(self.defaults)}")
-        resolved = {name: _number(name, value) for name, value in {**self.defaults, **params}.items()}
+                f"phase congruency preset {self.name!r}: unknown parameter(s) "
+                f"{', '.join(unknown)}; valid: {', '.join(self.defaults)}")
+        resolved = {name: _number(name, value)
+                    for name, value in {**self.defaults, **params}.items()}
         for name in ("nscale", "norient"):
             resolved[name] = _integer(name, resolved[name])
         checks = {
@@ -230,14 +238,14 @@ PRESETS: dict[str, _Preset] = {
 }
 
 
-# --- the filter bank -------------------------------------------------------------------------------
+# --- the filter bank ---------------------------------------------------------------------------
 
 
 def frequency_grid(rows: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
-    """Normalised frequency of each DFT index along the columns (x) and the rows (y), SPEC §3 step 1.
+    """Normalised frequency of each DFT index along the columns (x) and rows (y), SPEC §3 step 1.
 
-    Even N: (−N/2 … N/2 − 1)/N; odd N: (−(N−1)/2 … (N−1)/2)/(N − 1); then ``ifftshift`` so that
-    index 0 holds zero frequency. The 2-D grid is their outer combination, r = √(x² + y²),
+    Even N: (−N/2 … N/2 − 1)/N; odd N: (−(N−1)/2 … (N−1)/2)/(N − 1); then ``ifftshift`` so
+    that index 0 holds zero frequency. The 2-D grid is their outer combination, r = √(x² + y²),
     θ = atan2(−y, x).
 
     Returns
@@ -274,7 +282,7 @@ class _BankKey:
 
     @property
     def nbytes(self) -> int:
-        """Size of the materialised bank: an even and an odd half-plane filter per scale and angle."""
+        """Bytes of the materialised bank: an even and an odd half-plane filter per filter."""
         params = dict(self.params)
         return 2 * int(params["nscale"]) * int(params["norient"]) * self.half_plane_bytes
 
@@ -298,7 +306,7 @@ class _OrientationFilters:
     """The filters of one orientation on the half plane (rows × (cols//2 + 1)).
 
     ``even[s]`` and ``odd[s]`` are the parts of scale s's filter that are symmetric and
-    antisymmetric under k → −k. ``noise_gain`` = Σ_k(Σ_s F_e,s)² / Σ_k F_1², full-plane sums.
+    antisymmetric under k → −k; ``noise_gain`` = Σ_k(Σ_s F_e,s)² / Σ_k F_1² (full-plane sums).
     """
 
     angle: float
@@ -341,26 +349,31 @@ class _HalfPlaneGrid:
         self.column_weights[0] = 1
         if cols % 2 == 0:
             self.column_weights[-1] = 1
-        self.radial_sum = np.sum(self.radial, axis=0)
+        self.radial_sum = sum(self.radial)
 
     def orientation(self, index: int, materialise: bool) -> _OrientationFilters:
-        """Filters of orientation ``index`` (angle index·π/norient), as arrays or computed lazily."""
+        """Filters of orientation ``index`` (angle index·π/norient): arrays, or computed lazily."""
         angle = index * math.pi / self.params["norient"]
         symmetric, antisymmetric = self._angular_parts(angle)
         noise_energy = np.sum(self.column_weights * (self.radial_sum * symmetric) ** 2)
         smallest_power = np.sum(self.column_weights
                                 * self.radial[0] ** 2 * (symmetric**2 + antisymmetric**2))
-        even, odd = _ScaleProducts(self.radial, symmetric), _ScaleProducts(self.radial, antisymmetric)
+        even = _ScaleProducts(self.radial, symmetric)
+        odd = _ScaleProducts(self.radial, antisymmetric)
         if materialise:
             even, odd = _read_only(list(even)), _read_only(list(odd))
-        return _OrientationFilters(angle, even, odd, float(noise_energy / smallest_power))
+        # a smallest-scale filter without support (tiny images) sees no noise either
+        noise_gain = float(noise_energy / smallest_power) if smallest_power > 0 else 0.0
+        return _OrientationFilters(angle, even, odd, noise_gain)
 
     def _angular_parts(self, angle: float) -> tuple[np.ndarray, np.ndarray]:
         """(S(k) + S(−k))/2 and (S(k) − S(−k))/2 of the angular spread S, in row blocks."""
         symmetric, antisymmetric = np.empty_like(self.radial_sum), np.empty_like(self.radial_sum)
         for rows in _row_blocks(symmetric.shape):
-            at_k, at_minus_k = (self.spread(_angular_distance(theta[rows], angle), self.params)
-                                for theta in self.angles)
+            # sin θ and cos θ per block rather than kept: they would double the grid's memory
+            at_k, at_minus_k = (self.spread(_angular_distance(np.sin(theta[rows]),
+                                                              np.cos(theta[rows]), angle),
+                                            self.params) for theta in self.angles)
             np.add(at_k, at_minus_k, out=symmetric[rows])
             np.subtract(at_k, at_minus_k, out=antisymmetric[rows])
         symmetric /= 2
@@ -374,9 +387,8 @@ def _read_only(arrays: list[np.ndarray]) -> tuple[np.ndarray, ...]:
     return tuple(arrays)
 
 
-def _angular_distance(theta: np.ndarray, angle: float) -> np.ndarray:
-    """|Δθ| = |atan2(sin θ cos φ − cos θ sin φ, cos θ cos φ + sin θ sin φ)|, wrap-around safe."""
-    sin_theta, cos_theta = np.sin(theta), np.cos(theta)
+def _angular_distance(sin_theta: np.ndarray, cos_theta: np.ndarray, angle: float) -> np.ndarray:
+    """|Δθ| = |atan2(sin θ cos φ − cos θ sin φ, cos θ cos φ + sin θ sin φ)| (wraps around)."""
     sin_difference = sin_theta * math.cos(angle) - cos_theta * math.sin(angle)
     cos_difference = cos_theta * math.cos(angle) + sin_theta * math.sin(angle)
     return np.abs(np.arctan2(sin_difference, cos_difference))
@@ -396,7 +408,7 @@ def _filter_source(key: _BankKey) -> Callable[[int], _OrientationFilters]:
     return functools.partial(_HalfPlaneGrid(key).orientation, materialise=False)
 
 
-# --- the computation -------------------------------------------------------------------------------
+# --- the computation ---------------------------------------------------------------------------
 
 
 def phase_congruency(image: np.ndarray, preset: str = "liu2007", *, workers: int | None = None,
@@ -411,8 +423,8 @@ def phase_congruency(image: np.ndarray, preset: str = "liu2007", *, workers: int
         ``liu2007``: Kovesi's phasecong2 generation as in Liu's thesis; ``kovesi2010``:
         phasecong3.
     workers : int, optional
-        Threads for the Fourier transforms (default: the CPUs available to the process; fewer
-        for large images, to bound memory). The result is identical for every value.
+        Threads (default: the CPUs available to the process; fewer for large images, to bound
+        memory). ``pc_orient``, ``M`` and ``m`` are identical for every value.
     **params
         nscale (4), norient (6), minWaveLength (3), mult (2.1), sigmaOnf (0.55),
         dThetaOnSigma (1.2, ``liu2007`` only), k (2), cutOff (0.5), g (10),
@@ -465,9 +477,12 @@ def phase_congruency(image: np.ndarray, preset: str = "liu2007", *, workers: int
 
 def _available_cpus(workers: int | None) -> int:
     if workers is None:
-        return len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count() or 1
+        if hasattr(os, "sched_getaffinity"):
+            return len(os.sched_getaffinity(0))
+        return os.cpu_count() or 1
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ParameterError(f"phase congruency: workers must be a positive integer, got {workers!r}")
+        raise ParameterError(f"phase congruency: workers must be a positive integer, "
+                             f"got {workers!r}")
     return workers
 
 
@@ -540,7 +555,7 @@ class _Lane:
         np.multiply(spectrum, half_filter, out=self.buffer)
         transformed = fft.ifft(self.buffer, axis=0, overwrite_x=True)
         # Release the previous orientation's response first so that the allocator hands its
-        # pages to the new one: touching fresh pages costs more than the row pass itself.
+        # pages to the new one: touching fresh pages costs nearly as much as the row pass.
         responses[scale] = None
         responses[scale] = fft.irfft(transformed, n=self.shape[1], axis=1, overwrite_x=True)
 
@@ -553,7 +568,8 @@ class _Lane:
         # |EO|² in the transform buffer's memory, free now and at least as large
         energy_squared = self.buffer.view(np.float64).reshape(-1)[:even.size].reshape(even.shape)
         for rows in self.blocks:
-            odd_squared = np.multiply(odd[rows], odd[rows], out=self.scratch[0, :rows.stop - rows.start])
+            odd_squared = np.multiply(odd[rows], odd[rows],
+                                      out=self.scratch[0, :rows.stop - rows.start])
             np.multiply(even[rows], even[rows], out=energy_squared[rows])
             energy_squared[rows] += odd_squared
         if method == -2:
@@ -618,8 +634,8 @@ def _orientation_block(even: list[np.ndarray], odd: list[np.ndarray], threshold:
             sum_amplitude += amplitude
             np.maximum(max_amplitude, amplitude, out=max_amplitude)
         else:
-            sum_amplitude[...] = amplitude
-            max_amplitude[...] = amplitude
+            np.copyto(sum_amplitude, amplitude)
+            np.copyto(max_amplitude, amplitude)
         # |e·φo − o·φe| times X, with the mean phase vector φ = (Σe, Σo)/X
         np.multiply(e, sum_odd, out=amplitude)
         amplitude -= np.multiply(o, sum_even, out=work)
@@ -630,7 +646,7 @@ def _orientation_block(even: list[np.ndarray], odd: list[np.ndarray], threshold:
     if sums.energy_vector:
         sums.energy_vector[0][rows] += np.multiply(sum_odd, math.cos(angle), out=work)
         sums.energy_vector[1][rows] += np.multiply(sum_odd, math.sin(angle), out=work)
-    # E = Σ_s(e·φe + o·φo − |e·φo − o·φe|) = ((Σe)² + (Σo)² − deviation)/X, X = √(…) + ε
+    # E = Σ_s(e·φe + o·φo − |e·φo − o·φe|) = ((Σe)² + (Σo)² − deviation)/X, X = √(...) + ε
     energy = np.multiply(sum_even, sum_even, out=sum_even)
     energy += np.multiply(sum_odd, sum_odd, out=work)
     norm = np.sqrt(energy, out=work)
@@ -658,8 +674,11 @@ def _orientation_block(even: list[np.ndarray], odd: list[np.ndarray], threshold:
 
 def _sum(arrays: list[np.ndarray], out: np.ndarray) -> np.ndarray:
     """Σ arrays into ``out``, added in list order."""
-    np.copyto(out, arrays[0])
-    for array in arrays[1:]:
+    if len(arrays) == 1:
+        np.copyto(out, arrays[0])
+    else:
+        np.add(arrays[0], arrays[1], out=out)
+    for array in arrays[2:]:
         out += array
     return out
 

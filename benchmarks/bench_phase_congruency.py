@@ -1,0 +1,145 @@
+"""Phase congruency speed and memory, side by side with phasepack (run as a script, not a test).
+
+    python benchmarks/bench_phase_congruency.py [--repeats 15] [--skip-memory]
+
+Times ``phasepack.phasecong(image, nscale=4)`` and fusebench's ``kovesi2010`` and ``liu2007`` on
+the same 512×512 float64 image (scikit-image's camera) in one process, with the same parameters
+(phasepack's default nscale is 5; both sides use 4). The calls are interleaved, so that a change
+of machine load hits every contender alike, and the median of the repeats is reported.
+
+fusebench is timed
+- warm: the filter bank of the shape is in its cache (the case for every image of a run after
+  the first), with the default threads and with ``workers=1`` (one core);
+- cold: the filter cache cleared before the call (default threads).
+
+It prints the agreement of ``kovesi2010`` with phasepack and, in a subprocess per preset (so
+that nothing else counts), the peak resident memory (``ru_maxrss``) of PC on a 4096×4096 float64
+image, including the interpreter and the image itself.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import statistics
+import subprocess
+import sys
+import time
+import warnings
+
+import numpy as np
+from skimage import data
+
+from fusebench.metrics import phase_congruency as pc_module
+from fusebench.metrics.phase_congruency import EPSILON, phase_congruency
+
+with warnings.catch_warnings():
+    warnings.simplefilter("ignore")  # phasepack warns that pyfftw is missing
+    import phasepack
+
+MEMORY_PROBE = """
+import json, resource, sys, time
+import numpy as np
+from fusebench.metrics.phase_congruency import phase_congruency
+image = np.random.default_rng(0).uniform(0, 255, (4096, 4096))
+before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+start = time.perf_counter()
+phase_congruency(image, sys.argv[1])
+print(json.dumps({"seconds": time.perf_counter() - start, "before_kib": before,
+                  "peak_kib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss}))
+"""
+
+
+def contenders(image: np.ndarray) -> dict:
+    """name → zero-argument call; the ``cold`` ones (last) clear the filter cache first."""
+
+    def cold(preset):
+        def call():
+            pc_module._cached_bank.cache_clear()
+            return phase_congruency(image, preset)
+        return call
+
+    return {
+        "phasepack.phasecong(nscale=4)": lambda: phasepack.phasecong(image, nscale=4),
+        "kovesi2010 warm": lambda: phase_congruency(image, "kovesi2010"),
+        "kovesi2010 warm, workers=1": lambda: phase_congruency(image, "kovesi2010", workers=1),
+        "liu2007 warm": lambda: phase_congruency(image, "liu2007"),
+        "liu2007 warm, workers=1": lambda: phase_congruency(image, "liu2007", workers=1),
+        "kovesi2010 cold": cold("kovesi2010"),
+        "liu2007 cold": cold("liu2007"),
+    }
+
+
+def time_interleaved(image: np.ndarray, repeats: int) -> dict[str, list[float]]:
+    """Rounds of one call per contender; each round starts with both filter banks cached."""
+    calls = contenders(image)
+    for call in calls.values():  # warm-up: imports, FFT plans
+        call()
+    seconds = {name: [] for name in calls}
+    for _ in range(repeats):
+        for preset in ("kovesi2010", "liu2007"):  # refill the cache the cold runs cleared
+            phase_congruency(image, preset)
+        for name, call in calls.items():
+            start = time.perf_counter()
+            call()
+            seconds[name].append(time.perf_counter() - start)
+    return seconds
+
+
+def agreement(image: np.ndarray) -> dict[str, float]:
+    """Largest absolute differences between kovesi2010 and phasepack, map by map."""
+    maximum, minimum, orientation, _, pc_orient, responses, _ = phasepack.phasecong(image, nscale=4)
+    pc_orient = np.array(pc_orient)
+    amplitude = np.array([sum(np.abs(eo) for eo in scales) for scales in responses])
+    pc = (pc_orient * amplitude).sum(axis=0) / (amplitude.sum(axis=0) + EPSILON)
+    ours = phase_congruency(image, "kovesi2010")
+    turn = np.abs(ours.orientation - orientation) % 180
+    return {
+        "pc_orient": float(np.abs(ours.pc_orient - pc_orient).max()),
+        "pc (from phasepack's PC and |EO|)": float(np.abs(ours.pc - pc).max()),
+        "M": float(np.abs(ours.M - maximum).max()),
+        "m": float(np.abs(ours.m - minimum).max()),
+        "orientation (degrees; phasepack rounds)": float(np.minimum(turn, 180 - turn).max()),
+    }
+
+
+def peak_memory(preset: str) -> dict:
+    output = subprocess.run([sys.executable, "-c", MEMORY_PROBE, preset], check=True,
+                            capture_output=True, text=True).stdout
+    return json.loads(output.strip().splitlines()[-1])
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeats", type=int, default=15)
+    parser.add_argument("--skip-memory", action="store_true")
+    args = parser.parse_args()
+
+    image = data.camera().astype(np.float64)
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    print(f"image {image.shape[0]}×{image.shape[1]} float64, {cpus} CPU(s), "
+          f"numpy {np.__version__}, {args.repeats} interleaved repeats (median, min)")
+    seconds = time_interleaved(image, args.repeats)
+    baseline = statistics.median(seconds["phasepack.phasecong(nscale=4)"])
+    for name, values in seconds.items():
+        median = statistics.median(values)
+        print(f"  {name:32s} {median * 1e3:8.1f} ms  (min {min(values) * 1e3:6.1f})"
+              f"  phasepack/this {baseline / median:5.2f}×")
+
+    print("kovesi2010 vs phasepack, largest absolute difference:")
+    for name, value in agreement(image).items():
+        print(f"  {name:42s} {value:.2e}")
+
+    if not args.skip_memory:
+        print("peak resident memory, 4096×4096 float64 "
+              "(a subprocess each, interpreter and image included):")
+        for preset in ("liu2007", "kovesi2010"):
+            probe = peak_memory(preset)
+            print(f"  {preset:10s} peak {probe['peak_kib'] / 2**20:5.2f} GiB "
+                  f"(before the call {probe['before_kib'] / 2**20:4.2f} GiB), "
+                  f"{probe['seconds']:5.1f} s")
+
+
+if __name__ == "__main__":
+    main()

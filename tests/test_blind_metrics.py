@@ -15,8 +15,8 @@ from fusebench.metrics.features import FeatureCache
 from fusebench.metrics.gradient import (DEFAULT_QABF, LIU2012_QABF, hong2007_implementation,
                                         prewitt_magnitude, sobel_gradients)
 from fusebench.metrics.information import entropy, histogram
-from fusebench.metrics.piella import any_in_windows, box_mean, flat_windows, gaussian_mean
-from fusebench.metrics.structural import GAUSSIAN_KERNEL
+from fusebench.metrics.windows import (GAUSSIAN_KERNEL, Window, any_in_windows, flat_windows,
+                                       gaussian_filter)
 from fusebench.registry import METRICS
 
 QABF = ("qabf", "qabf:hong2007", "qabf:liu2012")
@@ -192,7 +192,8 @@ def test_window_helpers_match_brute_force():
     image = rng.integers(0, 3, (17, 21)).astype(float)
     image[2:14, 3:16] = 2.5
     windows = np.lib.stride_tricks.sliding_window_view
-    np.testing.assert_array_equal(box_mean(image) * 64, windows(image, (8, 8)).sum(axis=(2, 3)))
+    np.testing.assert_array_equal(Window.box(8).mean(image) * 64,
+                                  windows(image, (8, 8)).sum(axis=(2, 3)))
     for size in (8, 11):
         expected = np.ptp(windows(image, (size, size)), axis=(2, 3)) == 0
         np.testing.assert_array_equal(flat_windows(image, size), expected)
@@ -200,8 +201,20 @@ def test_window_helpers_match_brute_force():
     np.testing.assert_array_equal(any_in_windows(mask, 5, 7),
                                   windows(mask, (5, 7)).any(axis=(2, 3)))
     gaussian = np.outer(GAUSSIAN_KERNEL, GAUSSIAN_KERNEL)
-    np.testing.assert_allclose(gaussian_mean(image), signal.correlate2d(image, gaussian, "valid"),
-                               rtol=0, atol=1e-13)
+    np.testing.assert_allclose(gaussian_filter(image, "valid"),
+                               signal.correlate2d(image, gaussian, "valid"), rtol=0, atol=1e-13)
+
+
+def test_gaussian_filter_is_filter2_and_c_contiguous():
+    # widths 32 and 43: row strides that the filter pads (a power of two) and leaves alone
+    rng = np.random.default_rng(6)
+    window = np.outer(GAUSSIAN_KERNEL, GAUSSIAN_KERNEL)
+    for image in (rng.uniform(0, 255, (24, 32)), rng.uniform(0, 255, (19, 43))):
+        for shape in ("valid", "same"):
+            filtered = gaussian_filter(image, shape)
+            assert filtered.flags.c_contiguous
+            np.testing.assert_allclose(filtered, signal.correlate2d(image, window, shape),
+                                       rtol=0, atol=1e-12)
 
 
 def test_liu2012_piella_q_with_one_source_twice_is_ssim(camera_pair):

@@ -211,7 +211,10 @@ def test_the_source_checkout_quickstart_is_found_and_valid(tmp_path):
     suite = load_suite(found)
     assert [a.name for a in suite.algorithms] == ["laplacian", "gradient", "rolp", "dwt", "sidwt",
                                                   "steerable", "average", "pca"]
-    assert [m.name for m in suite.metrics] == ["rmse", "nlse", "psnr", "corr", "de", "mi", "ssim"]
+    names = {m.name for m in suite.metrics}
+    assert {"rmse", "nlse", "psnr", "corr", "de", "mi", "ssim", "pref", "fssim"} <= names
+    assert {"mi_qu", "qabf", "piella_q", "piella_qw", "piella_qe", "pblind", "fblind",
+            "pblind_prime"} <= names
 
 
 def test_run_without_any_quickstart_is_a_clear_error(capsys, tmp_path, monkeypatch):

@@ -16,10 +16,10 @@ from scipy import ndimage
 import fusebench
 from fusebench.errors import InputError
 from fusebench.metrics.features import FeatureCache
-from fusebench.metrics.pc_metrics import (fssim_map, paired_statistics, pblind_prime_score,
-                                          pblind_prime_sources, window_correlations,
-                                          window_moments, window_sums)
-from fusebench.metrics.structural import GAUSSIAN_KERNEL, window_statistics
+from fusebench.metrics.pc_metrics import (fssim_map, pblind_prime_score, pblind_prime_sources,
+                                          window_correlations)
+from fusebench.metrics.structural import WindowStatistics, window_statistics
+from fusebench.metrics.windows import GAUSSIAN_KERNEL, Window, box_sums, local_moments
 from fusebench.registry import METRICS
 
 PC_METRICS = ("pref", "fssim", "pblind", "fblind", "pblind_prime")
@@ -105,7 +105,7 @@ def test_window_rule_matches_a_window_by_window_evaluation():
 def test_window_sums_are_exact_box_sums():
     image = np.arange(42.0).reshape(6, 7)
     expected = [[image[i:i + 5, j:j + 5].sum() for j in range(3)] for i in range(2)]
-    np.testing.assert_array_equal(window_sums(image, 5), expected)
+    np.testing.assert_array_equal(box_sums(image, 5), expected)
 
 
 def test_window_rule_rejects_bad_maps():
@@ -152,17 +152,23 @@ def test_fssim_map_of_flat_pc_and_identical_images():
         1.0, rtol=1e-12)
 
 
+def paired_statistics(x, y, shape):
+    """The statistics from each image's own moments, as fssim and fblind combine them."""
+    window = Window.gaussian(shape)
+    return WindowStatistics.from_moments(local_moments(x, window), local_moments(y, window))
+
+
 @pytest.mark.parametrize("shape", ["valid", "same"])
 def test_paired_statistics_equal_window_statistics(shape):
     rng = np.random.default_rng(8)
     x, y = rng.random((23, 17)), rng.random((23, 17))
-    shared = paired_statistics(x, y, window_moments(x, shape), window_moments(y, shape), shape)
+    shared = paired_statistics(x, y, shape)
     direct = window_statistics(x, y, shape)
     for name in ("mean_x", "mean_y", "var_x", "var_y", "cov_xy"):
         np.testing.assert_array_equal(getattr(shared, name), getattr(direct, name))
     # 8-bit arrays: x² and x·y must not wrap around
     x8, y8 = (np.round(255 * x)).astype(np.uint8), (np.round(255 * y)).astype(np.uint8)
-    shared8 = paired_statistics(x8, y8, window_moments(x8, shape), window_moments(y8, shape), shape)
+    shared8 = paired_statistics(x8, y8, shape)
     direct8 = window_statistics(x8.astype(float), y8.astype(float), shape)
     np.testing.assert_array_equal(shared8.cov_xy, direct8.cov_xy)
     np.testing.assert_array_equal(shared8.var_x, direct8.var_x)

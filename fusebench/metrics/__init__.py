@@ -1,8 +1,8 @@
 """Built-in fusion-quality metrics (SPEC §4). Importing this package registers them.
 
 Modules by family: :mod:`.error` (rmse, nlse, psnr, corr), :mod:`.information` (histograms,
-entropy, mutual information; de, mi), :mod:`.structural` (Gaussian-window statistics, SSIM map;
-ssim).
+entropy, mutual information; de, mi), :mod:`.structural` (SSIM map; ssim). Shared by the families:
+:mod:`.windows` (sliding-window filters and local moments), :mod:`.features` (the feature cache).
 """
 
 from . import error, information, structural  # noqa: F401  (registration)

@@ -15,7 +15,8 @@ stacked sources), so a further fused image of the same sample costs only its own
 
 The shared pieces are plain functions: :func:`window_correlations` (the ``pref`` window rule, also
 used by ``pblind``), :func:`fssim_map` (``fssim`` and ``fblind``), and
-:func:`pblind_prime_sources` with :func:`pblind_prime_score` (``pblind_prime``).
+:func:`pblind_prime_sources` with :func:`pblind_prime_score` (``pblind_prime``). Window moments
+(5×5 box, 11×11 Gaussian) come from :mod:`.windows`.
 
 Several sources. The blind definitions are written for two sources and generalise to N ≥ 2 by
 taking the maximum over the sources: ``pblind`` compares the fused PC with every source's and
@@ -45,14 +46,15 @@ from ..registry import register_metric
 from .common import LIU_2007_THESIS
 from .features import FeatureCache
 from .phase_congruency import PRESETS
-from .structural import WINDOW_SIZE, WindowStatistics, _window_filter, ssim_constants
+from .structural import WindowStatistics, ssim_constants
+from .windows import LocalMoments, Window, local_covariance, local_moments
 
 PREF_WINDOW = 5
 PC_CONSTANT = 1e-4  # C3 of fssim's PC term and C of P′blind
 FEATURE_THRESHOLD = 0.1  # P′blind's mask threshold on PC (metricZhao.m's fea_threshold)
 FEATURES = ("pc", "M", "m")  # P′blind's feature maps: PC, maximum and minimum moment
-# A window's scatter Σ(x − x̄)² computed as Σx² − (Σx)²/n loses about log10(Σx²/scatter) digits;
-# below this ratio the window is recomputed from its centred values.
+# A window's variance computed as E[x²] − μ² loses about log10(μ²/σ²) digits; below this ratio
+# the window is recomputed from its centred values.
 CANCELLATION_LIMIT = 1e-6
 
 ZHAO_2007 = ("J. Zhao, R. Laganière, Z. Liu, Performance assessment of combinative pixel-level "
@@ -62,39 +64,12 @@ ZHAO_2007 = ("J. Zhao, R. Laganière, Z. Liu, Performance assessment of combinat
 
 # --- the pref window rule (pref, pblind) ---------------------------------------------------------
 
-def window_sums(image: np.ndarray, size: int) -> np.ndarray:
-    """Sums over every ``size`` × ``size`` window lying wholly inside ``image`` (stride 1).
-
-    Summed directly over shifted slices (separably) rather than by differences of cumulative
-    sums: no running total, so the round-off stays that of a ``size``-term sum and the sum of an
-    all-zero window of a non-negative map is exactly 0 (a tiny positive value cannot vanish
-    against a large running total).
-
-    Parameters
-    ----------
-    image : ndarray, shape (H, W)
-    size : int
-
-    Returns
-    -------
-    ndarray, shape (H − size + 1, W − size + 1)
-    """
-    rows, cols = image.shape
-    along_rows = image[:, :cols - size + 1].copy()
-    for shift in range(1, size):
-        along_rows += image[:, shift:cols - size + 1 + shift]
-    sums = along_rows[:rows - size + 1].copy()
-    for shift in range(1, size):
-        sums += along_rows[shift:rows - size + 1 + shift]
-    return sums
-
-
 def _centred_window_statistics(first: np.ndarray, second: np.ndarray, size: int,
                                rows: np.ndarray, cols: np.ndarray):
-    """Scatters, cross scatter and equality of the windows at (``rows``, ``cols``), centred.
+    """Variances, covariance and equality of the windows at (``rows``, ``cols``), centred.
 
     Each window is first offset by its top-left value, so a constant window becomes exactly zero
-    and its scatter exactly 0; the two-pass centring then keeps near-constant windows accurate.
+    and its variance exactly 0; the two-pass centring then keeps near-constant windows accurate.
     """
     windows = [sliding_window_view(image, (size, size))[rows, cols] for image in (first, second)]
     deviations = []
@@ -102,78 +77,51 @@ def _centred_window_statistics(first: np.ndarray, second: np.ndarray, size: int,
         offset = window - window[:, :1, :1]
         deviations.append(offset - offset.mean(axis=(1, 2), keepdims=True))
     dev_first, dev_second = deviations
-    return ((dev_first * dev_first).sum(axis=(1, 2)), (dev_second * dev_second).sum(axis=(1, 2)),
-            (dev_first * dev_second).sum(axis=(1, 2)),
+    return ((dev_first * dev_first).mean(axis=(1, 2)),
+            (dev_second * dev_second).mean(axis=(1, 2)),
+            (dev_first * dev_second).mean(axis=(1, 2)),
             np.all(windows[0] == windows[1], axis=(1, 2)))
 
 
-@dataclass(frozen=True)
-class MapWindows:
-    """One map's side of the ``pref`` window rule, computed once however many maps it meets.
-
-    Attributes
-    ----------
-    image : ndarray, shape (H, W)
-        The map.
-    size : int
-        Window side.
-    sums, squares : ndarray, shape (H − size + 1, W − size + 1)
-        Σx and Σx² per window.
-    scatter : ndarray
-        One-pass Σ(x − x̄)² = Σx² − (Σx)²/n per window.
-    """
-
-    image: np.ndarray
-    size: int
-    sums: np.ndarray
-    squares: np.ndarray
-    scatter: np.ndarray
-
-
-def map_windows(image: np.ndarray, size: int = PREF_WINDOW) -> MapWindows:
-    """The per-window sums of one non-negative map (see :class:`MapWindows`).
+def map_moments(image: np.ndarray, size: int = PREF_WINDOW) -> LocalMoments:
+    """One non-negative map's box-window moments, its side of the ``pref`` window rule.
 
     Raises
     ------
     InputError
         A map not 2-D, smaller than the window, or with negative values.
     """
-    image = np.asarray(image, dtype=np.float64)
-    if image.ndim != 2 or min(image.shape) < size:
-        raise InputError(f"the {size}×{size} window rule needs 2-D maps of at least {size}×{size}, "
-                         f"got shape {image.shape}")
-    if image.min() < 0:
+    moments = local_moments(image, Window.box(size))
+    if moments.image.min() < 0:
         raise InputError("the window rule is defined for non-negative (phase-congruency) maps")
-    sums, squares = window_sums(image, size), window_sums(image * image, size)
-    return MapWindows(image=image, size=size, sums=sums, squares=squares,
-                      scatter=squares - sums * sums / (size * size))
+    return moments
 
 
-def correlate_windows(first: MapWindows, second: MapWindows) -> np.ndarray:
-    """The ``pref`` window rule between two maps' :class:`MapWindows` (see
+def _lost_precision(moments: LocalMoments) -> np.ndarray:
+    """Windows whose one-pass variance has lost more than six digits to cancellation."""
+    return moments.variance <= CANCELLATION_LIMIT * moments.mean * moments.mean
+
+
+def correlate_windows(first: LocalMoments, second: LocalMoments) -> np.ndarray:
+    """The ``pref`` window rule between two maps' :func:`map_moments` (see
     :func:`window_correlations`)."""
-    if first.image.shape != second.image.shape or first.size != second.size:
-        raise InputError(f"maps differ in shape: {first.image.shape} and {second.image.shape}")
-    size = first.size
-    cross = (window_sums(first.image * second.image, size)
-             - first.sums * second.sums / (size * size))
-    empty_first, empty_second = first.sums == 0, second.sums == 0
+    covariance = local_covariance(first, second)
+    empty_first, empty_second = first.mean == 0, second.mean == 0
     correlated = ~(empty_first | empty_second)
-    cancelled = correlated & ((first.scatter <= CANCELLATION_LIMIT * first.squares)
-                              | (second.scatter <= CANCELLATION_LIMIT * second.squares))
+    cancelled = correlated & (_lost_precision(first) | _lost_precision(second))
     equal = np.zeros_like(cancelled)
-    scatter_first, scatter_second = first.scatter, second.scatter
+    variance_first, variance_second = first.variance, second.variance
     rows, cols = np.nonzero(cancelled)
     if rows.size:  # the maps' arrays are shared: correct copies
-        scatter_first, scatter_second = scatter_first.copy(), scatter_second.copy()
-        (scatter_first[rows, cols], scatter_second[rows, cols], cross[rows, cols],
-         equal[rows, cols]) = _centred_window_statistics(first.image, second.image, size,
-                                                         rows, cols)
+        variance_first, variance_second = variance_first.copy(), variance_second.copy()
+        (variance_first[rows, cols], variance_second[rows, cols], covariance[rows, cols],
+         equal[rows, cols]) = _centred_window_statistics(first.image, second.image,
+                                                         first.window.size, rows, cols)
 
-    flat = (scatter_first == 0) | (scatter_second == 0)
+    flat = (variance_first == 0) | (variance_second == 0)
     # Only correlated, non-flat windows keep this ratio; elsewhere it may divide by zero.
     with np.errstate(divide="ignore", invalid="ignore"):
-        normalised = np.clip(cross / np.sqrt(scatter_first * scatter_second), -1.0, 1.0)
+        normalised = np.clip(covariance / np.sqrt(variance_first * variance_second), -1.0, 1.0)
     return np.where(correlated, np.where(flat, equal, normalised), empty_first & empty_second)
 
 
@@ -191,10 +139,10 @@ def window_correlations(first: np.ndarray, second: np.ndarray,
     - otherwise r = the zero-mean normalised cross-correlation
       Σ(x − x̄)(y − ȳ) / √(Σ(x − x̄)² Σ(y − ȳ)²).
 
-    The rule is symmetric in its two maps. Zero tests are exact: sums of non-negative values are
-    0 only for all-zero windows, and a window whose one-pass scatter has lost more than six digits
-    to cancellation (constant windows included) is recomputed from its centred values, where a
-    constant window has scatter exactly 0. Round-off beyond ±1 is clipped.
+    The rule is symmetric in its two maps. Zero tests are exact: means of non-negative values are
+    0 only for all-zero windows, and a window whose one-pass variance has lost more than six
+    digits to cancellation (constant windows included) is recomputed from its centred values,
+    where a constant window has variance exactly 0. Round-off beyond ±1 is clipped.
 
     Parameters
     ----------
@@ -213,7 +161,7 @@ def window_correlations(first: np.ndarray, second: np.ndarray,
     InputError
         Maps of different shapes, not 2-D, smaller than the window, or with negative values.
     """
-    return correlate_windows(map_windows(first, size), map_windows(second, size))
+    return correlate_windows(map_moments(first, size), map_moments(second, size))
 
 
 # --- the FSSIM map (fssim, fblind) ---------------------------------------------------------------
@@ -263,31 +211,7 @@ def fssim_map(intensity: WindowStatistics, congruency: WindowStatistics,
     return luminance * contrast * structure
 
 
-# --- statistics sharing one image's moments (fssim, fblind, pblind_prime) ------------------------
-
-def window_moments(image: np.ndarray, shape: str) -> tuple[np.ndarray, np.ndarray]:
-    """Gaussian-window mean and variance E[x²] − μ² of one map, as in :func:`window_statistics`.
-
-    Computed once for a map compared with several others (the fused image against every source),
-    then combined by :func:`paired_statistics`.
-    """
-    image = np.asarray(image, dtype=np.float64)  # integer images would overflow in x²
-    if shape == "valid" and min(image.shape) < WINDOW_SIZE:
-        raise InputError(f"a {image.shape[0]}×{image.shape[1]} image is smaller than the "
-                         f"{WINDOW_SIZE}×{WINDOW_SIZE} window")
-    mean = _window_filter(image, shape)
-    return mean, _window_filter(image * image, shape) - mean * mean
-
-
-def paired_statistics(x: np.ndarray, y: np.ndarray, x_moments: tuple[np.ndarray, np.ndarray],
-                      y_moments: tuple[np.ndarray, np.ndarray], shape: str) -> WindowStatistics:
-    """``window_statistics(x, y, shape)`` from the maps' :func:`window_moments`: one more filter."""
-    (mean_x, var_x), (mean_y, var_y) = x_moments, y_moments
-    product = np.multiply(x, y, dtype=np.float64)  # integer images would overflow
-    covariance = _window_filter(product, shape) - mean_x * mean_y
-    return WindowStatistics(mean_x=mean_x, mean_y=mean_y, var_x=var_x, var_y=var_y,
-                            cov_xy=covariance)
-
+# --- statistics sharing one image's moments (fssim, fblind) ------------------------------------
 
 @dataclass(frozen=True)
 class FssimSide:
@@ -295,21 +219,18 @@ class FssimSide:
 
     Attributes
     ----------
-    pc : ndarray
-        The image's overall PC map.
-    intensity, congruency : tuple of ndarray
-        :func:`window_moments` ('valid') of the intensities and of the PC map.
+    intensity, congruency : LocalMoments
+        Gaussian-window moments ('valid') of the image and of its overall PC map.
     """
 
-    pc: np.ndarray
-    intensity: tuple
-    congruency: tuple
+    intensity: LocalMoments
+    congruency: LocalMoments
 
 
 def _compute_fssim_side(features: FeatureCache, image: np.ndarray, preset: str) -> FssimSide:
     pc = features.phase_congruency(image, preset=preset).pc
-    return FssimSide(pc=pc, intensity=window_moments(image, "valid"),
-                     congruency=window_moments(pc, "valid"))
+    return FssimSide(intensity=local_moments(image, Window.gaussian()),
+                     congruency=local_moments(pc, Window.gaussian()))
 
 
 def _fssim_map_between(features: FeatureCache, first: np.ndarray, second: np.ndarray,
@@ -319,11 +240,9 @@ def _fssim_map_between(features: FeatureCache, first: np.ndarray, second: np.nda
     first_side, second_side = (
         features.get("fssim_moments", partial(_compute_fssim_side, features), image, preset=preset)
         for image in (first, second))
-    return fssim_map(
-        paired_statistics(first, second, first_side.intensity, second_side.intensity, "valid"),
-        paired_statistics(first_side.pc, second_side.pc, first_side.congruency,
-                          second_side.congruency, "valid"),
-        data_range)
+    return fssim_map(WindowStatistics.from_moments(first_side.intensity, second_side.intensity),
+                     WindowStatistics.from_moments(first_side.congruency, second_side.congruency),
+                     data_range)
 
 
 # --- P′blind (pblind_prime) ----------------------------------------------------------------------
@@ -334,20 +253,23 @@ class FeatureCandidates:
 
     Attributes
     ----------
-    maps : tuple of ndarray
-        Masked candidate maps X·m_X: the N sources, then the max image.
+    moments : tuple of LocalMoments
+        Gaussian-window moments ('same', zero-padded) of the masked candidate maps X·m_X: the N
+        sources, then the max image.
     masks : tuple of bool ndarray
-        Their masks m_X (Fortran-ordered, the layout of the window filters' output).
-    means : tuple of ndarray
-        Their Gaussian-window means μ_X ('same', zero-padded).
+        Their masks m_X.
     deviations : tuple of ndarray
         √|σ_X²| of the same windows.
     """
 
-    maps: tuple
+    moments: tuple
     masks: tuple
-    means: tuple
     deviations: tuple
+
+    @property
+    def maps(self) -> tuple:
+        """The masked candidate maps X·m_X."""
+        return tuple(moments.image for moments in self.moments)
 
 
 @dataclass(frozen=True)
@@ -395,18 +317,15 @@ def pblind_prime_sources(source_features: Sequence,
     # argmax takes the first maximum; counting from the end gives ties to the later source.
     winner = len(congruency) - 1 - np.argmax(congruency[::-1], axis=0)
     masks = (*(congruency > threshold), congruency.max(axis=0) > threshold)
-    # The masks meet the filters' (Fortran-ordered) outputs in best_masked_correlation.
-    window_layout_masks = tuple(np.asfortranarray(mask) for mask in masks)
     candidates = {}
     for feature in FEATURES:
         maps = np.stack([getattr(source, feature) for source in source_features])
         max_map = np.take_along_axis(maps, winner[np.newaxis], axis=0)[0]
-        masked = tuple(np.where(mask, feature_map, 0.0)
-                       for feature_map, mask in zip((*maps, max_map), masks))
-        means, variances = zip(*(window_moments(m, "same") for m in masked))
+        moments = tuple(local_moments(np.where(mask, feature_map, 0.0), Window.gaussian("same"))
+                        for feature_map, mask in zip((*maps, max_map), masks))
         candidates[feature] = FeatureCandidates(
-            maps=masked, masks=window_layout_masks, means=means,
-            deviations=tuple(np.sqrt(np.abs(variance)) for variance in variances))
+            moments=moments, masks=masks,
+            deviations=tuple(np.sqrt(np.abs(m.variance)) for m in moments))
     return PblindPrimeSources(candidates=candidates, feature_count=int(np.count_nonzero(masks[-1])),
                               threshold=threshold)
 
@@ -434,18 +353,13 @@ def best_masked_correlation(fused_map: np.ndarray, candidates: FeatureCandidates
     ndarray, shape (H, W)
         In [−1, 1] (up to round-off); 0 where no candidate's mask is set.
     """
-    fused_mean, fused_variance = window_moments(fused_map, "same")
-    fused_deviation = np.sqrt(np.abs(fused_variance))
+    fused = local_moments(fused_map, Window.gaussian("same"))
+    fused_deviation = np.sqrt(np.abs(fused.variance))
     best = None
-    # In place, through scratch arrays kept in the layout of their operands: the filters return
-    # transposed (Fortran-ordered) arrays, and an operation mixing layouts runs several times
-    # slower than the same one on matching layouts.
-    product = np.empty_like(fused_map)
-    scratch = np.empty_like(fused_mean)
-    for masked, mask, mean, deviation in zip(candidates.maps, candidates.masks, candidates.means,
-                                             candidates.deviations):
-        ratio = _window_filter(np.multiply(masked, fused_map, out=product), "same")
-        ratio -= np.multiply(mean, fused_mean, out=scratch)  # σ_XF, as in paired_statistics
+    scratch = np.empty_like(fused_deviation)
+    for moments, mask, deviation in zip(candidates.moments, candidates.masks,
+                                        candidates.deviations):
+        ratio = local_covariance(moments, fused)
         ratio += PC_CONSTANT
         denominator = np.multiply(deviation, fused_deviation, out=scratch)
         denominator += PC_CONSTANT
@@ -586,10 +500,10 @@ def pblind(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCa
     """
     *pc_sources, pc_fused = _phase_congruency(features, [*sources, fused], preset)
     source_maps = [pc.pc for pc in pc_sources]
-    fused_windows = map_windows(pc_fused.pc)
+    fused_moments = map_moments(pc_fused.pc)
     best = None
     for candidate in (*source_maps, np.maximum.reduce(source_maps)):
-        score = np.abs(correlate_windows(map_windows(candidate), fused_windows))
+        score = np.abs(correlate_windows(map_moments(candidate), fused_moments))
         best = score if best is None else np.maximum(best, score, out=best)
     return float(np.mean(best))
 

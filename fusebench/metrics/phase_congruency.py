@@ -530,48 +530,45 @@ class _Lane:
         self.spectrum, self.odd_spectrum = spectrum, odd_spectrum
         self.spec, self.params, self.shape = spec, params, shape
         self.buffer = np.empty_like(spectrum)
-        self.even: list = [None] * params["nscale"]
-        self.odd: list = [None] * params["nscale"]
+        # even and odd responses of every scale of the orientation in hand, reused
+        self.responses = np.empty((2, params["nscale"], *shape))
         self.sums = _Sums(shape, spec.orientation_from == "energy")
         self.blocks = _row_blocks(shape)
         block_rows = self.blocks[0].stop - self.blocks[0].start
+        self.squares = np.empty((2, params["nscale"], block_rows, shape[1]))
         self.scratch = np.empty((_BLOCK_TEMPORARIES, block_rows, shape[1]))
 
     def add_orientation(self, filters: _OrientationFilters, pc_out: np.ndarray) -> None:
         """PC of one orientation into ``pc_out``, its sums into :attr:`sums`."""
+        even, odd = self.responses
         for scale in range(self.params["nscale"]):
-            self._respond(self.even, scale, self.spectrum, filters.even[scale])
-            self._respond(self.odd, scale, self.odd_spectrum, filters.odd[scale])
+            self._respond(even[scale], self.spectrum, filters.even[scale])
+            self._respond(odd[scale], self.odd_spectrum, filters.odd[scale])
         threshold = self._noise_threshold(filters.noise_gain)
         for rows in self.blocks:
-            scratch = self.scratch[:, :rows.stop - rows.start]
-            _orientation_block([e[rows] for e in self.even], [o[rows] for o in self.odd],
-                               threshold, self.spec, self.params, filters.angle, pc_out[rows],
-                               self.sums, rows, scratch)
+            size = rows.stop - rows.start
+            _orientation_block(self.responses[:, :, rows], self.squares[:, :, :size],
+                               self.scratch[:, :size], threshold, self.spec, self.params,
+                               filters.angle, pc_out[rows], self.sums, rows)
 
-    def _respond(self, responses: list, scale: int, spectrum: np.ndarray,
-                 half_filter: np.ndarray) -> None:
-        """responses[scale] = irfft2(spectrum·half_filter): columns in place, then rows."""
+    def _respond(self, out: np.ndarray, spectrum: np.ndarray, half_filter: np.ndarray) -> None:
+        """out = irfft2(spectrum·half_filter): columns in place, then rows into ``out``."""
         np.multiply(spectrum, half_filter, out=self.buffer)
-        transformed = fft.ifft(self.buffer, axis=0, overwrite_x=True)
-        # Release the previous orientation's response first so that the allocator hands its
-        # pages to the new one: touching fresh pages costs nearly as much as the row pass.
-        responses[scale] = None
-        responses[scale] = fft.irfft(transformed, n=self.shape[1], axis=1, overwrite_x=True)
+        np.fft.ifft(self.buffer, axis=0, out=self.buffer)
+        np.fft.irfft(self.buffer, n=self.shape[1], axis=1, out=out)
 
     def _noise_threshold(self, noise_gain: float) -> float:
         """T_o from the smallest scale's responses (SPEC §3 step 4; phasecong3 for kovesi2010)."""
         method = self.params["noiseMethod"]
         if method >= 0:
             return method
-        even, odd = self.even[0], self.odd[0]
+        smallest = self.responses[:, 0]
         # |EO|² in the transform buffer's memory, free now and at least as large
-        energy_squared = self.buffer.view(np.float64).reshape(-1)[:even.size].reshape(even.shape)
+        energy_squared = self.buffer.view(np.float64).reshape(-1)[:smallest[0].size]
+        energy_squared = energy_squared.reshape(self.shape)
         for rows in self.blocks:
-            odd_squared = np.multiply(odd[rows], odd[rows],
-                                      out=self.scratch[0, :rows.stop - rows.start])
-            np.multiply(even[rows], even[rows], out=energy_squared[rows])
-            energy_squared[rows] += odd_squared
+            squares = np.square(smallest[:, rows], out=self.squares[:, 0, :rows.stop - rows.start])
+            np.add(squares[0], squares[1], out=energy_squared[rows])
         if method == -2:
             sigma = _rayleigh_mode(np.sqrt(energy_squared, out=energy_squared))
         else:
@@ -612,43 +609,37 @@ def _rayleigh_mode(amplitude: np.ndarray) -> float:
     return float(edges[peak] + edges[peak + 1]) / 2
 
 
-_BLOCK_TEMPORARIES = 7
+_BLOCK_TEMPORARIES = 6
 
 
-def _orientation_block(even: list[np.ndarray], odd: list[np.ndarray], threshold: float,
-                       spec: _Preset, params: Mapping[str, float], angle: float,
-                       pc_out: np.ndarray, sums: _Sums, rows: slice,
-                       scratch: np.ndarray) -> None:
+def _orientation_block(responses: np.ndarray, squares: np.ndarray, scratch: np.ndarray,
+                       threshold: float, spec: _Preset, params: Mapping[str, float],
+                       angle: float, pc_out: np.ndarray, sums: _Sums, rows: slice) -> None:
     """SPEC §3 steps 3, 5 and 6 for a block of rows of one orientation, added into ``sums``.
 
-    ``scratch`` holds the block's temporaries (_BLOCK_TEMPORARIES arrays of the block's shape).
+    ``responses`` is (even/odd, scale, rows, cols); ``squares`` a scratch array of that shape and
+    ``scratch`` _BLOCK_TEMPORARIES more of the block's shape. Scales are handled together, one
+    NumPy call per step, so that the calls are few and long.
     """
-    sum_even, sum_odd, sum_amplitude, max_amplitude, deviation, amplitude, work = scratch
-    _sum(even, out=sum_even)
-    _sum(odd, out=sum_odd)
-    for scale, (e, o) in enumerate(zip(even, odd)):
-        np.multiply(e, e, out=amplitude)
-        amplitude += np.multiply(o, o, out=work)
-        np.sqrt(amplitude, out=amplitude)
-        if scale:
-            sum_amplitude += amplitude
-            np.maximum(max_amplitude, amplitude, out=max_amplitude)
-        else:
-            np.copyto(sum_amplitude, amplitude)
-            np.copyto(max_amplitude, amplitude)
-        # |e·φo − o·φe| times X, with the mean phase vector φ = (Σe, Σo)/X
-        np.multiply(e, sum_odd, out=amplitude)
-        amplitude -= np.multiply(o, sum_even, out=work)
-        if scale:
-            deviation += np.abs(amplitude, out=amplitude)
-        else:
-            np.abs(amplitude, out=deviation)
+    sum_even, sum_odd, sum_amplitude, max_amplitude, deviation, work = scratch
+    np.add.reduce(responses, axis=1, out=scratch[:2])
+    np.square(responses, out=squares)
+    amplitude = np.add(squares[0], squares[1], out=squares[0])
+    np.sqrt(amplitude, out=amplitude)
+    np.add.reduce(amplitude, axis=0, out=sum_amplitude)
+    np.maximum.reduce(amplitude, axis=0, out=max_amplitude)
+    # |e·φo − o·φe| times X, with the mean phase vector φ = (Σe, Σo)/X
+    even, odd = responses
+    cross = np.multiply(even, sum_odd, out=squares[0])
+    cross -= np.multiply(odd, sum_even, out=squares[1])
+    np.abs(cross, out=cross)
+    np.add.reduce(cross, axis=0, out=deviation)
     if sums.energy_vector:
         sums.energy_vector[0][rows] += np.multiply(sum_odd, math.cos(angle), out=work)
         sums.energy_vector[1][rows] += np.multiply(sum_odd, math.sin(angle), out=work)
     # E = Σ_s(e·φe + o·φo − |e·φo − o·φe|) = ((Σe)² + (Σo)² − deviation)/X, X = √(...) + ε
-    energy = np.multiply(sum_even, sum_even, out=sum_even)
-    energy += np.multiply(sum_odd, sum_odd, out=work)
+    energy = np.square(sum_even, out=sum_even)
+    energy += np.square(sum_odd, out=sum_odd)
     norm = np.sqrt(energy, out=work)
     norm += EPSILON
     energy -= deviation

@@ -27,7 +27,8 @@ Guards, in the order applied:
 - Flat windows (all values equal) get variance and covariance exactly 0. E[x²] − μ² leaves
   round-off of either sign there (a third of constant 11×11 Gaussian windows do), which
   would make λ an arbitrary ratio of round-off; flatness is tested exactly (no change between
-  neighbours inside the window). Round-off below 0 in nearly flat windows is clamped to 0.
+  neighbours inside the window, :func:`.windows.local_moments` with ``exact_flat``). Round-off
+  below 0 in nearly flat windows is clamped to 0.
 - Zero saliency: where Σ_j s_j = 0, λ_i = 1/N (SPEC: ½ for two). ``liu2012`` does this as the
   toolbox does, adding 0.5 to every σ_i² there; the added 0.5 also enters c (the toolbox takes
   max over the guarded variances), so all-flat windows keep a small weight in ``liu2012``'s Q_W
@@ -60,198 +61,47 @@ from dataclasses import dataclass
 from typing import Callable, Sequence
 
 import numpy as np
-from scipy import ndimage
 
-from ..errors import InputError
 from ..registry import register_metric
 from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI, gradients, prewitt_magnitude
-from .structural import GAUSSIAN_KERNEL, WINDOW_SIZE, WindowStatistics, ssim_map
+from .structural import WindowStatistics, ssim_map
+from .windows import LocalMoments, Window, any_in_windows, local_covariance, local_moments
 
-BOX_WINDOW = 8
 LIU_FLAT_SALIENCY = 0.5  # metricPeilla.m's "test*0.5"
 
 PIELLA_2003 = ("G. Piella, H. Heijmans, A new quality metric for image fusion, Proc. IEEE Int. "
                "Conf. Image Processing (ICIP), vol. 3, 173–176, 2003")
 
 
-# --- window statistics ---------------------------------------------------------------------------
-
-def sliding_runs(values: np.ndarray, length: int, axis: int,
-                 combine: Callable[[np.ndarray, np.ndarray], np.ndarray] = np.add) -> np.ndarray:
-    """``combine`` reduced over every run of ``length`` consecutive entries along ``axis``.
-
-    Built by doubling: runs of 1, 2, 4, … entries, combined by the binary digits of ``length``,
-    so about log2(length) array operations. Every output combines its own inputs directly (no
-    running total): with ``np.add`` a run of integers sums exactly; with ``np.logical_or`` it tells
-    whether a run holds a True value.
-
-    Returns
-    -------
-    ndarray
-        ``values`` shortened to n − length + 1 along ``axis`` (the runs lying inside).
-    """
-    def part(array: np.ndarray, start: int, stop: int | None) -> np.ndarray:
-        index = [slice(None)] * array.ndim
-        index[axis] = slice(start, stop)
-        return array[tuple(index)]
-
-    count = values.shape[axis] - length + 1
-    reduced = None
-    offset, width, runs = 0, 1, values  # runs: ``width`` consecutive entries combined
-    remaining = length
-    while True:
-        if remaining & 1:
-            piece = part(runs, offset, offset + count)
-            reduced = piece if reduced is None else combine(reduced, piece)
-            offset += width
-        remaining >>= 1
-        if not remaining:
-            return reduced
-        runs = combine(part(runs, 0, -width), part(runs, width, None))
-        width *= 2
-
-
-def any_in_windows(mask: np.ndarray, rows: int, cols: int) -> np.ndarray:
-    """True for every ``rows`` × ``cols`` window lying inside ``mask`` that holds a True value."""
-    along_rows = sliding_runs(mask, cols, axis=1, combine=np.logical_or)
-    return sliding_runs(along_rows, rows, axis=0, combine=np.logical_or)
-
-
-def flat_windows(image: np.ndarray, size: int) -> np.ndarray:
-    """True for every ``size`` × ``size`` window (valid, stride 1) whose values are all equal.
-
-    A window is flat when no horizontally or vertically adjacent pair inside it differs: an
-    exact test, where a computed variance leaves round-off.
-    """
-    across = image[:, 1:] != image[:, :-1]
-    down = image[1:, :] != image[:-1, :]
-    return ~(any_in_windows(across, size, size - 1) | any_in_windows(down, size - 1, size))
-
-
-def box_mean(image: np.ndarray) -> np.ndarray:
-    """Mean over every 8×8 window lying inside the image (uniform weights, 'valid', stride 1).
-
-    A running mean along the rows (``uniform_filter1d``, cropped to the windows inside), then
-    direct sums of 8 rows (:func:`sliding_runs`, contiguous memory). Sums of integers are exact
-    either way and 1/8 is a power of two, so the 8×8 moments of integer images are exact.
-    """
-    start = BOX_WINDOW // 2  # ndimage centres an n-tap window at n // 2
-    row_means = ndimage.uniform_filter1d(image, BOX_WINDOW, axis=1)
-    inside = row_means[:, start:start + image.shape[1] - BOX_WINDOW + 1]
-    return sliding_runs(inside, BOX_WINDOW, axis=0) / BOX_WINDOW
-
-
-def gaussian_mean(image: np.ndarray) -> np.ndarray:
-    """``filter2(fspecial('gaussian', 11, 1.5), image, 'valid')``: the ``ssim`` window's mean.
-
-    The kernel and the two passes (rows, then columns) of :mod:`.structural`'s window filter, so
-    the values are ``ssim``'s; laid out for speed: the column pass filters a transposed copy
-    (``ndimage`` is about 3× faster along contiguous memory) and the result is C-contiguous again,
-    like every other map here (arithmetic between C- and F-ordered arrays is several times
-    slower).
-    """
-    start = WINDOW_SIZE // 2  # ndimage centres an n-tap kernel at n // 2
-    rows, cols = image.shape
-    inside_rows = slice(start, start + rows - WINDOW_SIZE + 1)
-    inside_cols = slice(start, start + cols - WINDOW_SIZE + 1)
-    along_rows = ndimage.correlate1d(image, GAUSSIAN_KERNEL, axis=1)[:, inside_cols]
-    down = ndimage.correlate1d(np.ascontiguousarray(along_rows.T), GAUSSIAN_KERNEL, axis=1)
-    return np.ascontiguousarray(down[:, inside_rows].T)
-
-
-# window name → (side, local mean over the valid windows)
-WINDOWS: dict[str, tuple[int, Callable[[np.ndarray], np.ndarray]]] = {
-    "box8": (BOX_WINDOW, box_mean),
-    "gaussian11": (WINDOW_SIZE, gaussian_mean),
-}
-
-
-@dataclass(frozen=True)
-class LocalMoments:
-    """Per-window mean and variance of one image (valid windows, stride 1).
-
-    Attributes
-    ----------
-    image : ndarray
-        The image described (a grey image or an edge map); cross moments need it.
-    window : str
-        Key of :data:`WINDOWS`.
-    mean, variance : ndarray
-        Local mean and biased variance E[x²] − μ²; exactly 0 on flat windows, never negative.
-    flat : ndarray of bool
-        Windows whose values are all equal.
-    """
-
-    image: np.ndarray
-    window: str
-    mean: np.ndarray
-    variance: np.ndarray
-    flat: np.ndarray
-
-
-def local_moments(image: np.ndarray, window: str) -> LocalMoments:
-    """:class:`LocalMoments` of an image in the 8×8 box (``"box8"``) or 11×11 Gaussian window.
-
-    Raises
-    ------
-    InputError
-        A non-2-D image or one smaller than the window.
-    """
-    size, local_mean = WINDOWS[window]
-    image = np.array(image, dtype=np.float64)  # a copy: the cache keeps it with the moments
-    image.flags.writeable = False
-    if image.ndim != 2 or min(image.shape) < size:
-        raise InputError(f"Piella's index needs 2-D images of at least {size}×{size}, "
-                         f"got shape {image.shape}")
-    mean = local_mean(image)
-    flat = flat_windows(image, size)
-    variance = local_mean(image * image) - mean * mean
-    variance[flat] = 0.0
-    np.maximum(variance, 0.0, out=variance)
-    return LocalMoments(image, window, mean, variance, flat)
-
-
-def local_covariance(first: LocalMoments, second: LocalMoments) -> np.ndarray:
-    """E[xy] − μ_x μ_y per window; exactly 0 where either window is flat."""
-    _, local_mean = WINDOWS[first.window]
-    covariance = local_mean(first.image * second.image) - first.mean * second.mean
-    covariance[first.flat | second.flat] = 0.0
-    return covariance
-
-
 # --- similarity indices --------------------------------------------------------------------------
 
-def uiqi_map(first: LocalMoments, second: LocalMoments, covariance: np.ndarray) -> np.ndarray:
+def uiqi_map(first: LocalMoments, second: LocalMoments) -> np.ndarray:
     """Wang & Bovik's universal image quality index Q0 per window, with the zero guard.
 
     Q0 = 4 σ_xy μ_x μ_y / ((σ_x² + σ_y²)(μ_x² + μ_y²)); where the denominator is 0, 1 if the two
     windows are equal and 0 otherwise.
     """
-    numerator = 4.0 * covariance * first.mean * second.mean
+    numerator = 4.0 * local_covariance(first, second) * first.mean * second.mean
     denominator = ((first.variance + second.variance)
                    * (first.mean * first.mean + second.mean * second.mean))
     with np.errstate(divide="ignore", invalid="ignore"):
         quality = numerator / denominator
     undefined = denominator == 0
     if undefined.any():
-        size, _ = WINDOWS[first.window]
+        size = first.window.size
         equal = ~any_in_windows(first.image != second.image, size, size)
         quality[undefined] = equal[undefined]
     return quality
 
 
-def _uiqi_similarity(fused: LocalMoments, source: LocalMoments, covariance: np.ndarray,
-                     data_range: float) -> np.ndarray:
-    return uiqi_map(source, fused, covariance)
+def _uiqi_similarity(fused: LocalMoments, source: LocalMoments, data_range: float) -> np.ndarray:
+    return uiqi_map(source, fused)
 
 
-def _ssim_similarity(fused: LocalMoments, source: LocalMoments, covariance: np.ndarray,
-                     data_range: float) -> np.ndarray:
+def _ssim_similarity(fused: LocalMoments, source: LocalMoments, data_range: float) -> np.ndarray:
     """``ssim_index(fuse, img)`` of metricPeilla.m: the fused image first."""
-    statistics = WindowStatistics(mean_x=fused.mean, mean_y=source.mean, var_x=fused.variance,
-                                  var_y=source.variance, cov_xy=covariance)
-    return ssim_map(statistics, data_range)
+    return ssim_map(WindowStatistics.from_moments(fused, source), data_range)
 
 
 def _sobel_magnitude(features: FeatureCache, image: np.ndarray) -> np.ndarray:
@@ -264,18 +114,18 @@ class PiellaImplementation:
 
     Attributes
     ----------
-    window : str
-        Key of :data:`WINDOWS`.
+    window : Window
+        The 8×8 box or the 11×11 Gaussian window ('valid').
     similarity : callable
-        ``(fused moments, source moments, covariance, data_range) -> map``.
+        ``(fused moments, source moments, data_range) -> map``.
     flat_saliency : float
         Added to every source's saliency where all are zero (0: λ = 1/N there, c weight 0).
     edges : str
         Key of :data:`EDGE_MAPS`, the gradient-magnitude images of Q_E.
     """
 
-    window: str
-    similarity: Callable[[LocalMoments, LocalMoments, np.ndarray, float], np.ndarray]
+    window: Window
+    similarity: Callable[[LocalMoments, LocalMoments, float], np.ndarray]
     flat_saliency: float
     edges: str
 
@@ -287,8 +137,9 @@ EDGE_MAPS: dict[str, Callable[[FeatureCache, np.ndarray], np.ndarray]] = {
 }
 
 IMPLEMENTATIONS = {
-    "piella2003": PiellaImplementation("box8", _uiqi_similarity, 0.0, "sobel"),
-    "liu2012": PiellaImplementation("gaussian11", _ssim_similarity, LIU_FLAT_SALIENCY, "prewitt"),
+    "piella2003": PiellaImplementation(Window.box(8), _uiqi_similarity, 0.0, "sobel"),
+    "liu2012": PiellaImplementation(Window.gaussian(), _ssim_similarity, LIU_FLAT_SALIENCY,
+                                    "prewitt"),
 }
 
 
@@ -296,13 +147,15 @@ IMPLEMENTATIONS = {
 
 def _moments(features: FeatureCache, image: np.ndarray, implementation: PiellaImplementation,
              of_edges: bool) -> LocalMoments:
-    """The cached moments of an image or of its edge map (keyed by the image itself)."""
+    """The cached moments of an image or of its edge map (keyed by the image itself), flat
+    windows detected exactly."""
     if not of_edges:
-        return features.get("window_moments", local_moments, image, window=implementation.window)
+        return features.get("window_moments", local_moments, image, window=implementation.window,
+                            exact_flat=True)
     edge_map = EDGE_MAPS[implementation.edges]
     return features.get("edge_window_moments",
                         lambda original, window, edges: local_moments(edge_map(features, original),
-                                                                      window),
+                                                                      window, exact_flat=True),
                         image, window=implementation.window, edges=implementation.edges)
 
 
@@ -360,8 +213,7 @@ def window_quality(fused: np.ndarray, sources: Sequence[np.ndarray], data_range:
                                        implementation.flat_saliency)
     quality = np.zeros_like(fused_moments.mean)
     for lam, moments in zip(lambdas, source_moments):
-        covariance = local_covariance(fused_moments, moments)
-        quality += lam * implementation.similarity(fused_moments, moments, covariance, data_range)
+        quality += lam * implementation.similarity(fused_moments, moments, data_range)
     return quality, weight
 
 

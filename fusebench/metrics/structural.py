@@ -1,14 +1,13 @@
-"""Local Gaussian-window statistics, the SSIM map, and the metric ssim (SPEC §4.1).
+"""The SSIM map and the metric ssim (SPEC §4.1).
 
 The computation reproduces Wang's reference MATLAB code ``ssim_index.m`` (2004): window
 ``fspecial('gaussian', 11, 1.5)`` normalised to sum 1, statistics by
-``filter2(window, ·, 'valid')``, biased moments σ² = E[x²] − μ² and σ_xy = E[xy] − μ_x μ_y, and the one-fraction SSIM formula of
-its ``C1 > 0 & C2 > 0`` branch. The 2-D window is separable (exp(−(u² + v²)/2σ²) is the outer
-product of two 1-D Gaussians), so it is applied as two 1-D passes; results agree with a direct 2-D
-filter to round-off (~1e-15 relative).
+``filter2(window, ·, 'valid')``, biased moments σ² = E[x²] − μ² and σ_xy = E[xy] − μ_x μ_y (all
+from :mod:`.windows`), and the one-fraction SSIM formula of its ``C1 > 0 & C2 > 0`` branch.
 
-:func:`window_statistics` is the shared building block: ``fssim`` and Piella's ``liu2012`` variant
-use it on intensities (and on phase-congruency maps), ``pblind_prime`` with ``shape="same"``.
+:class:`WindowStatistics` pairs two images' moments for :func:`ssim_map` (and ``fssim``'s map);
+:meth:`WindowStatistics.from_moments` builds it from moments kept per image (``fssim``, ``fblind``,
+Piella's ``liu2012``), so each pair costs one more filter.
 """
 
 from __future__ import annotations
@@ -16,30 +15,13 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import ndimage
 
-from ..errors import InputError, ParameterError
 from ..registry import register_metric
 from .common import float_pair
+from .windows import LocalMoments, Window, local_covariance, local_moments
 
-WINDOW_SIZE = 11
-WINDOW_SIGMA = 1.5
 SSIM_K1 = 0.01
 SSIM_K2 = 0.03
-
-
-def _gaussian_kernel(size: int, sigma: float) -> np.ndarray:
-    """1-D factor of MATLAB's ``fspecial('gaussian', size, sigma)``, normalised to sum 1.
-
-    fspecial also zeroes values below eps·max; for 11 taps at σ = 1.5 the smallest is ~1.5e-5 of
-    the maximum, so that step changes nothing.
-    """
-    offsets = np.arange(size) - (size - 1) / 2
-    kernel = np.exp(-offsets**2 / (2 * sigma**2))
-    return kernel / kernel.sum()
-
-
-GAUSSIAN_KERNEL = _gaussian_kernel(WINDOW_SIZE, WINDOW_SIGMA)
 
 
 @dataclass(frozen=True)
@@ -64,18 +46,11 @@ class WindowStatistics:
     var_y: np.ndarray
     cov_xy: np.ndarray
 
-
-def _window_filter(image: np.ndarray, shape: str) -> np.ndarray:
-    """``filter2(window, image, shape)`` with the 11×11 Gaussian window, as two 1-D passes."""
-    along_rows = ndimage.correlate1d(image, GAUSSIAN_KERNEL, axis=1, mode="constant", cval=0.0)
-    # The column pass runs along the rows of the transposed view: scipy.ndimage filters the
-    # contiguous axis about twice as fast.
-    filtered = ndimage.correlate1d(along_rows.T, GAUSSIAN_KERNEL, axis=1, mode="constant",
-                                   cval=0.0).T
-    if shape == "same":
-        return filtered
-    margin = WINDOW_SIZE // 2
-    return filtered[margin:-margin, margin:-margin]
+    @classmethod
+    def from_moments(cls, x: LocalMoments, y: LocalMoments) -> WindowStatistics:
+        """The statistics of two images from their own moments: one more filter (σ_xy)."""
+        return cls(mean_x=x.mean, mean_y=y.mean, var_x=x.variance, var_y=y.variance,
+                   cov_xy=local_covariance(x, y))
 
 
 def window_statistics(x: np.ndarray, y: np.ndarray, shape: str = "valid") -> WindowStatistics:
@@ -99,22 +74,8 @@ def window_statistics(x: np.ndarray, y: np.ndarray, shape: str = "valid") -> Win
         Images of different shapes, not 2-D, or smaller than the window for ``"valid"``.
     """
     x, y = float_pair(x, y)
-    if x.ndim != 2:
-        raise InputError(f"window statistics need 2-D images, got shape {x.shape}")
-    if shape not in ("valid", "same"):
-        raise ParameterError(f"shape must be 'valid' or 'same', not {shape!r}")
-    if shape == "valid" and min(x.shape) < WINDOW_SIZE:
-        raise InputError(f"a {x.shape[0]}×{x.shape[1]} image is smaller than the "
-                         f"{WINDOW_SIZE}×{WINDOW_SIZE} window")
-    mean_x = _window_filter(x, shape)
-    mean_y = _window_filter(y, shape)
-    return WindowStatistics(
-        mean_x=mean_x,
-        mean_y=mean_y,
-        var_x=_window_filter(x * x, shape) - mean_x * mean_x,
-        var_y=_window_filter(y * y, shape) - mean_y * mean_y,
-        cov_xy=_window_filter(x * y, shape) - mean_x * mean_y,
-    )
+    window = Window.gaussian(shape)
+    return WindowStatistics.from_moments(local_moments(x, window), local_moments(y, window))
 
 
 def ssim_constants(data_range: float) -> tuple[float, float]:

@@ -1,0 +1,280 @@
+"""Sliding-window statistics shared by the metric families (SPEC §4.1, §4.2).
+
+Windows slide at stride 1 (:class:`Window`): the 11×11 Gaussian window of Wang's ``ssim_index.m``
+(``fspecial('gaussian', 11, 1.5)``, :func:`gaussian_filter`; ``ssim``, ``fssim``, ``fblind``,
+``pblind_prime``, Piella's ``liu2012``) or a box of uniform weights (:func:`box_sums`; 8×8 for
+Piella's index, 5×5 for the ``pref`` rule). :func:`local_moments` computes one image's local mean
+and variance; :func:`local_covariance` combines two images' moments with one more filter, so an
+image compared with several others (the fused image with every source) is filtered once.
+
+Moments are biased, σ² = E[x²] − μ² and σ_xy = E[xy] − μ_x μ_y, as ``ssim_index.m``. Every map
+returned here is C-contiguous: arithmetic between C- and Fortran-ordered arrays runs several
+times slower.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Callable
+
+import numpy as np
+from scipy import ndimage
+
+from ..errors import InputError, ParameterError
+
+WINDOW_SIZE = 11
+WINDOW_SIGMA = 1.5
+
+
+def _gaussian_kernel(size: int, sigma: float) -> np.ndarray:
+    """1-D factor of MATLAB's ``fspecial('gaussian', size, sigma)``, normalised to sum 1.
+
+    The 2-D window is separable (exp(−(u² + v²)/2σ²) is the outer product of two 1-D Gaussians).
+    fspecial also zeroes values below eps·max; for 11 taps at σ = 1.5 the smallest is ~1.5e-5 of
+    the maximum, so that step changes nothing.
+    """
+    offsets = np.arange(size) - (size - 1) / 2
+    kernel = np.exp(-offsets**2 / (2 * sigma**2))
+    return kernel / kernel.sum()
+
+
+GAUSSIAN_KERNEL = _gaussian_kernel(WINDOW_SIZE, WINDOW_SIGMA)
+
+
+# --- filters -------------------------------------------------------------------------------------
+
+def _unaliased_empty(rows: int, cols: int) -> np.ndarray:
+    """An uninitialised rows × cols view into a buffer whose row stride is an odd number of
+    64-byte cache lines.
+
+    ndimage filters along the columns one column at a time; with a row stride of a power of two
+    (a 512-wide image) all of a column's elements fall into the same few cache sets, which makes
+    that pass about 1.5× slower.
+    """
+    return np.empty((rows, cols + (8 - cols) % 16))[:, :cols]
+
+
+def gaussian_filter(image: np.ndarray, shape: str = "valid") -> np.ndarray:
+    """``filter2(fspecial('gaussian', 11, 1.5), image, shape)``: the local Gaussian-weighted mean.
+
+    Two 1-D passes of :data:`GAUSSIAN_KERNEL`, along the rows, then along the columns; agrees with
+    the 2-D correlation to round-off (~1e-15 relative).
+
+    Parameters
+    ----------
+    image : ndarray of float64, shape (H, W)
+    shape : {"valid", "same"}
+        As MATLAB's ``filter2``: ``"valid"`` keeps the (H − 10) × (W − 10) windows lying wholly
+        inside the image (which must be at least 11×11); ``"same"`` keeps H × W, the image
+        zero-padded beyond its border.
+
+    Returns
+    -------
+    ndarray, C-contiguous
+    """
+    margin = WINDOW_SIZE // 2
+    along_rows = _unaliased_empty(*image.shape)
+    ndimage.correlate1d(image, GAUSSIAN_KERNEL, axis=1, mode="constant", output=along_rows)
+    if shape == "valid":
+        along_rows = along_rows[:, margin:-margin]
+    filtered = _unaliased_empty(*along_rows.shape)
+    ndimage.correlate1d(along_rows, GAUSSIAN_KERNEL, axis=0, mode="constant", output=filtered)
+    if shape == "valid":
+        filtered = filtered[margin:-margin]
+    return np.ascontiguousarray(filtered)
+
+
+def _sliding_runs(values: np.ndarray, length: int, axis: int,
+                  combine: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
+    """``combine`` reduced over every run of ``length`` consecutive entries along ``axis``.
+
+    Built by doubling: runs of 1, 2, 4, … entries, combined by the binary digits of ``length``,
+    so about log2(length) array operations. Every output combines its own inputs directly (no
+    running total): with ``np.add`` a run of integers sums exactly and a run of zeros to exactly
+    0; with ``np.logical_or`` it tells whether a run holds a True value.
+
+    Returns
+    -------
+    ndarray
+        ``values`` shortened to n − length + 1 along ``axis`` (the runs lying inside).
+    """
+    def part(array: np.ndarray, start: int, stop: int | None) -> np.ndarray:
+        index = [slice(None)] * array.ndim
+        index[axis] = slice(start, stop)
+        return array[tuple(index)]
+
+    count = values.shape[axis] - length + 1
+    reduced = None
+    offset, width, runs = 0, 1, values  # runs: ``width`` consecutive entries combined
+    remaining = length
+    while True:
+        if remaining & 1:
+            piece = part(runs, offset, offset + count)
+            reduced = piece if reduced is None else combine(reduced, piece)
+            offset += width
+        remaining >>= 1
+        if not remaining:
+            return reduced
+        runs = combine(part(runs, 0, -width), part(runs, width, None))
+        width *= 2
+
+
+def box_sums(image: np.ndarray, size: int) -> np.ndarray:
+    """Sums over every ``size`` × ``size`` window lying wholly inside ``image`` (stride 1).
+
+    Exact for integer values; the round-off otherwise stays that of direct sums of a few terms.
+
+    Returns
+    -------
+    ndarray, shape (H − size + 1, W − size + 1)
+    """
+    along_rows = _sliding_runs(image, size, axis=1, combine=np.add)
+    return _sliding_runs(along_rows, size, axis=0, combine=np.add)
+
+
+def any_in_windows(mask: np.ndarray, rows: int, cols: int) -> np.ndarray:
+    """True for every ``rows`` × ``cols`` window lying inside ``mask`` that holds a True value."""
+    along_rows = _sliding_runs(mask, cols, axis=1, combine=np.logical_or)
+    return _sliding_runs(along_rows, rows, axis=0, combine=np.logical_or)
+
+
+def flat_windows(image: np.ndarray, size: int) -> np.ndarray:
+    """True for every ``size`` × ``size`` window (valid, stride 1) whose values are all equal.
+
+    A window is flat when no horizontally or vertically adjacent pair inside it differs: an
+    exact test, where a computed variance leaves round-off.
+    """
+    across = image[:, 1:] != image[:, :-1]
+    down = image[1:, :] != image[:-1, :]
+    return ~(any_in_windows(across, size, size - 1) | any_in_windows(down, size - 1, size))
+
+
+# --- windows and moments -------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Window:
+    """A square window sliding over an image at stride 1.
+
+    Attributes
+    ----------
+    kind : {"gaussian", "box"}
+        ``"gaussian"``: the ``ssim`` window, 11×11, σ = 1.5; ``"box"``: uniform weights.
+    size : int
+        Side (11 for the Gaussian window).
+    shape : {"valid", "same"}
+        ``"valid"``: the windows lying wholly inside the image; ``"same"`` (Gaussian only): one
+        window per pixel, the image zero-padded, as MATLAB's ``filter2``.
+    """
+
+    kind: str
+    size: int
+    shape: str = "valid"
+
+    def __post_init__(self):
+        if self.kind not in ("gaussian", "box"):
+            raise ParameterError(f"window kind must be 'gaussian' or 'box', not {self.kind!r}")
+        if self.shape not in ("valid", "same"):
+            raise ParameterError(f"shape must be 'valid' or 'same', not {self.shape!r}")
+        if self.kind == "gaussian" and self.size != WINDOW_SIZE:
+            raise ParameterError(f"the Gaussian window is {WINDOW_SIZE}×{WINDOW_SIZE}")
+        if self.kind == "box" and self.shape != "valid":
+            raise ParameterError("box windows are 'valid' only")
+
+    @classmethod
+    def gaussian(cls, shape: str = "valid") -> Window:
+        return cls("gaussian", WINDOW_SIZE, shape)
+
+    @classmethod
+    def box(cls, size: int) -> Window:
+        return cls("box", size)
+
+    def mean(self, image: np.ndarray) -> np.ndarray:
+        """The window's weighted mean at every position (C-contiguous)."""
+        if self.kind == "gaussian":
+            return gaussian_filter(image, self.shape)
+        # exact for integer images whenever size² is a power of two (8×8)
+        return box_sums(image, self.size) / (self.size * self.size)
+
+
+@dataclass(frozen=True)
+class LocalMoments:
+    """Local mean and variance of one image at every window position.
+
+    Attributes
+    ----------
+    image : ndarray of float64
+        The image described, C-contiguous (not copied when it already is; like every array given
+        to the feature cache it must not change afterwards). Cross moments need it.
+    window : Window
+    mean : ndarray
+        Local mean μ.
+    variance : ndarray
+        E[x²] − μ². Where the window is flat the subtraction leaves a round-off of either sign
+        (~1e-16·E[x²]): clamp at 0 before a square root. With exact flat detection it is
+        exactly 0 there and never negative.
+    flat : ndarray of bool or None
+        Windows whose values are all equal, when detected exactly (else None).
+    """
+
+    image: np.ndarray
+    window: Window
+    mean: np.ndarray
+    variance: np.ndarray
+    flat: np.ndarray | None = None
+
+
+def local_moments(image: np.ndarray, window: Window, exact_flat: bool = False) -> LocalMoments:
+    """:class:`LocalMoments` of an image (integer images are converted: x² must not overflow).
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W)
+    window : Window
+    exact_flat : bool
+        Detect flat windows exactly (:func:`flat_windows`; 'valid' windows only) and give them
+        variance (and, in :func:`local_covariance`, covariance) exactly 0; clamp round-off below 0
+        elsewhere. Without it the moments are ``ssim_index.m``'s, round-off included.
+
+    Raises
+    ------
+    InputError
+        A non-2-D image, or one smaller than a 'valid' window.
+    """
+    image = np.ascontiguousarray(image, dtype=np.float64)
+    size = window.size
+    if image.ndim != 2:
+        raise InputError(f"{size}×{size} windows need 2-D images, got shape {image.shape}")
+    if window.shape == "valid" and min(image.shape) < size:
+        raise InputError(f"a {image.shape[0]}×{image.shape[1]} image is smaller than the "
+                         f"{size}×{size} window: 'valid' windows need at least {size}×{size}")
+    if exact_flat and window.shape != "valid":
+        raise ParameterError("exact flat detection needs 'valid' windows")
+    mean = window.mean(image)
+    variance = window.mean(image * image)
+    variance -= mean * mean
+    if not exact_flat:
+        return LocalMoments(image, window, mean, variance)
+    flat = flat_windows(image, size)
+    variance[flat] = 0.0
+    np.maximum(variance, 0.0, out=variance)
+    return LocalMoments(image, window, mean, variance, flat)
+
+
+def local_covariance(first: LocalMoments, second: LocalMoments) -> np.ndarray:
+    """E[xy] − μ_x μ_y at every window position; exactly 0 where either window is known flat.
+
+    Raises
+    ------
+    InputError
+        Moments of images of different shapes or of different windows.
+    """
+    if first.image.shape != second.image.shape:
+        raise InputError(f"images differ in shape: {first.image.shape} and {second.image.shape}")
+    if first.window != second.window:
+        raise InputError(f"moments of different windows: {first.window} and {second.window}")
+    covariance = first.window.mean(first.image * second.image)
+    covariance -= first.mean * second.mean
+    for moments in (first, second):
+        if moments.flat is not None:
+            covariance[moments.flat] = 0.0
+    return covariance

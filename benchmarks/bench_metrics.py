@@ -16,9 +16,12 @@ from __future__ import annotations
 
 import os
 
-# one core: set before numpy/scipy start their thread pools
+# One core: the process is pinned to CPU 0 (so fusebench's own threads share it) and the BLAS
+# pools are sized 1 before numpy starts them.
 for variable in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ[variable] = "1"
+if hasattr(os, "sched_setaffinity"):
+    os.sched_setaffinity(0, {min(os.sched_getaffinity(0))})
 
 import argparse  # noqa: E402
 import statistics  # noqa: E402

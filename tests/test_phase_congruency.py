@@ -19,7 +19,8 @@ import fusebench
 from fusebench.errors import InputError, ParameterError, UnknownNameError
 from fusebench.metrics.features import FeatureCache
 from fusebench.metrics.phase_congruency import (_FILTER_PARAMS, EPSILON, PRESETS, _BankKey,
-                                                _HalfPlaneGrid, _rayleigh_mode, frequency_grid,
+                                                _HalfPlaneGrid, _angular_distance, _cached_bank,
+                                                _mod_period, _rayleigh_mode, frequency_grid,
                                                 phase_congruency)
 
 with warnings.catch_warnings():
@@ -246,6 +247,43 @@ def test_radial_filter_at_a_hand_computed_frequency():
     lowpass = 1 / (1 + (0.25 / 0.45) ** 30)
     expected = math.exp(-math.log(0.25 * 3) ** 2 / (2 * math.log(0.55) ** 2)) * lowpass
     assert radial[0, 16] == pytest.approx(expected, rel=1e-12)
+
+
+def test_angular_distance_equals_the_spec_atan2_form():
+    theta = np.concatenate([np.random.default_rng(5).uniform(-math.pi, math.pi, 10_000),
+                            [-math.pi, math.pi, 0.0, -math.pi / 2, math.pi / 2]])
+    for phi in np.arange(6) * math.pi / 6:
+        spec = np.abs(np.arctan2(np.sin(theta) * math.cos(phi) - np.cos(theta) * math.sin(phi),
+                                 np.cos(theta) * math.cos(phi) + np.sin(theta) * math.sin(phi)))
+        np.testing.assert_allclose(_angular_distance(theta, phi), spec, rtol=0, atol=1e-12)
+
+
+def test_mod_period_is_np_mod_bit_for_bit():
+    for period in (math.pi, 180.0):
+        angles = np.concatenate([
+            np.random.default_rng(6).uniform(-period, period, 10_000),
+            [period, -period, 0.0, -0.0, -1e-300, -5e-324, np.nextafter(period, 0),
+             np.nextafter(-period, 0)]])
+        expected = np.mod(angles, period)
+        reduced = _mod_period(angles.copy(), period, np.empty(angles.shape, dtype=bool),
+                              scratch=np.empty_like(angles))
+        np.testing.assert_array_equal(reduced.view(np.int64), expected.view(np.int64))
+
+
+@pytest.mark.parametrize("preset", list(PRESETS))
+def test_cached_bank_holds_the_filters_of_each_orientation(preset):
+    params = PRESETS[preset].resolve({})
+    key = _BankKey((24, 30), preset,
+                   tuple((name, params[name]) for name in _FILTER_PARAMS if name in params))
+    _cached_bank.cache_clear()
+    grid = _HalfPlaneGrid(key)
+    for index, cached in enumerate(_cached_bank(key)):
+        alone = grid.orientation(index, materialise=True)
+        assert cached.angle == alone.angle and cached.noise_gain == alone.noise_gain
+        for kept, built in ((cached.even, alone.even), (cached.odd, alone.odd)):
+            np.testing.assert_array_equal(kept, built)
+            assert not kept.flags.writeable
+    _cached_bank.cache_clear()
 
 
 # --- properties -----------------------------------------------------------------------------------

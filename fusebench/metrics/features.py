@@ -7,7 +7,8 @@ instead of computing them itself::
 
 Entries are keyed by the image content (a hash of its bytes, shape and dtype), the feature name and
 its parameters, so the sources' features are computed once per sample however many algorithms and
-metrics use them. With ``directory`` set, results are also kept on disk, keyed additionally by the
+metrics use them. A feature of several images (the sources of a sample, or a source and a fused
+image) is keyed by a tuple of them. With ``directory`` set, results are also kept on disk, keyed additionally by the
 fusebench version, and reused across runs.
 """
 
@@ -70,7 +71,8 @@ class FeatureCache:
         self._digests[id(image)] = (reference, value)
         return value
 
-    def get(self, feature: str, compute: Callable[..., Any], image: np.ndarray, **params: Any) -> Any:
+    def get(self, feature: str, compute: Callable[..., Any], image: np.ndarray | tuple,
+            **params: Any) -> Any:
         """``compute(image, **params)``, cached under ``feature`` and the image content.
 
         Parameters
@@ -79,14 +81,17 @@ class FeatureCache:
             Name of the feature (part of the key).
         compute : callable
             ``compute(image, **params)``; its result must be treated as read-only by callers.
-        image : ndarray
+        image : ndarray or tuple of ndarray
+            The image described, or a tuple of images (keyed by each one's digest, so the
+            tuple's arrays are neither stacked nor hashed again), passed to ``compute`` as given.
         **params
             Parameters of the feature (part of the key; must be JSON-serialisable).
         """
         from .. import __version__
 
-        key_text = json.dumps([feature, self.digest(image), params, __version__], sort_keys=True,
-                              default=str)
+        content = ([self.digest(part) for part in image] if isinstance(image, tuple)
+                   else self.digest(image))
+        key_text = json.dumps([feature, content, params, __version__], sort_keys=True, default=str)
         key = hashlib.blake2b(key_text.encode(), digest_size=16).hexdigest()
         if key in self._memory:
             return self._memory[key]

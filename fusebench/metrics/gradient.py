@@ -138,9 +138,9 @@ def sobel_gradients(image: np.ndarray, scheme: str = "mirror") -> Gradients:
     """
     chosen = GRADIENT_SCHEMES[scheme]
     s_x, s_y = _derivatives(image, chosen.boundary, SOBEL_CENTRE_WEIGHT)
-    s_x *= chosen.x_sign
-    magnitude = np.sqrt(s_x * s_x + s_y * s_y)
-    return Gradients(magnitude, _orientation(s_x, s_y, chosen.zero_x_offset))
+    if chosen.x_sign < 0:
+        np.negative(s_x, out=s_x)
+    return Gradients(_magnitude(s_x, s_y), _orientation(s_x, s_y, chosen.zero_x_offset))
 
 
 def _derivatives(image: np.ndarray, boundary: str,
@@ -153,18 +153,38 @@ def _derivatives(image: np.ndarray, boundary: str,
     """
     padded = np.pad(np.asarray(image, dtype=np.float64), 1, mode=boundary)
     across = padded[:, 2:] - padded[:, :-2]
-    s_x = across[:-2] + centre_weight * across[1:-1] + across[2:]
     down = padded[2:] - padded[:-2]
-    s_y = down[:, :-2] + centre_weight * down[:, 1:-1] + down[:, 2:]
-    return s_x, s_y
+    return (_smoothed(across[:-2], across[1:-1], across[2:], centre_weight),
+            _smoothed(down[:, :-2], down[:, 1:-1], down[:, 2:], centre_weight))
+
+
+def _smoothed(before: np.ndarray, centre: np.ndarray, after: np.ndarray,
+              centre_weight: float) -> np.ndarray:
+    """before + c·centre + after, as a new array."""
+    smoothed = centre_weight * centre
+    smoothed += before
+    smoothed += after
+    return smoothed
+
+
+def _magnitude(s_x: np.ndarray, s_y: np.ndarray) -> np.ndarray:
+    """√(s_x² + s_y²)."""
+    magnitude = s_x * s_x
+    magnitude += s_y * s_y
+    return np.sqrt(magnitude, out=magnitude)
 
 
 def _orientation(s_x: np.ndarray, s_y: np.ndarray, zero_x_offset: float | None) -> np.ndarray:
     vertical = s_x == 0
     if zero_x_offset is not None:
-        return np.arctan(s_y / np.where(vertical, zero_x_offset, s_x))
-    ratio = np.divide(s_y, s_x, out=np.zeros_like(s_y), where=~vertical)
-    return np.where(vertical, HALF_PI, np.arctan(ratio))
+        ratio = np.where(vertical, zero_x_offset, s_x)
+        np.divide(s_y, ratio, out=ratio)
+        return np.arctan(ratio, out=ratio)
+    with np.errstate(divide="ignore", invalid="ignore"):  # where s_x = 0, replaced below
+        ratio = np.divide(s_y, s_x)
+    np.arctan(ratio, out=ratio)
+    np.copyto(ratio, HALF_PI, where=vertical)
+    return ratio
 
 
 def gradients(features: FeatureCache, image: np.ndarray, scheme: str = "mirror") -> Gradients:
@@ -178,8 +198,7 @@ def prewitt_magnitude(image: np.ndarray) -> np.ndarray:
     Correlation with [[1,0,−1]] × 3 rows and with its transpose ('same', zero padding); the
     magnitude √(x² + y²) does not depend on the kernels' signs.
     """
-    across, down = _derivatives(image, "constant", PREWITT_CENTRE_WEIGHT)
-    return np.sqrt(across * across + down * down)
+    return _magnitude(*_derivatives(image, "constant", PREWITT_CENTRE_WEIGHT))
 
 
 # --- the shared Q^AB/F pipeline ------------------------------------------------------------------
@@ -193,7 +212,12 @@ class Sigmoid:
     sigma: float
 
     def __call__(self, x: np.ndarray) -> np.ndarray:
-        return self.gamma / (1.0 + np.exp(self.kappa * (x - self.sigma)))
+        """The mapping of an array, as a new array."""
+        mapped = x - self.sigma
+        mapped *= self.kappa
+        np.exp(mapped, out=mapped)
+        mapped += 1.0
+        return np.divide(self.gamma, mapped, out=mapped)
 
 
 # (g_source, g_fused, source index) → (relative strength G, pooling weight)
@@ -230,8 +254,8 @@ class QabfImplementation:
 
     def peak(self, strength: float = 1.0) -> float:
         """Q_g(G) · Q_α(1): with G = 1, the value of identical images (default and ``liu2012``)."""
-        return float(self.strength_sigmoid(np.float64(strength))
-                     * self.orientation_sigmoid(np.float64(1.0)))
+        return float(self.strength_sigmoid(np.array([strength]))[0]
+                     * self.orientation_sigmoid(np.array([1.0]))[0])
 
     def supremum(self) -> float:
         """Least upper bound of Q (A ≤ 1 in every variant; G up to :attr:`strength_bound`)."""
@@ -256,26 +280,22 @@ def edge_preservation(fused: np.ndarray, sources: Sequence[np.ndarray], features
     float
     """
     fused_gradients = gradients(features, fused, implementation.scheme)
-    weighted = np.zeros_like(fused_gradients.magnitude)
-    weights = np.zeros_like(weighted)
-    unweighted = np.zeros_like(weighted)
+    terms = []  # (Q^{XF}, w_X) of every source
     for index, source in enumerate(sources):
         source_gradients = gradients(features, source, implementation.scheme)
         strength, weight = implementation.strength(source_gradients.magnitude,
                                                    fused_gradients.magnitude, index)
-        agreement = implementation.orientation(source_gradients.orientation,
-                                               fused_gradients.orientation)
-        quality = (implementation.strength_sigmoid(strength)
-                   * implementation.orientation_sigmoid(agreement))
-        weighted += quality * weight
-        weights += weight
-        unweighted += quality
+        quality = implementation.strength_sigmoid(strength)
+        quality *= implementation.orientation_sigmoid(
+            implementation.orientation(source_gradients.orientation, fused_gradients.orientation))
+        terms.append((quality, weight))
     if implementation.per_pixel_pooling:
-        return float(np.mean(weighted / weights))
-    total_weight = weights.sum()
+        weighted = sum(quality * weight for quality, weight in terms)
+        return float(np.mean(weighted / sum(weight for _, weight in terms)))
+    total_weight = sum(float(weight.sum()) for _, weight in terms)
     if total_weight == 0:  # no source has an edge anywhere: weigh every pixel and source equally
-        return float(unweighted.mean() / len(sources))
-    return float(weighted.sum() / total_weight)
+        return sum(float(quality.mean()) for quality, _ in terms) / len(terms)
+    return float(sum(np.vdot(quality, weight) for quality, weight in terms) / total_weight)
 
 
 def _ratio_strength(g_source: np.ndarray, g_fused: np.ndarray,
@@ -304,21 +324,27 @@ def _liu_guard(values: np.ndarray) -> np.ndarray:
 def _liu_strength(g_source: np.ndarray, g_fused: np.ndarray,
                   index: int) -> tuple[np.ndarray, np.ndarray]:
     """metricXydeas.m's G, guards in its order; the guarded g_F carries over to later sources."""
-    fused_seen = g_fused if index == 0 else _liu_guard(g_fused)
+    fused = _liu_guard(g_fused)
+    fused_seen = g_fused if index == 0 else fused
     stronger = g_source > fused_seen  # decided before the guards
     source = _liu_guard(g_source)
-    fused = _liu_guard(fused_seen)
     return np.where(stronger, fused_seen / source, source / fused), source
 
 
 def _wrapped_agreement(a_source: np.ndarray, a_fused: np.ndarray) -> np.ndarray:
     """A = ||α_X − α_F| − π/2| / (π/2): 1 for parallel edges (α and α ± π alike), 0 for normal."""
-    return np.abs(np.abs(a_source - a_fused) - HALF_PI) / HALF_PI
+    agreement = np.abs(a_source - a_fused)
+    agreement -= HALF_PI
+    np.abs(agreement, out=agreement)
+    agreement /= HALF_PI
+    return agreement
 
 
 def _unwrapped_agreement(a_source: np.ndarray, a_fused: np.ndarray) -> np.ndarray:
     """VIFB's A = 1 − |α_X − α_F| / (π/2), in [−1, 1]: α = ±π/2 − ε count as opposite."""
-    return 1.0 - np.abs(a_source - a_fused) / HALF_PI
+    agreement = np.abs(a_source - a_fused)
+    agreement /= HALF_PI
+    return np.subtract(1.0, agreement, out=agreement)
 
 
 _XYDEAS_STRENGTH = Sigmoid(0.9994, -15.0, 0.5)

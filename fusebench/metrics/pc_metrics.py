@@ -47,7 +47,7 @@ from .common import LIU_2007_THESIS
 from .features import FeatureCache
 from .phase_congruency import PRESETS
 from .structural import WindowStatistics, ssim_constants
-from .windows import LocalMoments, Window, local_covariance, local_moments
+from .windows import LocalMoments, Window, cached_moments, local_covariance, local_moments
 
 PREF_WINDOW = 5
 PC_CONSTANT = 1e-4  # C3 of fssim's PC term and C of P′blind
@@ -83,7 +83,26 @@ def _centred_window_statistics(first: np.ndarray, second: np.ndarray, size: int,
             np.all(windows[0] == windows[1], axis=(1, 2)))
 
 
-def map_moments(image: np.ndarray, size: int = PREF_WINDOW) -> LocalMoments:
+@dataclass(frozen=True)
+class MapMoments:
+    """One non-negative map's side of the ``pref`` window rule.
+
+    Attributes
+    ----------
+    moments : LocalMoments
+        Box-window moments of the map.
+    empty : ndarray of bool
+        All-zero windows (mean exactly 0: the map is non-negative).
+    imprecise : ndarray of bool
+        Windows whose one-pass variance has lost more than six digits to cancellation.
+    """
+
+    moments: LocalMoments
+    empty: np.ndarray
+    imprecise: np.ndarray
+
+
+def map_moments(image: np.ndarray, size: int = PREF_WINDOW) -> MapMoments:
     """One non-negative map's box-window moments, its side of the ``pref`` window rule.
 
     Raises
@@ -94,35 +113,31 @@ def map_moments(image: np.ndarray, size: int = PREF_WINDOW) -> LocalMoments:
     moments = local_moments(image, Window.box(size))
     if moments.image.min() < 0:
         raise InputError("the window rule is defined for non-negative (phase-congruency) maps")
-    return moments
+    return MapMoments(moments, empty=moments.mean == 0,
+                      imprecise=moments.variance <= CANCELLATION_LIMIT * moments.mean * moments.mean)
 
 
-def _lost_precision(moments: LocalMoments) -> np.ndarray:
-    """Windows whose one-pass variance has lost more than six digits to cancellation."""
-    return moments.variance <= CANCELLATION_LIMIT * moments.mean * moments.mean
-
-
-def correlate_windows(first: LocalMoments, second: LocalMoments) -> np.ndarray:
+def correlate_windows(first: MapMoments, second: MapMoments) -> np.ndarray:
     """The ``pref`` window rule between two maps' :func:`map_moments` (see
     :func:`window_correlations`)."""
-    covariance = local_covariance(first, second)
-    empty_first, empty_second = first.mean == 0, second.mean == 0
-    correlated = ~(empty_first | empty_second)
-    cancelled = correlated & (_lost_precision(first) | _lost_precision(second))
+    covariance = local_covariance(first.moments, second.moments)
+    correlated = ~(first.empty | second.empty)
+    cancelled = correlated & (first.imprecise | second.imprecise)
     equal = np.zeros_like(cancelled)
-    variance_first, variance_second = first.variance, second.variance
+    variance_first, variance_second = first.moments.variance, second.moments.variance
     rows, cols = np.nonzero(cancelled)
     if rows.size:  # the maps' arrays are shared: correct copies
         variance_first, variance_second = variance_first.copy(), variance_second.copy()
         (variance_first[rows, cols], variance_second[rows, cols], covariance[rows, cols],
-         equal[rows, cols]) = _centred_window_statistics(first.image, second.image,
-                                                         first.window.size, rows, cols)
+         equal[rows, cols]) = _centred_window_statistics(first.moments.image,
+                                                         second.moments.image,
+                                                         first.moments.window.size, rows, cols)
 
     flat = (variance_first == 0) | (variance_second == 0)
     # Only correlated, non-flat windows keep this ratio; elsewhere it may divide by zero.
     with np.errstate(divide="ignore", invalid="ignore"):
         normalised = np.clip(covariance / np.sqrt(variance_first * variance_second), -1.0, 1.0)
-    return np.where(correlated, np.where(flat, equal, normalised), empty_first & empty_second)
+    return np.where(correlated, np.where(flat, equal, normalised), first.empty & second.empty)
 
 
 def window_correlations(first: np.ndarray, second: np.ndarray,
@@ -220,7 +235,8 @@ class FssimSide:
     Attributes
     ----------
     intensity, congruency : LocalMoments
-        Gaussian-window moments ('valid') of the image and of its overall PC map.
+        Gaussian-window moments ('valid') of the image (the cache's ``"window_moments"``, which
+        Piella's ``liu2012`` shares) and of its overall PC map.
     """
 
     intensity: LocalMoments
@@ -229,7 +245,7 @@ class FssimSide:
 
 def _compute_fssim_side(features: FeatureCache, image: np.ndarray, preset: str) -> FssimSide:
     pc = features.phase_congruency(image, preset=preset).pc
-    return FssimSide(intensity=local_moments(image, Window.gaussian()),
+    return FssimSide(intensity=cached_moments(features, image, Window.gaussian()),
                      congruency=local_moments(pc, Window.gaussian()))
 
 
@@ -408,10 +424,31 @@ def _phase_congruency(features: FeatureCache, images: Sequence[np.ndarray], pres
     return [features.phase_congruency(image, preset=preset) for image in images]
 
 
-def _prepare_pblind_prime_sources(features: FeatureCache, stacked_sources: np.ndarray,
-                                  preset: str, threshold: float) -> PblindPrimeSources:
+def _prepare_pblind_prime_sources(features: FeatureCache, sources: tuple, preset: str,
+                                  threshold: float) -> PblindPrimeSources:
     """Cache entry of P′blind's source side; the sources' PC itself comes from the cache."""
-    return pblind_prime_sources(_phase_congruency(features, stacked_sources, preset), threshold)
+    return pblind_prime_sources(_phase_congruency(features, sources, preset), threshold)
+
+
+def _pc_map_moments(features: FeatureCache, image: np.ndarray, preset: str) -> MapMoments:
+    """:func:`map_moments` of an image's PC map, cached per image (``"pc_window_moments"``):
+    ``pref`` and ``pblind`` share the fused image's."""
+    return features.get("pc_window_moments",
+                        lambda image, preset: map_moments(
+                            features.phase_congruency(image, preset=preset).pc),
+                        image, preset=preset)
+
+
+def _pblind_candidates(features: FeatureCache, sources: Sequence[np.ndarray],
+                       preset: str) -> list[MapMoments]:
+    """The maps ``pblind`` compares the fused PC with: each source's PC and their pointwise
+    maximum, cached per sample (``"pblind_candidates"``)."""
+    def compute(sources: tuple, preset: str) -> list[MapMoments]:
+        maximum = np.maximum.reduce([pc.pc for pc in _phase_congruency(features, sources, preset)])
+        return [*(_pc_map_moments(features, source, preset) for source in sources),
+                map_moments(maximum)]
+
+    return features.get("pblind_candidates", compute, tuple(sources), preset=preset)
 
 
 _PC_METRIC = {"needs": ("phase_congruency",), "choices": {"preset": tuple(PRESETS)}}
@@ -441,8 +478,8 @@ def pref(fused: np.ndarray, reference: np.ndarray, features: FeatureCache,
     float
         In [0, 1]; 1 when F = R.
     """
-    pc_reference, pc_fused = _phase_congruency(features, [reference, fused], preset)
-    return float(np.mean(np.abs(window_correlations(pc_reference.pc, pc_fused.pc))))
+    return float(np.mean(np.abs(correlate_windows(_pc_map_moments(features, reference, preset),
+                                                  _pc_map_moments(features, fused, preset)))))
 
 
 @register_metric("fssim", direction="higher", kind="reference", range=(-1.0, 1.0),
@@ -498,12 +535,10 @@ def pblind(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCa
     float
         In [0, 1]; 1 when F equals any source (module docstring).
     """
-    *pc_sources, pc_fused = _phase_congruency(features, [*sources, fused], preset)
-    source_maps = [pc.pc for pc in pc_sources]
-    fused_moments = map_moments(pc_fused.pc)
+    fused_moments = _pc_map_moments(features, fused, preset)
     best = None
-    for candidate in (*source_maps, np.maximum.reduce(source_maps)):
-        score = np.abs(correlate_windows(map_moments(candidate), fused_moments))
+    for candidate in _pblind_candidates(features, sources, preset):
+        score = np.abs(correlate_windows(candidate, fused_moments))
         best = score if best is None else np.maximum(best, score, out=best)
     return float(np.mean(best))
 
@@ -568,6 +603,6 @@ def pblind_prime(fused: np.ndarray, sources: Sequence[np.ndarray], features: Fea
     """
     source_side = features.get("pblind_prime_sources",
                                partial(_prepare_pblind_prime_sources, features),
-                               np.stack(sources), preset=preset, threshold=threshold)
+                               tuple(sources), preset=preset, threshold=threshold)
     (pc_fused,) = _phase_congruency(features, [fused], preset)
     return pblind_prime_score(source_side, pc_fused)

@@ -51,9 +51,12 @@ The image is real, so one ``rfft2`` gives its spectrum on the half plane. Each f
 into its parts F_e and F_o that are symmetric and antisymmetric under k → −k; then
 e = Re(ifft2(Î·F)) = irfft2(Î·F_e) and o = Im(ifft2(Î·F)) = irfft2(−i·Î·F_o): two real
 inverse transforms on the half plane, together as costly as one complex transform on the full
-plane but with contiguous real outputs. The radial factor is symmetric, so only the angular
-spread needs splitting. With f_s = Re(ifft2(F_s))·√(HW), Parseval gives
-Σ_x f_i f_j = Σ_k F_e,i F_e,j, so ``liu2007``'s noise energy
+plane but with contiguous real outputs (measured: also cheaper than one complex transform per
+filter, whose interleaved output makes the per-pixel steps slower). The radial factor is
+symmetric, so only the angular spread needs splitting; its angular distance Δθ is θ − φ
+wrapped into [−π, π], which equals the SPEC's atan2 form up to rounding. With
+f_s = Re(ifft2(F_s))·√(HW), Parseval gives Σ_x f_i f_j = Σ_k F_e,i F_e,j, so ``liu2007``'s
+noise energy
 N² = 2p(Σ_x Σ_s f_s² + 2 Σ_x Σ_{i<j} f_i f_j) = 2p Σ_k (Σ_s F_e,s)² comes from the filters, once
 per shape; E_o uses Σ_s(e·φe + o·φo) = ((Σe)² + (Σo)²)/X. The filter bank of a shape and
 parameter set is cached (:data:`FILTER_CACHE_BYTES`, :data:`CACHED_BANKS`; clear
@@ -129,15 +132,21 @@ class PhaseCongruency:
 
 
 def _gaussian_spread(angular_distance: np.ndarray, params: Mapping[str, float]) -> np.ndarray:
-    """phasecong2: exp(−Δθ²/(2σ_θ²)), σ_θ = (π/norient)/dThetaOnSigma."""
+    """phasecong2: exp(−Δθ²/(2σ_θ²)), σ_θ = (π/norient)/dThetaOnSigma (overwrites Δθ)."""
     sigma = math.pi / params["norient"] / params["dThetaOnSigma"]
-    return np.exp(-angular_distance**2 / (2 * sigma**2))
+    exponent = np.square(angular_distance, out=angular_distance)
+    exponent /= -2 * sigma**2
+    return np.exp(exponent, out=exponent)
 
 
 def _raised_cosine_spread(angular_distance: np.ndarray, params: Mapping[str, float]) -> np.ndarray:
-    """phasecong3: (1 + cos(min(Δθ·norient/2, π)))/2, one period over two orientation steps."""
-    scaled = np.clip(angular_distance * (params["norient"] / 2), 0, math.pi)
-    return (np.cos(scaled) + 1) / 2
+    """phasecong3: (1 + cos(min(Δθ·norient/2, π)))/2, one period over two orientation steps
+    (overwrites Δθ)."""
+    scaled = np.multiply(angular_distance, params["norient"] / 2, out=angular_distance)
+    spread = np.cos(np.minimum(scaled, math.pi, out=scaled), out=scaled)
+    spread += 1
+    spread /= 2
+    return spread
 
 
 def _propagated_threshold(sigma: float, noise_gain: float, params: Mapping[str, float]) -> float:
@@ -335,45 +344,56 @@ class _HalfPlaneGrid:
         radius[0, 0] = 1  # avoids ln 0 at zero frequency, where every filter is then set to 0
         log_radius = np.log(radius, out=radius)
         denominator = 2 * math.log(self.params["sigmaOnf"]) ** 2
-        self.radial = []
-        for scale in range(self.params["nscale"]):
+        self.radial = np.empty((self.params["nscale"], *radius.shape))
+        for scale, radial in enumerate(self.radial):
             centre = 1 / (self.params["minWaveLength"] * self.params["mult"] ** scale)
-            radial = np.exp(-((log_radius - math.log(centre)) ** 2) / denominator)
+            np.exp(-((log_radius - math.log(centre)) ** 2) / denominator, out=radial)
             radial *= lowpass
             radial[0, 0] = 0
-            radial.flags.writeable = False
-            self.radial.append(radial)
+        self.radial.flags.writeable = False
         # Full-plane sums of symmetric quantities from the half plane: every column except
         # 0 (and cols/2 for even cols) also stands for its mirror image.
-        self.column_weights = np.full(half, 2.0)
-        self.column_weights[0] = 1
+        column_weights = np.full(half, 2.0)
+        column_weights[0] = 1
         if cols % 2 == 0:
-            self.column_weights[-1] = 1
-        self.radial_sum = sum(self.radial)
+            column_weights[-1] = 1
+        # Σ_k w·(Σ_s G_s·S_e)² and Σ_k w·G_1²·(S_e² + S_o²) are dot products with S_e², S_o²
+        self.noise_weights = (column_weights * self.radial.sum(axis=0) ** 2).reshape(-1)
+        self.smallest_weights = (column_weights * self.radial[0] ** 2).reshape(-1)
 
-    def orientation(self, index: int, materialise: bool) -> _OrientationFilters:
-        """Filters of orientation ``index`` (angle index·π/norient): arrays, or computed lazily."""
+    def orientation(self, index: int, materialise: bool,
+                    out: np.ndarray | None = None) -> _OrientationFilters:
+        """Filters of orientation ``index`` (angle index·π/norient): arrays, or computed lazily.
+
+        ``materialise`` computes them now, into ``out`` (shape (2, nscale, rows, half)) if given.
+        """
         angle = index * math.pi / self.params["norient"]
         symmetric, antisymmetric = self._angular_parts(angle)
-        noise_energy = np.sum(self.column_weights * (self.radial_sum * symmetric) ** 2)
-        smallest_power = np.sum(self.column_weights
-                                * self.radial[0] ** 2 * (symmetric**2 + antisymmetric**2))
-        even = _ScaleProducts(self.radial, symmetric)
-        odd = _ScaleProducts(self.radial, antisymmetric)
+        symmetric_squared = np.square(symmetric).reshape(-1)
+        noise_energy = np.dot(self.noise_weights, symmetric_squared)
+        symmetric_squared += np.square(antisymmetric).reshape(-1)
+        smallest_power = np.dot(self.smallest_weights, symmetric_squared)
         if materialise:
-            even, odd = _read_only(list(even)), _read_only(list(odd))
+            if out is None:
+                out = np.empty((2, *self.radial.shape))
+            np.multiply(self.radial, symmetric, out=out[0])
+            np.multiply(self.radial, antisymmetric, out=out[1])
+            out.flags.writeable = False
+            even, odd = out
+        else:
+            even = _ScaleProducts(self.radial, symmetric)
+            odd = _ScaleProducts(self.radial, antisymmetric)
         # a smallest-scale filter without support (tiny images) sees no noise either
         noise_gain = float(noise_energy / smallest_power) if smallest_power > 0 else 0.0
         return _OrientationFilters(angle, even, odd, noise_gain)
 
     def _angular_parts(self, angle: float) -> tuple[np.ndarray, np.ndarray]:
         """(S(k) + S(−k))/2 and (S(k) − S(−k))/2 of the angular spread S, in row blocks."""
-        symmetric, antisymmetric = np.empty_like(self.radial_sum), np.empty_like(self.radial_sum)
+        symmetric = np.empty(self.angles[0].shape)
+        antisymmetric = np.empty_like(symmetric)
         for rows in _row_blocks(symmetric.shape):
-            # sin θ and cos θ per block rather than kept: they would double the grid's memory
-            at_k, at_minus_k = (self.spread(_angular_distance(np.sin(theta[rows]),
-                                                              np.cos(theta[rows]), angle),
-                                            self.params) for theta in self.angles)
+            at_k, at_minus_k = (self.spread(_angular_distance(theta[rows], angle), self.params)
+                                for theta in self.angles)
             np.add(at_k, at_minus_k, out=symmetric[rows])
             np.subtract(at_k, at_minus_k, out=antisymmetric[rows])
         symmetric /= 2
@@ -381,24 +401,22 @@ class _HalfPlaneGrid:
         return symmetric, antisymmetric
 
 
-def _read_only(arrays: list[np.ndarray]) -> tuple[np.ndarray, ...]:
-    for array in arrays:
-        array.flags.writeable = False
-    return tuple(arrays)
-
-
-def _angular_distance(sin_theta: np.ndarray, cos_theta: np.ndarray, angle: float) -> np.ndarray:
-    """|Δθ| = |atan2(sin θ cos φ − cos θ sin φ, cos θ cos φ + sin θ sin φ)| (wraps around)."""
-    sin_difference = sin_theta * math.cos(angle) - cos_theta * math.sin(angle)
-    cos_difference = cos_theta * math.cos(angle) + sin_theta * math.sin(angle)
-    return np.abs(np.arctan2(sin_difference, cos_difference))
+def _angular_distance(theta: np.ndarray, angle: float) -> np.ndarray:
+    """|Δθ|, the difference θ − φ wrapped into [−π, π], for θ in [−π, π] and φ in [0, π)."""
+    distance = np.subtract(theta, angle)
+    # a boolean mask times 2π: a masked (where=) add takes several times as long
+    distance += np.multiply(np.less(distance, -math.pi), 2 * math.pi)
+    return np.abs(distance, out=distance)
 
 
 @functools.lru_cache(maxsize=CACHED_BANKS)
 def _cached_bank(key: _BankKey) -> tuple[_OrientationFilters, ...]:
     grid = _HalfPlaneGrid(key)
-    return tuple(grid.orientation(index, materialise=True)
-                 for index in range(dict(key.params)["norient"]))
+    # one allocation for the whole bank: NumPy asks Linux to back it with huge pages, which
+    # fault in faster than the pages of one array per filter
+    bank = np.empty((int(dict(key.params)["norient"]), 2, *grid.radial.shape))
+    return tuple(grid.orientation(index, materialise=True, out=filters)
+                 for index, filters in enumerate(bank))
 
 
 def _filter_source(key: _BankKey) -> Callable[[int], _OrientationFilters]:
@@ -530,45 +548,48 @@ class _Lane:
         self.spectrum, self.odd_spectrum = spectrum, odd_spectrum
         self.spec, self.params, self.shape = spec, params, shape
         self.buffer = np.empty_like(spectrum)
-        # even and odd responses of every scale of the orientation in hand, reused
-        self.responses = np.empty((2, params["nscale"], *shape))
+        self.even: list = [None] * params["nscale"]
+        self.odd: list = [None] * params["nscale"]
         self.sums = _Sums(shape, spec.orientation_from == "energy")
         self.blocks = _row_blocks(shape)
         block_rows = self.blocks[0].stop - self.blocks[0].start
-        self.squares = np.empty((2, params["nscale"], block_rows, shape[1]))
         self.scratch = np.empty((_BLOCK_TEMPORARIES, block_rows, shape[1]))
 
     def add_orientation(self, filters: _OrientationFilters, pc_out: np.ndarray) -> None:
         """PC of one orientation into ``pc_out``, its sums into :attr:`sums`."""
-        even, odd = self.responses
         for scale in range(self.params["nscale"]):
-            self._respond(even[scale], self.spectrum, filters.even[scale])
-            self._respond(odd[scale], self.odd_spectrum, filters.odd[scale])
+            self._respond(self.even, scale, self.spectrum, filters.even[scale])
+            self._respond(self.odd, scale, self.odd_spectrum, filters.odd[scale])
         threshold = self._noise_threshold(filters.noise_gain)
         for rows in self.blocks:
-            size = rows.stop - rows.start
-            _orientation_block(self.responses[:, :, rows], self.squares[:, :, :size],
-                               self.scratch[:, :size], threshold, self.spec, self.params,
-                               filters.angle, pc_out[rows], self.sums, rows)
+            scratch = self.scratch[:, :rows.stop - rows.start]
+            _orientation_block([e[rows] for e in self.even], [o[rows] for o in self.odd],
+                               threshold, self.spec, self.params, filters.angle, pc_out[rows],
+                               self.sums, rows, scratch)
 
-    def _respond(self, out: np.ndarray, spectrum: np.ndarray, half_filter: np.ndarray) -> None:
-        """out = irfft2(spectrum·half_filter): columns in place, then rows into ``out``."""
+    def _respond(self, responses: list, scale: int, spectrum: np.ndarray,
+                 half_filter: np.ndarray) -> None:
+        """responses[scale] = irfft2(spectrum·half_filter): columns in place, then rows."""
         np.multiply(spectrum, half_filter, out=self.buffer)
-        np.fft.ifft(self.buffer, axis=0, out=self.buffer)
-        np.fft.irfft(self.buffer, n=self.shape[1], axis=1, out=out)
+        transformed = fft.ifft(self.buffer, axis=0, overwrite_x=True)
+        # Release the previous orientation's response first so that the allocator hands its
+        # pages to the new one: touching fresh pages costs nearly as much as the row pass.
+        responses[scale] = None
+        responses[scale] = fft.irfft(transformed, n=self.shape[1], axis=1, overwrite_x=True)
 
     def _noise_threshold(self, noise_gain: float) -> float:
         """T_o from the smallest scale's responses (SPEC §3 step 4; phasecong3 for kovesi2010)."""
         method = self.params["noiseMethod"]
         if method >= 0:
             return method
-        smallest = self.responses[:, 0]
+        even, odd = self.even[0], self.odd[0]
         # |EO|² in the transform buffer's memory, free now and at least as large
-        energy_squared = self.buffer.view(np.float64).reshape(-1)[:smallest[0].size]
-        energy_squared = energy_squared.reshape(self.shape)
+        energy_squared = self.buffer.view(np.float64).reshape(-1)[:even.size].reshape(even.shape)
         for rows in self.blocks:
-            squares = np.square(smallest[:, rows], out=self.squares[:, 0, :rows.stop - rows.start])
-            np.add(squares[0], squares[1], out=energy_squared[rows])
+            odd_squared = np.multiply(odd[rows], odd[rows],
+                                      out=self.scratch[0, :rows.stop - rows.start])
+            np.multiply(even[rows], even[rows], out=energy_squared[rows])
+            energy_squared[rows] += odd_squared
         if method == -2:
             sigma = _rayleigh_mode(np.sqrt(energy_squared, out=energy_squared))
         else:
@@ -609,37 +630,43 @@ def _rayleigh_mode(amplitude: np.ndarray) -> float:
     return float(edges[peak] + edges[peak + 1]) / 2
 
 
-_BLOCK_TEMPORARIES = 6
+_BLOCK_TEMPORARIES = 7
 
 
-def _orientation_block(responses: np.ndarray, squares: np.ndarray, scratch: np.ndarray,
-                       threshold: float, spec: _Preset, params: Mapping[str, float],
-                       angle: float, pc_out: np.ndarray, sums: _Sums, rows: slice) -> None:
+def _orientation_block(even: list[np.ndarray], odd: list[np.ndarray], threshold: float,
+                       spec: _Preset, params: Mapping[str, float], angle: float,
+                       pc_out: np.ndarray, sums: _Sums, rows: slice,
+                       scratch: np.ndarray) -> None:
     """SPEC §3 steps 3, 5 and 6 for a block of rows of one orientation, added into ``sums``.
 
-    ``responses`` is (even/odd, scale, rows, cols); ``squares`` a scratch array of that shape and
-    ``scratch`` _BLOCK_TEMPORARIES more of the block's shape. Scales are handled together, one
-    NumPy call per step, so that the calls are few and long.
+    ``scratch`` holds the block's temporaries (_BLOCK_TEMPORARIES arrays of the block's shape).
     """
-    sum_even, sum_odd, sum_amplitude, max_amplitude, deviation, work = scratch
-    np.add.reduce(responses, axis=1, out=scratch[:2])
-    np.square(responses, out=squares)
-    amplitude = np.add(squares[0], squares[1], out=squares[0])
-    np.sqrt(amplitude, out=amplitude)
-    np.add.reduce(amplitude, axis=0, out=sum_amplitude)
-    np.maximum.reduce(amplitude, axis=0, out=max_amplitude)
-    # |e·φo − o·φe| times X, with the mean phase vector φ = (Σe, Σo)/X
-    even, odd = responses
-    cross = np.multiply(even, sum_odd, out=squares[0])
-    cross -= np.multiply(odd, sum_even, out=squares[1])
-    np.abs(cross, out=cross)
-    np.add.reduce(cross, axis=0, out=deviation)
+    sum_even, sum_odd, sum_amplitude, max_amplitude, deviation, amplitude, work = scratch
+    _sum(even, out=sum_even)
+    _sum(odd, out=sum_odd)
+    for scale, (e, o) in enumerate(zip(even, odd)):
+        np.multiply(e, e, out=amplitude)
+        amplitude += np.multiply(o, o, out=work)
+        np.sqrt(amplitude, out=amplitude)
+        if scale:
+            sum_amplitude += amplitude
+            np.maximum(max_amplitude, amplitude, out=max_amplitude)
+        else:
+            np.copyto(sum_amplitude, amplitude)
+            np.copyto(max_amplitude, amplitude)
+        # |e·φo − o·φe| times X, with the mean phase vector φ = (Σe, Σo)/X
+        np.multiply(e, sum_odd, out=amplitude)
+        amplitude -= np.multiply(o, sum_even, out=work)
+        if scale:
+            deviation += np.abs(amplitude, out=amplitude)
+        else:
+            np.abs(amplitude, out=deviation)
     if sums.energy_vector:
         sums.energy_vector[0][rows] += np.multiply(sum_odd, math.cos(angle), out=work)
         sums.energy_vector[1][rows] += np.multiply(sum_odd, math.sin(angle), out=work)
     # E = Σ_s(e·φe + o·φo − |e·φo − o·φe|) = ((Σe)² + (Σo)² − deviation)/X, X = √(...) + ε
-    energy = np.square(sum_even, out=sum_even)
-    energy += np.square(sum_odd, out=sum_odd)
+    energy = np.multiply(sum_even, sum_even, out=sum_even)
+    energy += np.multiply(sum_odd, sum_odd, out=work)
     norm = np.sqrt(energy, out=work)
     norm += EPSILON
     energy -= deviation
@@ -694,15 +721,39 @@ def _combine_block(pc_orient: np.ndarray, lane_sums: list[_Sums], spec: _Preset,
                         np.cos(angles) * np.sin(angles) * (spec.xy_factor / norient)])
     squared = np.square(pc_orient[:, rows]).reshape(norient, -1)
     a, c, b = (weights @ squared).reshape(3, -1, cols)
-    d = np.sqrt(b * b + (a - c) ** 2) + EPSILON
-    np.add(a + c, d, out=maximum)
+    # d = √(b² + (a − c)²) + ε, M = (a + c + d)/2, m = (a + c − d)/2
+    difference = np.subtract(a, c, out=energy)
+    trace = np.add(a, c, out=a)
+    d = np.square(b, out=c)
+    d += np.square(difference, out=amplitude)
+    np.sqrt(d, out=d)
+    d += EPSILON
+    np.add(trace, d, out=maximum)
     maximum /= 2
-    np.subtract(a + c, d, out=minimum)
+    np.subtract(trace, d, out=minimum)
     minimum /= 2
+    flags = np.empty(pc.shape, dtype=bool)
     if spec.orientation_from == "moments":
-        axis = np.degrees(np.arctan2(b, a - c) / 2)
-        orientation[...] = np.where(axis < 0, axis + 180, axis)
+        axis = np.arctan2(b, difference, out=orientation)
+        axis /= 2
+        _mod_period(np.degrees(axis, out=axis), 180, flags, scratch=c)
     else:
         vector_x = _sum([sums.energy_vector[0][rows] for sums in lane_sums], out=energy)
         vector_y = _sum([sums.energy_vector[1][rows] for sums in lane_sums], out=amplitude)
-        orientation[...] = np.degrees(np.mod(np.arctan2(vector_y, vector_x), math.pi))
+        direction = _mod_period(np.arctan2(vector_y, vector_x, out=orientation), math.pi, flags,
+                                scratch=vector_x)
+        np.degrees(direction, out=orientation)
+
+
+def _mod_period(angles: np.ndarray, period: float, flags: np.ndarray,
+                scratch: np.ndarray) -> np.ndarray:
+    """``angles`` in [−period, period] to np.mod(angles, period), in place, bit for bit.
+
+    np.mod's general division and masked (``where=``) ufuncs take several times as long as
+    adding the period times boolean masks.
+    """
+    shift = np.multiply(np.less(angles, 0, out=flags), period, out=scratch)
+    np.greater_equal(angles, period, out=flags)
+    angles += shift
+    angles -= np.multiply(flags, period, out=shift)
+    return angles

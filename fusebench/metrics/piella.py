@@ -66,7 +66,8 @@ from ..registry import register_metric
 from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI, gradients, prewitt_magnitude
 from .structural import WindowStatistics, ssim_map
-from .windows import LocalMoments, Window, any_in_windows, local_covariance, local_moments
+from .windows import (LocalMoments, Window, any_in_windows, cached_moments, local_covariance,
+                      local_moments)
 
 LIU_FLAT_SALIENCY = 0.5  # metricPeilla.m's "test*0.5"
 
@@ -150,8 +151,7 @@ def _moments(features: FeatureCache, image: np.ndarray, implementation: PiellaIm
     """The cached moments of an image or of its edge map (keyed by the image itself), flat
     windows detected exactly."""
     if not of_edges:
-        return features.get("window_moments", local_moments, image, window=implementation.window,
-                            exact_flat=True)
+        return cached_moments(features, image, implementation.window, exact_flat=True)
     edge_map = EDGE_MAPS[implementation.edges]
     return features.get("edge_window_moments",
                         lambda original, window, edges: local_moments(edge_map(features, original),
@@ -190,8 +190,20 @@ def saliency_weights(saliencies: Sequence[np.ndarray],
     return lambdas, np.maximum.reduce(saliencies)
 
 
+def _source_weights(features: FeatureCache, sources: Sequence[np.ndarray], implementation: str,
+                    of_edges: bool) -> tuple[list[np.ndarray], np.ndarray]:
+    """:func:`saliency_weights` of the sources, cached per sample (``"piella_saliency"``)."""
+    def compute(sources: tuple, implementation: str, of_edges: bool):
+        chosen = IMPLEMENTATIONS[implementation]
+        return saliency_weights([_moments(features, source, chosen, of_edges).variance
+                                 for source in sources], chosen.flat_saliency)
+
+    return features.get("piella_saliency", compute, tuple(sources),
+                        implementation=implementation, of_edges=of_edges)
+
+
 def window_quality(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
-                   features: FeatureCache, implementation: PiellaImplementation,
+                   features: FeatureCache, implementation: str,
                    of_edges: bool = False) -> tuple[np.ndarray, np.ndarray]:
     """q(w) = Σ_i λ_i sim(S_i, F | w) and the Q_W weight max_i s_i(w), per window.
 
@@ -202,18 +214,21 @@ def window_quality(fused: np.ndarray, sources: Sequence[np.ndarray], data_range:
     data_range : float
         L, for the SSIM constants.
     features : FeatureCache
-        Keeps every image's window moments (and edge maps).
-    implementation : PiellaImplementation
+        Keeps every image's window moments (and edge maps) and the sources' weights.
+    implementation : {"piella2003", "liu2012"}
+        Key of :data:`IMPLEMENTATIONS`.
     of_edges : bool
         Compare the images' gradient-magnitude maps instead of the images.
     """
-    fused_moments = _moments(features, fused, implementation, of_edges)
-    source_moments = [_moments(features, source, implementation, of_edges) for source in sources]
-    lambdas, weight = saliency_weights([m.variance for m in source_moments],
-                                       implementation.flat_saliency)
-    quality = np.zeros_like(fused_moments.mean)
-    for lam, moments in zip(lambdas, source_moments):
-        quality += lam * implementation.similarity(fused_moments, moments, data_range)
+    chosen = IMPLEMENTATIONS[implementation]
+    fused_moments = _moments(features, fused, chosen, of_edges)
+    lambdas, weight = _source_weights(features, sources, implementation, of_edges)
+    quality = None
+    for lam, source in zip(lambdas, sources):
+        term = chosen.similarity(fused_moments, _moments(features, source, chosen, of_edges),
+                                 data_range)
+        term *= lam
+        quality = term if quality is None else np.add(quality, term, out=quality)
     return quality, weight
 
 
@@ -225,12 +240,18 @@ def _weighted_mean(quality: np.ndarray, weight: np.ndarray) -> float:
     return float(np.sum(weight * quality) / total)
 
 
-def _weighted_index(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
-                    features: FeatureCache, implementation: PiellaImplementation,
-                    of_edges: bool = False) -> float:
-    """Q_W of the images (or of their edge maps)."""
-    return _weighted_mean(*window_quality(fused, sources, data_range, features, implementation,
-                                          of_edges))
+def _indices(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
+             features: FeatureCache, implementation: str,
+             of_edges: bool = False) -> tuple[float, float]:
+    """Q and Q_W of the images (or of their edge maps), cached per fused image and sources
+    (``"piella_indices"``): ``piella_q``, ``piella_qw`` and ``piella_qe`` share one evaluation."""
+    def compute(images: tuple, implementation: str, of_edges: bool, data_range: float):
+        quality, weight = window_quality(images[0], images[1:], data_range, features,
+                                         implementation, of_edges)
+        return float(quality.mean()), _weighted_mean(quality, weight)
+
+    return features.get("piella_indices", compute, (fused, *sources),
+                        implementation=implementation, of_edges=of_edges, data_range=data_range)
 
 
 _PIELLA = {"direction": "higher", "kind": "blind", "range": (-1.0, 1.0)}
@@ -271,9 +292,8 @@ def piella_q(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float
     float
         In [−1, 1]; 1 when the fused image equals every source.
     """
-    quality, _ = window_quality(fused, sources, data_range, features,
-                                IMPLEMENTATIONS[implementation])
-    return float(quality.mean())
+    mean_index, _ = _indices(fused, sources, data_range, features, implementation)
+    return mean_index
 
 
 @_register_variants("piella_qw")
@@ -298,7 +318,8 @@ def piella_qw(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: floa
     float
         In [−1, 1]; 1 when the fused image equals every source.
     """
-    return _weighted_index(fused, sources, data_range, features, IMPLEMENTATIONS[implementation])
+    _, weighted_index = _indices(fused, sources, data_range, features, implementation)
+    return weighted_index
 
 
 @_register_variants("piella_qe", needs=("gradients",))
@@ -325,6 +346,6 @@ def piella_qe(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: floa
     float
         In [−1, 1]; 1 when the fused image equals every source.
     """
-    chosen = IMPLEMENTATIONS[implementation]
-    return (_weighted_index(fused, sources, data_range, features, chosen)
-            * _weighted_index(fused, sources, data_range, features, chosen, of_edges=True))
+    _, of_images = _indices(fused, sources, data_range, features, implementation)
+    _, of_edges = _indices(fused, sources, data_range, features, implementation, of_edges=True)
+    return of_images * of_edges

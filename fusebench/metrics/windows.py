@@ -18,9 +18,11 @@ from dataclasses import dataclass
 from typing import Callable
 
 import numpy as np
+from numpy.lib.stride_tricks import as_strided
 from scipy import ndimage
 
 from ..errors import InputError, ParameterError
+from .features import FeatureCache
 
 WINDOW_SIZE = 11
 WINDOW_SIGMA = 1.5
@@ -43,21 +45,29 @@ GAUSSIAN_KERNEL = _gaussian_kernel(WINDOW_SIZE, WINDOW_SIGMA)
 
 # --- filters -------------------------------------------------------------------------------------
 
-def _unaliased_empty(rows: int, cols: int) -> np.ndarray:
-    """An uninitialised rows × cols view into a buffer whose row stride is an odd number of
-    64-byte cache lines.
+# Output rows per matrix product in the column pass of gaussian_filter (fastest of 8–64).
+_COLUMN_BLOCK = 16
 
-    ndimage filters along the columns one column at a time; with a row stride of a power of two
-    (a 512-wide image) all of a column's elements fall into the same few cache sets, which makes
-    that pass about 1.5× slower.
-    """
-    return np.empty((rows, cols + (8 - cols) % 16))[:, :cols]
+
+def _band_matrix(kernel: np.ndarray, rows: int) -> np.ndarray:
+    """The ``rows`` × (``rows`` + taps − 1) matrix whose row i is ``kernel`` shifted by i: its
+    product with as many consecutive image rows correlates them with ``kernel`` down the
+    columns."""
+    band = np.zeros((rows, rows + kernel.size - 1))
+    for row in range(rows):
+        band[row, row:row + kernel.size] = kernel
+    return band
+
+
+_GAUSSIAN_BAND = _band_matrix(GAUSSIAN_KERNEL, _COLUMN_BLOCK)
 
 
 def gaussian_filter(image: np.ndarray, shape: str = "valid") -> np.ndarray:
     """``filter2(fspecial('gaussian', 11, 1.5), image, shape)``: the local Gaussian-weighted mean.
 
-    Two 1-D passes of :data:`GAUSSIAN_KERNEL`, along the rows, then along the columns; agrees with
+    Two 1-D passes of :data:`GAUSSIAN_KERNEL`: along the rows by ``ndimage.correlate1d``, then
+    down the columns as products of a band matrix with overlapping blocks of rows (BLAS does
+    this pass about 3× faster than ``correlate1d``, whose column pass reads strided). Agrees with
     the 2-D correlation to round-off (~1e-15 relative).
 
     Parameters
@@ -73,15 +83,23 @@ def gaussian_filter(image: np.ndarray, shape: str = "valid") -> np.ndarray:
     ndarray, C-contiguous
     """
     margin = WINDOW_SIZE // 2
-    along_rows = _unaliased_empty(*image.shape)
-    ndimage.correlate1d(image, GAUSSIAN_KERNEL, axis=1, mode="constant", output=along_rows)
+    rows, cols = image.shape
+    out_rows = rows - 2 * margin if shape == "valid" else rows
+    blocks = -(-out_rows // _COLUMN_BLOCK)
+    top = margin if shape == "same" else 0
+    # The row pass goes into a buffer with zero rows around it: the zero padding of 'same', and
+    # the rows a last, partial block reads beyond the image (the band's zeros meet them too).
+    padded = np.empty((blocks * _COLUMN_BLOCK + WINDOW_SIZE - 1, cols))
+    padded[:top] = 0.0
+    padded[top + rows:] = 0.0
+    ndimage.correlate1d(image, GAUSSIAN_KERNEL, axis=1, mode="constant",
+                        output=padded[top:top + rows])
     if shape == "valid":
-        along_rows = along_rows[:, margin:-margin]
-    filtered = _unaliased_empty(*along_rows.shape)
-    ndimage.correlate1d(along_rows, GAUSSIAN_KERNEL, axis=0, mode="constant", output=filtered)
-    if shape == "valid":
-        filtered = filtered[margin:-margin]
-    return np.ascontiguousarray(filtered)
+        padded = padded[:, margin:-margin]
+    row_step, col_step = padded.strides
+    row_blocks = as_strided(padded, (blocks, _GAUSSIAN_BAND.shape[1], padded.shape[1]),
+                            (row_step * _COLUMN_BLOCK, row_step, col_step), writeable=False)
+    return np.matmul(_GAUSSIAN_BAND, row_blocks).reshape(-1, padded.shape[1])[:out_rows]
 
 
 def _sliding_runs(values: np.ndarray, length: int, axis: int,
@@ -247,17 +265,40 @@ def local_moments(image: np.ndarray, window: Window, exact_flat: bool = False) -
     if window.shape == "valid" and min(image.shape) < size:
         raise InputError(f"a {image.shape[0]}×{image.shape[1]} image is smaller than the "
                          f"{size}×{size} window: 'valid' windows need at least {size}×{size}")
-    if exact_flat and window.shape != "valid":
-        raise ParameterError("exact flat detection needs 'valid' windows")
     mean = window.mean(image)
     variance = window.mean(image * image)
     variance -= mean * mean
-    if not exact_flat:
-        return LocalMoments(image, window, mean, variance)
-    flat = flat_windows(image, size)
+    moments = LocalMoments(image, window, mean, variance)
+    return with_exact_flat(moments) if exact_flat else moments
+
+
+def with_exact_flat(moments: LocalMoments) -> LocalMoments:
+    """The same moments with flat windows detected exactly (``local_moments``' ``exact_flat``).
+
+    The mean is shared, the variance copied: ``moments`` is left as it is.
+    """
+    if moments.window.shape != "valid":
+        raise ParameterError("exact flat detection needs 'valid' windows")
+    flat = flat_windows(moments.image, moments.window.size)
+    variance = np.maximum(moments.variance, 0.0)
     variance[flat] = 0.0
-    np.maximum(variance, 0.0, out=variance)
-    return LocalMoments(image, window, mean, variance, flat)
+    return LocalMoments(moments.image, moments.window, moments.mean, variance, flat)
+
+
+def cached_moments(features: FeatureCache, image: np.ndarray, window: Window,
+                   exact_flat: bool = False) -> LocalMoments:
+    """:func:`local_moments` of an image through the feature cache.
+
+    Feature ``"window_moments"``; with ``exact_flat``, ``"flat_window_moments"`` derived from
+    it, so the metrics wanting either kind of one window (``fssim`` and Piella's ``liu2012``)
+    filter each image once.
+    """
+    if not exact_flat:
+        return features.get("window_moments", local_moments, image, window=window)
+    return features.get("flat_window_moments",
+                        lambda image, window: with_exact_flat(cached_moments(features, image,
+                                                                             window)),
+                        image, window=window)
 
 
 def local_covariance(first: LocalMoments, second: LocalMoments) -> np.ndarray:

@@ -12,12 +12,10 @@ fusebench is timed
   the first), with the default threads and with ``workers=1`` (one core);
 - cold: the filter cache cleared before the call (default threads).
 
-It prints how much a second CPU actually adds on this machine (two threads of the same FFT work
-against one; virtual CPUs may share a physical core), the agreement of ``kovesi2010`` with
-phasepack, where one core's time goes (the module's stages timed inside warm ``workers=1``
-calls, and the cold filter-bank build) and, in a subprocess per preset (so that nothing else
-counts), the peak resident memory (``ru_maxrss``) of PC on a 4096×4096 float64 image, including
-the interpreter and the image itself.
+It prints the agreement of ``kovesi2010`` with phasepack, where one core's time goes (the
+module's stages timed inside warm ``workers=1`` calls, and the cold filter-bank build) and, in a
+subprocess per preset (so that nothing else counts), the peak resident memory (``ru_maxrss``) of
+PC on a 4096×4096 float64 image, including the interpreter and the image itself.
 """
 
 from __future__ import annotations
@@ -30,7 +28,6 @@ import subprocess
 import sys
 import time
 import warnings
-from concurrent.futures import ThreadPoolExecutor
 
 import numpy as np
 from skimage import data
@@ -108,30 +105,6 @@ def agreement(image: np.ndarray) -> dict[str, float]:
     }
 
 
-def second_cpu_share(image: np.ndarray, rounds: int = 7) -> float:
-    """Work done by two threads in the time of one, minus one: 1 is a full second core, 0 none.
-
-    Each thread runs the same 2-D inverse FFTs (which release the GIL), so only the machine
-    limits the overlap; the best of interleaved rounds, so that a passing load counts least.
-    """
-    spectrum = np.fft.rfft2(image)
-
-    def transforms(count: int = 24) -> None:
-        for _ in range(count):
-            np.fft.irfft2(spectrum, s=image.shape)
-
-    with ThreadPoolExecutor(2) as pool:
-        one, two = [], []
-        for _ in range(rounds):
-            start = time.perf_counter()
-            transforms()
-            one.append(time.perf_counter() - start)
-            start = time.perf_counter()
-            list(pool.map(lambda _: transforms(), range(2)))
-            two.append(time.perf_counter() - start)
-    return 2 * min(one) / min(two) - 1
-
-
 STAGES = {
     "transforms (spectrum × filter, 2 real inverse FFTs per filter)": ("_Lane", "_respond"),
     "noise threshold (|EO|² of the smallest scale, median)": ("_Lane", "_noise_threshold"),
@@ -141,11 +114,12 @@ STAGES = {
 
 
 def stage_profile(image: np.ndarray, preset: str, repeats: int) -> tuple[float, dict, float]:
-    """Warm one-core call time, the time of each stage in it (ms), and the cold bank build.
+    """Warm one-core call time, the time of each stage in it and the cold bank build (ms).
 
-    The stages are timed by wrapping the module's functions for the duration of the profile.
+    The stages are timed by wrapping the module's functions for the duration of the profile;
+    each figure is the median over the calls, so that a passing load counts least.
     """
-    totals = dict.fromkeys(STAGES, 0.0)
+    call_totals = dict.fromkeys(STAGES, 0.0)
     originals = []
     for stage, (owner_name, attribute) in STAGES.items():
         owner = getattr(pc_module, owner_name) if owner_name else pc_module
@@ -157,16 +131,19 @@ def stage_profile(image: np.ndarray, preset: str, repeats: int) -> tuple[float, 
             try:
                 return _original(*args, **kwargs)
             finally:
-                totals[_stage] += time.perf_counter() - start
+                call_totals[_stage] += time.perf_counter() - start
 
         setattr(owner, attribute, timed)
+    wholes, stages = [], {stage: [] for stage in STAGES}
     try:
         phase_congruency(image, preset, workers=1)  # fills the filter cache
-        totals.update(dict.fromkeys(totals, 0.0))
-        start = time.perf_counter()
         for _ in range(repeats):
+            call_totals.update(dict.fromkeys(call_totals, 0.0))
+            start = time.perf_counter()
             phase_congruency(image, preset, workers=1)
-        whole = (time.perf_counter() - start) / repeats
+            wholes.append(time.perf_counter() - start)
+            for stage, total in call_totals.items():
+                stages[stage].append(total)
     finally:
         for owner, attribute, original in originals:
             setattr(owner, attribute, original)
@@ -176,8 +153,9 @@ def stage_profile(image: np.ndarray, preset: str, repeats: int) -> tuple[float, 
         start = time.perf_counter()
         pc_module._cached_bank(bank_key(image.shape, preset))
         builds.append(time.perf_counter() - start)
-    stages = {stage: total / repeats * 1e3 for stage, total in totals.items()}
-    return whole * 1e3, stages, statistics.median(builds) * 1e3
+    return (statistics.median(wholes) * 1e3,
+            {stage: statistics.median(times) * 1e3 for stage, times in stages.items()},
+            statistics.median(builds) * 1e3)
 
 
 def bank_key(shape: tuple[int, int], preset: str) -> pc_module._BankKey:
@@ -204,8 +182,6 @@ def main() -> None:
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     print(f"image {image.shape[0]}×{image.shape[1]} float64, {cpus} CPU(s), "
           f"numpy {np.__version__}, {args.repeats} interleaved repeats (median, min)")
-    if cpus > 1:
-        print(f"a second thread adds {second_cpu_share(image):.0%} of a core on this machine now")
     seconds = time_interleaved(image, args.repeats)
     baseline = statistics.median(seconds["phasepack.phasecong(nscale=4)"])
     for name, values in seconds.items():
@@ -218,13 +194,13 @@ def main() -> None:
         print(f"  {name:42s} {value:.2e}")
 
     if not args.skip_profile:
-        print("one core (workers=1), warm, ms per call (stages timed inside the calls):")
+        print("one core (workers=1), warm, median ms per call (stages timed inside the calls):")
         for preset in ("liu2007", "kovesi2010"):
             whole, stages, build = stage_profile(image, preset, args.repeats)
             print(f"  {preset}: {whole:.1f} ms")
             for stage, ms in stages.items():
                 print(f"    {stage:64s} {ms:6.1f}")
-            print(f"    {'other (input checks, rfft2, allocation, threads)':64s} "
+            print(f"    {'other (input checks, rfft2, allocation, threads; by difference)':64s} "
                   f"{whole - sum(stages.values()):6.1f}")
             print(f"    {'cold calls only: building the filter bank':64s} {build:6.1f}")
 

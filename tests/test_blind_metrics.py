@@ -493,6 +493,29 @@ def test_sources_gradients_are_computed_once_per_sample(multifocus):
     assert cache.computed["edge_window_moments"] == 5
 
 
+def test_piella_indices_are_shared_by_q_qw_and_qe(multifocus):
+    (a, b), reference = multifocus
+    cache = FeatureCache()
+    for fused in (reference, np.round((a + b) / 2)):
+        for metric in PIELLA:
+            score(metric, fused, [a, b], features=cache)
+    # per variant and fused image one evaluation of the images' windows and one of the edge
+    # maps', which Q, Q_W and Q_E share; the sources' λ and weights once per variant and kind
+    assert cache.computed["piella_indices"] == 2 * 2 * 2
+    assert cache.computed["piella_saliency"] == 2 * 2
+    # each image's moments once per window (box and Gaussian), the flat-detected ones from them
+    assert cache.computed["window_moments"] == cache.computed["flat_window_moments"] == 4 * 2
+
+
+def test_mi_qu_units_share_the_joint_histograms(multifocus):
+    (a, b), reference = multifocus
+    cache = FeatureCache()
+    bits = score("mi_qu", reference, [a, b], features=cache)
+    nats = score("mi_qu:nats", reference, [a, b], features=cache)
+    assert cache.computed["joint_histogram"] == 2
+    assert nats == pytest.approx(bits * math.log(2), rel=1e-12)
+
+
 def test_metadata():
     listed = {(m["name"], m["variant"]): m for m in fusebench.list_metrics()}
     expected = {"mi_qu": ("default", "nats"), "qabf": ("default", "hong2007", "liu2012"),

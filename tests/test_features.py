@@ -61,3 +61,21 @@ def test_digest_is_remembered_per_array_object():
     assert id(image) in cache._digests
     other = image + 0  # equal content, another object: same digest, computed afresh
     assert cache.digest(other) == cache.digest(image)
+
+
+def sum_of(images):
+    return sum(images)
+
+
+def test_a_tuple_of_images_is_keyed_by_each_image():
+    cache = FeatureCache()
+    first, second = np.arange(20.0).reshape(4, 5), np.ones((4, 5))
+    value = cache.get("sum", sum_of, (first, second))
+    assert cache.get("sum", sum_of, (first.copy(), second.copy())) is value  # same contents
+    np.testing.assert_array_equal(value, first + 1)
+    cache.get("sum", sum_of, (second, first))  # the order is part of the key
+    cache.get("sum", sum_of, (first,))         # a one-tuple is not the image itself
+    cache.get("sum", sum_of, first)
+    assert cache.computed["sum"] == 4
+    # each part's digest is remembered: a tuple is not stacked and hashed as a whole
+    assert {id(first), id(second)} <= set(cache._digests)

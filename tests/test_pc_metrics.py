@@ -408,3 +408,17 @@ def test_feature_cache_computes_each_pc_once(pair, fusions):
     for metric in PC_METRICS:
         score(metric, fusions["perfect"], pair, features)
     assert features.computed["phase_congruency"] == 2 + 6 + 1
+
+
+def test_window_moments_are_shared_between_metrics(pair, fusions):
+    first, second = pair.sources
+    features = FeatureCache()
+    for fused in (fusions["average"], as_image(np.maximum(first, second))):
+        for metric in (*PC_METRICS, "piella_q:liu2012"):
+            score(metric, fused, pair, features)
+    images = 2 + 2 + 1  # the sources, the fused images and the reference
+    # the PC maps' 5×5 window moments: pref and pblind share the fused image's
+    assert features.computed["pc_window_moments"] == images
+    assert features.computed["pblind_candidates"] == 1  # the sources' side, once per sample
+    # the intensities' ssim-window moments: fssim, fblind and Piella's liu2012 share them
+    assert features.computed["window_moments"] == images

@@ -8,8 +8,8 @@ instead of computing them itself::
 Entries are keyed by the image content (a hash of its bytes, shape and dtype), the feature name and
 its parameters, so the sources' features are computed once per sample however many algorithms and
 metrics use them. A feature of several images (the sources of a sample, or a source and a fused
-image) is keyed by a tuple of them. With ``directory`` set, results are also kept on disk, keyed additionally by the
-fusebench version, and reused across runs.
+image) is keyed by a tuple of them. With ``directory`` set, results are also kept on disk, keyed
+additionally by the fusebench version, and reused across runs.
 """
 
 from __future__ import annotations

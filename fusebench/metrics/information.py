@@ -18,6 +18,7 @@ import numpy as np
 
 from ..registry import register_metric
 from .common import LIU_2007_THESIS, float_pair
+from .features import FeatureCache
 
 HISTOGRAM_BINS = 256
 
@@ -103,7 +104,11 @@ def mutual_information(x: np.ndarray, y: np.ndarray, data_range: float,
         constant. Computed from the pair counts c(u,v) as Σ (c/n) log(c·n / (c_x(u)·c_y(v))), so
         empirically independent images give exactly 0.
     """
-    joint = joint_histogram(x, y, data_range, bins)
+    return mutual_information_of(joint_histogram(x, y, data_range, bins), base)
+
+
+def mutual_information_of(joint: np.ndarray, base: float = 2.0) -> float:
+    """:func:`mutual_information` from the joint histogram of the two images' bins."""
     rows, cols = np.nonzero(joint)
     pair_counts = joint[rows, cols].astype(np.float64)
     total = pair_counts.sum()
@@ -166,7 +171,7 @@ QU_2002 = ("G. Qu, D. Zhang, P. Yan, Information measure for performance of imag
 @register_metric("mi_qu", direction="higher", kind="blind", range=(0.0, math.inf), citation=QU_2002,
                  variants={"default": {"unit": "bits"}, "nats": {"unit": "nats"}})
 def mi_qu(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
-          unit: str = "bits") -> float:
+          features: FeatureCache, unit: str = "bits") -> float:
     """Qu's fusion mutual information Σ_i MI(S_i, F), 256×256 joint histograms.
 
     Parameters
@@ -176,6 +181,9 @@ def mi_qu(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
         Two or more images of the fused image's shape; the sum runs over all of them.
     data_range : float
         L; histograms span ``[0, L]`` (see the module docstring for the binning).
+    features : FeatureCache
+        Keeps each source's joint histogram with the fused image (``"joint_histogram"``), which
+        both units use.
     unit : {"bits", "nats"}
         Logarithm base 2 (variant ``default``) or e (variant ``nats``), pinned by the variant;
         nats = bits · ln 2.
@@ -188,5 +196,12 @@ def mi_qu(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
         maximum N · H(F). Constant images give 0 (no guard needed).
     """
     base = MI_UNITS[unit]
-    return float(sum(mutual_information(source, fused, data_range, base=base)
-                     for source in sources))
+    joints = [features.get("joint_histogram", _joint_histogram_of_pair, (source, fused),
+                           data_range=data_range)
+              for source in sources]
+    return float(sum(mutual_information_of(joint, base) for joint in joints))
+
+
+def _joint_histogram_of_pair(pair: tuple[np.ndarray, np.ndarray],
+                             data_range: float) -> np.ndarray:
+    return joint_histogram(*pair, data_range)

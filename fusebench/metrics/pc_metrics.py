@@ -7,11 +7,14 @@ Liu's toolbox ``metricZhao.m``, "Q_P").
 
 Every metric takes phase congruency from the harness' feature cache (``features``), never
 computing it itself, so each distinct image's PC is computed once per preset however many metrics
-and fused images use it. The default preset is ``liu2007``. Two more per-image intermediates are
-kept in the cache because they do not depend on the image compared with: ``"fssim_moments"``
-(an image's Gaussian-window moments of intensity and PC, shared by ``fssim`` and ``fblind``) and
-``"pblind_prime_sources"`` (the sources' masked feature maps and their moments, keyed by the
-stacked sources), so a further fused image of the same sample costs only its own share.
+and fused images use it. The default preset is ``liu2007``. More intermediates are kept in the
+cache because they do not depend on the image compared with: per image ``"fssim_moments"`` (its
+Gaussian-window moments of intensity and PC, shared by ``fssim`` and ``fblind``) and
+``"pc_window_moments"`` (its PC map's side of the 5×5 window rule, shared by ``pref`` and
+``pblind``); per sample, keyed by the tuple of sources, ``"pblind_candidates"`` (the sources'
+and their maximum's window-rule sides) and ``"pblind_prime_sources"`` (the sources' masked
+feature maps and their moments). A further fused image of the same sample costs only its own
+share.
 
 The shared pieces are plain functions: :func:`window_correlations` (the ``pref`` window rule, also
 used by ``pblind``), :func:`fssim_map` (``fssim`` and ``fblind``), and
@@ -35,8 +38,8 @@ does not reach 1 for identical images in general: the sources' feature maps are 
 from __future__ import annotations
 
 from dataclasses import dataclass
-from functools import partial
-from typing import Sequence
+from functools import partial, reduce
+from typing import Iterable, Sequence
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
@@ -60,6 +63,12 @@ CANCELLATION_LIMIT = 1e-6
 ZHAO_2007 = ("J. Zhao, R. Laganière, Z. Liu, Performance assessment of combinative pixel-level "
              "image fusion based on an absolute feature measurement, Int. J. Innovative "
              "Computing, Information and Control 3(6A), 1433–1447, 2007")
+
+
+def _pointwise_maximum(maps: Iterable[np.ndarray]) -> np.ndarray:
+    """The pointwise maximum of freshly computed maps, kept in the first one (one map in memory
+    at a time besides it, no stacked copy)."""
+    return reduce(lambda best, other: np.maximum(best, other, out=best), maps)
 
 
 # --- the pref window rule (pref, pblind) ---------------------------------------------------------
@@ -113,8 +122,8 @@ def map_moments(image: np.ndarray, size: int = PREF_WINDOW) -> MapMoments:
     moments = local_moments(image, Window.box(size))
     if moments.image.min() < 0:
         raise InputError("the window rule is defined for non-negative (phase-congruency) maps")
-    return MapMoments(moments, empty=moments.mean == 0,
-                      imprecise=moments.variance <= CANCELLATION_LIMIT * moments.mean * moments.mean)
+    imprecise = moments.variance <= CANCELLATION_LIMIT * moments.mean * moments.mean
+    return MapMoments(moments, empty=moments.mean == 0, imprecise=imprecise)
 
 
 def correlate_windows(first: MapMoments, second: MapMoments) -> np.ndarray:
@@ -183,7 +192,20 @@ def window_correlations(first: np.ndarray, second: np.ndarray,
 
 def _standard_deviation(variance: np.ndarray) -> np.ndarray:
     # E[x²] − μ² can be a round-off below zero in a flat window (see WindowStatistics).
-    return np.sqrt(np.maximum(variance, 0.0))
+    deviation = np.maximum(variance, 0.0)
+    return np.sqrt(deviation, out=deviation)
+
+
+def _similarity(first: np.ndarray, second: np.ndarray, constant: float) -> np.ndarray:
+    """(2ab + C) / (a² + b² + C), as a new array: SSIM's luminance and contrast terms."""
+    similarity = first * second
+    similarity *= 2
+    similarity += constant
+    denominator = first * first
+    denominator += second * second
+    denominator += constant
+    similarity /= denominator
+    return similarity
 
 
 def fssim_map(intensity: WindowStatistics, congruency: WindowStatistics,
@@ -215,15 +237,16 @@ def fssim_map(intensity: WindowStatistics, congruency: WindowStatistics,
         In [−1, 1]; 1 where the two images' windows are identical. Symmetric in the two images.
     """
     c1, c2 = ssim_constants(data_range)
-    luminance = ((2 * intensity.mean_x * intensity.mean_y + c1)
-                 / (intensity.mean_x ** 2 + intensity.mean_y ** 2 + c1))
-    sd_reference = _standard_deviation(intensity.var_x)
-    sd_fused = _standard_deviation(intensity.var_y)
-    contrast = (2 * sd_reference * sd_fused + c2) / (sd_reference ** 2 + sd_fused ** 2 + c2)
-    structure = ((congruency.cov_xy + PC_CONSTANT)
-                 / (_standard_deviation(congruency.var_x) * _standard_deviation(congruency.var_y)
-                    + PC_CONSTANT))
-    return luminance * contrast * structure
+    fssim = _similarity(intensity.mean_x, intensity.mean_y, c1)
+    fssim *= _similarity(_standard_deviation(intensity.var_x),
+                         _standard_deviation(intensity.var_y), c2)
+    structure = congruency.cov_xy + PC_CONSTANT
+    denominator = _standard_deviation(congruency.var_x)
+    denominator *= _standard_deviation(congruency.var_y)
+    denominator += PC_CONSTANT
+    structure /= denominator
+    fssim *= structure
+    return fssim
 
 
 # --- statistics sharing one image's moments (fssim, fblind) ------------------------------------
@@ -371,18 +394,19 @@ def best_masked_correlation(fused_map: np.ndarray, candidates: FeatureCandidates
     """
     fused = local_moments(fused_map, Window.gaussian("same"))
     fused_deviation = np.sqrt(np.abs(fused.variance))
-    best = None
     scratch = np.empty_like(fused_deviation)
-    for moments, mask, deviation in zip(candidates.moments, candidates.masks,
-                                        candidates.deviations):
+
+    def correlation(moments: LocalMoments, mask: np.ndarray, deviation: np.ndarray) -> np.ndarray:
         ratio = local_covariance(moments, fused)
         ratio += PC_CONSTANT
         denominator = np.multiply(deviation, fused_deviation, out=scratch)
         denominator += PC_CONSTANT
         ratio /= denominator
         ratio *= mask  # the ratio is finite (denominator ≥ C): this zeroes it off the mask
-        best = ratio if best is None else np.maximum(best, ratio, out=best)
-    return best
+        return ratio
+
+    return _pointwise_maximum(map(correlation, candidates.moments, candidates.masks,
+                                  candidates.deviations))
 
 
 def pblind_prime_score(sources: PblindPrimeSources, fused_features) -> float:
@@ -536,11 +560,9 @@ def pblind(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCa
         In [0, 1]; 1 when F equals any source (module docstring).
     """
     fused_moments = _pc_map_moments(features, fused, preset)
-    best = None
-    for candidate in _pblind_candidates(features, sources, preset):
-        score = np.abs(correlate_windows(candidate, fused_moments))
-        best = score if best is None else np.maximum(best, score, out=best)
-    return float(np.mean(best))
+    scores = (np.abs(correlate_windows(candidate, fused_moments))
+              for candidate in _pblind_candidates(features, sources, preset))
+    return float(np.mean(_pointwise_maximum(scores)))
 
 
 @register_metric("fblind", direction="higher", kind="blind", range=(-1.0, 1.0),
@@ -569,8 +591,8 @@ def fblind(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
     float
         In [−1, 1]; 1 when F equals any source (module docstring).
     """
-    maps = [_fssim_map_between(features, source, fused, preset, data_range) for source in sources]
-    return float(np.mean(np.maximum.reduce(maps)))
+    maps = (_fssim_map_between(features, source, fused, preset, data_range) for source in sources)
+    return float(np.mean(_pointwise_maximum(maps)))
 
 
 @register_metric("pblind_prime", direction="higher", kind="blind", range=(-1.0, 1.0),

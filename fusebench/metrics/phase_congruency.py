@@ -143,10 +143,12 @@ def _raised_cosine_spread(angular_distance: np.ndarray, params: Mapping[str, flo
     """phasecong3: (1 + cos(min(Δθ·norient/2, π)))/2, one period over two orientation steps
     (overwrites Δθ)."""
     scaled = np.multiply(angular_distance, params["norient"] / 2, out=angular_distance)
-    spread = np.cos(np.minimum(scaled, math.pi, out=scaled), out=scaled)
-    spread += 1
-    spread /= 2
-    return spread
+    # cos(π) = −1 exactly; cos itself (slow in float64) only where the spread is not clipped
+    cosine = np.full_like(scaled, -1.0)
+    np.cos(scaled, out=cosine, where=scaled < math.pi)
+    cosine += 1
+    cosine /= 2
+    return cosine
 
 
 def _propagated_threshold(sigma: float, noise_gain: float, params: Mapping[str, float]) -> float:

@@ -83,11 +83,17 @@ def uiqi_map(first: LocalMoments, second: LocalMoments) -> np.ndarray:
     Q0 = 4 σ_xy μ_x μ_y / ((σ_x² + σ_y²)(μ_x² + μ_y²)); where the denominator is 0, 1 if the two
     windows are equal and 0 otherwise.
     """
-    numerator = 4.0 * local_covariance(first, second) * first.mean * second.mean
-    denominator = ((first.variance + second.variance)
-                   * (first.mean * first.mean + second.mean * second.mean))
+    # the formula's operations in its order, in place
+    quality = local_covariance(first, second)
+    quality *= 4.0
+    quality *= first.mean
+    quality *= second.mean
+    squares = first.mean * first.mean
+    squares += second.mean * second.mean
+    denominator = first.variance + second.variance
+    denominator *= squares
     with np.errstate(divide="ignore", invalid="ignore"):
-        quality = numerator / denominator
+        quality /= denominator
     undefined = denominator == 0
     if undefined.any():
         size = first.window.size

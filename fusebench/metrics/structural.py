@@ -100,11 +100,21 @@ def ssim_map(stats: WindowStatistics, data_range: float) -> np.ndarray:
         Same shape as the statistics; 1 where the two windows are identical.
     """
     c1, c2 = ssim_constants(data_range)
-    mean_product = stats.mean_x * stats.mean_y
-    numerator = (2 * mean_product + c1) * (2 * stats.cov_xy + c2)
-    denominator = ((stats.mean_x * stats.mean_x + stats.mean_y * stats.mean_y + c1)
-                   * (stats.var_x + stats.var_y + c2))
-    return numerator / denominator
+    # the formula's operations in its order, in place (the statistics may be shared)
+    numerator = stats.mean_x * stats.mean_y
+    numerator *= 2
+    numerator += c1
+    term = stats.cov_xy * 2
+    term += c2
+    numerator *= term
+    denominator = stats.mean_x * stats.mean_x
+    denominator += np.multiply(stats.mean_y, stats.mean_y, out=term)
+    denominator += c1
+    term = np.add(stats.var_x, stats.var_y, out=term)
+    term += c2
+    denominator *= term
+    numerator /= denominator
+    return numerator
 
 
 @register_metric(

@@ -17,7 +17,8 @@ feature maps and their moments). A further fused image of the same sample costs 
 share.
 
 The shared pieces are plain functions: :func:`window_correlations` (the ``pref`` window rule, also
-used by ``pblind``), :func:`fssim_map` (``fssim`` and ``fblind``), and
+used by ``pblind``, through :func:`correlate_windows` on each map's cached :func:`map_moments`),
+:func:`fssim_map` (``fssim`` and ``fblind``), and
 :func:`pblind_prime_sources` with :func:`pblind_prime_score` (``pblind_prime``). Window moments
 (5×5 box, 11×11 Gaussian) come from :mod:`.windows`.
 
@@ -196,7 +197,7 @@ def _standard_deviation(variance: np.ndarray) -> np.ndarray:
     return np.sqrt(deviation, out=deviation)
 
 
-def _similarity(first: np.ndarray, second: np.ndarray, constant: float) -> np.ndarray:
+def _ssim_term(first: np.ndarray, second: np.ndarray, constant: float) -> np.ndarray:
     """(2ab + C) / (a² + b² + C), as a new array: SSIM's luminance and contrast terms."""
     similarity = first * second
     similarity *= 2
@@ -237,8 +238,8 @@ def fssim_map(intensity: WindowStatistics, congruency: WindowStatistics,
         In [−1, 1]; 1 where the two images' windows are identical. Symmetric in the two images.
     """
     c1, c2 = ssim_constants(data_range)
-    fssim = _similarity(intensity.mean_x, intensity.mean_y, c1)
-    fssim *= _similarity(_standard_deviation(intensity.var_x),
+    fssim = _ssim_term(intensity.mean_x, intensity.mean_y, c1)
+    fssim *= _ssim_term(_standard_deviation(intensity.var_x),
                          _standard_deviation(intensity.var_y), c2)
     structure = congruency.cov_xy + PC_CONSTANT
     denominator = _standard_deviation(congruency.var_x)

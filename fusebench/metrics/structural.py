@@ -110,7 +110,7 @@ def ssim_map(stats: WindowStatistics, data_range: float) -> np.ndarray:
     denominator = stats.mean_x * stats.mean_x
     denominator += np.multiply(stats.mean_y, stats.mean_y, out=term)
     denominator += c1
-    term = np.add(stats.var_x, stats.var_y, out=term)
+    np.add(stats.var_x, stats.var_y, out=term)
     term += c2
     denominator *= term
     numerator /= denominator

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import inspect
-from typing import Any, Mapping, Sequence
+from typing import Any, Sequence
 
 import numpy as np
 
@@ -150,10 +150,9 @@ def is_applicable(metric: Plugin, *, has_reference: bool, has_sources: bool) -> 
     return has_reference if metric.meta["kind"] == "reference" else has_sources
 
 
-def colour_note(sources: Mapping[str, np.ndarray] | Sequence[np.ndarray]) -> str:
+def colour_note(sources: Sequence[np.ndarray]) -> str:
     """A sentence for reports on how colour was handled, or '' for grey sources."""
-    images = list(sources.values()) if isinstance(sources, Mapping) else list(sources)
-    count = sum(is_colour(s) for s in images)
+    count = sum(is_colour(s) for s in sources)
     if count == 0:
         return ""
     if count == 1:

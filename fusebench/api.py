@@ -48,8 +48,9 @@ def fuse(sources: Sequence[np.ndarray], algorithm: str, *, variant: str | None =
 
 
 def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | None = None,
-          reference: np.ndarray | None = None, data_range: float = 255, variant: str | None = None,
-          features: Any = None, **params: Any) -> float:
+          reference: np.ndarray | None = None, target_mask: np.ndarray | None = None,
+          data_range: float = 255, variant: str | None = None, features: Any = None,
+          **params: Any) -> float:
     """Score a fused image with a registered metric.
 
     Parameters
@@ -62,6 +63,8 @@ def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | Non
         The source images; required by blind metrics.
     reference : ndarray, optional
         The ground truth; required by reference metrics.
+    target_mask : ndarray of bool, optional
+        The ground-truth target region (H, W); required by target metrics (``kind="target"``).
     data_range : float
         255, 65535, or 1.0 for normalised float data; sets PSNR's peak, SSIM's constants and
         the histogram bins.
@@ -95,14 +98,23 @@ def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | Non
         if reference.shape[compared] != fused.shape[compared]:
             raise InputError(f"reference {reference.shape} and fused image {fused.shape} differ in shape")
         supplied["reference"] = to_grey(reference)
-    else:
+    accepted = inspect.signature(plugin.func).parameters
+    kind = plugin.meta["kind"]
+    if kind == "blind" or (kind == "target" and "sources" in accepted):
         if sources is None:
             raise InputError(f"metric {plugin.key} needs the source images")
         checked = check_sources(sources)
         if checked[0].shape[:2] != fused.shape[:2]:
             raise InputError(f"sources {checked[0].shape[:2]} and fused image {fused.shape[:2]} differ in size")
         supplied["sources"] = [to_grey(s) for s in checked]
-    accepted = inspect.signature(plugin.func).parameters
+    if kind == "target":
+        if target_mask is None:
+            raise InputError(f"metric {plugin.key} needs a target mask")
+        target_mask = np.asarray(target_mask)
+        if target_mask.shape != fused.shape[:2]:
+            raise InputError(f"target mask {target_mask.shape} and fused image {fused.shape[:2]} "
+                             "differ in size")
+        supplied["target_mask"] = target_mask.astype(bool, copy=False)
     value = plugin.func(**{k: v for k, v in supplied.items() if k in accepted}, **kwargs)
     return float(value)
 
@@ -145,9 +157,19 @@ def load_dataset(name: str, **params: Any):
     return list(plugin.func(**plugin.bind(params)))
 
 
-def is_applicable(metric: Plugin, *, has_reference: bool, has_sources: bool) -> bool:
-    """Whether a metric can score a sample: reference metrics need a ground truth, blind ones sources."""
-    return has_reference if metric.meta["kind"] == "reference" else has_sources
+def is_applicable(metric: Plugin, sample) -> bool:
+    """Whether a metric can score a :class:`~fusebench.datasets.sample.Sample`.
+
+    Reference metrics need a ground truth, blind ones sources, target ones a target mask (and the
+    sources too when the function takes them).
+    """
+    kind = metric.meta["kind"]
+    if kind == "reference":
+        return sample.reference is not None
+    if kind == "blind":
+        return bool(sample.sources)
+    takes_sources = "sources" in inspect.signature(metric.func).parameters
+    return sample.target_mask is not None and (bool(sample.sources) or not takes_sources)
 
 
 def colour_note(sources: Sequence[np.ndarray]) -> str:

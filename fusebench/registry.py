@@ -284,12 +284,12 @@ def import_plugins(specs: tuple[str, ...]) -> None:
 ALGORITHMS = Registry("algorithm", "fusebench.algorithms", "fusebench.algorithms", reserved=("sources",))
 METRICS = Registry(
     "metric", "fusebench.metrics", "fusebench.metrics",
-    reserved=("fused", "sources", "reference", "data_range", "features"),
+    reserved=("fused", "sources", "reference", "target_mask", "data_range", "features"),
 )
 DATASETS = Registry("dataset", "fusebench.datasets", "fusebench.datasets", reserved=())
 
 DIRECTIONS = ("higher", "lower")
-METRIC_KINDS = ("reference", "blind")
+METRIC_KINDS = ("reference", "blind", "target")
 
 
 def register_algorithm(name: str, *, variants=None, choices=None, citation: str = ""):
@@ -316,8 +316,9 @@ def register_metric(
     """Register a metric ``func(fused, [sources | reference], data_range, features, **params)``.
 
     ``direction`` is ``"higher"`` or ``"lower"`` (which is better), ``kind`` is ``"reference"``
-    (needs a ground truth) or ``"blind"`` (needs the sources). The function declares which of the
-    harness-supplied arguments it takes; only those are passed.
+    (needs a ground truth), ``"blind"`` (needs the sources) or ``"target"`` (needs the sample's
+    ground-truth ``target_mask``, and the sources if it takes them). The function declares which
+    of the harness-supplied arguments it takes; only those are passed.
     """
     if direction not in DIRECTIONS:
         raise ValueError(f"metric {name}: direction must be one of {DIRECTIONS}")

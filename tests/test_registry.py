@@ -133,7 +133,8 @@ def test_builtin_listing_has_metadata():
     metrics = {(m["name"], m["variant"]): m for m in fusebench.list_metrics()}
     assert metrics[("rmse", "default")]["direction"] == "lower"
     assert metrics[("ssim", "default")]["direction"] == "higher"
-    assert all(m["kind"] in ("reference", "blind") for m in metrics.values())
+    assert all(m["kind"] in ("reference", "blind", "target") for m in metrics.values())
+    assert metrics[("target_contrast", "default")]["needs"] == ("target_mask",)
     assert {"bars", "multifocus", "irvis", "distortions"} <= {d["name"] for d in fusebench.list_datasets()}
     rolp = {(a["name"], a["variant"]) for a in fusebench.list_algorithms() if a["name"] == "rolp"}
     assert rolp == {("rolp", "rockinger"), ("rolp", "toet")}

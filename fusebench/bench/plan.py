@@ -4,8 +4,9 @@ A **task** fuses one sample with one algorithm configuration (or takes one of th
 candidate images) and scores the result with every applicable metric. Keys are hashes of what
 determines a result, never of labels or paths:
 
-- fusion key: the fusebench version, the sample's content (sources, reference, data range), and
-  the algorithm's name, variant and parameters (for a candidate: its label and content);
+- fusion key: the fusebench version, the sample's content (sources, reference, target mask,
+  data range), and the algorithm's name, variant and parameters (for a candidate: its label and
+  content);
 - score key: the fusion key, the suite's ``output`` mode and the metric's name, variant and
   parameters.
 
@@ -125,10 +126,13 @@ def content_key(*parts: Any) -> str:
 
 
 def sample_digest(sample: Sample) -> str:
-    """Hash of what a sample's results depend on: its images and data range (not its id)."""
+    """Hash of what a sample's results depend on: its images, target mask and data range (not its id)."""
     images = [image_digest(source) for source in sample.sources]
     reference = image_digest(sample.reference) if sample.reference is not None else None
-    return content_key("sample", sample.data_range, images, reference)
+    parts = ["sample", sample.data_range, images, reference]
+    if sample.target_mask is not None:  # appended only when present: other samples keep their keys
+        parts.append(image_digest(np.asarray(sample.target_mask, dtype=np.float64)))
+    return content_key(*parts)
 
 
 def build_plan(suite: Suite) -> Plan:
@@ -150,9 +154,7 @@ def build_plan(suite: Suite) -> Plan:
             raise FuseBenchError(f"dataset {dataset.label}: {exc}") from exc
         for sample in loaded:
             digest = sample_digest(sample)
-            applicable = [config for config, plugin in metrics
-                          if is_applicable(plugin, has_reference=sample.reference is not None,
-                                           has_sources=len(sample.sources) > 0)]
+            applicable = [config for config, plugin in metrics if is_applicable(plugin, sample)]
             tasks = []
             for label, algorithm, params_json, fusion_key in _fusions(sample, digest, suite):
                 jobs = tuple(ScoreJob(content_key("score", fusion_key, suite.output, m.name,

@@ -133,7 +133,8 @@ def run_task(task: Task, sample: Sample, chunk: Chunk, features: FeatureCache) -
         clock = time.perf_counter()
         try:
             value = score(job.metric.key, view, sources=sample.sources or None,
-                          reference=sample.reference, data_range=sample.data_range,
+                          reference=sample.reference, target_mask=sample.target_mask,
+                          data_range=sample.data_range,
                           features=features, **job.metric.params)
             if math.isnan(value):
                 raise FuseBenchError("the metric returned NaN")

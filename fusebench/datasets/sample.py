@@ -28,7 +28,8 @@ class Sample:
     meta : dict
         Anything else the generator knows: ground-truth masks, parameters, achieved RMSE.
         ``meta["candidates"]`` (label → image) holds images to score as if fused, with no fusion
-        (the equal-RMSE distortion set).
+        (the equal-RMSE distortion set). ``meta["target_mask"]`` (bool, H × W) is the ground-truth
+        target region that target metrics score against.
     """
 
     id: str
@@ -37,6 +38,11 @@ class Sample:
     data_range: float = 255.0
     source_names: tuple[str, ...] = ()
     meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def target_mask(self) -> np.ndarray | None:
+        """The ground-truth target region (``meta["target_mask"]``), or None."""
+        return self.meta.get("target_mask")
 
     def __post_init__(self) -> None:
         if not self.source_names:

@@ -209,14 +209,14 @@ def _scores(dataset: PluginConfig, metrics: Sequence[PluginConfig]) -> tuple[pd.
                              "needs exactly one (meta['candidates'])")
     for metric in metrics:
         plugin = METRICS.get(metric.key)
-        if not any(is_applicable(plugin, has_reference=sample.reference is not None,
-                                 has_sources=bool(sample.sources)) for sample in samples):
+        if not any(is_applicable(plugin, sample) for sample in samples):
             has = ("a reference" if samples[0].reference is not None else "no reference",
-                   "sources" if samples[0].sources else "no sources")
+                   "sources" if samples[0].sources else "no sources",
+                   "a target mask" if samples[0].target_mask is not None else "no target mask")
             raise ParameterError(f"metric {metric.label} ({plugin.meta['kind']}) applies to no "
                                  f"sample of {dataset.label}: reference metrics need a reference, "
-                                 f"blind metrics sources, and its samples have {has[0]} and "
-                                 f"{has[1]}")
+                                 f"blind metrics sources, target metrics a target mask, and its "
+                                 f"samples have {has[0]}, {has[1]} and {has[2]}")
     frame = pd.DataFrame({"sample": [sample.id for sample in samples],
                           "score": [_number(sample.meta["score"]) for sample in samples],
                           "score_std": [_number(sample.meta.get("score_std")) for sample in samples]})

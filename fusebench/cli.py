@@ -232,6 +232,56 @@ def build_parser() -> argparse.ArgumentParser:
     register_parser.add_argument("--output", "-o", type=Path, metavar="OUT_DIR",
                                  help="write warped/, transform.json and registration.png/.pdf here")
 
+    robustness = _add_command(
+        commands, "robustness", robustness_command,
+        "how each metric degrades as the sources are misregistered (metric vs misregistration)",
+        "Misregister the second source of every sample of a dataset by known amounts: a shift of "
+        "t px in x and in y (each of --shifts) combined with a magnification by 1 + s about the "
+        "image centre (each of --scales, in percent); bilinear, borders filled with the nearest "
+        "pixel. The misregistered sources are fused with each algorithm and the fused image is "
+        "scored against what is known to be right: blind metrics against the registered "
+        "sources, reference metrics against the sample's reference. A margin of the largest "
+        "displacement plus one pixel is cropped from every side of the fused image, the sources "
+        "and the reference before scoring, so filled borders do not count. Conventions: the "
+        "docstring of fusebench.reports.robustness. Writes OUT_DIR/robustness.csv (every value, "
+        "full precision: dataset, sample, shift, scale as a fraction, algorithm, metric, value); "
+        "the mean over samples, per metric rows misregistration and columns algorithms, with "
+        "the relative drop from registered ((value at the largest shift or scale change - value "
+        "registered) / |value registered|) as OUT_DIR/robustness.md (-f latex: .tex, json: "
+        ".json, csv: robustness_summary.csv); and OUT_DIR/robustness.png/.pdf, metric against "
+        "misregistration (mean over samples).",
+        "examples:\n  fusebench robustness multifocus -p size=128 -a average laplacian "
+        "-m ssim qabf -o robustness\n"
+        "  fusebench robustness bars --shifts 0 0.5 1 2 --scales 0 -a average dwt -m ssim -o bars\n"
+        "  fusebench robustness vifb --root ~/data/VIFB/input -a laplacian dwt -m qabf mi_qu \\\n"
+        "      -f latex -o vifb-robustness",
+    )
+    robustness.add_argument("dataset", metavar="DATASET",
+                            help="dataset of registered pairs, NAME[:VARIANT] (see 'fusebench list "
+                                 "datasets')")
+    robustness.add_argument("--root", type=Path, metavar="PATH",
+                            help="data folder of the dataset (its root parameter)")
+    _add_param_option(robustness, "dataset")
+    robustness.add_argument("--samples", nargs="+", metavar="ID",
+                            help="sample ids to study (default: every sample; see 'fusebench "
+                                 "datasets info')")
+    robustness.add_argument("--algorithms", "-a", nargs="+", required=True, metavar="ALGORITHM",
+                            help="fusion algorithms NAME[:VARIANT], default parameters")
+    robustness.add_argument("--metrics", "-m", nargs="+", required=True, metavar="METRIC",
+                            help="metrics NAME[:VARIANT]; reference metrics need a dataset with "
+                                 "a reference")
+    robustness.add_argument("--shifts", nargs="+", type=_non_negative_float,
+                            default=[0.0, 1.0, 2.0, 3.0, 4.0], metavar="PX",
+                            help="shifts in pixels, in x and in y alike (default 0 1 2 3 4)")
+    robustness.add_argument("--scales", nargs="+", type=_non_negative_float,
+                            default=[0.0, 1.0, 2.0, 3.0], metavar="PERCENT",
+                            help="scale changes in percent (default 0 1 2 3)")
+    robustness.add_argument("--output", "-o", type=Path, required=True, metavar="OUT_DIR",
+                            help="folder for robustness.csv, the tables and the figure")
+    robustness.add_argument("--format", "-f", default="md", metavar="md|csv|json|latex",
+                            help="format of the tables of means and drops (default md)")
+    robustness.add_argument("--quiet", "-q", action="store_true", help="no progress output")
+
     datasets = commands.add_parser(
         "datasets", help="inspect datasets on disk",
         description="Inspect a dataset before running a suite on it.")
@@ -628,6 +678,107 @@ def _estimate_spread(per_frame: Sequence[dict]) -> dict | None:
     return spread
 
 
+ROBUSTNESS_STEM = "robustness"
+ROBUSTNESS_TABLES = {"md": "robustness.md", "csv": "robustness_summary.csv",
+                     "json": "robustness.json", "latex": "robustness.tex"}
+
+
+def robustness_command(args: argparse.Namespace) -> int:
+    """``fusebench robustness``: scores as the second source is misregistered, per sample and mean."""
+    import time
+
+    import pandas as pd
+
+    from .api import load_dataset
+    from .reports.robustness import (COLUMNS, mean_study, misregistration_figure,
+                                     misregistration_study, robustness_json, robustness_latex,
+                                     robustness_markdown)
+
+    if args.format not in ROBUSTNESS_TABLES:
+        raise ParameterError(f"unknown format {args.format!r}; valid: {', '.join(ROBUSTNESS_TABLES)}")
+    if args.output.exists() and not args.output.is_dir():
+        raise InputError(f"-o {args.output}: exists and is not a directory")
+    for option, values in (("--algorithms", args.algorithms), ("--metrics", args.metrics),
+                           ("--shifts", args.shifts), ("--scales", args.scales),
+                           ("--samples", args.samples or [])):
+        repeated = [value for index, value in enumerate(values) if value in values[:index]]
+        if repeated:  # a repeated level or name would count twice in the means
+            raise ParameterError(f"{option}: {repeated[0]} given more than once")
+    for name in args.algorithms:
+        ALGORITHMS.get(name)
+    reference_metrics = [name for name in args.metrics if METRICS.get(name).meta["kind"] == "reference"]
+    params = _dataset_params(args)
+    samples = _selected_samples(load_dataset(args.dataset, **params), args.samples, args.dataset)
+    for sample in samples:
+        if len(sample.sources) < 2:
+            raise InputError(f"dataset {args.dataset}: sample {sample.id} has {len(sample.sources)} "
+                             f"source(s); the study misregisters the second source, so it needs "
+                             f"a dataset of registered pairs")
+        if reference_metrics and sample.reference is None:
+            raise InputError(f"dataset {args.dataset}: sample {sample.id} has no reference, which "
+                             f"the reference metric(s) {', '.join(reference_metrics)} need; use "
+                             f"blind metrics (see 'fusebench list metrics')")
+
+    scales = [scale / 100 for scale in args.scales]
+    frames, margins = [], []
+    for index, sample in enumerate(samples, 1):
+        start = time.perf_counter()
+        frame = misregistration_study(sample.sources, args.algorithms, args.metrics,
+                                      shifts=args.shifts, scales=scales, reference=sample.reference,
+                                      data_range=sample.data_range)
+        margins.append(frame.attrs["margin"])
+        frames.append(frame.assign(dataset=args.dataset, sample=sample.id))
+        if not args.quiet:
+            print(f"robustness: sample {index}/{len(samples)} {sample.id}: {len(frame)} scores, "
+                  f"margin {frame.attrs['margin']} px, {time.perf_counter() - start:.1f} s",
+                  file=sys.stderr)
+    values = pd.concat(frames, ignore_index=True)[["dataset", "sample", *COLUMNS]]
+    mean = mean_study(values)
+
+    label = args.dataset + (f" ({', '.join(f'{k}={v}' for k, v in params.items())})" if params else "")
+    ids = [sample.id for sample in samples]
+    plural = "" if len(ids) == 1 else "s"
+    values_path = write_bytes(args.output / "robustness.csv",
+                              values.to_csv(index=False, na_rep="nan").encode())
+    figures = misregistration_figure(mean, args.output / ROBUSTNESS_STEM,
+                                     title=f"{label}: mean over {len(ids)} sample{plural}")
+    described = {"dataset": label, "samples": ids, "margins": margins}
+    if args.format == "md":
+        text = robustness_markdown(mean, **described, figure=figures[0].name)
+    elif args.format == "csv":
+        text = mean.to_csv(index=False, na_rep="nan")
+    else:
+        text = {"json": robustness_json, "latex": robustness_latex}[args.format](mean, **described)
+    tables_path = write_bytes(args.output / ROBUSTNESS_TABLES[args.format], text.encode())
+    print(f"wrote {values_path}, {tables_path}, {', '.join(map(str, figures))}")
+    return 0
+
+
+def _dataset_params(args: argparse.Namespace) -> dict[str, str]:
+    """The dataset parameters of ``-p`` with ``--root`` added as the root parameter."""
+    params = _params(args.param)
+    if args.root is not None:
+        if "root" in params:
+            raise ParameterError("give the root once: --root or --param root=...")
+        params["root"] = str(args.root)
+    return params
+
+
+def _selected_samples(samples: list, ids: Sequence[str] | None, dataset: str) -> list:
+    """The samples named by ``ids`` (every sample without), in the dataset's order."""
+    if not samples:
+        raise InputError(f"dataset {dataset} has no samples")
+    if ids is None:
+        return samples
+    known = [sample.id for sample in samples]
+    unknown = [sample_id for sample_id in ids if sample_id not in known]
+    if unknown:
+        shown = ", ".join(known[:FAILURES_SHOWN]) + (", …" if len(known) > FAILURES_SHOWN else "")
+        raise InputError(f"dataset {dataset} has no sample {', '.join(map(repr, unknown))}; its "
+                         f"{len(known)} sample id(s): {shown}")
+    return [sample for sample in samples if sample.id in ids]
+
+
 def info_command(args: argparse.Namespace) -> int:
     """``fusebench info``: provenance and outcome of a run directory's runs."""
     from .bench import run_info
@@ -663,6 +814,16 @@ def _positive_float(text: str) -> float:
         value = 0.0
     if not value > 0:
         raise argparse.ArgumentTypeError(f"expected a positive number, got {text!r}")
+    return value
+
+
+def _non_negative_float(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = -1.0
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"expected a non-negative number, got {text!r}")
     return value
 
 

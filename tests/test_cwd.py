@@ -1,18 +1,27 @@
 """Concealed-weapon detection, mosaic and the generated ``cwd`` scenes (SPEC §2.1, §5)."""
 
+import itertools
+
 import numpy as np
 import pytest
 from scipy import ndimage
 from skimage.metrics import structural_similarity
 
 from fusebench.algorithms import cwd as algorithm
-from fusebench.algorithms.cwd import accuracy_reliability, cluster_intensities, detect_weapon
+from fusebench.algorithms.cwd import (accuracy_reliability, cluster_intensities, detect_weapon,
+                                      fcm_memberships, fuzzy_c_means, optimal_partition)
 from fusebench.datasets import cwd as dataset
+from fusebench.datasets.common import spatial_gaussian
 from fusebench.registry import ALGORITHMS, DATASETS
 
-# Measured on cwd(count=4, seed=0) (hot weapon): mean accuracy fcm 0.65, kmeans 0.46, gmm 0.46,
-# reliability 1.0 for all three (no false alarms); the thresholds sit just below.
-EXPECTED = {"fcm": (0.6, 0.95), "kmeans": (0.4, 0.95), "gmm": (0.4, 0.95)}
+# Measured on cwd(count=4, seed=0) (hot weapon) at the SPEC's K = 8, mean over the scenes
+# (accuracy, reliability): fcm (0.90, 0.98), kmeans (0.83, 0.99), gmm (0.68, 1.00). FCM's
+# memberships fall off as 1/d², so its weapon class (membership > 0.1) reaches down into the
+# warmest skin and the mean-of-members threshold lands on the weapon's rim (0.5–0.8 of its
+# contrast): the weapon is found but for part of the rim, with a few warm-skin false alarms.
+# k-means' hard and the GMM's Gaussian memberships give a narrower class whose mean lies nearer
+# the weapon's core, which costs them more of the rim. The bounds sit 0.05 below.
+EXPECTED = {"fcm": (0.85, 0.93), "kmeans": (0.78, 0.94), "gmm": (0.63, 0.95)}
 
 
 @pytest.fixture(scope="module")
@@ -28,6 +37,41 @@ def test_fcm_two_cluster_toy():
     np.testing.assert_allclose(memberships.sum(axis=0), 1.0)
     labels = memberships.reshape(2, -1).argmax(axis=0)
     assert (labels == np.r_[np.zeros(600), np.ones(200)]).all()
+
+
+def test_optimal_partition_is_exact():
+    rng = np.random.default_rng(2)
+    for _ in range(50):
+        size, clusters = int(rng.integers(1, 9)), int(rng.integers(1, 5))
+        values = np.sort(rng.choice(60, size, replace=False)).astype(float)
+        weights = rng.integers(1, 10, size).astype(float)
+        labels = optimal_partition(values, weights, clusters)
+        groups = min(clusters, size)
+        assert np.unique(labels).tolist() == list(range(groups)) and (np.diff(labels) >= 0).all()
+
+        def cost(labels):
+            return sum(np.cov(values[labels == g], aweights=weights[labels == g], bias=True)
+                       * weights[labels == g].sum() for g in range(groups) if (labels == g).sum() > 1)
+
+        best = min(cost(np.searchsorted(np.array(cuts), np.arange(size), side="right"))
+                   for cuts in itertools.combinations(range(1, size), groups - 1))
+        assert cost(labels) == pytest.approx(best, abs=1e-9)
+
+
+def test_fcm_start_reaches_the_best_optimum(scenes):
+    """From the starting partition FCM ends where the best of 20 random starts ends."""
+    values, counts = np.unique(scenes[0].sources[1], return_counts=True)
+    weights = counts.astype(float)
+
+    def objective(centres):
+        u = fcm_memberships(values, centres)
+        return float((u**2 * (values[None, :] - centres[:, None]) ** 2 * weights).sum())
+
+    centres, _ = cluster_intensities(scenes[0].sources[1], clusters=8)
+    rng = np.random.default_rng(0)
+    best = min(objective(fuzzy_c_means(values, np.sort(rng.choice(values, 8, replace=False)),
+                                       weights=weights)) for _ in range(20))
+    assert objective(centres) <= best * 1.005
 
 
 @pytest.mark.parametrize("clustering", algorithm.CLUSTERINGS)
@@ -66,11 +110,13 @@ def test_detects_the_weapon(scenes, clustering):
 
 
 def test_cold_weapon():
+    # Colder than anything else, the weapon has a class of its own at K = 8: the threshold is the
+    # weapon's own mean and the detection its core without the blurred rim (measured 0.76, 1.00).
     scenes = list(dataset.cwd(count=2, weapon="cold"))
     scores = np.array([accuracy_reliability(s.meta["weapon_mask"],
                                             detect_weapon(*s.sources, weapon="cold").mask)
                        for s in scenes])
-    assert scores[:, 0].mean() >= 0.6 and scores[:, 1].mean() >= 0.95
+    assert scores[:, 0].mean() >= 0.7 and scores[:, 1].mean() >= 0.95
 
 
 @pytest.mark.parametrize("pyramid", algorithm.PYRAMIDS)
@@ -87,12 +133,25 @@ def test_mosaic_keeps_visible_outside_mask(scenes, pyramid):
 
 
 def test_cluster_number_sweep(scenes):
-    sample = scenes[0]
-    table = np.array([accuracy_reliability(sample.meta["weapon_mask"],
-                                           detect_weapon(*sample.sources, clusters=k).mask)
-                      for k in range(2, 9)])
-    assert table.shape == (7, 2)
-    assert ((table >= 0) & (table <= 1)).all()
+    """Thesis table 4.2 with FCM, K = 2..10 (measured accuracy / reliability):
+
+    K=2 1.00/0.12, 3 1.00/0.24, 4 1.00/0.51, 5 1.00/0.54, 6 0.96/0.77, 7 0.92/0.98, 8 0.90/0.98,
+    9 0.82/0.98, 10 0.74/1.00.
+    """
+    ks = range(2, 11)
+    table = {k: np.mean([accuracy_reliability(s.meta["weapon_mask"],
+                                              detect_weapon(*s.sources, clusters=k,
+                                                            pyramid="laplacian").mask)
+                         for s in scenes], axis=0) for k in ks}
+    accuracy = {k: a for k, (a, _) in table.items()}
+    reliability = {k: r for k, (_, r) in table.items()}
+    # too few clusters: the warm body joins the weapon class and its upper part is detected too
+    assert accuracy[2] >= 0.95 and reliability[2] <= 0.3
+    assert reliability[2] < reliability[4] < reliability[8]
+    assert min(accuracy[k] for k in range(2, 9)) >= 0.85
+    # from K = 9–10 the weapon has a class of its own: no false alarms, but the threshold is the
+    # weapon's own mean and the rim is lost; the weapon's core is still found
+    assert reliability[10] >= 0.99 and 0.65 <= accuracy[10] < accuracy[8]
 
 
 @pytest.mark.parametrize("pyramid", algorithm.PYRAMIDS)
@@ -116,3 +175,14 @@ def test_registered(scenes):
     assert sample.source_names == ("visible", "infrared") and sample.reference is None
     assert sample.meta["weapon_mask"].any()
     assert not (sample.meta["weapon_mask"] & ~sample.meta["body_mask"]).any()
+
+
+def test_ground_truth_is_the_half_contrast_region(scenes):
+    """The silhouette is where the imaged weapon's contrast dominates, and the weapon is the
+    hottest thing in the scene, as the rule "highest centre = weapon" presumes."""
+    for sample in scenes:
+        truth = sample.meta["weapon_mask"]
+        half = spatial_gaussian(truth.astype(float), dataset.INFRARED_BLUR) >= 0.5
+        assert np.count_nonzero(truth ^ half) <= 0.01 * np.count_nonzero(truth)
+        infrared = sample.sources[1]
+        assert np.median(infrared[truth]) > infrared[~truth].max()

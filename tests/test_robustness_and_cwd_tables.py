@@ -1,11 +1,14 @@
 import numpy as np
+import pandas as pd
 import pytest
 
 import fusebench
 from fusebench.algorithms.cwd import accuracy_reliability, detect_weapon
-from fusebench.reports.cwd_tables import cwd_tables, cwd_tables_markdown
-from fusebench.reports.robustness import (default_margin, misregister, misregistration_figure,
-                                          misregistration_study)
+from fusebench.reports.cwd_tables import cwd_tables
+from fusebench.reports.render import detection_markdown
+from fusebench.reports.robustness import (default_margin, mean_study, misregister,
+                                          misregistration_figure, misregistration_study,
+                                          relative_drops)
 
 ALGORITHMS = ["average", ("laplacian", {"levels": 3})]
 METRICS = ["qabf", "ssim"]
@@ -71,6 +74,43 @@ def test_misregister_identity_and_shift():
     assert np.isfinite(moved).all()
 
 
+def test_study_records_its_margin(sample, study):
+    assert study.attrs["margin"] == default_margin(sample.sources[0].shape, (0, 1, 2, 3, 4),
+                                                   (0.0, 0.01, 0.02, 0.03))
+
+
+def test_mean_study_averages_samples_and_relates_to_registered(study):
+    other = study.assign(value=study["value"] * 0.5 + 0.1)
+    mean = mean_study(pd.concat([study.assign(sample="a"), other.assign(sample="b")]))
+    assert list(mean.columns) == ["shift", "scale", "algorithm", "metric", "value",
+                                  "relative_change"]
+    assert mean[["shift", "scale", "algorithm", "metric"]].equals(
+        study[["shift", "scale", "algorithm", "metric"]])
+    assert np.allclose(mean["value"], (study["value"] + other["value"]) / 2, rtol=0, atol=1e-15)
+    row = mean[(mean["shift"] == 4) & (mean["scale"] == 0) & (mean["algorithm"] == "average")
+               & (mean["metric"] == "ssim")]
+    registered = mean[(mean["shift"] == 0) & (mean["scale"] == 0) & (mean["algorithm"] == "average")
+                      & (mean["metric"] == "ssim")]["value"].item()
+    assert row["relative_change"].item() == pytest.approx(
+        (row["value"].item() - registered) / abs(registered), abs=1e-15)
+    assert (mean[(mean["shift"] == 0) & (mean["scale"] == 0)]["relative_change"] == 0).all()
+
+
+def test_mean_study_rejects_uneven_samples(study):
+    uneven = pd.concat([study.assign(sample="a"), study.iloc[1:].assign(sample="b")])
+    with pytest.raises(fusebench.errors.InputError, match="different conditions"):
+        mean_study(uneven)
+
+
+def test_relative_drops_pick_the_largest_shift_and_scale(study):
+    drops = relative_drops(mean_study(study))
+    assert len(drops) == 2 * 2 * 2  # (shift, scale) × algorithms × metrics
+    by_axis = dict(tuple(drops.groupby("axis")))
+    assert set(by_axis["shift"]["shift"]) == {4} and set(by_axis["shift"]["scale"]) == {0}
+    assert set(by_axis["scale"]["shift"]) == {0} and set(by_axis["scale"]["scale"]) == {0.03}
+    assert (by_axis["shift"]["relative_change"] < 0).all()  # qabf and ssim fall with shift
+
+
 def test_figure_written(study, tmp_path):
     paths = misregistration_figure(study, tmp_path / "misreg", title="multifocus")
     assert [p.name for p in paths] == ["misreg.png", "misreg.pdf"]
@@ -113,7 +153,7 @@ def test_cwd_best_k_and_markdown(cwd_samples, tables):
     sweep, _ = tables
     _, best = cwd_tables(cwd_samples, clusters=(4, 8), schemes=("fcm",), scheme_clusters="best")
     assert best.attrs["K"] in (4, 8)
-    text = cwd_tables_markdown(*tables)
+    text = detection_markdown(*tables)
     assert "Table 4.2" in text and "Table 4.3" in text and "K = 8" in text
     assert "| kmeans |" in text and text.count("\n| 8 |") == 1
 

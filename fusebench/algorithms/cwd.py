@@ -4,9 +4,12 @@ Given a visible image V and an infrared image R of the same scene:
 
 1. **Clustering.** R's intensities are clustered into K classes: fuzzy c-means (m = 2 by
    default; the thesis' method), or k-means / a Gaussian mixture fitted by EM as alternatives.
-   Every clustering starts from the same deterministic centres, evenly spaced over R's range, so
-   that one centre starts near the hottest pixels however small the weapon is (quantile starts
-   would put all centres in the large body and background classes).
+   Every clustering starts from the same deterministic partition: the exact 1-D k-means optimum
+   (contiguous intensity groups of least within-group sum of squares, by dynamic programming).
+   Centres evenly spaced over R's range can leave FCM and k-means in a poor local optimum that
+   spends a cluster on the weapon's blurred rim (FCM objectives up to 40 % above the optimum on
+   scenes with an isolated hot weapon); quantile starts would put all centres in the large body
+   and background classes. The GMM starts from the groups' means, variances and weight shares.
 2. **Threshold.** The cluster with the highest centre (``weapon="hot"``; the lowest for a colder
    weapon, ``weapon="cold"``) is the weapon class. The threshold is the mean intensity of the
    pixels whose membership in it exceeds ``threshold_membership`` (0.1); the detection is
@@ -43,6 +46,7 @@ MAX_VALUES = 65536   # distinct intensities clustered before sampling
 MAX_ITERATIONS = 300
 TOLERANCE = 1e-6     # of R's range: stop when no centre moves further
 VARIANCE_FLOOR = 1e-4  # of R's squared range: keeps a GMM component from collapsing on one value
+START_VALUES = 256   # the starting partition costs O(K·n²): finer data is binned to this many
 
 
 @dataclass(frozen=True)
@@ -131,6 +135,67 @@ def fuzzy_c_means(values: np.ndarray, initial: np.ndarray, m: float = 2.0,
     return np.sort(centres)
 
 
+def optimal_partition(values: np.ndarray, weights: np.ndarray, clusters: int) -> np.ndarray:
+    """Exact weighted 1-D k-means: contiguous groups of least within-group sum of squares.
+
+    Dynamic programming over where each group ends (in 1-D an optimal k-means partition is
+    contiguous in the sorted values), O(K·N²) time and O(N²) memory.
+
+    Parameters
+    ----------
+    values : ndarray, shape (N,)
+        Distinct values, ascending.
+    weights : ndarray, shape (N,)
+        Positive multiplicities.
+    clusters : int
+        Number of groups K; there are only N groups when N < K.
+
+    Returns
+    -------
+    ndarray of int, shape (N,)
+        Group of each value, non-decreasing from 0.
+    """
+    n = len(values)
+    sums = [np.r_[0.0, np.cumsum(weights * values**power)] for power in (0, 1, 2)]
+    first, last = np.ogrid[:n, :n]
+    mass, total, squares = (cumulative[last + 1] - cumulative[first] for cumulative in sums)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        cost = np.where(last >= first, squares - total**2 / mass, np.inf)  # one group: first..last
+    best = cost[0]  # best[j]: least cost of values 0..j in the groups placed so far
+    starts = []
+    for _ in range(min(clusters, n) - 1):
+        candidates = np.r_[np.inf, best[:-1]][:, None] + cost  # the new last group starts at row
+        starts.append(np.argmin(candidates, axis=0))
+        best = candidates[starts[-1], np.arange(n)]
+    labels = np.zeros(n, dtype=int)
+    end = n - 1
+    for group, start in zip(range(len(starts), 0, -1), reversed(starts)):
+        labels[start[end]:end + 1] = group
+        end = start[end] - 1
+    return labels
+
+
+def _starting_partition(values, weights, clusters):
+    """Means, variances and weight shares of the K starting groups (:func:`optimal_partition`).
+
+    More than ``START_VALUES`` values are first binned evenly over their range. With fewer distinct
+    values than clusters the top group is repeated, so the hottest start stays the highest.
+    """
+    if len(values) > START_VALUES:
+        edges = np.linspace(values[0], values[-1], START_VALUES + 1)[1:-1]
+        _, bins = np.unique(np.searchsorted(edges, values), return_inverse=True)
+        bin_mass = np.bincount(bins, weights)
+        labels = optimal_partition(np.bincount(bins, weights * values) / bin_mass, bin_mass,
+                                   clusters)[bins]
+    else:
+        labels = optimal_partition(values, weights, clusters)
+    mass = np.bincount(labels, weights)
+    means = np.bincount(labels, weights * values) / mass
+    variances = np.bincount(labels, weights * values**2) / mass - means**2
+    index = np.minimum(np.arange(clusters), len(mass) - 1)
+    return means[index], variances[index], mass[index] / mass[index].sum()
+
+
 def _kmeans(values, weights, initial):
     """Weighted Lloyd iterations in 1-D; an emptied cluster keeps its centre."""
     centres = np.asarray(initial, dtype=np.float64)
@@ -158,13 +223,14 @@ def _gmm_posteriors(values, means, variances, priors):
     return posterior / posterior.sum(axis=0, keepdims=True)
 
 
-def _gmm(values, weights, initial, evaluate):
-    """EM for a 1-D Gaussian mixture; returns the sorted means and the posteriors of ``evaluate``."""
+def _gmm(values, weights, means, variances, priors, evaluate):
+    """EM for a 1-D Gaussian mixture, one variance per component, from the given start.
+
+    Returns the sorted means and the posteriors of ``evaluate``.
+    """
     span = np.ptp(values) or 1.0
     floor = VARIANCE_FLOOR * span**2
-    means = np.asarray(initial, dtype=np.float64)
-    variances = np.full(len(means), (span / len(means)) ** 2)
-    priors = np.full(len(means), 1.0 / len(means))
+    variances = np.maximum(variances, floor)
     total = weights.sum()
     for _ in range(MAX_ITERATIONS):
         responsibility = _gmm_posteriors(values, means, variances, priors) * weights
@@ -202,6 +268,11 @@ def cluster_intensities(image: np.ndarray, clusters: int = 8, clustering: str = 
     centres : ndarray, shape (K,)
         Ascending.
     memberships : ndarray, shape (K, H, W)
+
+    Notes
+    -----
+    All three clusterings start from :func:`optimal_partition` of the intensities, so the result
+    is deterministic and, for k-means on 8-bit data, the global optimum.
     """
     if clustering not in CLUSTERINGS:
         raise ParameterError(f"cwd: clustering must be one of {CLUSTERINGS}, got {clustering!r}")
@@ -216,9 +287,8 @@ def cluster_intensities(image: np.ndarray, clusters: int = 8, clustering: str = 
         fit_values, fit_counts = np.unique(sample, return_counts=True)
     else:
         fit_values, fit_counts = values, counts
-    low, high = values[0], values[-1]
-    initial = low + (np.arange(clusters) + 0.5) / clusters * (high - low)
     weights = fit_counts.astype(np.float64)
+    initial, variances, priors = _starting_partition(fit_values, weights, clusters)
     if clustering == "fcm":
         centres = fuzzy_c_means(fit_values, initial, m, weights)
         memberships = fcm_memberships(values, centres, m)
@@ -226,7 +296,7 @@ def cluster_intensities(image: np.ndarray, clusters: int = 8, clustering: str = 
         centres = _kmeans(fit_values, weights, initial)
         memberships = _hard_memberships(values, centres)
     else:
-        centres, memberships = _gmm(fit_values, weights, initial, values)
+        centres, memberships = _gmm(fit_values, weights, initial, variances, priors, values)
     return centres, memberships[:, inverse.ravel()].reshape((clusters,) + np.shape(image))
 
 

@@ -11,14 +11,25 @@ Each scene shows one person from the waist up in front of a wall, built in this 
    fabric (fine seeded grain and soft folds); the face scikit-image's ``astronaut`` face cropped
    into the head ellipse. The weapon is concealed: it leaves no trace in the visible band. Sensor
    noise of 2 grey levels.
-3. **Infrared.** Wall 60 ± 35 grey levels of smooth seeded variation, clothed body 140 ± 20 (a broad
-   spread, as in real thermal scenes, that uses up several of the K clusters), face
-   (bare skin, warmer) 170, the weapon 225 (``weapon="hot"``, warmer than anything else) or 5
-   (``weapon="cold"``, colder than anything else); then optics blur (σ 0.7) and noise of 1 grey
-   level.
+3. **Infrared.** About 0.1 K per grey level (wall ≈ 22 °C at 60, bare skin ≈ 34 °C at 170). Wall
+   60 ± 35 grey levels of smooth seeded variation, clothed body 140 ± 20 (a broad spread, as in
+   real thermal scenes, that uses up several of the K clusters), the face's bare skin 170 ± 10
+   (warmer, with a face's pattern of cooler and warmer patches), the weapon 185 (``weapon="hot"``)
+   or 5 (``weapon="cold"``, about 16 °C, colder than anything else); then optics blur (σ 0.7) and
+   noise of 1 grey level. A hot weapon is metal warmed by the body and seen through thin fabric
+   (about 35.5 °C): a little warmer than the warmest skin, so it is the hottest class as the
+   thesis' rule presumes, but not an outlier far above everything (at 225 it would be about
+   40 °C, hotter than the body core). How far it sits above the skin decides the cluster number
+   from which FCM gives the weapon a class of its own (K = 9–10 on these scenes); from there on the
+   threshold, the mean of that class, is the weapon's own mean, and the detection loses the
+   weapon's blurred rim.
 
 Both bands are 8-bit valued; ``has_reference`` is False (there is no "correct" fusion), the
-ground truth for detection is ``meta["weapon_mask"]``.
+ground truth for detection is ``meta["weapon_mask"]``, the weapon's silhouette. With a blur below a
+pixel and a weapon about 10 pixels wide (128² scenes) it coincides, but for 1–4 of about 500
+pixels, with the half-contrast region of the imaged weapon, where the weapon's contrast
+dominates: the region an annotator of the infrared image would mark. Its rim pixels carry 0.5–0.8
+of the weapon's contrast.
 """
 
 from __future__ import annotations
@@ -43,8 +54,9 @@ FACE_CROP = (slice(30, 190), slice(165, 285))      # the astronaut's head in the
 WALL_DIMMING, CLOTH_GREY, CLOTH_GRAIN, CLOTH_FOLDS = 0.6, 110.0, 12.0, 25.0
 VISIBLE_NOISE = 2.0
 WALL_TEMPERATURE, WALL_VARIATION = 60.0, 35.0
-BODY_TEMPERATURE, BODY_VARIATION, FACE_TEMPERATURE = 140.0, 20.0, 170.0
-WEAPON_TEMPERATURE = {"hot": 225.0, "cold": 5.0}
+BODY_TEMPERATURE, BODY_VARIATION = 140.0, 20.0
+FACE_TEMPERATURE, FACE_VARIATION = 170.0, 10.0
+WEAPON_TEMPERATURE = {"hot": 185.0, "cold": 5.0}
 INFRARED_BLUR, INFRARED_NOISE = 0.7, 1.0
 
 
@@ -105,12 +117,13 @@ def visible_band(size: int, head: np.ndarray, body: np.ndarray,
 
 def infrared_band(head: np.ndarray, body: np.ndarray, weapon_mask: np.ndarray, weapon: str,
                   rng: np.random.Generator) -> np.ndarray:
-    """Cool wall, warm body, warmer face and the weapon at its own temperature; blurred, noisy."""
+    """Cool wall, warm body, warmer skin and the weapon at its own temperature; blurred, noisy."""
     shape = body.shape
     wall = WALL_TEMPERATURE + WALL_VARIATION * (2.0 * smooth_field(rng, shape, 0.15 * shape[0]) - 1.0)
     clothed = BODY_TEMPERATURE + BODY_VARIATION * (2.0 * smooth_field(rng, shape, 0.08 * shape[0]) - 1.0)
+    skin = FACE_TEMPERATURE + FACE_VARIATION * (2.0 * smooth_field(rng, shape, 0.03 * shape[0]) - 1.0)
     thermal = np.where(body, clothed, wall)
-    thermal = np.where(head, FACE_TEMPERATURE, thermal)
+    thermal = np.where(head, skin, thermal)
     thermal = np.where(weapon_mask, WEAPON_TEMPERATURE[weapon], thermal)
     blurred = spatial_gaussian(thermal, INFRARED_BLUR)
     return quantise(blurred + INFRARED_NOISE * rng.standard_normal(shape))
@@ -138,7 +151,7 @@ def cwd(*, count: int = 4, size: int = 128, seed: int = 0, weapon: str = "hot"):
     ------
     Sample
         Id ``"sceneNN"``; sources (visible, infrared), no reference; ``meta`` holds
-        ``weapon_mask`` and ``body_mask`` (bool) and the parameters.
+        ``weapon_mask`` (also as ``target_mask``) and ``body_mask`` (bool) and the parameters.
     """
     if isinstance(count, bool) or not isinstance(count, (int, np.integer)) or count < 1:
         raise ParameterError(f"cwd: count must be a positive integer, not {count!r}")
@@ -152,6 +165,9 @@ def cwd(*, count: int = 4, size: int = 128, seed: int = 0, weapon: str = "hot"):
         head, body, weapon_mask = person(size, rng)
         visible = visible_band(size, head, body, rng)
         infrared = infrared_band(head, body, weapon_mask, weapon, rng)
-        meta = {"weapon_mask": weapon_mask, "body_mask": body, "weapon": weapon, "size": size}
+        # the weapon is also the target of the target metrics (its contrast in the mosaic, the
+        # visible image kept away from it)
+        meta = {"weapon_mask": weapon_mask, "target_mask": weapon_mask, "body_mask": body,
+                "weapon": weapon, "size": size}
         yield Sample(id=name, sources=[visible, infrared], reference=None, data_range=DATA_RANGE,
                      source_names=("visible", "infrared"), meta=meta)

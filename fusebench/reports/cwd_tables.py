@@ -104,29 +104,3 @@ def cwd_tables(samples: Iterable, *, clusters: Sequence[int] = range(2, 9),
     table = pd.DataFrame(rows, index=pd.Index(list(schemes), name="scheme"), columns=SCORE_COLUMNS)
     table.attrs["K"] = k_used
     return sweep, table
-
-
-def _markdown(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
-    lines = ["| " + " | ".join(header) + " |",
-             "| " + " | ".join(["---"] + ["---:"] * (len(header) - 1)) + " |"]
-    lines += ["| " + " | ".join(row) + " |" for row in rows]
-    return "\n".join(lines)
-
-
-def cwd_tables_markdown(sweep: pd.DataFrame, schemes_table: pd.DataFrame, digits: int = 3) -> str:
-    """Markdown of :func:`cwd_tables`' two tables, each under a caption."""
-    def number(value) -> str:
-        return "n/a" if not np.isfinite(value) else f"{value:.{digits}f}"
-
-    k_used = schemes_table.attrs.get("K")
-    parts = ["**Table 4.2** Detection with FCM clustering against the number of clusters K "
-             "(mean over samples).", "",
-             _markdown(["K", "accuracy", "reliability"],
-                       [[str(k), number(r["accuracy"]), number(r["reliability"])]
-                        for k, r in sweep.iterrows()]), "",
-             "**Table 4.3** Detection with different clustering schemes"
-             + (f" at K = {k_used}" if k_used is not None else "") + " (mean over samples).", "",
-             _markdown(["scheme", "accuracy", "reliability"],
-                       [[str(s), number(r["accuracy"]), number(r["reliability"])]
-                        for s, r in schemes_table.iterrows()])]
-    return "\n".join(parts) + "\n"

@@ -21,6 +21,7 @@ import numpy as np
 import pandas as pd
 
 from ..images import write_bytes
+from .cwd_tables import SCORE_COLUMNS
 from .report import GRID_SAMPLES, MISSING, DatasetReport, Report, dataset_figures
 from .stats import Friedman, Summary
 from .tables import MEAN_RANK_LABEL, SIGNIFICANT_DIGITS, DatasetTable, format_row, metric_label
@@ -245,6 +246,7 @@ def _dataset_section(report: Report, index: int, dataset: DatasetReport, keys: M
         _friedman_table(summary, trace, digits),
         _spread_table(summary, trace, digits),
         _agreement_table(summary, trace, keys, digits),
+        _detection_tables(dataset, trace, digits),
         _figures(report, index, dataset, folder),
         _sample_tables(run, dataset, keys, digits),
         "</section>",
@@ -357,6 +359,30 @@ def _spread_table(summary: Summary, trace: Callable[..., list[Part]], digits: in
     return (f'<table class="sortable spread"><caption>spread: standard deviation of each metric\'s '
             f"means across the algorithms (in the metric's units)</caption>"
             f'{_head(["metric", "spread"])}<tbody>{"".join(rows)}</tbody></table>')
+
+
+def _detection_tables(dataset: DatasetReport, trace: Callable[..., list[Part]],
+                      digits: int | None) -> str:
+    """The thesis' tables 4.2 (K sweep) and 4.3 (clustering schemes), when the run has them."""
+    if dataset.detection is None:
+        return ""
+    sweep, schemes = dataset.detection
+    captions = ("table 4.2: detection with FCM clustering against the number of clusters K "
+                "(mean over samples; accuracy = |A∩B|/|A|, reliability = |A∩B|/|B|, A the ground "
+                "truth, B the detection)",
+                f"table 4.3: detection with each clustering scheme at K = {schemes.attrs.get('K')}")
+    tables = []
+    for table, row_name, caption in ((sweep, "K", captions[0]), (schemes, "scheme", captions[1])):
+        columns = [_format(table[column], None, digits) for column in SCORE_COLUMNS]
+        rows = []
+        for position, key in enumerate(table.index):
+            cells = "".join(_cell(table[column].iloc[position], texts[position],
+                                  trace(column, None, None, (row_name, str(key), f"{row_name} {key}")))
+                            for column, texts in zip(SCORE_COLUMNS, columns))
+            rows.append(f'<tr><th scope="row">{escape(key)}</th>{cells}</tr>')
+        tables.append(f'<table class="sortable detection"><caption>{escape(caption)}</caption>'
+                      f'{_head([row_name, *SCORE_COLUMNS])}<tbody>{"".join(rows)}</tbody></table>')
+    return "\n".join(tables)
 
 
 def _agreement_table(summary: Summary, trace: Callable[..., list[Part]], keys: Mapping[str, str],

@@ -15,6 +15,7 @@ from typing import Callable, Sequence
 import numpy as np
 import pandas as pd
 
+from .cwd_tables import SCORE_COLUMNS
 from .report import GRID_SAMPLES, MISSING, DatasetReport, Report, dataset_figures
 from .tables import MEAN_RANK_LABEL, DatasetTable, format_row
 
@@ -105,6 +106,9 @@ def _markdown_dataset(report: Report, dataset: DatasetReport, digits: int | None
               markdown_table(["", *tau.columns],
                               [[label, *number_cells(tau.loc[label], None, 3 if digits else None)]
                                for label in tau.index]), ""]
+    if dataset.detection is not None:
+        lines += ["### Concealed-weapon detection (thesis tables 4.2 and 4.3)", "",
+                  detection_markdown(*dataset.detection, digits), ""]
     if figures_dir is not None:
         lines += _markdown_figures(report, dataset, figures_dir, link_base)
     lines += ["### Per sample", ""]
@@ -127,6 +131,20 @@ def _markdown_thesis_table(table: DatasetTable, digits: int | None) -> str:
                  *(f"**{cell}**" if best else cell
                    for cell, best in zip(number_cells(ranks, rank_best, digits), rank_best))])
     return markdown_table(["metric", "better", *table.means.columns], rows, numeric_from=2)
+
+
+def detection_markdown(sweep: pd.DataFrame, schemes: pd.DataFrame, digits: int | None = 3) -> str:
+    """Markdown of :func:`~fusebench.reports.cwd_tables.cwd_tables`' two tables, under captions."""
+    def rows(table: pd.DataFrame) -> list[list[str]]:
+        columns = [number_cells(table[name], None, digits) for name in SCORE_COLUMNS]
+        return [[str(key), *cells] for key, *cells in zip(table.index, *columns)]
+
+    return "\n".join([
+        "Table 4.2: detection with FCM clustering against the number of clusters K (mean over "
+        "samples; accuracy = |A∩B|/|A|, reliability = |A∩B|/|B|, A the ground truth, B the "
+        "detection).", "", markdown_table(["K", *SCORE_COLUMNS], rows(sweep)), "",
+        f"Table 4.3: detection with each clustering scheme at K = {schemes.attrs.get('K')} "
+        "(mean over samples).", "", markdown_table(["scheme", *SCORE_COLUMNS], rows(schemes))])
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]], numeric_from: int = 1) -> str:
@@ -222,7 +240,27 @@ def render_latex(report: Report, digits: int | None = 4) -> str:
                         f"{summary.friedman.critical_difference:.3g}")
         lines += [rf"\caption{{{caption}.}}", r"\end{table}"]
         parts.append("\n".join(lines))
+        if dataset.detection is not None:
+            parts.append(_latex_detection(dataset, digits))
     return "\n\n".join(parts) + "\n"
+
+
+def _latex_detection(dataset: DatasetReport, digits: int | None) -> str:
+    """The thesis' tables 4.2 and 4.3 side by side in one booktabs table."""
+    sweep, schemes = dataset.detection
+    lines = [r"\begin{table}[htbp]", r"\centering"]
+    for table, row_name in ((sweep, "$K$"), (schemes, "Scheme")):
+        columns = [number_cells(table[name], None, digits, "--") for name in SCORE_COLUMNS]
+        lines += [r"\begin{tabular}{lrr}", r"\toprule",
+                  " & ".join([row_name, "Accuracy", "Reliability"]) + r" \\", r"\midrule"]
+        lines += [" & ".join([escape_latex(str(key)), *cells]) + r" \\"
+                  for key, *cells in zip(table.index, *columns)]
+        lines += [r"\bottomrule", r"\end{tabular}", r"\quad"]
+    lines[-1:] = [rf"\caption{{{escape_latex(dataset.dataset)}: concealed-weapon detection, mean over "
+                  rf"samples. Left: FCM against the number of clusters $K$ (thesis table 4.2); "
+                  rf"right: clustering schemes at $K = {schemes.attrs.get('K')}$ (table 4.3).}}",
+                  r"\end{table}"]
+    return "\n".join(lines)
 
 
 # --- CSV and JSON --------------------------------------------------------------------------------
@@ -281,6 +319,9 @@ def render_json(report: Report) -> str:
                 "treatments": test.treatments, "critical_difference": test.critical_difference,
                 "alpha": test.alpha},
             "spread": series(summary.spread), "agreement": frame(summary.agreement),
+            "detection": None if dataset.detection is None else {
+                "sweep": frame(dataset.detection[0]), "schemes": frame(dataset.detection[1]),
+                "K": dataset.detection[1].attrs.get("K")},
         })
     failures = report.failures[["dataset", "sample", "algorithm", "metric", "variant", "status",
                                 "error"]]

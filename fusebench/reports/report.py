@@ -15,6 +15,7 @@ from ..bench.store import ResultStore
 from ..errors import FuseBenchError
 from ..images import read_image
 from ..registry import import_plugins
+from .cwd_tables import cwd_tables
 from .figures import agreement_heatmap, bar_chart, cd_diagram, image_grid, surface_views
 from .stats import Summary, summarise
 from .tables import DatasetTable, build_tables
@@ -37,12 +38,16 @@ class DatasetReport:
     summary : Summary
         Mean ± std, ranks, wins, Friedman/Nemenyi, spread, metric agreement, over the
         configurations with at least one successful score.
+    detection : tuple of DataFrame, optional
+        The thesis' tables 4.2 and 4.3 (:func:`~fusebench.reports.cwd_tables.cwd_tables`) when the
+        suite runs the ``cwd`` algorithm on samples with a ground-truth ``meta["weapon_mask"]``.
     """
 
     dataset: str
     table: DatasetTable
     samples: list[tuple[str, DatasetTable]]
     summary: Summary
+    detection: tuple[pd.DataFrame, pd.DataFrame] | None = None
 
 
 @dataclass(frozen=True)
@@ -111,6 +116,8 @@ def build_report(run_dir: str | Path, alpha: float = 0.05, surfaces: bool = Fals
     results.attrs["colour_notes"] = manifest.get("colour_notes", {})
     datasets = []
     tables = {table.dataset: table for table in build_tables(results)}
+    loaded: dict[str, dict] = {}
+    detects = any(a.get("name") == "cwd" for a in manifest.get("algorithms", ()))
     for dataset, rows in results.groupby("dataset", sort=False):
         if not (rows["status"] == "ok").any():
             continue
@@ -118,13 +125,19 @@ def build_report(run_dir: str | Path, alpha: float = 0.05, surfaces: bool = Fals
                    for sample, sample_rows in rows.groupby("sample", sort=False)]
         # a configuration that failed everywhere has nothing to rank: left out of the statistics
         scored = rows.groupby("algorithm", sort=False)["status"].transform(lambda s: (s == "ok").any())
+        detection = None
+        if detects:
+            loaded[dataset] = _dataset_samples(run_dir, str(dataset))
+            with_truth = [s for s in loaded[dataset].values() if "weapon_mask" in s.meta]
+            if with_truth:
+                detection = cwd_tables(with_truth)
         datasets.append(DatasetReport(str(dataset), tables[dataset], samples,
-                                      summarise(rows[scored], alpha=alpha)))
+                                      summarise(rows[scored], alpha=alpha), detection))
     fused: dict[tuple[str, str], list[tuple[str, Path]]] = {}
     for dataset, sample, algorithm, key in keys:
         if key in kept and (run_dir / kept[key][0]).is_file():
             fused.setdefault((dataset, sample), []).append((algorithm, run_dir / kept[key][0]))
-    return Report(run_dir, run, provenance, results, datasets, fused, surfaces)
+    return Report(run_dir, run, provenance, results, datasets, fused, surfaces, loaded)
 
 
 def _manifest(run_dir: Path) -> dict[str, Any]:
@@ -140,7 +153,8 @@ def sample_images(report: Report, dataset: str, sample: str
     """A sample's sources and kept fused images, labelled, with their data range (image grids).
 
     The sources come from the dataset as ``suite.json`` describes it (generated data is rebuilt,
-    folders are read); when it cannot be loaded any more the grid shows the fused images only.
+    folders are read), followed by the ground-truth target mask when the sample has one (white
+    on black); when the dataset cannot be loaded any more the grid shows the fused images only.
     """
     images: list[tuple[str, np.ndarray]] = []
     data_range = 255.0
@@ -150,6 +164,8 @@ def sample_images(report: Report, dataset: str, sample: str
     if found is not None:
         images += list(zip(found.source_names, found.sources))
         data_range = found.data_range
+        if found.target_mask is not None:
+            images.append(("ground-truth target", np.where(found.target_mask, data_range, 0.0)))
     for label, path in report.fused_images.get((dataset, sample), []):
         image, data_range = read_image(path)
         images.append((label, image))

@@ -519,12 +519,7 @@ def datasets_info_command(args: argparse.Namespace) -> int:
     """``fusebench datasets info``: what a dataset holds, or what is wrong with it."""
     from .datasets.info import dataset_info
 
-    params = _params(args.param)
-    if args.root is not None:
-        if "root" in params:
-            raise ParameterError("give the root once: --root or --param root=...")
-        params["root"] = str(args.root)
-    print(dataset_info(args.name, **params))
+    print(dataset_info(args.name, **_dataset_params(args)))
     return 0
 
 

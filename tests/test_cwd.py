@@ -12,6 +12,7 @@ from fusebench.algorithms.cwd import (accuracy_reliability, cluster_intensities,
                                       fcm_memberships, fuzzy_c_means, optimal_partition)
 from fusebench.datasets import cwd as dataset
 from fusebench.datasets.common import spatial_gaussian
+from fusebench.errors import ParameterError
 from fusebench.registry import ALGORITHMS, DATASETS
 
 # Measured on cwd(count=4, seed=0) (hot weapon) at the SPEC's K = 8, mean over the scenes
@@ -119,17 +120,60 @@ def test_cold_weapon():
     assert scores[:, 0].mean() >= 0.7 and scores[:, 1].mean() >= 0.95
 
 
+@pytest.mark.parametrize("combine", algorithm.COMBINATIONS)
 @pytest.mark.parametrize("pyramid", algorithm.PYRAMIDS)
-def test_mosaic_keeps_visible_outside_mask(scenes, pyramid):
+def test_mosaic_keeps_visible_outside_mask(scenes, pyramid, combine):
     for sample in scenes:
         visible = sample.sources[0]
-        detection = detect_weapon(*sample.sources, pyramid=pyramid)
+        detection = detect_weapon(*sample.sources, pyramid=pyramid, combine=combine)
         outside = ~ndimage.binary_dilation(detection.mask, iterations=12)
         _, ssim_map = structural_similarity(visible, detection.mosaic, data_range=255, full=True)
         assert ssim_map[outside].mean() >= 0.95
         inside = detection.mask
         assert np.abs(detection.mosaic[inside] - sample.sources[1][inside]).mean() < \
             np.abs(visible[inside] - sample.sources[1][inside]).mean()
+
+
+@pytest.mark.parametrize("pyramid", algorithm.PYRAMIDS)
+def test_combinations_on_empty_and_full_masks(pyramid):
+    rng = np.random.default_rng(5)
+    visible, infrared = rng.uniform(0, 255, (2, 64, 64))
+    empty, full = np.zeros((64, 64), bool), np.ones((64, 64), bool)
+
+    def rebuilt(image):
+        """The image through the pyramid (exact for the Laplacian, not the steerable pyramid)."""
+        return algorithm.mosaic(image, image, empty, pyramid=pyramid)
+
+    if pyramid == "laplacian":
+        np.testing.assert_allclose(rebuilt(visible), visible, atol=1e-9)
+    for combine in algorithm.COMBINATIONS:
+        np.testing.assert_allclose(algorithm.mosaic(visible, infrared, empty, pyramid=pyramid,
+                                                    combine=combine), rebuilt(visible), atol=1e-9)
+    for combine in ("spline", "binary"):
+        np.testing.assert_allclose(algorithm.mosaic(visible, infrared, full, pyramid=pyramid,
+                                                    combine=combine), rebuilt(infrared), atol=1e-9)
+    # "select" over the whole frame: the larger detail of either image on the infrared base,
+    # so it keeps more of the visible image's detail than the infrared image does
+    selected = algorithm.mosaic(visible, infrared, full, pyramid=pyramid, combine="select")
+    def detail(image):
+        return image - ndimage.gaussian_filter(image, 2)
+    assert (np.corrcoef(detail(selected).ravel(), detail(visible).ravel())[0, 1]
+            > np.corrcoef(detail(infrared).ravel(), detail(visible).ravel())[0, 1] + 0.3)
+    with pytest.raises(ParameterError, match="combine"):
+        algorithm.mosaic(visible, infrared, full, combine="paste")
+
+
+def test_binary_combination_cuts_harder_than_the_spline(scenes):
+    """A binary mask at every level leaves a sharper seam: the mosaic changes more steeply across
+    the mask border than with the smooth weights."""
+    for sample in scenes:
+        mask = sample.meta["weapon_mask"]
+        ring = ndimage.binary_dilation(mask, iterations=2) & ~ndimage.binary_erosion(mask, iterations=2)
+        steep = {}
+        for combine in ("spline", "binary"):
+            image = algorithm.mosaic(*sample.sources, mask, combine=combine)
+            steep[combine] = np.hypot(*np.gradient(image))[ring].mean()
+        assert steep["binary"] > steep["spline"]
 
 
 def test_cluster_number_sweep(scenes):

@@ -18,7 +18,12 @@ Given a visible image V and an infrared image R of the same scene:
    pyramid of :mod:`.pyramids`), the mask's Gaussian pyramid g_k gives per-level weights, each
    band is combined as c = g_k·c_R + (1 − g_k)·c_V and the result is reconstructed: the infrared
    image shows inside the detected region, the visible image elsewhere, blended over a width
-   that grows with the level, so the seams are smooth.
+   that grows with the level, so the seams are smooth. The SPEC names no other combination; the
+   thesis compares three ways of combining the region, which fusebench reads as ``combine`` =
+   ``"spline"`` (the formula above), ``"binary"`` (g_k thresholded at ½, a hard cut at every scale:
+   shows what the smooth weights buy) and ``"select"`` (inside the region the larger-magnitude
+   coefficient of the two in each detail band and R's low-pass: the weapon's brightness with the
+   visible texture kept on top of it).
 
 The clustering runs on R's distinct values weighted by their counts (at most 256 for 8-bit data),
 which is exactly the pixel-wise clustering at a fraction of the cost. Images with more than
@@ -31,16 +36,19 @@ which is exactly the pixel-wise clustering at a fraction of the cost. Images wit
 from __future__ import annotations
 
 from dataclasses import dataclass
+
 import numpy as np
+from scipy import ndimage
 
 from ..errors import InputError, ParameterError
 from ..registry import register_algorithm
 from .common import check_levels
-from .pyramids import LAPLACIAN, Pyramid, decompose, extend_to_even, reconstruct, reduce
+from .pyramids import (LAPLACIAN, LOWPASS_TAPS, Pyramid, decompose, extend_to_even, reconstruct)
 from .steerable import pyramid_padding, steerable_pyramid
 
 CLUSTERINGS = ("fcm", "kmeans", "gmm")
 PYRAMIDS = ("steerable", "laplacian")
+COMBINATIONS = ("spline", "binary", "select")
 WEAPONS = ("hot", "cold")
 MAX_VALUES = 65536   # distinct intensities clustered before sampling
 MAX_ITERATIONS = 300
@@ -301,21 +309,37 @@ def cluster_intensities(image: np.ndarray, clusters: int = 8, clustering: str = 
 
 
 def _gaussian_levels(mask: np.ndarray, levels: int) -> list[np.ndarray]:
-    """g_0 … g_levels: the mask and its REDUCEs, each level on its even-extended grid."""
+    """g_0 … g_levels: the mask and its REDUCEs, each level on its even-extended grid.
+
+    The REDUCE here mirrors the borders (scipy's ``"mirror"``), not the fusion pyramids' ``es2``
+    extension, which lets a constant sag near the corners: weights must stay 1 over a full mask.
+    """
     level, pyramid = mask, []
     for _ in range(levels):
         even = extend_to_even(level)
         pyramid.append(even)
-        level = reduce(even)
+        blurred = ndimage.convolve1d(even, LOWPASS_TAPS, axis=0, mode="mirror")
+        level = ndimage.convolve1d(blurred, LOWPASS_TAPS, axis=1, mode="mirror")[::2, ::2]
     return pyramid + [level]
 
 
-def _blend(c_visible: np.ndarray, c_infrared: np.ndarray, weight: np.ndarray) -> np.ndarray:
-    return weight * c_infrared + (1.0 - weight) * c_visible
+def _combine(c_visible: np.ndarray, c_infrared: np.ndarray, weight: np.ndarray, combine: str,
+             detail: bool) -> np.ndarray:
+    """One band of the mosaic: the region's coefficients weighted into the visible ones.
+
+    ``detail`` is False for the low-pass base, which "select" takes from the infrared image (the
+    weapon's brightness) rather than by magnitude.
+    """
+    if combine == "binary":
+        weight = weight >= 0.5
+    region = c_infrared
+    if combine == "select" and detail:
+        region = np.where(np.abs(c_infrared) >= np.abs(c_visible), c_infrared, c_visible)
+    return weight * region + (1.0 - weight) * c_visible
 
 
 def mosaic(visible: np.ndarray, infrared: np.ndarray, mask: np.ndarray, *,
-           pyramid: str = "steerable", levels: int = 2) -> np.ndarray:
+           pyramid: str = "steerable", levels: int = 2, combine: str = "spline") -> np.ndarray:
     """Multiresolution mosaic: infrared where ``mask`` is set, visible elsewhere.
 
     Parameters
@@ -327,6 +351,12 @@ def mosaic(visible: np.ndarray, infrared: np.ndarray, mask: np.ndarray, *,
         :mod:`.steerable`) or ``"laplacian"`` (:mod:`.pyramids`).
     levels : int
         Decomposition depth.
+    combine : str
+        How a band's coefficients are combined, with g_k the mask's Gaussian pyramid:
+        ``"spline"`` (default; the SPEC's c_k = g_k·c_R + (1 − g_k)·c_V, Burt and Adelson's
+        multiresolution spline), ``"binary"`` (g_k thresholded at ½: a hard cut at every scale),
+        ``"select"`` (in the region, the larger-magnitude coefficient of the two in the detail
+        bands and the infrared base: the visible texture inside the region survives).
 
     Returns
     -------
@@ -334,14 +364,16 @@ def mosaic(visible: np.ndarray, infrared: np.ndarray, mask: np.ndarray, *,
     """
     if pyramid not in PYRAMIDS:
         raise ParameterError(f"cwd: pyramid must be one of {PYRAMIDS}, got {pyramid!r}")
+    if combine not in COMBINATIONS:
+        raise ParameterError(f"cwd: combine must be one of {COMBINATIONS}, got {combine!r}")
     check_levels(np.shape(visible), levels, "cwd")
     weight = np.asarray(mask, dtype=np.float64)
     if pyramid == "laplacian":
         p_visible, p_infrared = (decompose(image, levels, LAPLACIAN) for image in (visible, infrared))
         g = _gaussian_levels(weight, levels)
-        bands = [[_blend(v[0], r[0], g[k])] for k, (v, r) in
+        bands = [[_combine(v[0], r[0], g[k], combine, detail=True)] for k, (v, r) in
                  enumerate(zip(p_visible.bands, p_infrared.bands))]
-        base = _blend(p_visible.base, p_infrared.base, g[levels])
+        base = _combine(p_visible.base, p_infrared.base, g[levels], combine, detail=False)
         return reconstruct(Pyramid(bands, base, p_visible.shapes), LAPLACIAN)
     margin, rows, cols = pyramid_padding(np.shape(visible), levels, "spatial")
     padded = [np.pad(np.asarray(image, dtype=np.float64), (rows, cols), mode="symmetric")
@@ -351,7 +383,8 @@ def mosaic(visible: np.ndarray, infrared: np.ndarray, mask: np.ndarray, *,
     # bands of that size (the residual high-pass and level 0 share the full size).
     by_shape = {g.shape: g for g in _gaussian_levels(padded[2], levels)}
     p_visible.pyr_coeffs = {
-        key: _blend(band, p_infrared.pyr_coeffs[key], by_shape[band.shape])
+        key: _combine(band, p_infrared.pyr_coeffs[key], by_shape[band.shape], combine,
+                      detail=key != "residual_lowpass")
         for key, band in p_visible.pyr_coeffs.items()
     }
     height, width = np.shape(visible)
@@ -360,8 +393,8 @@ def mosaic(visible: np.ndarray, infrared: np.ndarray, mask: np.ndarray, *,
 
 def detect_weapon(visible: np.ndarray, infrared: np.ndarray, *, clusters: int = 8, m: float = 2.0,
                   threshold_membership: float = 0.1, clustering: str = "fcm",
-                  pyramid: str = "steerable", levels: int = 2, seed: int = 0,
-                  weapon: str = "hot") -> Detection:
+                  pyramid: str = "steerable", levels: int = 2, combine: str = "spline",
+                  seed: int = 0, weapon: str = "hot") -> Detection:
     """Detect a concealed weapon in the infrared image and mosaic it into the visible one.
 
     Parameters
@@ -380,6 +413,9 @@ def detect_weapon(visible: np.ndarray, infrared: np.ndarray, *, clusters: int = 
         ``"steerable"`` or ``"laplacian"`` for the mosaic.
     levels : int
         Mosaic pyramid depth (2–4 in the thesis).
+    combine : str
+        ``"spline"``, ``"binary"`` or ``"select"``: how the mosaic combines a band's coefficients
+        (:func:`mosaic`).
     seed : int
         Seed of the pixel sample for images with very many distinct values.
     weapon : str
@@ -408,7 +444,8 @@ def detect_weapon(visible: np.ndarray, infrared: np.ndarray, *, clusters: int = 
     # would vanish with >; on noisy data the two differ only in the pixels equal to the threshold
     mask = infrared >= threshold if hot else infrared <= threshold
     return Detection(mask, memberships, centres, weapon_cluster, threshold,
-                     mosaic(visible, infrared, mask, pyramid=pyramid, levels=levels))
+                     mosaic(visible, infrared, mask, pyramid=pyramid, levels=levels,
+                            combine=combine))
 
 
 def accuracy_reliability(truth: np.ndarray, detected: np.ndarray) -> tuple[float, float]:
@@ -437,20 +474,20 @@ def accuracy_reliability(truth: np.ndarray, detected: np.ndarray) -> tuple[float
 
 
 @register_algorithm("cwd", choices={"clustering": CLUSTERINGS, "pyramid": PYRAMIDS,
-                                    "weapon": WEAPONS},
+                                    "combine": COMBINATIONS, "weapon": WEAPONS},
                     citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 4; Z. Xue, "
                              "R. S. Blum, Concealed weapon detection using color image fusion, "
                              "Proc. Fusion 2003")
 def cwd(sources: list[np.ndarray], clusters: int = 8, m: float = 2.0,
         threshold_membership: float = 0.1, clustering: str = "fcm", pyramid: str = "steerable",
-        levels: int = 2, seed: int = 0, weapon: str = "hot") -> np.ndarray:
+        levels: int = 2, combine: str = "spline", seed: int = 0, weapon: str = "hot") -> np.ndarray:
     """Concealed-weapon mosaic: infrared where a clustering detects the weapon, visible elsewhere.
 
     Parameters
     ----------
     sources : list of ndarray
         Exactly two images: visible, then infrared.
-    clusters, m, threshold_membership, clustering, pyramid, levels, seed, weapon
+    clusters, m, threshold_membership, clustering, pyramid, levels, combine, seed, weapon
         As in :func:`detect_weapon`.
 
     Returns
@@ -462,4 +499,5 @@ def cwd(sources: list[np.ndarray], clusters: int = 8, m: float = 2.0,
         raise InputError(f"cwd: needs exactly two sources (visible, infrared), got {len(sources)}")
     return detect_weapon(sources[0], sources[1], clusters=clusters, m=m,
                          threshold_membership=threshold_membership, clustering=clustering,
-                         pyramid=pyramid, levels=levels, seed=seed, weapon=weapon).mosaic
+                         pyramid=pyramid, levels=levels, combine=combine, seed=seed,
+                         weapon=weapon).mosaic

@@ -17,14 +17,14 @@ import tempfile
 from pathlib import Path
 from typing import Callable, Iterable, Mapping, Sequence
 
-import numpy as np
 import pandas as pd
 
 from ..images import write_bytes
 from .cwd_tables import SCORE_COLUMNS
+from .render import number_cells
 from .report import GRID_SAMPLES, MISSING, DatasetReport, Report, dataset_figures
 from .stats import Friedman, Summary
-from .tables import MEAN_RANK_LABEL, SIGNIFICANT_DIGITS, DatasetTable, format_row, metric_label
+from .tables import MEAN_RANK_LABEL, SIGNIFICANT_DIGITS, DatasetTable, metric_label
 
 FAILED_NOTE = "failed or missing"
 # how format_row writes non-finite values → how the page shows them
@@ -261,7 +261,7 @@ def _thesis_table(table: DatasetTable, css: str, caption: str, cell_trace: Calla
     rows = []
     for metric in table.means.index:
         values, best = table.means.loc[metric], table.best.loc[metric]
-        texts = _format(values, best, digits)
+        texts = number_cells(values, best, digits, SHOWN)
         cells = "".join(_cell(value, text, cell_trace(algorithm, metric), is_best)
                         for algorithm, value, text, is_best in zip(algorithms, values, texts, best))
         rows.append(f"<tr>{_row_header(metric)}<td>{escape(table.directions[metric])}</td>{cells}</tr>")
@@ -269,7 +269,8 @@ def _thesis_table(table: DatasetTable, css: str, caption: str, cell_trace: Calla
     rank_best = ranks.eq(ranks.min())
     rank_cells = "".join(_cell(value, text, rank_trace(algorithm), is_best)
                          for algorithm, value, text, is_best
-                         in zip(algorithms, ranks, _format(ranks, rank_best, digits), rank_best))
+                         in zip(algorithms, ranks, number_cells(ranks, rank_best, digits, SHOWN),
+                                rank_best))
     return (f'<table class="sortable {css}"><caption>{escape(caption)}</caption>'
             f'{_head(["metric", "better", *algorithms])}<tbody>{"".join(rows)}</tbody>'
             f'<tfoot><tr><th scope="row">{escape(MEAN_RANK_LABEL)}</th><td>lower</td>{rank_cells}'
@@ -284,7 +285,8 @@ def _mean_std_table(summary: Summary, trace: Callable[..., list[Part]], digits: 
         cells = []
         # one format for the means of a row and one for its deviations
         for algorithm, mean, std, mean_text, std_text in zip(
-                algorithms, means, stds, _format(means, None, digits), _format(stds, None, digits)):
+                algorithms, means, stds, number_cells(means, None, digits, SHOWN),
+                number_cells(stds, None, digits, SHOWN)):
             text = mean_text if math.isnan(mean) or math.isnan(std) else f"{mean_text} ± {std_text}"
             cells.append(_cell(mean, text, trace("mean ± std", algorithm, metric),
                                extra={"data-std": js_number(std)}))
@@ -307,7 +309,7 @@ def _per_metric_table(frame: pd.DataFrame, total: pd.Series, css: str, caption: 
         values = values.astype(float)
         if css == "ranks":
             best = values.eq(values.min())
-            texts = _format(values, best, digits)
+            texts = number_cells(values, best, digits, SHOWN)
         else:
             best = values.eq(values.max()) & (values > 0)  # nobody wins where all have 0 wins
             texts = [str(int(value)) for value in values]
@@ -333,9 +335,9 @@ def _friedman_table(summary: Summary, trace: Callable[..., list[Part]], digits: 
     for metric, label, test in tests:
         values = ([math.nan] * len(columns) if test is None else
                   [test.statistic, test.p_value, test.blocks, test.treatments, test.critical_difference])
-        texts = [_format([value], None, digits)[0] for value in values[:2]]
+        texts = [number_cells([value], None, digits, SHOWN)[0] for value in values[:2]]
         texts += [MISSING if math.isnan(value) else str(int(value)) for value in values[2:4]]
-        texts += _format(values[4:], None, digits)
+        texts += number_cells(values[4:], None, digits, SHOWN)
         note = ("not computed: fewer than 2 algorithms or 2 complete blocks" if test is None
                 else "undefined (every block tied)")
         cells = "".join(_cell(value, text, trace(f"Friedman {column}", metric=metric),
@@ -352,7 +354,7 @@ def _spread_table(summary: Summary, trace: Callable[..., list[Part]], digits: in
     rows = []
     for metric, value in summary.spread.astype(float).items():
         # each metric in its own units: one format per value, not one per column
-        text = _format([value], None, digits)[0]
+        text = number_cells([value], None, digits, SHOWN)[0]
         cell = _cell(value, text, trace("spread", metric=metric),
                      missing_note="undefined (a mean is missing or infinite)")
         rows.append(f"<tr>{_row_header(metric)}{cell}</tr>")
@@ -373,7 +375,7 @@ def _detection_tables(dataset: DatasetReport, trace: Callable[..., list[Part]],
                 f"table 4.3: detection with each clustering scheme at K = {schemes.attrs.get('K')}")
     tables = []
     for table, row_name, caption in ((sweep, "K", captions[0]), (schemes, "scheme", captions[1])):
-        columns = [_format(table[column], None, digits) for column in SCORE_COLUMNS]
+        columns = [number_cells(table[column], None, digits, SHOWN) for column in SCORE_COLUMNS]
         rows = []
         for position, key in enumerate(table.index):
             cells = "".join(_cell(table[column].iloc[position], texts[position],
@@ -395,7 +397,7 @@ def _agreement_table(summary: Summary, trace: Callable[..., list[Part]], keys: M
             _cell(value, text, trace("Kendall τ", None, metric,
                                      ("metric-other", keys.get(other, other), f"vs {other}")),
                   missing_note="undefined (constant ranking or fewer than 2 algorithms)")
-            for other, value, text in zip(metrics, values, _format(values, None, digits)))
+            for other, value, text in zip(metrics, values, number_cells(values, None, digits, SHOWN)))
         rows.append(f"<tr>{_row_header(metric)}{cells}</tr>")
     return (f'<table class="sortable agreement"><caption>agreement between metrics: Kendall\'s '
             f"τ between the algorithm orders of their means (1 = same order, −1 = reversed)"
@@ -458,13 +460,6 @@ def _cell(value: float, text: str, parts: Sequence[Part], best: bool = False,
     attributes["title"] = title
     content = escape(text)
     return f"<td{_attributes(attributes)}>{f'<strong>{content}</strong>' if best else content}</td>"
-
-
-def _format(values, best, digits: int | None) -> list[str]:
-    """One row's numbers as :func:`.tables.format_row` writes them, non-finite ones as shown here."""
-    values = np.asarray(values, dtype=float)
-    marks = np.zeros(values.shape, dtype=bool) if best is None else np.asarray(best, dtype=bool)
-    return [SHOWN.get(text, text) for text in format_row(values, marks, digits)]
 
 
 def js_number(value: float) -> str:

@@ -10,7 +10,7 @@ from __future__ import annotations
 import json
 import math
 from pathlib import Path
-from typing import Callable, Sequence
+from typing import Callable, Mapping, Sequence
 
 import numpy as np
 import pandas as pd
@@ -20,6 +20,8 @@ from .report import GRID_SAMPLES, MISSING, DatasetReport, Report, dataset_figure
 from .tables import MEAN_RANK_LABEL, DatasetTable, format_row
 
 MARKDOWN_SPECIAL = str.maketrans({c: "\\" + c for c in "\\`*_[]<>|#"})
+MARKDOWN_SPELLINGS = {"nan": MISSING}
+LATEX_SPELLINGS = {"nan": "--"}
 LATEX_SPECIAL = {"\\": r"\textbackslash{}", "&": r"\&", "%": r"\%", "$": r"\$", "#": r"\#",
                  "_": r"\_", "{": r"\{", "}": r"\}", "~": r"\textasciitilde{}",
                  "^": r"\textasciicircum{}"}
@@ -34,12 +36,16 @@ def escape_latex(text: str) -> str:
     return "".join(LATEX_SPECIAL.get(c, c) for c in str(text)).replace("\n", " ")
 
 
-def number_cells(values: pd.Series, best: pd.Series | None, digits: int | None,
-                 missing: str = MISSING) -> list[str]:
-    """Formatted values of one row (``best`` marks decide the extra digits, not the markup)."""
-    marks = best if best is not None else pd.Series(False, index=values.index)
-    cells = format_row(values.to_numpy(dtype=float), marks, digits)
-    return [missing if cell == "nan" else cell for cell in cells]
+def number_cells(values, best=None, digits: int | None = 4,
+                 spellings: Mapping[str, str] = MARKDOWN_SPELLINGS) -> list[str]:
+    """Formatted values of one row, as :func:`.tables.format_row` writes them.
+
+    ``best`` marks (or None) decide the extra digits, not the markup; ``spellings`` replaces
+    the non-finite values' text (each format shows missing and infinite values its own way).
+    """
+    values = np.asarray(values, dtype=float)
+    marks = np.zeros(values.shape, dtype=bool) if best is None else np.asarray(best, dtype=bool)
+    return [spellings.get(cell, cell) for cell in format_row(values, marks, digits)]
 
 
 # --- Markdown ------------------------------------------------------------------------------------
@@ -221,14 +227,14 @@ def render_latex(report: Report, digits: int | None = 4) -> str:
                  r"\begin{tabular}{ll" + "r" * len(columns) + "}", r"\toprule",
                  " & ".join(["Metric", "Better", *map(escape_latex, columns)]) + r" \\", r"\midrule"]
         for label in table.means.index:
-            cells = number_cells(table.means.loc[label], table.best.loc[label], digits, "--")
+            cells = number_cells(table.means.loc[label], table.best.loc[label], digits, LATEX_SPELLINGS)
             cells = [rf"\textbf{{{c}}}" if best else c
                      for c, best in zip(cells, table.best.loc[label])]
             lines.append(" & ".join([escape_latex(label), table.directions[label], *cells]) + r" \\")
         ranks = table.mean_ranks
         rank_best = ranks.eq(ranks.min())
         cells = [rf"\textbf{{{c}}}" if best else c
-                 for c, best in zip(number_cells(ranks, rank_best, digits, "--"), rank_best)]
+                 for c, best in zip(number_cells(ranks, rank_best, digits, LATEX_SPELLINGS), rank_best)]
         lines += [r"\midrule", " & ".join(["Mean rank", "lower", *cells]) + r" \\", r"\bottomrule",
                   r"\end{tabular}"]
         plural = "" if table.samples == 1 else "s"
@@ -250,7 +256,7 @@ def _latex_detection(dataset: DatasetReport, digits: int | None) -> str:
     sweep, schemes = dataset.detection
     lines = [r"\begin{table}[htbp]", r"\centering"]
     for table, row_name in ((sweep, "$K$"), (schemes, "Scheme")):
-        columns = [number_cells(table[name], None, digits, "--") for name in SCORE_COLUMNS]
+        columns = [number_cells(table[name], None, digits, LATEX_SPELLINGS) for name in SCORE_COLUMNS]
         lines += [r"\begin{tabular}{lrr}", r"\toprule",
                   " & ".join([row_name, "Accuracy", "Reliability"]) + r" \\", r"\midrule"]
         lines += [" & ".join([escape_latex(str(key)), *cells]) + r" \\"

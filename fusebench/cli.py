@@ -229,6 +229,10 @@ def build_parser() -> argparse.ArgumentParser:
                                  help="keep the least-squares (or --initial) estimate")
     register_parser.add_argument("--rotation", action="store_true",
                                  help="also estimate a rotation in the refinement")
+    register_parser.add_argument("--truth", type=_transform_triple, metavar="K,DX,DY",
+                                 help="the known transform (generated or deliberately "
+                                      "misregistered frames): print and record the errors of "
+                                      "the estimate and of the least squares")
     register_parser.add_argument("--output", "-o", type=Path, metavar="OUT_DIR",
                                  help="write warped/, transform.json and registration.png/.pdf here")
 
@@ -559,6 +563,15 @@ def register_command(args: argparse.Namespace) -> int:
     print(f"{start}, before refinement: scale={least[0]:.5f} dx={least[1]:.3f} dy={least[2]:.3f}"
           + ("" if not args.no_refine else " (not refined: --no-refine)"))
     print(f"mutual information: {result.mutual_information:.4f} bits")
+    errors = None
+    if args.truth is not None:
+        errors = {name: _transform_errors(transform, args.truth)
+                  for name, transform in (("estimate", (result.scale, result.dx, result.dy)),
+                                          ("least_squares", least))}
+        for name, error in errors.items():
+            print(f"error of the {name.replace('_', ' ')} against --truth: scale "
+                  f"{error['scale_percent']:+.3f} %, dx {error['dx']:+.3f} px, "
+                  f"dy {error['dy']:+.3f} px")
     spread = _estimate_spread(result.per_frame)
     if spread is None:
         print("per-frame estimates: none (no two consecutive frame pairs with head-tops)")
@@ -586,6 +599,8 @@ def register_command(args: argparse.Namespace) -> int:
         "least_squares": dict(zip(("scale", "dx", "dy"), least)),
         "initial": None if args.initial is None else dict(zip(("scale", "dx", "dy"), args.initial)),
         "refined": not args.no_refine,
+        "truth": None if args.truth is None else dict(zip(("scale", "dx", "dy"), args.truth)),
+        "errors": errors,
         "mutual_information": result.mutual_information,
         "data_range": data_range,
         "per_frame_spread": spread,
@@ -602,6 +617,12 @@ def register_command(args: argparse.Namespace) -> int:
     print(f"wrote {warped_dir} ({len(warped_names)} frames), {json_path}, "
           + ", ".join(map(str, figures)))
     return 0
+
+
+def _transform_errors(estimate, truth) -> dict[str, float]:
+    """Estimate − truth: the scale in percent of the true scale, the shifts in pixels."""
+    return {"scale_percent": 100.0 * (estimate[0] / truth[0] - 1.0),
+            "dx": estimate[1] - truth[1], "dy": estimate[2] - truth[2]}
 
 
 def _transform_triple(text: str) -> tuple[float, float, float]:

@@ -48,7 +48,8 @@ def registered(folders, tmp_path_factory):
     capture.setattr(sys, "stdout", stdout)
     capture.setattr(sys, "stderr", stderr)
     try:
-        code = cli.main(["register", str(folders[0]), str(folders[1]), "-o", str(out)])
+        code = cli.main(["register", str(folders[0]), str(folders[1]), "-o", str(out),
+                         "--truth", ",".join(map(str, TRUTH))])
     finally:
         capture.undo()
     return code, stdout.getvalue(), stderr.getvalue(), out
@@ -64,6 +65,21 @@ def test_register_prints_the_transform_close_to_the_truth(registered):
     assert re.search(r"^mutual information: \d+\.\d+ bits$", out, re.M)
     assert re.search(r"^per-frame estimates \(\d+ of 7 frame pairs\): scale median \S+ IQR \S+, "
                      r"dx median \S+ IQR \S+, dy median \S+ IQR \S+$", out, re.M)
+
+
+def test_register_reports_the_errors_against_the_truth(registered):
+    _, out, _, directory = registered
+    scale, dx, dy = map(float, TRANSFORM.search(out).groups())
+    found = re.search(r"^error of the estimate against --truth: scale (\S+) %, dx (\S+) px, "
+                      r"dy (\S+) px$", out, re.M)
+    assert float(found[1]) == pytest.approx(100 * (scale / TRUTH[0] - 1), abs=1e-3)
+    assert float(found[2]) == pytest.approx(dx - TRUTH[1], abs=2e-3)
+    assert float(found[3]) == pytest.approx(dy - TRUTH[2], abs=2e-3)
+    assert "error of the least squares against --truth" in out
+    record = json.loads((directory / "transform.json").read_text())
+    assert record["truth"] == dict(zip(("scale", "dx", "dy"), TRUTH))
+    assert record["errors"]["estimate"]["dx"] == pytest.approx(record["dx"] - TRUTH[1])
+    assert abs(record["errors"]["estimate"]["scale_percent"]) < 1.0
 
 
 def test_register_writes_the_transform_json(registered):

@@ -11,11 +11,16 @@ with θ = 0 unless rotation is asked for. Steps:
 1. Per modality and per consecutive frame pair, the SSIM map (``structural_similarity``,
    ``full=True``); changed pixels have SSIM below ``ssim_threshold``; a morphological opening
    removes speckle; each row is filled between its leftmost and rightmost foreground pixel; the
-   topmost foreground row gives the head-top (its x is the midpoint of that row's run).
+   topmost foreground row gives the head-top (its x is the midpoint of that row's run). For noisy
+   real frames the SSIM can be taken on blurred frames (``smoothing``) and the mask reduced to its
+   largest connected component (``largest``).
 2. Least squares for (k, Δx, Δy) over all frame pairs where both modalities found a head-top.
 3. Nelder–Mead refinement maximising the mutual information (256-bin joint histogram,
    :func:`fusebench.metrics.information.mutual_information`) between the IR frames and the warped
-   EO frames over the IR changed regions, started at the least-squares estimate.
+   EO frames over the IR changed regions, started at the least-squares estimate; optionally
+   coarse to fine (``levels``, see :func:`_refine`).
+
+:func:`align_pair` runs step 3 alone, coarse to fine over the whole frame, for one still pair.
 """
 
 from __future__ import annotations
@@ -39,11 +44,15 @@ SIMPLEX_STEPS = (0.01, 1.0, 1.0, 0.01)
 REGION_MARGIN = 3
 # Pixels this close to the edge of the EO view (at the start transform) are left out of the MI.
 VIEW_MARGIN = 10
+# The MI counts as 0 when less than this fraction of its pixel set maps inside the moving view.
+MINIMUM_INSIDE = 0.75
+# Levels of align_pair's coarse-to-fine MI search.
+PAIR_LEVELS = 3
 
 
 @dataclass
 class Registration:
-    """Result of :func:`register`.
+    """Result of :func:`register` or :func:`align_pair`.
 
     Attributes
     ----------
@@ -52,7 +61,8 @@ class Registration:
     rotation : float
         Rotation θ in radians (0 unless ``rotation=True``).
     least_squares : tuple of float
-        ``(scale, dx, dy)`` of the head-top least squares, before the MI refinement.
+        ``(scale, dx, dy)`` the MI refinement started from: the head-top least squares, or the
+        ``initial`` transform when one was given.
     per_frame : list of dict
         One entry per consecutive frame pair (frames t−1, t), for the distribution plots of
         thesis figs 2.6–2.8: ``"frame"`` (t), ``"ir_head"`` and ``"eo_head"`` (the (x, y) head-tops
@@ -63,7 +73,8 @@ class Registration:
         The EO frames warped into the IR frame geometry with the final transform (NaN outside the
         EO field of view).
     mutual_information : float
-        MI (bits) over the changed regions at the final transform.
+        MI (bits) over the pixels of the refinement (changed regions or whole frames) at the
+        final transform.
     """
 
     scale: float
@@ -74,6 +85,14 @@ class Registration:
     per_frame: list[dict] = field(repr=False)
     warped: list[np.ndarray] = field(repr=False)
     mutual_information: float = 0.0
+
+
+def _inverse_map(scale: float, dx: float, dy: float,
+                 rotation: float) -> tuple[np.ndarray, np.ndarray]:
+    """(matrix, offset) taking an IR (row, col) to its EO (row, col): x_EO = R(−θ)(x_IR − Δ)/k."""
+    cos, sin = math.cos(rotation), math.sin(rotation)
+    matrix = np.array([[cos, -sin], [sin, cos]]) / scale
+    return matrix, -matrix @ np.array([dy, dx])
 
 
 def warp(image: np.ndarray, scale: float, dx: float, dy: float, shape: tuple[int, int],
@@ -96,18 +115,16 @@ def warp(image: np.ndarray, scale: float, dx: float, dy: float, shape: tuple[int
     ndarray of float64
         ``shape``; NaN where the IR pixel maps outside the EO image.
     """
-    cos, sin = math.cos(rotation), math.sin(rotation)
-    # affine_transform maps each output (row, col) to an input position: the inverse transform,
-    # x_EO = R(−θ)(x_IR − Δ)/k, written in (row, col) order
-    matrix = np.array([[cos, -sin], [sin, cos]]) / scale
-    offset = -matrix @ np.array([dy, dx])
+    # affine_transform maps each output (row, col) to an input position: the inverse transform
+    matrix, offset = _inverse_map(scale, dx, dy, rotation)
     return ndimage.affine_transform(np.asarray(image, dtype=np.float64), matrix, offset,
                                     output_shape=tuple(shape), order=order, mode="constant",
                                     cval=np.nan)
 
 
 def changed_region(previous: np.ndarray, current: np.ndarray, data_range: float,
-                   ssim_threshold: float = 0.6, opening: int = 3) -> np.ndarray:
+                   ssim_threshold: float = 0.6, opening: int = 3, smoothing: float = 0.0,
+                   largest: bool = False) -> np.ndarray:
     """Pixels changed between two frames: SSIM below the threshold, opened, rows filled.
 
     Parameters
@@ -120,15 +137,28 @@ def changed_region(previous: np.ndarray, current: np.ndarray, data_range: float,
         Pixels whose local SSIM is below this are changed.
     opening : int
         Side of the square structuring element of the opening (0 or 1: no opening).
+    smoothing : float
+        σ in pixels of a Gaussian blur of both frames before the SSIM (0: none).
+    largest : bool
+        Keep only the largest 8-connected component of the opened changed pixels.
 
     Returns
     -------
     ndarray of bool
     """
+    if smoothing > 0:
+        # pixel noise decorrelates SSIM's 7×7 windows wherever the scene is flat; the blur
+        # averages it out while a person-sized change survives
+        previous = ndimage.gaussian_filter(np.asarray(previous, dtype=np.float64), smoothing)
+        current = ndimage.gaussian_filter(np.asarray(current, dtype=np.float64), smoothing)
     _, similarity = structural_similarity(previous, current, data_range=data_range, full=True)
     changed = similarity < ssim_threshold
     if opening > 1:
         changed = ndimage.binary_opening(changed, structure=np.ones((opening, opening), bool))
+    if largest and changed.any():
+        labels, count = ndimage.label(changed, structure=np.ones((3, 3), bool))
+        sizes = np.bincount(labels.ravel(), minlength=count + 1)[1:]
+        changed = labels == 1 + int(np.argmax(sizes))
     filled = np.zeros_like(changed)
     for row in np.flatnonzero(changed.any(axis=1)):
         columns = np.flatnonzero(changed[row])
@@ -166,16 +196,27 @@ def least_squares_transform(eo_points, ir_points) -> tuple[float, float, float]:
     return tuple(float(v) for v in solution)
 
 
+def _as_image(image, label: str, caller: str) -> np.ndarray:
+    """``image`` as a finite 2-D float64 array, or InputError naming ``label``."""
+    try:
+        array = np.asarray(image, dtype=np.float64)
+    except (TypeError, ValueError) as exc:
+        raise InputError(f"{caller}: {label} must be a 2-D array ({exc})") from None
+    if array.ndim != 2:
+        raise InputError(f"{caller}: {label} is {array.ndim}-D, not 2-D")
+    if not np.isfinite(array).all():
+        raise InputError(f"{caller}: {label} holds NaN or Inf")
+    return array
+
+
 def _as_frames(frames, name: str) -> list[np.ndarray]:
     try:
-        arrays = [np.asarray(frame, dtype=np.float64) for frame in frames]
-    except (TypeError, ValueError) as exc:
-        raise InputError(f"register: {name} must be a list of 2-D arrays ({exc})") from None
+        frames = list(frames)
+    except TypeError:
+        raise InputError(f"register: {name} must be a list of 2-D arrays") from None
+    arrays = [_as_image(frame, f"{name}[{index}]", "register")
+              for index, frame in enumerate(frames)]
     for index, array in enumerate(arrays):
-        if array.ndim != 2:
-            raise InputError(f"register: {name}[{index}] is {array.ndim}-D, not 2-D")
-        if not np.isfinite(array).all():
-            raise InputError(f"register: {name}[{index}] holds NaN or Inf")
         if array.shape != arrays[0].shape:
             raise InputError(f"register: {name}[{index}] has shape {array.shape}, "
                              f"{name}[0] has {arrays[0].shape}")
@@ -198,10 +239,116 @@ def _per_frame(ir_heads, eo_heads, transform) -> list[dict]:
     return entries
 
 
+def _refine(fixed, moving, masks, start, *, rotation: bool, data_range: float, bins: int,
+            levels: int, refine: bool = True) -> tuple[tuple[float, float, float, float], float]:
+    """Maximise the MI between fixed frames and warped moving frames, coarse to fine.
+
+    Level ``l`` (from ``levels − 1`` down to 0) blurs both frames by a Gaussian of σ = 2^l / 2
+    pixels, samples every 2^l-th fixed pixel of the masks and histograms with ``bins / 2^l`` bins
+    per axis (so about as many pixel pairs fall in each joint bin as at level 0); level 0 is the
+    plain MI of SPEC §2.1. Each level runs Nelder–Mead, restarted once, from the previous level's
+    optimum over (k, fixed position of the moving frame's centre, θ), with simplex steps 2^l times
+    :data:`SIMPLEX_STEPS`.
+
+    Parameters
+    ----------
+    fixed, moving : list of ndarray
+        Paired frames (IR and EO); one shape within each list.
+    masks : list of ndarray of bool
+        Per pair, the fixed-frame pixels the MI is taken over.
+    start : tuple of float
+        (k, Δx, Δy) to start from (θ starts at 0).
+    rotation : bool
+        Also search θ.
+    data_range : float
+        L; the histograms span ``[0, L]``.
+    bins : int
+        Bins per axis of the joint histogram at level 0.
+    levels : int
+        Pyramid levels (1: level 0 only).
+    refine : bool
+        Search at all; False evaluates the MI at ``start``.
+
+    Returns
+    -------
+    transform : tuple of float
+        (k, Δx, Δy, θ).
+    information : float
+        MI (bits) at level 0 over the masks at the transform.
+    """
+    # A fixed pixel set, well inside the moving view at the start: MI's estimate rises as the
+    # pixel count falls, so letting pixels drop out at the border would pull the search off the
+    # optimum.
+    in_view = np.isfinite(warp(np.zeros(moving[0].shape), *start, fixed[0].shape))
+    in_view = ndimage.binary_erosion(in_view, iterations=VIEW_MARGIN)
+    masks = [mask & in_view for mask in masks]
+
+    # The search runs over (k, fixed position of the moving centre, θ): about the origin a change
+    # of k also moves the image centre, so (k, Δx, Δy) would be strongly coupled for Nelder–Mead.
+    centre = (np.array(moving[0].shape[::-1], dtype=np.float64) - 1.0) / 2.0
+
+    def to_transform(params):
+        scale, theta = params[0], (params[3] if len(params) > 3 else 0.0)
+        cos, sin = math.cos(theta), math.sin(theta)
+        rotated = scale * np.array([cos * centre[0] - sin * centre[1],
+                                    sin * centre[0] + cos * centre[1]])
+        return (float(scale), *(float(v) for v in params[1:3] - rotated), float(theta))
+
+    def objective(level):
+        """MI at one pyramid level as a function of the search parameters."""
+        stride = 2 ** level
+        if level:
+            blur = [ndimage.gaussian_filter(frame, stride / 2) for frame in (*fixed, *moving)]
+            fixed_level, moving_level = blur[:len(fixed)], blur[len(fixed):]
+        else:
+            fixed_level, moving_level = fixed, moving
+        grid = np.zeros(fixed[0].shape, bool)
+        grid[::stride, ::stride] = True
+        points = [np.array(np.nonzero(mask & grid), dtype=np.float64) for mask in masks]
+        fixed_values = np.concatenate([frame[mask & grid]
+                                       for frame, mask in zip(fixed_level, masks)])
+        level_bins = max(bins // stride, 2)
+
+        def information(params) -> float:
+            scale, dx, dy, theta = to_transform(params)
+            if scale <= 0:
+                return 0.0
+            matrix, offset = _inverse_map(scale, dx, dy, theta)
+            values = np.concatenate([
+                ndimage.map_coordinates(frame, matrix @ where + offset[:, None], order=1,
+                                        mode="constant", cval=np.nan)
+                for frame, where in zip(moving_level, points)])
+            inside = np.isfinite(values)
+            # far from the start most of the pixel set leaves the moving view, and MI read off
+            # the few pixels left is biased high: such transforms count as no information
+            if not inside.any() or inside.mean() < MINIMUM_INSIDE:
+                return 0.0
+            return mutual_information(fixed_values[inside], values[inside], data_range, level_bins)
+
+        return information
+
+    params = np.array([start[0], *(start[0] * centre + np.asarray(start[1:])),
+                       *((0.0,) if rotation else ())])
+    for level in reversed(range(levels) if refine else ()):
+        information = objective(level)
+        steps = np.array(SIMPLEX_STEPS[:len(params)]) * 2 ** level
+        for _ in range(2):
+            # a restart from the first optimum rebuilds a simplex that may have collapsed early
+            simplex = np.vstack([params] + [params + np.diag(steps)[i] for i in range(len(params))])
+            result = minimize(lambda p: -information(p), params, method="Nelder-Mead",
+                              options={"initial_simplex": simplex, "xatol": 1e-3 * 2 ** level,
+                                       "fatol": 1e-4, "maxiter": 400})
+            # keep the current point when the search found nothing better (a flat MI landscape)
+            if -result.fun > information(params):
+                params = result.x
+    return to_transform(params), objective(0)(params)
+
+
 def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int = 3,
-             refine: bool = True, rotation: bool = False, data_range: float = 255.0,
-             initial: tuple[float, float, float] | None = None,
-             bins: int = HISTOGRAM_BINS) -> Registration:
+             smoothing: float = 0.0, largest: bool = False, refine: bool = True,
+             rotation: bool = False, data_range: float = 255.0,
+             initial: tuple[float, float, float] | None = None, bins: int = HISTOGRAM_BINS,
+             levels: int = 1) -> Registration:
     """Register an EO frame sequence to a synchronised IR sequence (SPEC §2.1, thesis ch. 2).
 
     Parameters
@@ -212,6 +359,10 @@ def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int 
         Changed pixels have local SSIM to the previous frame below this.
     opening : int
         Side of the square opening element applied to the changed pixels.
+    smoothing : float
+        σ (pixels) of a Gaussian blur of the frames before the SSIM of the change mask.
+    largest : bool
+        Keep only the largest connected component of each change mask.
     refine : bool
         Refine the least-squares estimate by maximising mutual information.
     rotation : bool
@@ -223,6 +374,8 @@ def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int 
         scenes without a moving person). MI is then computed over whole frames.
     bins : int
         Bins per axis of the MI joint histogram.
+    levels : int
+        Levels of the coarse-to-fine MI search (1: full resolution only).
 
     Returns
     -------
@@ -232,7 +385,8 @@ def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int 
     ------
     InputError
         Unequal frame counts, fewer than 2 frames, frames that are not 2-D or differ in shape,
-        or (without ``initial``) fewer than two distinct head-tops found.
+        or (without ``initial``) fewer than two distinct head-tops found or head-tops whose least
+        squares gives a scale ≤ 0 (the modalities' head-tops do not correspond).
     """
     ir = _as_frames(ir_frames, "ir_frames")
     eo = _as_frames(eo_frames, "eo_frames")
@@ -240,70 +394,77 @@ def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int 
         raise InputError(f"register: {len(ir)} IR frames but {len(eo)} EO frames")
     if len(ir) < 2:
         raise InputError(f"register: needs at least 2 frames per modality, got {len(ir)}")
-    ir_regions = [changed_region(a, b, data_range, ssim_threshold, opening)
+    ir_regions = [changed_region(a, b, data_range, ssim_threshold, opening, smoothing, largest)
                   for a, b in zip(ir, ir[1:])]
-    eo_regions = [changed_region(a, b, data_range, ssim_threshold, opening)
+    eo_regions = [changed_region(a, b, data_range, ssim_threshold, opening, smoothing, largest)
                   for a, b in zip(eo, eo[1:])]
     ir_heads = [head_top(region) for region in ir_regions]
     eo_heads = [head_top(region) for region in eo_regions]
     usable = [(e, i) for e, i in zip(eo_heads, ir_heads) if e is not None and i is not None]
     if initial is None:
         least = least_squares_transform([e for e, _ in usable], [i for _, i in usable])
+        if least[0] <= 0:
+            raise InputError(f"register: the IR and EO head-tops do not correspond (least "
+                             f"squares gives scale {least[0]:.3g}); pass initial=(k, dx, dy)")
     else:
         least = tuple(float(v) for v in initial)
     per_frame = _per_frame(ir_heads, eo_heads, least)
 
-    # MI over the changed region of frame t (frames t−1, t changed there), grown by a margin
-    # (with ``initial``: over whole frames, since without a person the changed pixels are noise)
     if initial is None:
+        # frames t−1 and t changed in region t−1: it belongs to frame t, grown by a margin so
+        # that the figure's edges (where misalignment shows) are inside it (with ``initial``:
+        # whole frames, since without a person the changed pixels are noise)
         grown = [ndimage.binary_dilation(region, iterations=REGION_MARGIN) for region in ir_regions]
         masks = [np.zeros(ir[0].shape, bool)] + grown
     else:
         masks = [np.ones(ir[0].shape, bool)] * len(ir)
-    # A fixed pixel set, well inside the EO view at the start: MI's estimate rises as the pixel
-    # count falls, so letting pixels drop out at the border would pull the search off the optimum.
-    in_view = np.isfinite(warp(np.zeros(eo[0].shape), *least, ir[0].shape))
-    in_view = ndimage.binary_erosion(in_view, iterations=VIEW_MARGIN)
-    masks = [mask & in_view for mask in masks]
-    ir_values = np.concatenate([frame[mask] for frame, mask in zip(ir, masks)])
-
-    # The search runs over (k, IR position of the EO centre, θ): about the origin a change of k
-    # also moves the image centre, so (k, Δx, Δy) would be strongly coupled for Nelder–Mead.
-    centre = (np.array(eo[0].shape[::-1], dtype=np.float64) - 1.0) / 2.0
-
-    def to_transform(params):
-        scale, theta = params[0], (params[3] if len(params) > 3 else 0.0)
-        cos, sin = math.cos(theta), math.sin(theta)
-        rotated = scale * np.array([cos * centre[0] - sin * centre[1],
-                                    sin * centre[0] + cos * centre[1]])
-        return (float(scale), *(float(v) for v in params[1:3] - rotated), float(theta))
-
-    def information(params) -> float:
-        scale, dx, dy, theta = to_transform(params)
-        if scale <= 0:
-            return 0.0
-        warped = np.concatenate([warp(frame, scale, dx, dy, ir[0].shape, theta)[mask]
-                                 for frame, mask in zip(eo, masks)])
-        inside = np.isfinite(warped)
-        if not inside.any():
-            return 0.0
-        return mutual_information(ir_values[inside], warped[inside], data_range, bins)
-
-    start = np.array([least[0], *(least[0] * centre + least[1:]), *((0.0,) if rotation else ())])
-    params = start
-    if refine:
-        steps = np.array(SIMPLEX_STEPS[:len(start)])
-        for _ in range(2):
-            # a restart from the first optimum rebuilds a simplex that may have collapsed early
-            simplex = np.vstack([params] + [params + np.diag(steps)[i] for i in range(len(start))])
-            result = minimize(lambda p: -information(p), params, method="Nelder-Mead",
-                              options={"initial_simplex": simplex, "xatol": 1e-3, "fatol": 1e-4,
-                                       "maxiter": 400})
-            # keep the current point when the search found nothing better (a flat MI landscape)
-            if -result.fun > information(params):
-                params = result.x
-    scale, dx, dy, theta = to_transform(params)
+    (scale, dx, dy, theta), information = _refine(
+        ir, eo, masks, least, rotation=rotation, data_range=data_range, bins=bins, levels=levels,
+        refine=refine)
     warped = [warp(frame, scale, dx, dy, ir[0].shape, theta) for frame in eo]
     return Registration(scale=scale, dx=dx, dy=dy, rotation=theta, least_squares=least,
-                        per_frame=per_frame, warped=warped,
-                        mutual_information=information(params))
+                        per_frame=per_frame, warped=warped, mutual_information=information)
+
+
+def align_pair(fixed, moving, *, data_range: float = 255.0,
+               initial: tuple[float, float, float] = (1.0, 0.0, 0.0), rotation: bool = False,
+               bins: int = HISTOGRAM_BINS) -> Registration:
+    """Register one still image to another by MI maximisation over the whole frame.
+
+    The coarse-to-fine search of :func:`register` (:data:`PAIR_LEVELS` levels) from ``initial``;
+    for a fusion sample's sources, which are one view each and have no moving person.
+
+    Parameters
+    ----------
+    fixed, moving : ndarray
+        2-D images (e.g. a sample's first source and another one); shapes may differ.
+    data_range : float
+        L of the images; the MI histograms span ``[0, L]``.
+    initial : tuple of float
+        (k, Δx, Δy) to start from: ``x_fixed = k·x_moving + Δx`` (the identity by default).
+    rotation : bool
+        Also estimate a rotation θ (started at 0).
+    bins : int
+        Bins per axis of the MI joint histogram at full resolution.
+
+    Returns
+    -------
+    Registration
+        The moving → fixed transform; ``least_squares`` is ``initial``, ``per_frame`` empty,
+        ``warped`` the moving image warped into the fixed geometry (NaN outside its view).
+
+    Raises
+    ------
+    InputError
+        An image that is not 2-D or holds NaN or Inf.
+    """
+    fixed_image = _as_image(fixed, "fixed", "align_pair")
+    moving_image = _as_image(moving, "moving", "align_pair")
+    start = tuple(float(v) for v in initial)
+    (scale, dx, dy, theta), information = _refine(
+        [fixed_image], [moving_image], [np.ones(fixed_image.shape, bool)], start,
+        rotation=rotation, data_range=data_range, bins=bins, levels=PAIR_LEVELS)
+    return Registration(scale=scale, dx=dx, dy=dy, rotation=theta, least_squares=start,
+                        per_frame=[], warped=[warp(moving_image, scale, dx, dy, fixed_image.shape,
+                                                   theta)],
+                        mutual_information=information)

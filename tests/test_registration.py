@@ -2,12 +2,14 @@
 
 import numpy as np
 import pytest
+from scipy import ndimage
 from skimage import io
 
+from fusebench.datasets.bundled import bundled_image
 from fusebench.datasets.video import video, video_sequence
 from fusebench.errors import InputError
 from fusebench.metrics.information import mutual_information
-from fusebench.registration import register, warp
+from fusebench.registration import align_pair, changed_region, head_top, register, warp
 
 TRANSFORMS = [(1.1, 4.0, -3.0), (0.95, -5.0, 2.5), (1.2, -8.0, 6.0)]
 
@@ -82,36 +84,217 @@ def test_static_scene_has_no_head_top():
         register(frames, frames)
 
 
-def _tno_misregistered(root, first, count, truth, margin=20):
+def test_robust_options_on_generated_video():
+    ir, eo, (scale, dx, dy) = video_sequence(12, 128, 1.1, 4.0, -3.0, seed=1)
+    result = register(ir, eo, smoothing=1.0, largest=True, levels=3)
+    assert abs(result.scale / scale - 1) < 0.01
+    assert abs(result.dx - dx) < 1.0 and abs(result.dy - dy) < 1.0
+
+
+def test_smoothed_change_mask_ignores_noise():
+    rng = np.random.default_rng(0)
+    frames = []
+    for left in (20, 24):
+        frame = np.full((64, 64), 100.0)
+        frame[30:50, left:left + 8] = 160.0
+        frames.append(frame + 6.0 * rng.standard_normal(frame.shape))
+    # noise of 6 grey levels puts SSIM below 0.6 over most of a flat frame
+    assert changed_region(*frames, 255.0).mean() > 0.5
+    region = changed_region(*frames, 255.0, smoothing=1.5, largest=True)
+    blobs = np.zeros(region.shape, bool)
+    blobs[30:50, 20:32] = True
+    # SSIM's 7×7 window and the blur spread the change by a few pixels
+    assert region.any() and not (region & ~ndimage.binary_dilation(blobs, iterations=5)).any()
+    x, y = head_top(region)
+    assert 25 <= y <= 31 and 16 <= x <= 36
+
+
+def _two_band_pair(truth, moving_shape=(128, 128), size=128, margin=24, seed=0):
+    """A camera crop (fixed) and a second band of the scene seen through ``truth``.
+
+    The second band is an inverted, contrast-compressed, shaded and noisy rendering of the scene
+    (a multimodal pair: MI, not correlation, relates the two), sampled so that
+    x_fixed = k·x_moving + Δ.
+    """
+    scale, dx, dy = truth
+    rng = np.random.default_rng(seed)
+    scene = bundled_image("camera")[96 - margin:96 + size + margin,
+                                    160 - margin:160 + size + margin].astype(np.float64)
+    shading = ndimage.gaussian_filter(rng.standard_normal(scene.shape), size / 8)
+    other = np.clip(230.0 - 0.6 * scene + 400.0 * shading
+                    + 3.0 * rng.standard_normal(scene.shape), 0.0, 255.0)
+    fixed = scene[margin:-margin, margin:-margin] + 2.0 * rng.standard_normal((size, size))
+    moving = warp(other, 1 / scale, -(dx + margin) / scale, -(dy + margin) / scale, moving_shape)
+    return fixed, moving
+
+
+@pytest.mark.parametrize("truth, moving_shape", [
+    ((1.02, 3.0, -2.0), (128, 128)),
+    ((0.97, -6.0, 5.0), (136, 120)),
+    ((1.05, 8.0, -7.0), (128, 128)),
+])
+def test_align_pair_recovers_known_transform(truth, moving_shape):
+    fixed, moving = _two_band_pair(truth, moving_shape)
+    result = align_pair(fixed, moving)
+    scale, dx, dy = truth
+    # measured: within 0.22 % and 0.18 px
+    assert abs(result.scale / scale - 1) < 0.01
+    assert abs(result.dx - dx) < 1.0 and abs(result.dy - dy) < 1.0
+    assert result.rotation == 0.0 and result.least_squares == (1.0, 0.0, 0.0)
+    assert result.per_frame == [] and len(result.warped) == 1
+    (warped,) = result.warped
+    assert warped.shape == fixed.shape
+    expected = warp(moving, *truth, fixed.shape)
+    inside = np.isfinite(warped) & np.isfinite(expected)
+    assert inside.mean() > 0.8 and np.isnan(warped[~np.isfinite(expected)]).mean() > 0.5
+    assert np.abs(warped[inside] - expected[inside]).mean() < 3.0
+
+
+def test_align_pair_keeps_identity():
+    fixed, moving = _two_band_pair((1.0, 0.0, 0.0))
+    result = align_pair(fixed, moving)
+    corners = np.array([[0.0, 0.0], [127.0, 0.0], [0.0, 127.0], [127.0, 127.0]])
+    moved = result.scale * corners + [result.dx, result.dy] - corners
+    assert np.abs(moved).max() < 0.5
+
+
+@pytest.mark.parametrize("fixed, moving, message", [
+    (np.full((16, 16), np.nan), np.zeros((16, 16)), "fixed holds NaN"),
+    (np.zeros((16, 16)), np.zeros(16), "moving is 1-D"),
+    (np.zeros((16, 16, 3)), np.zeros((16, 16)), "fixed is 3-D"),
+    ("image", np.zeros((16, 16)), "fixed must be a 2-D array"),
+])
+def test_align_pair_bad_inputs(fixed, moving, message):
+    with pytest.raises(InputError, match=message):
+        align_pair(fixed, moving)
+
+
+# TNO FEL sequences (../shared/data). What they show, measured:
+# * frame 0 of each sequence is shifted by 10 rows against frame 1 (the tests start at frame 1);
+#   Duine's IR frames jump by 1–2 rows in 6 of 22 frames, Nato's visual frames alternate by 2
+#   rows, and the Tree cameras pan after frame 9;
+# * the pairs themselves are not registered to a pixel: MI (and the correlation of gradient
+#   magnitudes) prefers the visual frame moved by about (−5, −1.5) px on Nato and by 2–8 px on
+#   Tree (the visual person's legs stand 5–7 px right of the IR ones);
+# * the intensified visual camera shows the person's legs but hardly the head, so the visual
+#   "head-top" lies 5–32 px below the IR one; and the whole-frame MI is flat (within 0.5 % of
+#   its maximum over k = 0.99…1.03 and ±1.5 px).
+# So the acceptance check (known transform recovered to 1 % / 1 px) fails on TNO; the two
+# tests marked xfail state it, the others pin down why.
+FEL = ("TNO", "FEL_images")
+
+
+def _fel(shared_data, sequence, first=1, count=None):
+    """(IR frames, visual frames) of one FEL sequence, float64, from frame ``first``."""
+    root = shared_data.joinpath(*FEL, sequence)
+    if not root.is_dir():
+        pytest.skip(f"TNO {sequence} not present")
+    end = None if count is None else first + count
+    thermal = sorted((root / "thermal").glob("*i.bmp"))[first:end]
+    ir = [io.imread(path).astype(np.float64) for path in thermal]
+    visual = [io.imread(root / "visual" / (path.stem[:-1] + "v.bmp")).astype(np.float64)
+              for path in thermal]
+    return ir, visual
+
+
+def _misregistered(ir, visual, truth, margin=20):
     """IR frames cropped by ``margin``, visual frames resampled so that x_IR = k·x_EO + Δ."""
     scale, dx, dy = truth
-    thermal = sorted((root / "thermal").glob("*i.bmp"))[first:first + count]
-    ir, eo = [], []
-    for path in thermal:
-        infrared = io.imread(path).astype(np.float64)
-        visual = io.imread(root / "visual" / (path.stem[:-1] + "v.bmp")).astype(np.float64)
-        height, width = infrared.shape
-        shape = (height - 2 * margin, width - 2 * margin)
-        ir.append(infrared[margin:-margin, margin:-margin])
-        # EO(x) = visual(k·x + Δ + margin), i.e. the inverse map written as a warp
-        eo.append(warp(visual, 1 / scale, -(dx + margin) / scale, -(dy + margin) / scale, shape))
-    return ir, eo
+    shape = (ir[0].shape[0] - 2 * margin, ir[0].shape[1] - 2 * margin)
+    # EO(x) = visual(k·x + Δ + margin), i.e. the inverse map written as a warp
+    return ([frame[margin:-margin, margin:-margin] for frame in ir],
+            [warp(frame, 1 / scale, -(dx + margin) / scale, -(dy + margin) / scale, shape)
+             for frame in visual])
 
 
-def test_tno_mutual_information_peaks_at_truth(shared_data):
-    # On the FEL sequences the SSIM change mask is dominated by sensor noise and flicker (tens of
-    # thousands of pixels change between frames), so the head-top step finds no person; what the
-    # refinement relies on is that MI peaks at the true transform.
-    root = shared_data / "TNO" / "FEL_images" / "Duine_sequence"
-    if not root.is_dir():
-        pytest.skip("TNO Duine sequence not present")
+def _person_boxes(frames):
+    """Per frame, (top, bottom, left, right) of the largest blob off the temporal median."""
+    background = np.median(frames, axis=0)
+    boxes = []
+    for frame in frames:
+        difference = ndimage.gaussian_filter(frame - background, 1.0)
+        noise = 1.4826 * np.median(np.abs(difference - np.median(difference)))
+        blobs = ndimage.binary_opening(np.abs(difference) > 5 * noise, np.ones((3, 3), bool))
+        labels, _ = ndimage.label(blobs)
+        rows, columns = ndimage.find_objects(labels)[np.argmax(np.bincount(labels.ravel())[1:])]
+        boxes.append((rows.start, rows.stop, columns.start, columns.stop))
+    return boxes
+
+
+def test_tno_change_mask_finds_the_ir_person_only_when_smoothed(shared_data):
+    ir, visual = _fel(shared_data, "Duine_sequence")
+    # the IR person is the warmest thing in the scene: its blob off the median is the person
+    boxes = _person_boxes(ir)
+
+    def on_person(frames, **options):
+        heads = [head_top(changed_region(a, b, 255.0, **options))
+                 for a, b in zip(frames, frames[1:])]
+        found = []
+        for (top0, bottom0, left0, right0), (top1, bottom1, left1, right1), head in zip(
+                boxes, boxes[1:], heads):
+            found.append(head if head is not None
+                         and min(left0, left1) - 5 <= head[0] <= max(right0, right1) + 5
+                         and min(top0, top1) - 5 <= head[1] <= max(bottom0, bottom1) else None)
+        return found
+
+    # SPEC's mask (SSIM < 0.6 on raw frames) flags sensor noise all over: measured 1 of 21
+    assert sum(head is not None for head in on_person(ir)) <= 3
+    robust = {"smoothing": 1.0, "largest": True}
+    ir_heads, visual_heads = on_person(ir, **robust), on_person(visual, **robust)
+    assert sum(head is not None for head in ir_heads) >= 18          # measured 20 of 21
+    # where the visual head-top is on the person too (15 of 21) it is 5–32 px lower: the
+    # intensified camera hardly shows the head
+    lower = [v[1] - i[1] for i, v in zip(ir_heads, visual_heads) if i and v]
+    assert len(lower) >= 10 and min(lower) >= 4
+
+
+def test_tno_pairs_are_themselves_misregistered(shared_data):
+    ir, visual = _fel(shared_data, "Nato_camp_sequence", first=10, count=1)
+    result = align_pair(ir[0], visual[0])
+    # measured: scale 0.998, dx −5.3, dy −1.6 (frame 20 alike)
+    assert abs(result.scale - 1) < 0.01 and result.dx < -3.0
+
+
+@pytest.mark.xfail(strict=True, raises=(InputError, AssertionError),
+                   reason="FEL visual frames hardly show the head: the head-tops do not "
+                          "correspond (least squares scale < 0 on Duine)")
+def test_tno_register_recovers_known_transform(shared_data):
     truth = (1.05, 3.0, -2.0)
-    ir, eo = _tno_misregistered(root, 5, 1, truth)
-    original = eo[0]
-    eo_true = warp(original, *truth, ir[0].shape)
-    inside = np.isfinite(eo_true)
-    inside[:15], inside[-15:], inside[:, :15], inside[:, -15:] = False, False, False, False
-    at_truth = mutual_information(ir[0][inside], eo_true[inside], 255.0)
-    for scale, dx, dy in [(1.05, 5.0, -2.0), (1.05, 3.0, 0.0), (1.07, 3.0, -2.0)]:
-        off = warp(original, scale, dx, dy, ir[0].shape)
-        assert at_truth > mutual_information(ir[0][inside], off[inside], 255.0)
+    ir, eo = _misregistered(*_fel(shared_data, "Duine_sequence"), truth)
+    result = register(ir, eo, smoothing=1.0, largest=True)
+    assert abs(result.scale / truth[0] - 1) < 0.01
+    assert abs(result.dx - truth[1]) < 1.0 and abs(result.dy - truth[2]) < 1.0
+
+
+@pytest.mark.xfail(strict=True, raises=AssertionError,
+                   reason="the FEL pair is itself misregistered by about (−5, −1.5) px "
+                          "(measured error +1.5 %, −6.6 px, −2.4 px)")
+def test_tno_align_pair_recovers_known_transform(shared_data):
+    truth = (1.02, 3.0, -2.0)
+    (ir,), (eo,) = _misregistered(*_fel(shared_data, "Nato_camp_sequence", first=10, count=1),
+                                  truth)
+    result = align_pair(ir, eo)
+    assert abs(result.scale / truth[0] - 1) < 0.01
+    assert abs(result.dx - truth[1]) < 1.0 and abs(result.dy - truth[2]) < 1.0
+
+
+def test_tno_known_misregistration_is_recovered_on_top_of_the_pairs_own(shared_data):
+    """The acceptance check where the data allows it: a Nato pair sequence misregistered by a
+    known transform T is registered to T ∘ T0, T0 being the same method's registration of the
+    unmodified frames (the pairs' own offset, about (−6, −2) px): within 1 % and 1 px.
+
+    Whole-frame MI pooled over the frames, coarse to fine from the identity (the head-tops do not
+    correspond on FEL). Measured with 3 frames: −0.02 %, −0.10 px, −0.08 px; with 6 frames and
+    T = (0.97, −4, 2.5): −0.40 %, −0.34 px, 0.12 px. On Tree (22 frames) 0.50 %, −0.65 px,
+    −1.05 px; on Duine the search from the identity does not find the optimum (the person is
+    small and the MI flat).
+    """
+    truth = (1.05, 3.0, -2.0)
+    ir, visual = _fel(shared_data, "Nato_camp_sequence", first=10, count=3)
+    own = register(*_misregistered(ir, visual, (1.0, 0.0, 0.0)), initial=(1.0, 0.0, 0.0), levels=3)
+    found = register(*_misregistered(ir, visual, truth), initial=(1.0, 0.0, 0.0), levels=3)
+    # x_IR = k0·(k·x + Δ) + Δ0 in the cropped frames' coordinates
+    expected = (own.scale * truth[0], own.scale * truth[1] + own.dx, own.scale * truth[2] + own.dy)
+    assert abs(found.scale / expected[0] - 1) < 0.01
+    assert abs(found.dx - expected[1]) < 1.0 and abs(found.dy - expected[2]) < 1.0
+    assert own.dx < -3.0  # the pairs' own offset is real, so the literal check cannot hold

@@ -84,6 +84,12 @@ def run_info(run_dir: str | Path) -> str:
             ]
             lines += [f"    slow: {dataset} {sample} {algorithm}: {seconds:.2f} s"
                       for dataset, sample, algorithm, seconds in summary["slowest"]]
+        registrations = store.registrations()
+        if not registrations.empty:
+            lines += ["", "registered sources (x_first = scale·x_source + dx; rows/columns kept):"]
+            lines += [f"  {row.dataset} {row.sample} {row.source}: scale {row.scale:.4f}, "
+                      f"dx {row.dx:+.2f}, dy {row.dy:+.2f}, rows {row.crop[0]}–{row.crop[1]}, "
+                      f"columns {row.crop[2]}–{row.crop[3]}" for row in registrations.itertuples()]
         failures = store.results()
         failures = failures[failures["status"] == "failed"]
         if not failures.empty:

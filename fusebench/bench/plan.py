@@ -7,6 +7,8 @@ determines a result, never of labels or paths:
 - fusion key: the fusebench version, the sample's content (sources, reference, target mask,
   data range), and the algorithm's name, variant and parameters (for a candidate: its label and
   content);
+- with the suite's ``register = true``, the sample's content is marked as registered (the
+  alignment is a deterministic function of the content and the fusebench version);
 - score key: the fusion key, the suite's ``output`` mode and the metric's name, variant and
   parameters.
 
@@ -82,7 +84,8 @@ class Chunk:
 
     ``sample`` travels with the chunk to local worker processes; with ``sample=None`` the worker
     loads ``dataset`` itself and checks the sample's content against ``sample_digest``. The
-    worker imports the suite's ``plugins`` first.
+    worker imports the suite's ``plugins`` first, and with ``register`` aligns the sample's
+    sources before its tasks.
     """
 
     dataset: PluginConfig
@@ -93,6 +96,7 @@ class Chunk:
     tasks: tuple[Task, ...]
     plugins: tuple[str, ...] = ()
     sample: Sample | None = None
+    register: bool = False
 
 
 @dataclass(frozen=True)
@@ -154,9 +158,11 @@ def build_plan(suite: Suite) -> Plan:
             raise FuseBenchError(f"dataset {dataset.label}: {exc}") from exc
         for sample in loaded:
             digest = sample_digest(sample)
+            # registered sources are other images: their results get other keys
+            content = content_key("registered", digest) if suite.register else digest
             applicable = [config for config, plugin in metrics if is_applicable(plugin, sample)]
             tasks = []
-            for label, algorithm, params_json, fusion_key in _fusions(sample, digest, suite):
+            for label, algorithm, params_json, fusion_key in _fusions(sample, content, suite):
                 jobs = tuple(ScoreJob(content_key("score", fusion_key, suite.output, m.name,
                                                   m.variant, m.params_json), m)
                              for m in applicable)
@@ -227,7 +233,8 @@ def pending_chunks(plan: Plan, suite: Suite, done: set[str], stored: dict[str, s
     for dataset, sample, digest, tasks in per_sample:
         for part in _split(tasks, parts):
             chunks.append(Chunk(dataset, sample.id, digest, suite.output, run_dir, tuple(part),
-                                suite.plugins, sample if embed_samples else None))
+                                suite.plugins, sample if embed_samples else None,
+                                suite.register))
     return chunks
 
 

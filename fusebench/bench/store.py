@@ -56,6 +56,9 @@ CREATE TABLE IF NOT EXISTS scores (
     score_key TEXT PRIMARY KEY, fusion_key TEXT NOT NULL, dataset TEXT, sample TEXT,
     algorithm TEXT, metric TEXT, variant TEXT, metric_params TEXT, value REAL, seconds REAL,
     status TEXT NOT NULL, error TEXT, run_id INTEGER, recorded_at REAL);
+CREATE TABLE IF NOT EXISTS registrations (
+    dataset TEXT NOT NULL, sample TEXT NOT NULL, source TEXT NOT NULL, scale REAL, dx REAL,
+    dy REAL, crop TEXT, run_id INTEGER, PRIMARY KEY (dataset, sample, source));
 """
 
 
@@ -167,6 +170,13 @@ class ResultStore:
             self.db.execute("INSERT OR REPLACE INTO tasks VALUES (?, ?, ?, ?, ?, ?, ?)",
                             (run_id, result.key, "failed" if result.failed else OK,
                              result.started, result.seconds, result.fusion_seconds, result.error))
+            label = self._labels.get(result.scores[0].key) if result.scores else None
+            if result.registration and label is not None:
+                self.db.executemany(
+                    "INSERT OR REPLACE INTO registrations VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
+                    [(label.dataset, label.sample, found["source"], found["scale"], found["dx"],
+                      found["dy"], json.dumps(found["crop"]), run_id)
+                     for found in result.registration])
 
     def mark_abandoned_runs(self) -> None:
         """Runs still marked running were killed (the caller holds the directory's lock)."""
@@ -196,6 +206,17 @@ class ResultStore:
             "ORDER BY p.position", (run_id,)).fetchall()
         table = pd.DataFrame(rows, columns=list(RESULT_COLUMNS))
         return table.astype({"value": float, "seconds": float})
+
+    def registrations(self) -> pd.DataFrame:
+        """The transforms of the suite option ``register = true``: one row per registered source.
+
+        Columns dataset, sample, source, scale, dx, dy (x_first = scale·x_source + dx), crop
+        ([top, bottom, left, right] kept), run_id.
+        """
+        rows = self.db.execute("SELECT * FROM registrations ORDER BY dataset, sample, source")
+        table = pd.DataFrame(rows.fetchall(), columns=[d[0] for d in rows.description])
+        table["crop"] = [json.loads(crop) for crop in table["crop"]]
+        return table
 
     def runs(self) -> list[dict[str, Any]]:
         cursor = self.db.execute("SELECT * FROM runs ORDER BY run_id")

@@ -12,6 +12,9 @@ A suite file::
                                       # and scoring it); a positive number, 900 by default
     plugins = ["my_plugins.py"]       # modules to import first (dotted names, or .py files
                                       # relative to the suite file); workers import them too
+    register = false                  # true: register each sample's sources to its first by
+                                      # mutual information and crop to the common view before
+                                      # fusing (fusebench.bench.align)
     metrics = ["rmse", "psnr", {name = "ssim"}]   # "name[:variant]" or a table with parameters
 
     [[datasets]]
@@ -69,7 +72,7 @@ else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
 OUTPUT_MODES = ("image", "raw")
-SUITE_KEYS = ("name", "run_dir", "output", "keep_fused", "timeout", "plugins", "metrics")
+SUITE_KEYS = ("name", "run_dir", "output", "keep_fused", "timeout", "plugins", "register", "metrics")
 RENAMED_KEYS = {"output_mode": "output_mode was renamed output (\"image\" or \"raw\")"}
 TOP_LEVEL_KEYS = ("suite", "datasets", "algorithms", "metrics")
 DEFAULT_TIMEOUT = 900.0
@@ -138,6 +141,8 @@ class Suite:
         SHA-256 (hex) of the suite file's bytes, or of the document as sorted JSON.
     plugins : tuple of str
         Plugin modules the suite imports: module names, or absolute paths of ``.py`` files.
+    register : bool
+        Align each sample's sources to its first before fusing (:mod:`fusebench.bench.align`).
     """
 
     name: str
@@ -152,6 +157,7 @@ class Suite:
     source: str
     content_hash: str
     plugins: tuple[str, ...] = ()
+    register: bool = False
 
     def keeps(self, label: str) -> bool:
         """Whether the fused images of ``label`` (a configuration or a candidate) are written."""
@@ -353,6 +359,10 @@ class _Parser:
                 or not math.isfinite(timeout) or timeout <= 0):
             self.problem(setting_line("timeout"),
                          f"[suite] timeout must be a positive number of seconds, got {timeout!r}")
+        register = settings.get("register", False)
+        if not isinstance(register, bool):
+            self.problem(setting_line("register"),
+                         f"[suite] register must be true or false, got {register!r}")
 
         plugins = self.plugins(settings.get("plugins", []), source, setting_line("plugins"))
         # the cross-checks (--root, keep_fused) only speak when their section is otherwise valid
@@ -380,7 +390,7 @@ class _Parser:
             return None, sorted(self.problems, key=lambda p: (p.line is None, p.line or 0))
         return Suite(name, Path(self.run_dir if self.run_dir is not None else run_dir), output, keep_fused,
                      keep == "all", float(timeout), datasets, algorithms, metrics, source, content_hash,
-                     plugins), []
+                     plugins, register), []
 
     def plugins(self, value: Any, source: str, line: int | None) -> tuple[str, ...]:
         """Import the suite's plugin modules (files relative to the suite file) before its names

@@ -25,6 +25,7 @@ from ..images import encode_image, output_image, read_image
 from ..metrics.features import FeatureCache
 from ..metrics.phase_congruency import THREADS_VARIABLE
 from ..registry import import_plugins
+from .align import align_sample
 from .plan import Chunk, Task, sample_digest
 
 OK, FAILED = "ok", "failed"
@@ -45,7 +46,8 @@ class TaskResult:
 
     ``image`` holds the encoded file to keep (None when not kept, reused or failed);
     ``reused`` says the kept image of an earlier run was read instead of fusing; ``error`` is
-    the reason when the fused image could not be made.
+    the reason when the fused image could not be made; ``registration`` the transforms found
+    when the suite registers its samples (:func:`~fusebench.bench.align.align_sample`).
     """
 
     key: str
@@ -56,6 +58,7 @@ class TaskResult:
     reused: bool = False
     error: str | None = None
     started: float = field(default_factory=time.time)
+    registration: list[dict] | None = None
 
     @property
     def failed(self) -> bool:
@@ -81,15 +84,20 @@ def run_chunk(chunk: Chunk) -> Iterator[TaskResult]:
     try:
         import_plugins(chunk.plugins)
         sample = chunk.sample if chunk.sample is not None else _load_sample(chunk)
+        _limit_blas_threads()
+        registration = None
+        if chunk.register and len(sample.sources) > 1:
+            sample, registration = align_sample(sample)
     except Exception as exc:  # noqa: BLE001 - a plugin's error of any type is a failed task
         reason = f"dataset {chunk.dataset.label}, sample {chunk.sample_id}: {describe(exc)}"
         for task in chunk.tasks:
             yield failed_task(task, reason)
         return
-    _limit_blas_threads()
     features = FeatureCache()  # the sources' features: computed once for the whole chunk
     for task in chunk.tasks:
-        yield run_task(task, sample, chunk, features)
+        result = run_task(task, sample, chunk, features)
+        result.registration = registration
+        yield result
 
 
 _blas_limited = False

@@ -154,7 +154,7 @@ def test_loads_through_the_public_api(tmp_path):
     assert again.id == "1" and again.source_names == ("ir", "vi")
     (info,) = [d for d in fusebench.list_datasets() if d["name"] == "folder"]
     assert info["has_reference"] is False
-    assert info["params"] == {"root": "", "sources": (), "reference": "", "names": ()}
+    assert info["params"] == {"root": "", "sources": (), "reference": "", "mask": "", "names": ()}
 
 
 def test_reads_vifb_and_mfifb(shared_data):
@@ -172,3 +172,36 @@ def test_reads_vifb_and_mfifb(shared_data):
     for sample in mfifb:
         assert sample.sources[0].shape[:2] == sample.sources[1].shape[:2]
         assert re.search(rf"{sample.id}_A\.\w+$", sample.meta["source_files"][0])
+
+
+def test_masks_become_the_target_mask(tmp_path):
+    truth = np.zeros(SHAPE)
+    truth[2:4, 3:6] = 255
+    write_all(tmp_path, {"ir/a.png": grey(), "vi/a.png": grey(), "mask/a.png": truth,
+                         "ir/b.png": grey(), "vi/b.png": grey(), "mask/b.png": truth[::-1]})
+    # a 16-bit mask with 8-bit sources is fine: only its size must agree
+    write_image(tmp_path / "mask16" / "a.png", truth * 257, 65535)
+    write_image(tmp_path / "mask16" / "b.png", truth[::-1] * 257, 65535)
+    for pattern in ("mask/*.png", "mask16/*.png"):
+        first, second = folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), mask=pattern)
+        np.testing.assert_array_equal(first.target_mask, truth > 0)
+        np.testing.assert_array_equal(second.target_mask, truth[::-1] > 0)
+        assert first.meta["mask_file"].endswith(pattern.replace("*", "a"))
+        assert first.data_range == 255 and first.reference is None
+    # the target metrics apply to such samples
+    (sample, _) = folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), mask="mask/*.png")
+    value = fusebench.score("target_contrast", sample.sources[0], target_mask=sample.target_mask,
+                            inner=0, outer=1)
+    assert 0 <= value <= 1
+
+
+def test_mask_problems_are_reported_together(tmp_path):
+    truth = np.full(SHAPE, 255.0)
+    write_all(tmp_path, {"ir/a.png": grey(), "vi/a.png": grey(), "mask/a.png": truth[:, :5],
+                         "ir/b.png": grey(), "vi/b.png": grey()})
+    with pytest.raises(InputError) as error:
+        folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), mask="mask/*.png")
+    message = str(error.value)
+    assert "2 problems" in message
+    assert "missing mask: b has ir/b.png, vi/b.png but no match for mask/*.png" in message
+    assert "size mismatch in a: ir/a.png 6×8, mask/a.png 6×5" in message

@@ -77,3 +77,35 @@ def test_runs_without_the_cwd_algorithm_have_no_detection_tables(tmp_path):
     report = run(tmp_path, "laplacian")
     assert report.datasets[0].detection is None
     assert "Concealed-weapon detection" not in render_markdown(report)
+
+
+def test_user_pairs_with_masks_get_the_tables_too(tmp_path):
+    """The workflow for one's own data: a folder of visible, infrared and mask files."""
+    from fusebench.images import write_image
+
+    data = tmp_path / "data"
+    for sample in fusebench.load_dataset("cwd", count=2, size=96):
+        for band, image in zip(("vi", "ir"), sample.sources):
+            write_image(data / band / f"{sample.id}.png", image)
+        write_image(data / "mask" / f"{sample.id}.png", sample.meta["weapon_mask"] * 255.0)
+    suite = tmp_path / "mine.toml"
+    suite.write_text(f"""
+[suite]
+name = "mine"
+metrics = ["background_ssim"]
+
+[[datasets]]
+name = "folder"
+root = "{data}"
+sources = ["vi/*.png", "ir/*.png"]
+mask = "mask/*.png"
+
+[[algorithms]]
+name = "cwd"
+""")
+    run_suite(load_suite(suite, run_dir=tmp_path / "run"), workers=1, progress=False)
+    report = build_report(tmp_path / "run")
+    sweep, _ = report.datasets[0].detection
+    expected, _ = cwd_tables(fusebench.load_dataset("cwd", count=2, size=96))
+    np.testing.assert_array_equal(sweep.to_numpy(), expected.to_numpy())
+    assert report.results.loc[report.results["metric"] == "background_ssim", "value"].min() > 0.95

@@ -37,6 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..color import luminance
 from ..errors import ImageReadError, InputError, ParameterError
 from ..images import read_image
 from ..registry import register_dataset
@@ -186,8 +187,9 @@ def _role_names(sources: tuple[str, ...], names: tuple[str, ...]) -> tuple[str, 
 
 
 @register_dataset("folder", has_reference=False)
-def folder(*, root: str = "", sources: tuple = (), reference: str = "", names: tuple = ()):
-    """Image files from a folder, paired across glob patterns by file name; optional reference.
+def folder(*, root: str = "", sources: tuple = (), reference: str = "", mask: str = "",
+           names: tuple = ()):
+    """Image files from a folder, paired across glob patterns by file name; optional reference and mask.
 
     The registry's ``has_reference`` is False because it depends on the parameters: samples carry
     a reference exactly when ``reference`` is given, and the runner looks at each sample's
@@ -204,6 +206,11 @@ def folder(*, root: str = "", sources: tuple = (), reference: str = "", names: t
     reference : str
         Glob pattern of the ground-truth images, keyed like the sources; when given, every sample
         must have one.
+    mask : str
+        Glob pattern of ground-truth target masks (the warm targets, a concealed weapon), keyed
+        like the sources; when given, every sample must have one, of the sources' size. Pixels
+        above half the mask file's data range (the luminance of a colour file) are the target:
+        ``meta["target_mask"]``, which the target metrics and the concealed-weapon tables use.
     names : tuple of str
         Role names, one per pattern. Default: each pattern's first component when it is a literal
         directory (``"ir"``), else ``source1``, ``source2`` …; numbered for all when those clash.
@@ -213,7 +220,8 @@ def folder(*, root: str = "", sources: tuple = (), reference: str = "", names: t
     list of Sample
         One per key, sorted by key (plain string order); the id is the key. Images are as
         :func:`~fusebench.images.read_image` gives them (grey or colour, native scale);
-        ``meta["source_files"]`` (and ``meta["reference_file"]``) hold the paths.
+        ``meta["source_files"]`` (and ``meta["reference_file"]``, ``meta["mask_file"]``) hold
+        the paths.
 
     Raises
     ------
@@ -224,8 +232,8 @@ def folder(*, root: str = "", sources: tuple = (), reference: str = "", names: t
         One error listing every problem, separated by ``"; "``: a root that is no directory, a
         pattern matching no file, a key matched by several files of one pattern, a key missing
         from some patterns (``missing partner: 0002 has ir/0002.png but no match for vi/*.png``)
-        or from the reference, unreadable files, and sizes (H × W) or data ranges that differ
-        within a sample.
+        or from the reference or mask, unreadable files, and sizes (H × W) or data ranges (the
+        mask's aside) that differ within a sample.
     """
     if not root:
         raise ParameterError("folder: root is required (the folder holding the images)")
@@ -235,7 +243,9 @@ def folder(*, root: str = "", sources: tuple = (), reference: str = "", names: t
         raise ParameterError(f"folder: sources needs two or more glob patterns, got {sources!r}")
     names = _role_names(sources, names)
     syntax: list[str] = []
-    patterns = [_parse(text, syntax) for text in sources + ((reference,) if reference else ())]
+    extras = [(role, text) for role, text in (("reference", reference), ("mask", mask)) if text]
+    roles = ["source"] * len(sources) + [role for role, _ in extras]
+    patterns = [_parse(text, syntax) for text in sources + tuple(text for _, text in extras)]
     if syntax:
         raise ParameterError("folder: " + "; ".join(syntax))
     base = Path(root).expanduser()
@@ -248,27 +258,31 @@ def folder(*, root: str = "", sources: tuple = (), reference: str = "", names: t
     samples = []
     for key in sorted(set().union(*matches)):
         files = [found.get(key) for found in matches]
-        problems.extend(_check_sample(key, files, patterns, bool(reference), base, matches, read))
+        problems.extend(_check_sample(key, files, patterns, roles, base, matches, read))
         if problems:  # keep checking, but build no more samples
             continue
-        images = [read[path] for path in files]
-        ranges = {data_range for _, data_range in images}
+        images = [read[path] for path in files[:len(sources)]]
+        extra = dict(zip(roles[len(sources):], files[len(sources):]))
         meta = {"source_files": tuple(str(path) for path in files[:len(sources)])}
         if reference:
-            meta["reference_file"] = str(files[-1])
-        samples.append(Sample(id=key, sources=[image for image, _ in images[:len(sources)]],
-                              reference=images[-1][0] if reference else None,
-                              data_range=ranges.pop(), source_names=names, meta=meta))
+            meta["reference_file"] = str(extra["reference"])
+        if mask:
+            image, data_range = read[extra["mask"]]
+            meta["mask_file"] = str(extra["mask"])
+            meta["target_mask"] = luminance(image) > data_range / 2
+        samples.append(Sample(id=key, sources=[image for image, _ in images],
+                              reference=read[extra["reference"]][0] if reference else None,
+                              data_range=images[0][1], source_names=names, meta=meta))
     if problems:
         count = f"{len(problems)} problem{'s' * (len(problems) > 1)}"
         raise InputError(f"folder {base}: {count}: " + "; ".join(problems))
     return samples
 
 
-def _check_sample(key: str, files: list[Path | None], patterns: list[_Pattern], has_reference: bool,
+def _check_sample(key: str, files: list[Path | None], patterns: list[_Pattern], roles: list[str],
                   base: Path, matches: list[dict[str, Path]],
                   read: dict[Path, tuple[np.ndarray, float] | None]) -> list[str]:
-    """Problems of one key's files (the last pattern is the reference if ``has_reference``).
+    """Problems of one key's files; ``roles`` names each pattern's (source, reference, mask).
 
     Every file is read once into ``read`` (None when unreadable).
     """
@@ -278,13 +292,21 @@ def _check_sample(key: str, files: list[Path | None], patterns: list[_Pattern], 
     lacking = [i for i, (path, found) in enumerate(zip(files, matches)) if path is None and found]
     if lacking:
         has = ", ".join(show_path(base, path) for path in paths)
-        kind = "missing reference" if lacking == [len(patterns) - 1] and has_reference else "missing partner"
+        missing = {roles[i] for i in lacking}
+        kind = f"missing {missing.pop()}" if missing in ({"reference"}, {"mask"}) else "missing partner"
         wanted = ", ".join(patterns[i].text for i in lacking)
         problems.append(f"{kind}: {key} has {has} but no match for {wanted}")
     for i, path in enumerate(paths):
         if path in paths[:i]:
             problems.append(f"{key}: {show_path(base, path)} is matched by two patterns")
-    return problems + check_files(key, paths, base, read)
+    # a mask has the sources' size but may be stored at another bit depth
+    images = [path for path, role in zip(files, roles) if path is not None and role != "mask"]
+    problems += check_files(key, images, base, read)
+    masks = [path for path, role in zip(files, roles) if path is not None and role == "mask"]
+    if masks and not problems:
+        problems += [problem for problem in check_files(key, images[:1] + masks, base, read)
+                     if not problem.startswith("data range mismatch")]
+    return problems
 
 
 def check_files(key: str, paths: list[Path], base: Path,

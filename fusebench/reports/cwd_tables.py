@@ -6,7 +6,9 @@
   sweep, ``scheme_clusters="best"``: the largest accuracy + reliability, the smaller K on ties).
 
 Scores are :func:`fusebench.algorithms.cwd.accuracy_reliability` of
-:func:`fusebench.algorithms.cwd.detect_weapon`'s mask against ``meta["weapon_mask"]``, averaged
+:func:`fusebench.algorithms.cwd.detect_weapon`'s mask against the sample's ground-truth
+``meta["target_mask"]`` (the weapon of dataset ``cwd``; masks of user pairs: ``folder`` with
+``mask=``), averaged
 over the samples with equal weight.
 """
 
@@ -27,13 +29,12 @@ SCORE_COLUMNS = ["accuracy", "reliability"]
 def _pairs(samples) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, dict]]:
     pairs = []
     for sample in samples:
-        meta = getattr(sample, "meta", None) or {}
-        if "weapon_mask" not in meta:
-            raise InputError(f"cwd_tables: sample {getattr(sample, 'id', '?')!r} has no "
-                             "meta['weapon_mask']")
+        if sample.target_mask is None:
+            raise InputError(f"cwd_tables: sample {sample.id!r} has no ground-truth target mask "
+                             "(meta['target_mask'])")
         visible, infrared = sample.sources[0], sample.sources[1]
         pairs.append((luminance(np.asarray(visible, float)), luminance(np.asarray(infrared, float)),
-                      np.asarray(meta["weapon_mask"], bool), meta))
+                      np.asarray(sample.target_mask, bool), sample.meta))
     if not pairs:
         raise InputError("cwd_tables needs at least one sample")
     return pairs
@@ -60,7 +61,7 @@ def cwd_tables(samples: Iterable, *, clusters: Sequence[int] = range(2, 9),
     Parameters
     ----------
     samples : iterable of Sample
-        Samples with sources (visible, infrared) and ``meta["weapon_mask"]`` (e.g. dataset
+        Samples with sources (visible, infrared) and ``meta["target_mask"]`` (e.g. dataset
         ``cwd``). A sample's ``meta["weapon"]`` is used unless ``weapon`` is given.
     clusters : sequence of int
         The K values of the sweep.

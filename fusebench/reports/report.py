@@ -40,7 +40,7 @@ class DatasetReport:
         configurations with at least one successful score.
     detection : tuple of DataFrame, optional
         The thesis' tables 4.2 and 4.3 (:func:`~fusebench.reports.cwd_tables.cwd_tables`) when the
-        suite runs the ``cwd`` algorithm on samples with a ground-truth ``meta["weapon_mask"]``.
+        suite runs the ``cwd`` algorithm on samples with a ground-truth ``meta["target_mask"]``.
     """
 
     dataset: str
@@ -128,7 +128,7 @@ def build_report(run_dir: str | Path, alpha: float = 0.05, surfaces: bool = Fals
         detection = None
         if detects:
             loaded[dataset] = _dataset_samples(run_dir, str(dataset))
-            with_truth = [s for s in loaded[dataset].values() if "weapon_mask" in s.meta]
+            with_truth = [s for s in loaded[dataset].values() if s.target_mask is not None]
             if with_truth:
                 detection = cwd_tables(with_truth)
         datasets.append(DatasetReport(str(dataset), tables[dataset], samples,

@@ -349,7 +349,8 @@ def test_a_relative_root_is_relative_to_the_current_directory(tmp_path, monkeypa
     monkeypatch.chdir(tmp_path)
     (tmp_path / "data").mkdir()
     suite = load_suite(write_suite(tmp_path, FOLDER_SUITE))
-    assert suite.datasets[1].params == {"root": "data"}
+    # kept absolute, so that a report or worker run from elsewhere reads the same folder
+    assert suite.datasets[1].params == {"root": str(tmp_path / "data")}
     (tmp_path / "data").rmdir()
     assert problems_of(tmp_path, FOLDER_SUITE) == [
         (10, "dataset #2 (t_suite_folder): root folder 'data' does not exist")]

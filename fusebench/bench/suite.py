@@ -43,8 +43,8 @@ non-default parameter (``laplacian(levels=3,rule=consistency)``); a given ``labe
 becomes ``lap(levels=3,rule=consistency)``, naming the grid parameters only.
 
 A dataset with a parameter ``root`` reads a folder: ``root`` must name an existing directory
-(relative to the current directory), and the ``root`` argument of :func:`load_suite` (the CLI's
-``--root``) replaces it for every such dataset.
+(relative to the current directory; kept as an absolute path), and the ``root`` argument of
+:func:`load_suite` (the CLI's ``--root``) replaces it for every such dataset.
 
 Every name and parameter is checked against the registries when the suite is read, so a typo
 fails before any computation. All problems are reported together, each with its line in the file.
@@ -522,6 +522,9 @@ class _Parser:
         for combination in itertools.product(*grids.values()):
             bound = plugin.bind({**values, **dict(zip(grids, combination))})
             params = {k: bound[k] for k in given if bound[k] != plugin.params[k]}
+            if registry is DATASETS and params.get("root"):
+                # absolute, so that workers, reports and exports run elsewhere find the same folder
+                params["root"] = str(Path(params["root"]).expanduser().absolute())
             if label is None:
                 # several configurations of one algorithm are the norm (levels, rules), so their
                 # parameters go into the label; a dataset or metric is named by itself

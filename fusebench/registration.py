@@ -18,9 +18,11 @@ with θ = 0 unless rotation is asked for. Steps:
 3. Nelder–Mead refinement maximising the mutual information (256-bin joint histogram,
    :func:`fusebench.metrics.information.mutual_information`) between the IR frames and the warped
    EO frames over the IR changed regions, started at the least-squares estimate; optionally
-   coarse to fine (``levels``, see :func:`_refine`).
+   coarse to fine (``levels``, see :func:`_refine`); ``measure="gradient"`` maximises the
+   normalised gradient field instead, which noisy night-time IR/visible frames need.
 
-:func:`align_pair` runs step 3 alone, coarse to fine over the whole frame, for one still pair.
+:func:`align_pair` runs step 3 alone, coarse to fine over the whole frame, for one still pair,
+with the normalised gradient field by default.
 """
 
 from __future__ import annotations
@@ -46,7 +48,7 @@ REGION_MARGIN = 3
 VIEW_MARGIN = 10
 # The MI counts as 0 when less than this fraction of its pixel set maps inside the moving view.
 MINIMUM_INSIDE = 0.75
-# Levels of align_pair's coarse-to-fine MI search.
+# Levels of align_pair's coarse-to-fine search.
 PAIR_LEVELS = 3
 
 
@@ -239,15 +241,39 @@ def _per_frame(ir_heads, eo_heads, transform) -> list[dict]:
     return entries
 
 
-def _refine(fixed, moving, masks, start, *, rotation: bool, data_range: float, bins: int,
-            levels: int, refine: bool = True) -> tuple[tuple[float, float, float, float], float]:
-    """Maximise the MI between fixed frames and warped moving frames, coarse to fine.
+def _gradient_field(frame: np.ndarray, sigma: float,
+                    data_range: float) -> tuple[np.ndarray, np.ndarray, float]:
+    """Gaussian-derivative gradient (∂/∂row, ∂/∂col) of a frame and its softening ε.
 
-    Level ``l`` (from ``levels − 1`` down to 0) blurs both frames by a Gaussian of σ = 2^l / 2
-    pixels, samples every 2^l-th fixed pixel of the masks and histograms with ``bins / 2^l`` bins
-    per axis (so about as many pixel pairs fall in each joint bin as at level 0); level 0 is the
-    plain MI of SPEC §2.1. Each level runs Nelder–Mead, restarted once, from the previous level's
-    optimum over (k, fixed position of the moving frame's centre, θ), with simplex steps 2^l times
+    ε is the median gradient magnitude, but at least L/1000: in a frame that is flat over half its
+    area the median is 0.
+    """
+    rows = ndimage.gaussian_filter(frame, sigma, order=(1, 0))
+    columns = ndimage.gaussian_filter(frame, sigma, order=(0, 1))
+    return rows, columns, max(float(np.median(np.hypot(rows, columns))), data_range / 1000)
+
+
+def _refine(fixed, moving, masks, start, *, rotation: bool, data_range: float, bins: int,
+            levels: int, refine: bool = True,
+            measure: str = "mi") -> tuple[tuple[float, float, float, float], float]:
+    """Maximise the similarity of fixed frames and warped moving frames, coarse to fine.
+
+    Level ``l`` runs from ``levels − 1`` down to 0 and scores the masks' pixels with ``measure``:
+
+    * ``"mi"``: every 2^l-th pixel of both frames blurred by a Gaussian of σ = 2^l / 2 pixels, MI
+      with ``bins / 2^l`` bins per axis (so about as many pixel pairs fall in each joint bin as at
+      level 0), bilinear interpolation; level 0 is the plain MI of SPEC §2.1.
+    * ``"gradient"``: the normalised gradient field measure (Haber & Modersitzki 2006), the mean
+      over the pixels of cos² of the angle between the two gradients, each gradient's length
+      softened by ε (its frame's median gradient magnitude, see :func:`_gradient_field`) so that
+      noise-sized gradients count little; cos² ignores the contrast's sign, which differs between IR and visible images.
+      Gradients are Gaussian derivatives at σ = 2^l pixels (σ = 1 at level 0: sensor noise
+      dominates single-pixel differences of night-time frames), sampled every 2^(l+1)-th pixel,
+      and the moving ones are interpolated by cubic splines (bilinear interpolation smooths by an
+      amount that depends on the sub-pixel shift, which pins the search to whole pixels).
+
+    Each level runs Nelder–Mead, restarted once, from the previous level's optimum over (k, fixed
+    position of the moving frame's centre, θ), with simplex steps 2^l times
     :data:`SIMPLEX_STEPS`.
 
     Parameters
@@ -255,7 +281,7 @@ def _refine(fixed, moving, masks, start, *, rotation: bool, data_range: float, b
     fixed, moving : list of ndarray
         Paired frames (IR and EO); one shape within each list.
     masks : list of ndarray of bool
-        Per pair, the fixed-frame pixels the MI is taken over.
+        Per pair, the fixed-frame pixels the measure is taken over.
     start : tuple of float
         (k, Δx, Δy) to start from (θ starts at 0).
     rotation : bool
@@ -268,14 +294,18 @@ def _refine(fixed, moving, masks, start, *, rotation: bool, data_range: float, b
         Pyramid levels (1: level 0 only).
     refine : bool
         Search at all; False evaluates the MI at ``start``.
+    measure : {"mi", "gradient"}
+        The similarity maximised.
 
     Returns
     -------
     transform : tuple of float
         (k, Δx, Δy, θ).
     information : float
-        MI (bits) at level 0 over the masks at the transform.
+        MI (bits) at level 0 over the masks at the transform (whatever ``measure`` was).
     """
+    if measure not in ("mi", "gradient"):
+        raise InputError(f"registration: measure must be 'mi' or 'gradient', not {measure!r}")
     # A fixed pixel set, well inside the moving view at the start: MI's estimate rises as the
     # pixel count falls, so letting pixels drop out at the border would pull the search off the
     # optimum.
@@ -294,61 +324,90 @@ def _refine(fixed, moving, masks, start, *, rotation: bool, data_range: float, b
                                     sin * centre[0] + cos * centre[1]])
         return (float(scale), *(float(v) for v in params[1:3] - rotated), float(theta))
 
-    def objective(level):
-        """MI at one pyramid level as a function of the search parameters."""
-        stride = 2 ** level
-        if level:
-            blur = [ndimage.gaussian_filter(frame, stride / 2) for frame in (*fixed, *moving)]
-            fixed_level, moving_level = blur[:len(fixed)], blur[len(fixed):]
-        else:
-            fixed_level, moving_level = fixed, moving
+    def objective(level, measure):
+        """The measure at one pyramid level as a function of the search parameters."""
+        # a gradient field smoothed at σ varies little within 2σ: sample it that sparsely
+        stride = 2 ** (level + (measure == "gradient"))
         grid = np.zeros(fixed[0].shape, bool)
         grid[::stride, ::stride] = True
-        points = [np.array(np.nonzero(mask & grid), dtype=np.float64) for mask in masks]
-        fixed_values = np.concatenate([frame[mask & grid]
-                                       for frame, mask in zip(fixed_level, masks)])
-        level_bins = max(bins // stride, 2)
+        sampled = [mask & grid for mask in masks]
+        points = [np.array(np.nonzero(where), dtype=np.float64) for where in sampled]
+        if measure == "mi":
+            if level:
+                fixed_level = [ndimage.gaussian_filter(frame, stride / 2) for frame in fixed]
+                moving_level = [[ndimage.gaussian_filter(frame, stride / 2)] for frame in moving]
+            else:
+                fixed_level, moving_level = fixed, [[frame] for frame in moving]
+            fixed_values = np.concatenate([frame[where]
+                                           for frame, where in zip(fixed_level, sampled)])
+            level_bins, order = max(bins // stride, 2), 1
+        else:
+            sigma = stride / 2
+            fields = [_gradient_field(frame, sigma, data_range) for frame in fixed]
+            fixed_values = np.concatenate([np.stack([rows[where], columns[where]]) / epsilon
+                                           for (rows, columns, epsilon), where
+                                           in zip(fields, sampled)], axis=1)
+            # the moving gradients, divided by their ε, as cubic-spline coefficients
+            moving_level = []
+            for frame in moving:
+                rows, columns, epsilon = _gradient_field(frame, sigma, data_range)
+                moving_level.append([ndimage.spline_filter(rows / epsilon),
+                                     ndimage.spline_filter(columns / epsilon)])
+            order = 3
 
-        def information(params) -> float:
+        def similarity(params) -> float:
             scale, dx, dy, theta = to_transform(params)
             if scale <= 0:
                 return 0.0
             matrix, offset = _inverse_map(scale, dx, dy, theta)
             values = np.concatenate([
-                ndimage.map_coordinates(frame, matrix @ where + offset[:, None], order=1,
-                                        mode="constant", cval=np.nan)
-                for frame, where in zip(moving_level, points)])
-            inside = np.isfinite(values)
+                np.stack([ndimage.map_coordinates(component, matrix @ where + offset[:, None],
+                                                  order=order, mode="constant", cval=np.nan,
+                                                  prefilter=False)
+                          for component in components])
+                for components, where in zip(moving_level, points)], axis=1)
+            inside = np.isfinite(values).all(axis=0)
             # far from the start most of the pixel set leaves the moving view, and MI read off
             # the few pixels left is biased high: such transforms count as no information
             if not inside.any() or inside.mean() < MINIMUM_INSIDE:
                 return 0.0
-            return mutual_information(fixed_values[inside], values[inside], data_range, level_bins)
+            if measure == "mi":
+                return mutual_information(fixed_values[inside], values[0, inside], data_range,
+                                          level_bins)
+            # the gradient vectors' directions are rotated with the frame
+            if theta:
+                cos, sin = math.cos(theta), math.sin(theta)
+                values = np.array([[cos, sin], [-sin, cos]]) @ values
+            # with the gradients in units of their ε: (∇F·∇M)² / ((|∇F|² + ε_F²)(|∇M|² + ε_M²))
+            f, m = fixed_values[:, inside], values[:, inside]
+            dot = (f * m).sum(axis=0)
+            return float(np.mean(dot ** 2 / ((1.0 + (f ** 2).sum(axis=0))
+                                             * (1.0 + (m ** 2).sum(axis=0)))))
 
-        return information
+        return similarity
 
     params = np.array([start[0], *(start[0] * centre + np.asarray(start[1:])),
                        *((0.0,) if rotation else ())])
     for level in reversed(range(levels) if refine else ()):
-        information = objective(level)
+        similarity = objective(level, measure)
         steps = np.array(SIMPLEX_STEPS[:len(params)]) * 2 ** level
         for _ in range(2):
             # a restart from the first optimum rebuilds a simplex that may have collapsed early
             simplex = np.vstack([params] + [params + np.diag(steps)[i] for i in range(len(params))])
-            result = minimize(lambda p: -information(p), params, method="Nelder-Mead",
+            result = minimize(lambda p: -similarity(p), params, method="Nelder-Mead",
                               options={"initial_simplex": simplex, "xatol": 1e-3 * 2 ** level,
                                        "fatol": 1e-4, "maxiter": 400})
-            # keep the current point when the search found nothing better (a flat MI landscape)
-            if -result.fun > information(params):
+            # keep the current point when the search found nothing better (a flat landscape)
+            if -result.fun > similarity(params):
                 params = result.x
-    return to_transform(params), objective(0)(params)
+    return to_transform(params), objective(0, "mi")(params)
 
 
 def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int = 3,
              smoothing: float = 0.0, largest: bool = False, refine: bool = True,
              rotation: bool = False, data_range: float = 255.0,
              initial: tuple[float, float, float] | None = None, bins: int = HISTOGRAM_BINS,
-             levels: int = 1) -> Registration:
+             levels: int = 1, measure: str = "mi") -> Registration:
     """Register an EO frame sequence to a synchronised IR sequence (SPEC §2.1, thesis ch. 2).
 
     Parameters
@@ -376,6 +435,9 @@ def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int 
         Bins per axis of the MI joint histogram.
     levels : int
         Levels of the coarse-to-fine MI search (1: full resolution only).
+    measure : {"mi", "gradient"}
+        The similarity the refinement maximises (see :func:`_refine`): the SPEC's MI of the grey
+        levels, or the normalised gradient field.
 
     Returns
     -------
@@ -386,7 +448,8 @@ def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int 
     InputError
         Unequal frame counts, fewer than 2 frames, frames that are not 2-D or differ in shape,
         or (without ``initial``) fewer than two distinct head-tops found or head-tops whose least
-        squares gives a scale ≤ 0 (the modalities' head-tops do not correspond).
+        squares gives a scale ≤ 0 (the modalities' head-tops do not correspond); an unknown
+        ``measure``.
     """
     ir = _as_frames(ir_frames, "ir_frames")
     eo = _as_frames(eo_frames, "eo_frames")
@@ -420,7 +483,7 @@ def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int 
         masks = [np.ones(ir[0].shape, bool)] * len(ir)
     (scale, dx, dy, theta), information = _refine(
         ir, eo, masks, least, rotation=rotation, data_range=data_range, bins=bins, levels=levels,
-        refine=refine)
+        refine=refine, measure=measure)
     warped = [warp(frame, scale, dx, dy, ir[0].shape, theta) for frame in eo]
     return Registration(scale=scale, dx=dx, dy=dy, rotation=theta, least_squares=least,
                         per_frame=per_frame, warped=warped, mutual_information=information)
@@ -428,11 +491,14 @@ def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int 
 
 def align_pair(fixed, moving, *, data_range: float = 255.0,
                initial: tuple[float, float, float] = (1.0, 0.0, 0.0), rotation: bool = False,
-               bins: int = HISTOGRAM_BINS) -> Registration:
-    """Register one still image to another by MI maximisation over the whole frame.
+               bins: int = HISTOGRAM_BINS, measure: str = "gradient") -> Registration:
+    """Register one still image to another by maximising a similarity over the whole frame.
 
     The coarse-to-fine search of :func:`register` (:data:`PAIR_LEVELS` levels) from ``initial``;
-    for a fusion sample's sources, which are one view each and have no moving person.
+    for a fusion sample's sources, which are one view each and have no moving person. The
+    default measure is the normalised gradient field: on a single noisy night-time pair the MI of
+    the grey levels is flat enough that its optimum wanders (scales 0.94–1.05 on TNO pairs that
+    are registered up to a few pixels).
 
     Parameters
     ----------
@@ -445,7 +511,10 @@ def align_pair(fixed, moving, *, data_range: float = 255.0,
     rotation : bool
         Also estimate a rotation θ (started at 0).
     bins : int
-        Bins per axis of the MI joint histogram at full resolution.
+        Bins per axis of the MI joint histogram at full resolution (``measure="mi"``).
+    measure : {"gradient", "mi"}
+        The similarity maximised (see :func:`_refine`): the normalised gradient field, or the
+        MI of the grey levels.
 
     Returns
     -------
@@ -456,14 +525,14 @@ def align_pair(fixed, moving, *, data_range: float = 255.0,
     Raises
     ------
     InputError
-        An image that is not 2-D or holds NaN or Inf.
+        An image that is not 2-D or holds NaN or Inf, or an unknown ``measure``.
     """
     fixed_image = _as_image(fixed, "fixed", "align_pair")
     moving_image = _as_image(moving, "moving", "align_pair")
     start = tuple(float(v) for v in initial)
     (scale, dx, dy, theta), information = _refine(
         [fixed_image], [moving_image], [np.ones(fixed_image.shape, bool)], start,
-        rotation=rotation, data_range=data_range, bins=bins, levels=PAIR_LEVELS)
+        rotation=rotation, data_range=data_range, bins=bins, levels=PAIR_LEVELS, measure=measure)
     return Registration(scale=scale, dx=dx, dy=dy, rotation=theta, least_squares=start,
                         per_frame=[], warped=[warp(moving_image, scale, dx, dy, fixed_image.shape,
                                                    theta)],

@@ -5,6 +5,7 @@ import pytest
 from scipy import ndimage
 from skimage import io
 
+from fusebench import load_dataset
 from fusebench.datasets.bundled import bundled_image
 from fusebench.datasets.video import video, video_sequence
 from fusebench.errors import InputError
@@ -137,7 +138,7 @@ def test_align_pair_recovers_known_transform(truth, moving_shape):
     fixed, moving = _two_band_pair(truth, moving_shape)
     result = align_pair(fixed, moving)
     scale, dx, dy = truth
-    # measured: within 0.22 % and 0.18 px
+    # measured: within 0.06 % and 0.06 px (measure="mi": 0.22 % and 0.18 px)
     assert abs(result.scale / scale - 1) < 0.01
     assert abs(result.dx - dx) < 1.0 and abs(result.dy - dy) < 1.0
     assert result.rotation == 0.0 and result.least_squares == (1.0, 0.0, 0.0)
@@ -169,6 +170,23 @@ def test_align_pair_bad_inputs(fixed, moving, message):
         align_pair(fixed, moving)
 
 
+def test_align_pair_on_mostly_flat_images():
+    # the median gradient is 0 on such images; the measure's softening must not divide by it
+    fixed, moving = np.zeros((96, 96)), np.full((96, 96), 255.0)
+    fixed[30:60, 40:70], moving[32:62, 37:67] = 200.0, 55.0     # x_fixed = x_moving + 3, y − 2
+    fixed[65:80, 20:35], moving[67:82, 17:32] = 120.0, 135.0
+    result = align_pair(fixed, moving)
+    # measured: scale 1.009, the centre moved by (3.06, −2.14) px (measure="mi": 1.031); with no
+    # noise at all every Gaussian-derivative tail above ε counts as an edge, so the scale is loose
+    centre = result.scale * 47.5 + np.array([result.dx, result.dy]) - 47.5
+    assert abs(result.scale - 1) < 0.015 and np.abs(centre - [3.0, -2.0]).max() < 0.5
+
+
+def test_unknown_measure():
+    with pytest.raises(InputError, match="measure must be 'mi' or 'gradient'"):
+        align_pair(np.zeros((16, 16)), np.zeros((16, 16)), measure="ncc")
+
+
 # TNO FEL sequences (../shared/data). What they show, measured:
 # * frame 0 of each sequence is shifted by 10 rows against frame 1 (the tests start at frame 1);
 #   Duine's IR frames jump by 1–2 rows in 6 of 22 frames, Nato's visual frames alternate by 2
@@ -178,7 +196,8 @@ def test_align_pair_bad_inputs(fixed, moving, message):
 #   Tree (the visual person's legs stand 5–7 px right of the IR ones);
 # * the intensified visual camera shows the person's legs but hardly the head, so the visual
 #   "head-top" lies 5–32 px below the IR one; and the whole-frame MI is flat (within 0.5 % of
-#   its maximum over k = 0.99…1.03 and ±1.5 px).
+#   its maximum over k = 0.99…1.03 and ±1.5 px) and, on one pair, prefers scales 0.94–1.05;
+#   the normalised gradient field (align_pair's default measure) is not fooled that way.
 # So the acceptance check (known transform recovered to 1 % / 1 px) fails on TNO; the two
 # tests marked xfail state it, the others pin down why.
 FEL = ("TNO", "FEL_images")
@@ -251,8 +270,9 @@ def test_tno_change_mask_finds_the_ir_person_only_when_smoothed(shared_data):
 def test_tno_pairs_are_themselves_misregistered(shared_data):
     ir, visual = _fel(shared_data, "Nato_camp_sequence", first=10, count=1)
     result = align_pair(ir[0], visual[0])
-    # measured: scale 0.998, dx −5.3, dy −1.6 (frame 20 alike)
-    assert abs(result.scale - 1) < 0.01 and result.dx < -3.0
+    # measured: scale 1.010, dx −5.9, dy −1.7 (frame 20: 1.009, −6.0, −1.3; with measure="mi"
+    # 0.998, −5.3, −1.6)
+    assert abs(result.scale - 1) < 0.015 and result.dx < -3.0
 
 
 @pytest.mark.xfail(strict=True, raises=(InputError, AssertionError),
@@ -268,7 +288,7 @@ def test_tno_register_recovers_known_transform(shared_data):
 
 @pytest.mark.xfail(strict=True, raises=AssertionError,
                    reason="the FEL pair is itself misregistered by about (−5, −1.5) px "
-                          "(measured error +1.5 %, −6.6 px, −2.4 px)")
+                          "(measured error +1.0 %, −5.7 px, −1.9 px)")
 def test_tno_align_pair_recovers_known_transform(shared_data):
     truth = (1.02, 3.0, -2.0)
     (ir,), (eo,) = _misregistered(*_fel(shared_data, "Nato_camp_sequence", first=10, count=1),
@@ -278,23 +298,72 @@ def test_tno_align_pair_recovers_known_transform(shared_data):
     assert abs(result.dx - truth[1]) < 1.0 and abs(result.dy - truth[2]) < 1.0
 
 
+def _error_on_top_of_the_pairs_own(ir, visual, truth, **options):
+    """The pairs' own registration T0 and the error of registering them misregistered by T.
+
+    Both registrations: whole-frame similarity pooled over the frames, coarse to fine from the
+    identity (the head-tops do not correspond on FEL). The error is against T ∘ T0, i.e.
+    x_IR = k0·(k·x + Δ) + Δ0 in the cropped frames' coordinates: (relative scale error, dx, dy).
+    """
+    own = register(*_misregistered(ir, visual, (1.0, 0.0, 0.0)), initial=(1.0, 0.0, 0.0),
+                   levels=3, **options)
+    found = register(*_misregistered(ir, visual, truth), initial=(1.0, 0.0, 0.0), levels=3,
+                     **options)
+    expected = (own.scale * truth[0], own.scale * truth[1] + own.dx, own.scale * truth[2] + own.dy)
+    return own, (found.scale / expected[0] - 1, found.dx - expected[1], found.dy - expected[2])
+
+
 def test_tno_known_misregistration_is_recovered_on_top_of_the_pairs_own(shared_data):
     """The acceptance check where the data allows it: a Nato pair sequence misregistered by a
     known transform T is registered to T ∘ T0, T0 being the same method's registration of the
     unmodified frames (the pairs' own offset, about (−6, −2) px): within 1 % and 1 px.
 
-    Whole-frame MI pooled over the frames, coarse to fine from the identity (the head-tops do not
-    correspond on FEL). Measured with 3 frames: −0.02 %, −0.10 px, −0.08 px; with 6 frames and
-    T = (0.97, −4, 2.5): −0.40 %, −0.34 px, 0.12 px. On Tree (22 frames) 0.50 %, −0.65 px,
-    −1.05 px; on Duine the search from the identity does not find the optimum (the person is
-    small and the MI flat).
+    Measured with MI, 3 frames: −0.02 %, −0.10 px, −0.08 px; with 6 frames and
+    T = (0.97, −4, 2.5): −0.40 %, −0.34 px, 0.12 px. On Tree (18 frames) 0.50 %, −0.65 px,
+    −1.05 px; on Duine MI fails (next test).
     """
-    truth = (1.05, 3.0, -2.0)
     ir, visual = _fel(shared_data, "Nato_camp_sequence", first=10, count=3)
-    own = register(*_misregistered(ir, visual, (1.0, 0.0, 0.0)), initial=(1.0, 0.0, 0.0), levels=3)
-    found = register(*_misregistered(ir, visual, truth), initial=(1.0, 0.0, 0.0), levels=3)
-    # x_IR = k0·(k·x + Δ) + Δ0 in the cropped frames' coordinates
-    expected = (own.scale * truth[0], own.scale * truth[1] + own.dx, own.scale * truth[2] + own.dy)
-    assert abs(found.scale / expected[0] - 1) < 0.01
-    assert abs(found.dx - expected[1]) < 1.0 and abs(found.dy - expected[2]) < 1.0
+    own, (scale, dx, dy) = _error_on_top_of_the_pairs_own(ir, visual, (1.05, 3.0, -2.0))
+    assert abs(scale) < 0.01 and abs(dx) < 1.0 and abs(dy) < 1.0
     assert own.dx < -3.0  # the pairs' own offset is real, so the literal check cannot hold
+
+
+def test_tno_duine_is_recovered_with_the_gradient_measure(shared_data):
+    """Duine as Nato above, but with ``measure="gradient"``: pooled MI from the identity ends
+    −5.6 %, −22.5 px, +4.3 px off T ∘ T0 (22 frames), its coarse levels rating a wrong transform
+    above the right one. Measured with the gradient measure, 2 frames: −0.03 %, 0.14 px, 0.03 px
+    (T0 = (1.010, −2.7, −1.7)); 3 frames: −0.07 %, 0.11 px, 0.01 px; 22 frames: −0.17 %,
+    0.42 px, 0.06 px; Nato (3 frames) and Tree (18 frames) within 0.10 % and 0.20 px too.
+    """
+    ir, visual = _fel(shared_data, "Duine_sequence", count=2)
+    own, (scale, dx, dy) = _error_on_top_of_the_pairs_own(ir, visual, (1.05, 3.0, -2.0),
+                                                          measure="gradient")
+    assert abs(scale) < 0.01 and abs(dx) < 1.0 and abs(dy) < 1.0
+    assert abs(own.scale - 1) < 0.02 and abs(own.dx) < 5.0 and abs(own.dy) < 5.0
+
+
+def test_tno_thesis_night_vision_pairs_stay_nearly_registered(shared_data):
+    """``align_pair`` (as the suite option ``register = true`` runs it) on the thesis'
+    night-vision pairs, which TNO registered up to a few pixels.
+
+    Measured (scale, dx, dy; largest corner displacement): Duine 7404 1.000, −0.2, 0.5 (0.5 px);
+    Tree 4906 0.988, 4.3, 2.9 (5.2 px); Tree 4917 0.989, 3.8, 3.0 (4.8 px). With
+    ``measure="mi"``: 1.045, 0.938 and 0.996, up to 19 px. The Tree pairs' scale is 1.1–1.2 %
+    off 1 on one pair and 1.2 % pooled over the Tree sequence (18 frames; MI pooled: 2.7 %), so
+    it looks like the data's: the bound on the scale is 1.5 %, not 1 %.
+    """
+    if not shared_data.joinpath(*FEL).is_dir():
+        pytest.skip("TNO FEL images not present")
+    samples = list(load_dataset("tno", root=shared_data / "TNO", systems=("FEL",),
+                                sequences=("Duine", "Tree"), frames=(7404, 4906, 4917)))
+    assert [sample.id for sample in samples] == ["FEL/Duine/7404", "FEL/Tree/4906",
+                                                 "FEL/Tree/4917"]
+    for sample in samples:
+        visual, thermal = sample.sources
+        result = align_pair(visual, thermal, data_range=sample.data_range)
+        rows, columns = visual.shape
+        corners = np.array([[0.0, 0.0], [columns - 1, 0.0], [0.0, rows - 1],
+                            [columns - 1, rows - 1]])
+        moved = result.scale * corners + [result.dx, result.dy] - corners
+        assert abs(result.scale - 1) < 0.015, sample.id
+        assert np.hypot(*moved.T).max() < 10.0, sample.id

@@ -266,7 +266,8 @@ def _refine(fixed, moving, masks, start, *, rotation: bool, data_range: float, b
     * ``"gradient"``: the normalised gradient field measure (Haber & Modersitzki 2006), the mean
       over the pixels of cos² of the angle between the two gradients, each gradient's length
       softened by ε (its frame's median gradient magnitude, see :func:`_gradient_field`) so that
-      noise-sized gradients count little; cos² ignores the contrast's sign, which differs between IR and visible images.
+      noise-sized gradients count little; cos² ignores the contrast's sign, which differs
+      between IR and visible images.
       Gradients are Gaussian derivatives at σ = 2^l pixels (σ = 1 at level 0: sensor noise
       dominates single-pixel differences of night-time frames), sampled every 2^(l+1)-th pixel,
       and the moving ones are interpolated by cubic splines (bilinear interpolation smooths by an

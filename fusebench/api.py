@@ -100,7 +100,7 @@ def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | Non
         supplied["reference"] = to_grey(reference)
     accepted = inspect.signature(plugin.func).parameters
     kind = plugin.meta["kind"]
-    if kind == "blind" or (kind == "target" and "sources" in accepted):
+    if needs_sources(plugin):
         if sources is None:
             raise InputError(f"metric {plugin.key} needs the source images")
         checked = check_sources(sources)
@@ -166,10 +166,16 @@ def is_applicable(metric: Plugin, sample) -> bool:
     kind = metric.meta["kind"]
     if kind == "reference":
         return sample.reference is not None
-    if kind == "blind":
-        return bool(sample.sources)
-    takes_sources = "sources" in inspect.signature(metric.func).parameters
-    return sample.target_mask is not None and (bool(sample.sources) or not takes_sources)
+    if kind == "target" and sample.target_mask is None:
+        return False
+    return bool(sample.sources) or not needs_sources(metric)
+
+
+def needs_sources(metric: Plugin) -> bool:
+    """Blind metrics take the sources, and target metrics whose function has a ``sources`` argument."""
+    kind = metric.meta["kind"]
+    return kind == "blind" or (kind == "target"
+                               and "sources" in inspect.signature(metric.func).parameters)
 
 
 def colour_note(sources: Sequence[np.ndarray]) -> str:

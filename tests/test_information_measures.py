@@ -329,9 +329,10 @@ def test_fmi_fast_path_equals_the_direct_computation(feature):
     if feature == "edge":
         from fusebench.metrics import information_measures as im
 
-        table = im._binary_window_table(3)
+        table = im._binary_window_table(3).reshape(512, 512)
         codes = np.arange(512)
         pdfs = im._window_pdfs(((codes[:, None] >> np.arange(9)) & 1).astype(np.float64))
         for source_code in (0, 1, 7, 100, 255, 256, 510, 511):
             direct = _direct_window_fmi(np.broadcast_to(pdfs[source_code], pdfs.shape), pdfs)
+            direct[source_code] = 1.0  # equal windows score 1
             np.testing.assert_allclose(table[source_code], direct, rtol=1e-12, atol=1e-14)

@@ -498,20 +498,25 @@ def matlab_sobel_edges(image: np.ndarray) -> np.ndarray:
     padded = np.pad(np.asarray(image, dtype=np.float64), 1, mode="edge")
     rows = padded[:-2] + 2 * padded[1:-1] + padded[2:]
     cols = padded[:, :-2] + 2 * padded[:, 1:-1] + padded[:, 2:]
-    g_x = (rows[:, 2:] - rows[:, :-2]) / 8
-    g_y = (cols[2:] - cols[:-2]) / 8
+    g_x = np.subtract(rows[:, 2:], rows[:, :-2]) / 8
+    g_y = np.subtract(cols[2:], cols[:-2]) / 8
     strength = g_x * g_x + g_y * g_y
     cutoff = SOBEL_EDGE_SCALE * strength.sum() / strength.size
-    ones_column = np.ones((strength.shape[0], 1), dtype=bool)
-    ones_row = np.ones((1, strength.shape[1]), dtype=bool)
-    left = np.hstack([ones_column, strength[:, :-1] <= strength[:, 1:]])
-    right = np.hstack([strength[:, :-1] > strength[:, 1:], ones_column])
-    up = np.vstack([ones_row, strength[:-1] <= strength[1:]])
-    down = np.vstack([strength[:-1] > strength[1:], ones_row])
-    g_x, g_y = np.abs(g_x), np.abs(g_y)
-    along_row = (g_x >= g_y - EDGE_TIE_TOLERANCE) & left & right
-    along_column = (g_y >= g_x - EDGE_TIE_TOLERANCE) & up & down
-    return (strength > cutoff) & (along_row | along_column)
+    np.abs(g_x, out=g_x)
+    np.abs(g_y, out=g_y)
+    # a local maximum across the dominant direction; one comparison of neighbours serves both
+    # sides (left ≤ here ⇔ not here > left)
+    along_row = g_x >= g_y - EDGE_TIE_TOLERANCE
+    rising = strength[:, :-1] <= strength[:, 1:]
+    along_row[:, 1:] &= rising
+    along_row[:, :-1] &= ~rising
+    along_column = g_y >= g_x - EDGE_TIE_TOLERANCE
+    rising = strength[:-1] <= strength[1:]
+    along_column[1:] &= rising
+    along_column[:-1] &= ~rising
+    along_row |= along_column
+    along_row &= strength > cutoff
+    return along_row
 
 
 def _rescaled(image: np.ndarray) -> np.ndarray:
@@ -672,7 +677,8 @@ LOOKUP_WINDOW = 3  # binary 3 × 3 windows have 2⁹ patterns: FMI by table look
 
 @functools.cache
 def _binary_window_table(window: int) -> np.ndarray:
-    """FMI of every pair of binary window patterns (source code, fused code), unequal or not."""
+    """FMI of every pair of binary window patterns, flattened: entry source code · 2^(w²) + fused
+    code; equal patterns score 1 (the code's rule for equal windows)."""
     length = window * window
     codes = np.arange(2 ** length)
     pdfs = _window_pdfs(((codes[:, None] >> np.arange(length)) & 1).astype(np.float64))
@@ -682,17 +688,22 @@ def _binary_window_table(window: int) -> np.ndarray:
     for start in range(0, table.size, _WINDOW_CHUNK):
         part = slice(start, start + _WINDOW_CHUNK)
         table[part] = _window_fmi(pdfs[source_codes[part]], pdfs[fused_codes[part]])
-    return table.reshape(codes.size, codes.size)
+    table[source_codes == fused_codes] = 1.0
+    table.flags.writeable = False
+    return table
 
 
 def _pattern_codes(binary: np.ndarray, window: int) -> np.ndarray:
     """Each window's 0/1 values as bits, bit r + w·s for row r, column s (column-major)."""
-    height, width = binary.shape[0] - window + 1, binary.shape[1] - window + 1
-    codes = np.zeros((height, width), dtype=np.intp)
-    for column in range(window):
-        for row in range(window):
-            bit = binary[row:row + height, column:column + width].astype(np.intp)
-            codes |= bit << (row + window * column)
+    bits = binary.astype(np.intp)
+    height, width = bits.shape[0] - window + 1, bits.shape[1] - window + 1
+    # each column's w bits first, then w columns side by side: 2w shifts instead of w²
+    columns = bits[:height].copy()
+    for row in range(1, window):
+        columns |= bits[row:row + height] << row
+    codes = columns[:, :width].copy()
+    for column in range(1, window):
+        codes |= columns[:, column:column + width] << (window * column)
     return codes.ravel()
 
 
@@ -703,8 +714,9 @@ def _binary_fmi_map(source_features: Sequence[np.ndarray], fused_feature: np.nda
     fused_codes = _pattern_codes(fused_feature, window)
     total = np.zeros(fused_codes.size)
     for feature in source_features:
-        source_codes = _pattern_codes(feature, window)
-        total += np.where(source_codes == fused_codes, 1.0, table[source_codes, fused_codes])
+        pair_codes = _pattern_codes(feature, window) << (window * window)
+        pair_codes |= fused_codes
+        total += table[pair_codes]
     return total / len(source_features)
 
 

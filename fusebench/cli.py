@@ -1017,7 +1017,8 @@ def _details(plugin: Plugin) -> list[str]:
     if plugin.info is not None:
         info = plugin.info
         low, high = info.range
-        details.append(f"{info.direction} is better; {info.kind}; range "
+        better = "closest to 0" if info.direction == "zero" else info.direction
+        details.append(f"{better} is better; {info.kind}; range "
                        f"[{low:g}, {high:g}]" + ("; colour as is" if info.colour else ""))
         if info.citation:
             details.append(f"ref: {info.citation}")

@@ -37,7 +37,7 @@ from typing import Any, Callable, Iterator, Mapping
 from .errors import FuseBenchError, ParameterError, RegistrationError, UnknownNameError
 
 DEFAULT_VARIANT = "default"
-DIRECTIONS = ("higher", "lower")
+DIRECTIONS = ("higher", "lower", "zero")  # which value is best; "zero": closest to 0
 METRIC_KINDS = ("reference", "blind", "target", "fused")
 # what the harness can pass a metric, in the order MetricInfo.inputs lists them
 METRIC_INPUTS = ("fused", "sources", "reference", "target_mask", "data_range", "features")
@@ -56,7 +56,7 @@ class MetricInfo:
 
     Attributes
     ----------
-    direction : {"higher", "lower"}
+    direction : {"higher", "lower", "zero"}
         Which values are better.
     kind : {"reference", "blind", "target", "fused"}
         What it scores against: a ground truth, the sources, the sample's target mask, or
@@ -435,7 +435,7 @@ def register_metric(
         This registration's variant (default: ``"default"`` for a name's first registration).
         The first variant registered under a name is its default; later ones inherit its
         ``direction``, ``kind``, ``range``, ``colour`` and ``citation`` unless given.
-    direction : {"higher", "lower"}
+    direction : {"higher", "lower", "zero"}
         Which values are better (required on a name's first variant).
     kind : {"reference", "blind", "target", "fused"}
         ``"reference"`` needs a ground truth, ``"blind"`` the sources, ``"target"`` the sample's

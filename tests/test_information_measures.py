@@ -17,7 +17,7 @@ import pytest
 import fusebench
 import fusebench.metrics.information_measures
 from fusebench.color import matlab_grey
-from fusebench.errors import ParameterError
+from fusebench.errors import InputError, ParameterError
 from fusebench.metrics.features import FeatureCache
 from fusebench.metrics.information_measures import liu_normalise, matlab_round
 
@@ -200,7 +200,7 @@ def test_mefb_wrapper_scores_the_first_channel_against_grey_sources():
     a, b, f = named_case("grey-sources_20")
     for metric in ("nmi", "te", "qncie"):
         assert score(f"{metric}:mefb", f, [a, b]) == score(f"{metric}:liu2012", f[..., 0], [a, b])
-    with pytest.raises(ParameterError):
+    with pytest.raises(InputError, match="grey images only"):
         score("nmi:mefb", f[..., 0], [np.stack([a] * 3, axis=2), np.stack([b] * 3, axis=2)])
 
 

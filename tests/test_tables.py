@@ -62,6 +62,17 @@ def test_mean_ranks_by_hand():
     assert mean_ranks(TINY_RESULTS, directions).tolist() == table.mean_ranks.tolist()
 
 
+def test_closest_to_zero_is_best_for_a_zero_direction_metric():
+    # qsf-like values: −0.3 is nearer 0 than 0.5 and −0.6, so A is best and ranks 1
+    means = pd.DataFrame({"A": [-0.3], "B": [0.5], "C": [-0.6]}, index=["m"])
+    assert best_marks(means, {"m": "zero"}).to_numpy().tolist() == [[True, False, False]]
+    frame = results_frame([("s1", "A", "m", "default", -0.3), ("s1", "B", "m", "default", 0.5),
+                           ("s1", "C", "m", "default", -0.6), ("s2", "A", "m", "default", 0.2),
+                           ("s2", "B", "m", "default", -0.1), ("s2", "C", "m", "default", 0.2)])
+    # s1: A 1, B 2, C 3; s2: B 1, A and C tie at 2.5
+    assert mean_ranks(frame, {"m": "zero"}).to_dict() == {"A": 1.75, "B": 1.5, "C": 2.75}
+
+
 def test_a_nan_value_shows_in_the_mean_and_is_not_ranked():
     frame = TINY_RESULTS.copy()
     frame.loc[0, "value"] = np.nan  # s1, A, error

@@ -10,7 +10,7 @@ Variants. Liu's toolbox (``liu2012``: ``metricMI.m``, ``metricWang.m``, ``tsalli
 ``metricsFMI.m``, Haghighat's code) first stretch every image to 0…255 and round it
 (:func:`liu_normalise`), so they score the images' *shapes* of histogram, not their grey levels;
 ``tsallis.m`` also pairs each joint cell with the marginals of the transposed cell. MEFB's
-wrappers (:func:`mefb_channels`) score colour images channel by channel, except that a colour
+wrapper (:func:`.mefb.mefb_score`) scores colour images channel by channel, except that a colour
 fused image with grey sources is scored by its first channel only.
 """
 
@@ -26,7 +26,7 @@ from ..errors import ParameterError
 from ..registry import register_metric
 from .information import (HISTOGRAM_BINS, _joint_histogram_of_pair, entropy, joint_histogram,
                           mutual_information_of)
-from .mefb import MEFB_2021
+from .mefb import MEFB_2021, mefb_score
 from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI
 
@@ -105,44 +105,6 @@ def _joint_histograms(sources: Sequence[np.ndarray], fused: np.ndarray, data_ran
     return [features.get("joint_histogram", _joint_histogram_of_pair, (source, fused),
                          data_range=data_range)
             for source in sources]
-
-
-def _take_channel(image: np.ndarray, index: int) -> np.ndarray:
-    return image[..., index]
-
-
-def mefb_channels(single: Callable[..., float], sources: Sequence[np.ndarray],
-                  fused: np.ndarray, features: FeatureCache) -> float:
-    """MEFB's colour wrapper around a single-channel metric ``single(sources, fused)``.
-
-    As ``metricsNMI.m``, ``metricsTE.m``, ``metricsQncie.m`` and ``metricsFMI.m``: a colour fused
-    image with grey sources is replaced by its *first channel* (not a grey reduction); a colour
-    fused image with colour sources is scored per channel against the sources' channel k (grey
-    sources as they are) and the three scores are averaged; grey images are scored once.
-
-    Raises
-    ------
-    ParameterError
-        A grey fused image with colour sources, or a colour first source with a grey later one:
-        MEFB's code fails there (it indexes a 3-D array as 2-D).
-    """
-    colour_sources = [source.ndim == 3 for source in sources]
-    if fused.ndim == 3 and not any(colour_sources):
-        fused = features.view("channel", _take_channel, fused, index=0)
-    if fused.ndim == 2:
-        if any(colour_sources):
-            raise ParameterError("MEFB's wrappers cannot score a grey fused image against colour "
-                                 "sources (its MATLAB code fails there)")
-        return single(list(sources), fused)
-    if colour_sources[0] and not all(colour_sources):
-        raise ParameterError("MEFB's wrappers fail for a colour first source with grey others")
-    scores = []
-    for k in range(fused.shape[2]):
-        channel = features.view("channel", _take_channel, fused, index=k)
-        planes = [features.view("channel", _take_channel, source, index=k)
-                  if source.ndim == 3 else source for source in sources]
-        scores.append(single(planes, channel))
-    return sum(scores) / len(scores)  # MATLAB's mean(g): summed in order
 
 
 # --- nmi ------------------------------------------------------------------------------------------
@@ -228,9 +190,9 @@ register_metric("nmi", variant="liu2012", citation=LIU_2012_TPAMI,
                  summary="MEFB's metricsNMI.m: Liu's nmi per channel (colour fused image with "
                          "grey sources: its first channel)")
 def nmi_mefb(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache) -> float:
-    """MEFB's ``metricsNMI.m``: :func:`nmi_liu` through :func:`mefb_channels`."""
-    return mefb_channels(lambda planes, plane: nmi_liu(plane, planes, features), sources, fused,
-                         features)
+    """MEFB's ``metricsNMI.m``: :func:`nmi_liu` through :func:`.mefb.mefb_score`."""
+    return mefb_score(lambda plane, planes: nmi_liu(plane, planes, features), fused, sources,
+                      features, grey=None)
 
 
 # --- te -------------------------------------------------------------------------------------------
@@ -335,9 +297,9 @@ register_metric("te", variant="liu2012", pins={"q": CVEJIC_Q}, range=(-math.inf,
                  summary="MEFB's metricsTE.m: Liu's te per channel (colour fused image with grey "
                          "sources: its first channel)")
 def te_mefb(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache) -> float:
-    """MEFB's ``metricsTE.m``: :func:`te_liu` (q = 1.85) through :func:`mefb_channels`."""
-    return mefb_channels(lambda planes, plane: te_liu(plane, planes, features), sources, fused,
-                         features)
+    """MEFB's ``metricsTE.m``: :func:`te_liu` (q = 1.85) through :func:`.mefb.mefb_score`."""
+    return mefb_score(lambda plane, planes: te_liu(plane, planes, features), fused, sources,
+                      features, grey=None)
 
 
 # --- qncie ----------------------------------------------------------------------------------------
@@ -462,9 +424,9 @@ register_metric("qncie", variant="liu2012", citation=LIU_2012_TPAMI,
                  summary="MEFB's metricsQncie.m: Liu's qncie per channel (colour fused image "
                          "with grey sources: its first channel)")
 def qncie_mefb(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache) -> float:
-    """MEFB's ``metricsQncie.m``: :func:`qncie_liu` through :func:`mefb_channels`."""
-    return mefb_channels(lambda planes, plane: qncie_liu(plane, planes, features), sources,
-                         fused, features)
+    """MEFB's ``metricsQncie.m``: :func:`qncie_liu` through :func:`.mefb.mefb_score`."""
+    return mefb_score(lambda plane, planes: qncie_liu(plane, planes, features), fused, sources,
+                      features, grey=None)
 
 
 # --- fmi ------------------------------------------------------------------------------------------
@@ -818,8 +780,7 @@ def fmi_mefb(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCach
     w = 3, although its help text documents raw pixels. (Its window loop tests the second
     source for equality with the fused window as *rescaled* for the first source; with MATLAB's
     order of summation, see :func:`_window_fmi`, such windows still score 1 to within 1e-15, so
-    nothing here reproduces it.) Colour as :func:`mefb_channels`.
+    nothing here reproduces it.) Colour as :func:`.mefb.mefb_score`.
     """
-    return mefb_channels(
-        lambda planes, plane: _fmi(plane, planes, features, "edge", 3),
-        sources, fused, features)
+    return mefb_score(lambda plane, planes: _fmi(plane, planes, features, "edge", 3), fused,
+                      sources, features, grey=None)

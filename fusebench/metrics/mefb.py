@@ -14,7 +14,8 @@ Case 3 is fusebench's ``colour="per-channel"``; cases 1 and 2 are not. Inside
 ``Q`` a colour image is reduced by MATLAB's ``rgb2gray``, either of the ``double`` image
 (``metricsQabf.m``, ``metricsQp.m``: unrounded, :func:`fusebench.color.matlab_grey`) or of the
 ``uint8`` image before ``double`` (``metricsQc.m``, ``metricsQw.m``, ``metricsQy.m``: rounded to
-integers, :func:`rounded_matlab_grey`).
+integers, :func:`rounded_matlab_grey`); the information measures (``metricsNMI.m``,
+``metricsTE.m``, ``metricsQncie.m``, ``metricsFMI.m``) take grey images only.
 """
 
 from __future__ import annotations
@@ -29,7 +30,6 @@ from .features import FeatureCache
 
 MEFB_2021 = ("X. Zhang, Benchmarking and comparing multi-exposure image fusion algorithms, "
              "Information Fusion 74, 111–131, 2021")
-
 
 
 def rounded_matlab_grey(image: np.ndarray) -> np.ndarray:
@@ -57,15 +57,18 @@ def _view_channel(features: FeatureCache, image: np.ndarray, index: int) -> np.n
 
 
 def _view_grey(features: FeatureCache, image: np.ndarray,
-               grey: Callable[[np.ndarray], np.ndarray]) -> np.ndarray:
+               grey: Callable[[np.ndarray], np.ndarray] | None) -> np.ndarray:
     if not is_colour(image):
         return image
+    if grey is None:
+        raise InputError("this MEFB metric cannot score a grey fused image against colour "
+                         "sources (its MATLAB code takes grey images only)")
     return features.view("grey", lambda array, method: grey(array), image, method=grey.__name__)
 
 
 def mefb_score(single: Callable[[np.ndarray, list[np.ndarray]], float], fused: np.ndarray,
                sources: Sequence[np.ndarray], features: FeatureCache,
-               grey: Callable[[np.ndarray], np.ndarray] = matlab_grey) -> float:
+               grey: Callable[[np.ndarray], np.ndarray] | None = matlab_grey) -> float:
     """A single-channel metric scored as MEFB's wrapper scores it (module docstring).
 
     Parameters
@@ -76,9 +79,9 @@ def mefb_score(single: Callable[[np.ndarray, list[np.ndarray]], float], fused: n
     sources : sequence of two ndarray, shape (H, W) or (H, W, 3)
     features : FeatureCache
         Keeps the channel and grey views (one array object per content).
-    grey : callable
+    grey : callable or None
         How the metric's own function reduces a colour image: :func:`matlab_grey` or
-        :func:`rounded_matlab_grey`.
+        :func:`rounded_matlab_grey`; None for functions that take grey images only.
 
     Returns
     -------
@@ -87,8 +90,8 @@ def mefb_score(single: Callable[[np.ndarray, list[np.ndarray]], float], fused: n
     Raises
     ------
     InputError
-        Not two sources, or a colour fused image with one grey and one colour source (MEFB's
-        code fails there).
+        Not two sources, a colour fused image with one grey and one colour source, or (``grey``
+        None) a grey fused image with colour sources: MEFB's code fails there.
     """
     if len(sources) != 2:
         raise InputError(f"MEFB's metrics take two sources, got {len(sources)}")

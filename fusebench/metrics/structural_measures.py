@@ -116,7 +116,7 @@ def reference_spatial_frequency(sources: Sequence[np.ndarray]) -> float:
     return math.sqrt(total)
 
 
-@register_metric("qsf", kind="blind", direction="higher", range=(-1.0, math.inf),
+@register_metric("qsf", kind="blind", direction="zero", range=(-1.0, math.inf),
                  citation=ZHENG_2007,
                  summary="ratio of spatial-frequency error (SF_F − SF_R)/SF_R, four directions")
 def qsf(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
@@ -128,8 +128,8 @@ def qsf(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
     computes exactly this (``liu2012`` is this function).
 
     The ideal value is 0: rSFe > 0 means over-fused (more activity than the sources hold),
-    rSFe < 0 under-fused. ``direction`` is "higher" because fused images are almost always
-    under-fused (SF_F < SF_R); compare |rSFe| where over-fusion occurs.
+    rSFe < 0 under-fused; so its ``direction`` is ``"zero"``: tables mark and rank the value of
+    least magnitude best.
 
     Parameters
     ----------

@@ -24,7 +24,8 @@ from .subjective import Fit, predict
 
 PNG_DPI = 150
 MAX_COLUMNS = 4
-DIRECTION_NOTES = {"higher": "(higher is better)", "lower": "(lower is better)"}
+DIRECTION_NOTES = {"higher": "(higher is better)", "lower": "(lower is better)",
+                   "zero": "(closest to 0 is best)"}
 # set for building *and* saving: tick labels are created lazily at draw time
 LITERAL_TEXT = {"text.usetex": False, "text.parse_math": False}
 _NOTE_SIZE = 8
@@ -45,8 +46,9 @@ def bar_chart(mean: pd.DataFrame, std: pd.DataFrame, stem: Path, title: str = ""
     title : str
         Figure title ('' for none).
     directions : mapping of str to str, optional
-        Metric label → ``"higher"`` or ``"lower"``; appends "(higher is better)" or
-        "(lower is better)" to the panel titles of the metrics it names.
+        Metric label → ``"higher"``, ``"lower"`` or ``"zero"``; appends "(higher is better)",
+        "(lower is better)" or "(closest to 0 is best)" to the panel titles of the metrics it
+        names.
 
     Returns
     -------
@@ -58,7 +60,7 @@ def bar_chart(mean: pd.DataFrame, std: pd.DataFrame, stem: Path, title: str = ""
     InputError
         Empty tables, ``std`` not shaped like ``mean``, or negative deviations.
     ParameterError
-        A direction other than ``"higher"``/``"lower"``.
+        A direction other than ``"higher"``/``"lower"``/``"zero"``.
     """
     with matplotlib.rc_context(LITERAL_TEXT):
         return save_figure(_bar_figure(mean, std, title, directions), stem, pdf)

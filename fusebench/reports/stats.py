@@ -18,7 +18,7 @@ import pandas as pd
 from numpy.typing import ArrayLike
 from scipy import stats
 
-from .tables import best_marks, label_metrics, mean_ranks, mean_table
+from .tables import badness, best_marks, label_metrics, mean_ranks, mean_table
 
 
 @dataclass(frozen=True)
@@ -207,10 +207,10 @@ def summarise(results: pd.DataFrame, alpha: float = 0.05) -> Summary:
                                                                  fill_value=False).astype(int)
                for _, group in rows.groupby("sample", sort=False))
 
-    badness = rows["value"].where(rows["metric"].map(directions) == "lower", -rows["value"])
-    block_badness = (badness.set_axis(pd.MultiIndex.from_frame(rows[["sample", "metric", "algorithm"]]))
+    turned = badness(rows["value"], rows["metric"].map(directions))
+    block_badness = (turned.set_axis(pd.MultiIndex.from_frame(rows[["sample", "metric", "algorithm"]]))
                      .unstack("algorithm").reindex(columns=algorithms))
-    goodness = means.mul([1 if directions[label] == "higher" else -1 for label in metrics], axis=0)
+    goodness = -badness(means, np.array([directions[label] for label in metrics])[:, None])
 
     return Summary(
         dataset=str(datasets[0]), samples=rows["sample"].nunique(), mean=means, std=std,

@@ -7,7 +7,7 @@ every report format starts from the same :class:`DatasetTable`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping
+from typing import Mapping, TypeVar
 
 import numpy as np
 import pandas as pd
@@ -18,6 +18,7 @@ SIGNIFICANT_DIGITS = 4
 MAX_EXTRA_DIGITS = 4
 BEST_MARK = "*"
 MEAN_RANK_LABEL = "mean rank"
+PandasT = TypeVar("PandasT", pd.Series, pd.DataFrame)
 
 
 @dataclass(frozen=True)
@@ -34,7 +35,8 @@ class DatasetTable:
         Mean over samples; index = metric labels (``name`` or ``name:variant``), columns =
         algorithm labels, both in run order.
     directions : pandas.Series
-        Metric label → ``"higher"`` or ``"lower"`` (which is better).
+        Metric label → ``"higher"``, ``"lower"`` or ``"zero"`` (which is better; ``"zero"``:
+        the value closest to 0).
     best : pandas.DataFrame of bool
         Same shape as ``means``: the best value(s) of each row.
     mean_ranks : pandas.Series
@@ -61,7 +63,7 @@ def metric_label(metric: str, variant: str) -> str:
 
 
 def metric_direction(metric: str, variant: str) -> str:
-    """``"higher"`` or ``"lower"``, from the metric's registered metadata."""
+    """``"higher"``, ``"lower"`` or ``"zero"``, from the metric's registered metadata."""
     return METRICS.get(metric, variant).info.direction
 
 
@@ -124,14 +126,24 @@ def mean_table(results: pd.DataFrame) -> pd.DataFrame:
     return means.reindex(index=pd.unique(results["metric"]), columns=pd.unique(results["algorithm"]))
 
 
+def badness(values: PandasT, direction: object) -> PandasT:
+    """Values turned so that smaller is better: as they are for a ``"lower"`` metric, negated for
+    ``"higher"``, their magnitude for ``"zero"`` (closest to 0 is best).
+
+    ``direction`` broadcasts against ``values`` by position: one direction, one per value, or
+    (for a metric × algorithm frame) one per row as a column of shape (n, 1).
+    """
+    direction = np.broadcast_to(np.asarray(direction, dtype=object), values.shape)
+    return values.where(direction == "lower", -values).where(direction != "zero", values.abs())
+
+
 def best_marks(means: pd.DataFrame, directions: Mapping[str, str]) -> pd.DataFrame:
     """True where a cell holds the best value of its row (ties all marked; NaN never best).
 
     ``inf`` counts as the largest value, so a perfect PSNR is best for a "higher" metric.
     """
-    higher = pd.Series([directions[label] == "higher" for label in means.index], index=means.index)
-    best = means.max(axis=1).where(higher, means.min(axis=1))
-    return means.eq(best, axis=0) & means.notna()
+    turned = badness(means, np.array([directions[label] for label in means.index])[:, None])
+    return turned.eq(turned.min(axis=1), axis=0) & means.notna()
 
 
 def mean_ranks(results: pd.DataFrame, directions: Mapping[str, str]) -> pd.Series:
@@ -140,9 +152,8 @@ def mean_ranks(results: pd.DataFrame, directions: Mapping[str, str]) -> pd.Serie
     Ranks are averaged over every (sample, metric) an algorithm was scored on; NaN values are
     not ranked.
     """
-    lower_is_better = results["metric"].map(lambda label: directions[label] == "lower")
-    badness = results["value"].where(lower_is_better, -results["value"])
-    ranks = badness.groupby([results["sample"], results["metric"]]).rank(method="average")
+    turned = badness(results["value"], results["metric"].map(directions))
+    ranks = turned.groupby([results["sample"], results["metric"]]).rank(method="average")
     return ranks.groupby(results["algorithm"], sort=False).mean().reindex(pd.unique(results["algorithm"]))
 
 

@@ -21,6 +21,7 @@ and a one-line summary of how the variant differs.
 from __future__ import annotations
 
 import difflib
+import functools
 import hashlib
 import importlib
 import importlib.util
@@ -29,7 +30,8 @@ import sys
 import warnings
 import math
 from dataclasses import asdict, dataclass, field
-from importlib.metadata import entry_points
+from importlib import metadata
+from importlib.metadata import entry_points, packages_distributions
 from pathlib import Path
 from types import MappingProxyType
 from typing import Any, Callable, Iterator, Mapping
@@ -360,6 +362,26 @@ class Registry:
         hint = f"did you mean {close[0]}? " if close else ""
         return UnknownNameError(f"unknown {self.kind} {name!r}; {hint}valid: "
                                 f"{', '.join(self.names())}")
+
+
+@functools.cache
+def _distributions() -> Mapping[str, list[str]]:
+    return packages_distributions()
+
+
+def provider(plugin: Plugin) -> dict[str, str | None]:
+    """Where a plugin comes from: its module, and the installed distribution and version that
+    provide it (None for a plugin file of a suite or a module outside any distribution)."""
+    module = getattr(plugin.func, "__module__", None) or ""
+    names = _distributions().get(module.partition(".")[0], [])
+    distribution = names[0] if names else None
+    version = None
+    if distribution is not None:
+        try:
+            version = metadata.version(distribution)
+        except metadata.PackageNotFoundError:
+            distribution = None
+    return {"module": module, "distribution": distribution, "version": version}
 
 
 def import_plugins(specs: tuple[str, ...]) -> None:

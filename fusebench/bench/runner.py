@@ -15,10 +15,11 @@ Running a suite again into the same directory computes only the scores the store
 from __future__ import annotations
 
 import json
+import math
 import os
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -30,6 +31,7 @@ from ..api import colour_note, scoring_note
 from ..color import is_colour
 from ..errors import FuseBenchError, ParameterError
 from ..images import write_bytes
+from ..registry import ALGORITHMS, DATASETS, METRICS, Registry, provider
 from .plan import EXTERNAL, FUSED, PluginConfig, Task, build_plan, pending_chunks
 from .provenance import provenance
 from .schedulers import make_scheduler
@@ -267,21 +269,38 @@ class _Progress:
 
 def _write_manifest(suite: Suite, run_dir: Path, colour_notes: dict[str, str],
                     results: list[dict[str, Any]]) -> None:
-    """suite.json: what each label stands for (labels may be chosen freely), the colour mode and
-    notes, and what the ``[[results]]`` patterns found."""
-    def describe(configs: tuple[PluginConfig, ...]) -> list[dict[str, Any]]:
-        return [{"label": c.label, "name": c.name, "variant": c.variant, "params": dict(c.params)}
-                for c in configs]
-
+    """suite.json: what each label stands for (labels may be chosen freely) and, for every
+    configuration, what its plugin was when the run was made (a metric's direction, kind, range,
+    citation and summary; each plugin's module, distribution and version), so that reports
+    render the run as it was, without the registry; the colour mode and notes, and what the
+    ``[[results]]`` patterns found."""
     manifest = {
         "suite": suite.name, "source": suite.source, "output": suite.output,
         "plugins": list(suite.plugins),
-        "fusebench": __version__, "datasets": describe(suite.datasets),
-        "algorithms": describe(suite.algorithms), "metrics": describe(suite.metrics),
+        "fusebench": __version__,
+        "datasets": [describe_config(c, DATASETS) for c in suite.datasets],
+        "algorithms": [describe_config(c, ALGORITHMS) for c in suite.algorithms],
+        "metrics": [describe_config(c, METRICS) for c in suite.metrics],
         "colour": suite.colour, "colour_notes": colour_notes, "results": results,
     }
     text = json.dumps(manifest, indent=2, default=str) + "\n"
     write_bytes(run_dir / "suite.json", text.encode())
+
+
+def describe_config(config: PluginConfig, registry: Registry) -> dict[str, Any]:
+    """A configuration as suite.json records it: label, name, variant, parameters, the plugin's
+    metadata (metrics: :class:`~fusebench.registry.MetricInfo` as a mapping; others: their
+    citation) and :func:`~fusebench.registry.provider`."""
+    plugin = registry.get(config.name, config.variant)
+    if plugin.info is not None:
+        about = asdict(plugin.info)
+        # strict JSON has no Infinity: unbounded ends are written "inf" / "-inf"
+        about["range"] = [bound if math.isfinite(bound) else str(bound)
+                          for bound in map(float, plugin.info.range)]
+    else:
+        about = {"citation": plugin.meta.get("citation", "")}
+    return {"label": config.label, "name": config.name, "variant": config.variant,
+            "params": dict(config.params), **about, **provider(plugin)}
 
 
 def write_results(results: pd.DataFrame, path: str | Path) -> Path:

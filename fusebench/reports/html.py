@@ -24,7 +24,7 @@ from .cwd_tables import SCORE_COLUMNS
 from .render import number_cells
 from .report import GRID_SAMPLES, MISSING, DatasetReport, Report, dataset_figures
 from .stats import Friedman, Summary
-from .tables import MEAN_RANK_LABEL, SIGNIFICANT_DIGITS, DatasetTable, label_metrics
+from .tables import MEAN_RANK_LABEL, SIGNIFICANT_DIGITS, DatasetTable, MetricRecords, label_metrics
 
 FAILED_NOTE = "failed or missing"
 # how format_row writes non-finite values → how the page shows them
@@ -133,7 +133,7 @@ def render_html(report: Report, path: str | Path, digits: int | None = SIGNIFICA
     :data:`GRID_SAMPLES` samples) and every sample's own table.
     """
     path = Path(path)
-    keys = _metric_keys(report.results)
+    keys = _metric_keys(report.results, report.metrics)
     title = f"fusebench report: {report.run.get('suite_name') or 'run'} (run {report.run['run_id']})"
     with tempfile.TemporaryDirectory(prefix="fusebench-html-") as folder:
         sections = [_dataset_section(report, index, dataset, keys, digits, Path(folder))
@@ -493,9 +493,9 @@ def _samples(count: int) -> str:
     return f"{count} sample{'' if count == 1 else 's'}"
 
 
-def _metric_keys(results: pd.DataFrame) -> dict[str, str]:
+def _metric_keys(results: pd.DataFrame, metrics: MetricRecords | None) -> dict[str, str]:
     """Metric label (as the tables show it) → ``metric:variant``."""
-    labelled, _ = label_metrics(results)
+    labelled, _ = label_metrics(results, metrics)
     return dict(zip(labelled["metric"], results["metric"] + ":" + results["variant"]))
 
 

@@ -18,7 +18,7 @@ from ..registry import import_plugins
 from .cwd_tables import cwd_tables
 from .figures import agreement_heatmap, bar_chart, cd_diagram, image_grid, surface_views
 from .stats import Summary, summarise
-from .tables import DatasetTable, build_tables
+from .tables import DatasetTable, MetricRecords, build_tables
 
 MISSING = "—"  # how every format shows a failed or missing value
 GRID_SAMPLES = 12  # image grids per dataset at most
@@ -71,6 +71,10 @@ class Report:
         :func:`sample_images` for the images themselves, sources included).
     surfaces : bool
         Also draw 3-D surface views of the images of samples small enough (the thesis' fig. 3.3).
+    metrics : dict, optional
+        (name, variant) → the run's record of the metric (suite.json), which labels and orients
+        every table; None for a run recorded before suite.json described its metrics (the
+        registry does, with the suite's plugins imported).
     """
 
     run_dir: Path
@@ -80,6 +84,7 @@ class Report:
     datasets: list[DatasetReport]
     fused_images: dict[tuple[str, str], list[tuple[str, Path]]] = field(default_factory=dict)
     surfaces: bool = False
+    metrics: MetricRecords | None = None
     # dataset label → its samples, loaded once for the image grids (see sample_images)
     loaded: dict[str, dict] = field(default_factory=dict, repr=False, compare=False)
 
@@ -111,17 +116,20 @@ def build_report(run_dir: str | Path, alpha: float = 0.05, surfaces: bool = Fals
     provenance = json.loads(run.pop("provenance") or "{}")
     run.pop("suite_text", None)
     manifest = _manifest(run_dir)
-    # the suite's own plugins: their metrics' metadata (direction) labels the tables
-    import_plugins(tuple(manifest.get("plugins", ())))
+    metrics = recorded_metrics(manifest)
+    if metrics is None:
+        # an older run: its metrics' labels and directions come from the registry, with the
+        # suite's own plugins
+        import_plugins(tuple(manifest.get("plugins", ())))
     results.attrs["colour_notes"] = manifest.get("colour_notes", {})
     datasets = []
-    tables = {table.dataset: table for table in build_tables(results)}
+    tables = {table.dataset: table for table in build_tables(results, metrics=metrics)}
     loaded: dict[str, dict] = {}
     detects = any(a.get("name") == "cwd" for a in manifest.get("algorithms", ()))
     for dataset, rows in results.groupby("dataset", sort=False):
         if not (rows["status"] == "ok").any():
             continue
-        samples = [(str(sample), build_tables(sample_rows)[0])
+        samples = [(str(sample), build_tables(sample_rows, metrics=metrics)[0])
                    for sample, sample_rows in rows.groupby("sample", sort=False)]
         # a configuration that failed everywhere has nothing to rank: left out of the statistics
         scored = rows.groupby("algorithm", sort=False)["status"].transform(lambda s: (s == "ok").any())
@@ -132,12 +140,13 @@ def build_report(run_dir: str | Path, alpha: float = 0.05, surfaces: bool = Fals
             if with_truth:
                 detection = cwd_tables(with_truth)
         datasets.append(DatasetReport(str(dataset), tables[dataset], samples,
-                                      summarise(rows[scored], alpha=alpha), detection))
+                                      summarise(rows[scored], alpha=alpha, metrics=metrics),
+                                      detection))
     fused: dict[tuple[str, str], list[tuple[str, Path]]] = {}
     for dataset, sample, algorithm, key in keys:
         if key in kept and (run_dir / kept[key][0]).is_file():
             fused.setdefault((dataset, sample), []).append((algorithm, run_dir / kept[key][0]))
-    return Report(run_dir, run, provenance, results, datasets, fused, surfaces, loaded)
+    return Report(run_dir, run, provenance, results, datasets, fused, surfaces, metrics, loaded)
 
 
 def _manifest(run_dir: Path) -> dict[str, Any]:
@@ -146,6 +155,15 @@ def _manifest(run_dir: Path) -> dict[str, Any]:
         return json.loads((run_dir / "suite.json").read_text())
     except (OSError, ValueError):
         return {}
+
+
+def recorded_metrics(manifest: dict[str, Any]) -> dict[tuple[str, str], dict[str, Any]] | None:
+    """(name, variant) → the manifest's record of each metric, or None when the manifest does
+    not record their directions (runs made before it did)."""
+    records = manifest.get("metrics", [])
+    if not records or any("direction" not in record for record in records):
+        return None
+    return {(record["name"], record["variant"]): record for record in records}
 
 
 def sample_images(report: Report, dataset: str, sample: str

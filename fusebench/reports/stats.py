@@ -18,7 +18,7 @@ import pandas as pd
 from numpy.typing import ArrayLike
 from scipy import stats
 
-from .tables import badness, best_marks, label_metrics, mean_ranks, mean_table
+from .tables import MetricRecords, badness, best_marks, label_metrics, mean_ranks, mean_table
 
 
 @dataclass(frozen=True)
@@ -170,7 +170,8 @@ def friedman_test(values: ArrayLike, alpha: float = 0.05) -> Friedman | None:
     )
 
 
-def summarise(results: pd.DataFrame, alpha: float = 0.05) -> Summary:
+def summarise(results: pd.DataFrame, alpha: float = 0.05,
+              metrics: MetricRecords | None = None) -> Summary:
     """The :class:`Summary` of one dataset's results.
 
     Parameters
@@ -180,6 +181,9 @@ def summarise(results: pd.DataFrame, alpha: float = 0.05) -> Summary:
         variant, value, status, ...).
     alpha : float
         Significance level of the Nemenyi critical differences.
+    metrics : mapping, optional
+        The run's own records of its metrics (labels, directions; see
+        :func:`~fusebench.reports.tables.label_metrics`).
 
     Notes
     -----
@@ -190,7 +194,7 @@ def summarise(results: pd.DataFrame, alpha: float = 0.05) -> Summary:
     datasets = pd.unique(results["dataset"])
     if len(datasets) != 1:
         raise ValueError(f"summarise takes the results of one dataset, got {len(datasets)}")
-    rows, directions = _labelled(results)
+    rows, directions = _labelled(results, metrics)
     algorithms = pd.unique(rows["algorithm"])
     means = mean_table(rows)
     metrics = means.index
@@ -224,9 +228,10 @@ def summarise(results: pd.DataFrame, alpha: float = 0.05) -> Summary:
     )
 
 
-def _labelled(results: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, str]]:
+def _labelled(results: pd.DataFrame, metrics: MetricRecords | None
+              ) -> tuple[pd.DataFrame, dict[str, str]]:
     """Results with metric labels in the metric column and non-ok values NaN; label → direction."""
-    rows, directions = label_metrics(results)
+    rows, directions = label_metrics(results, metrics)
     return rows.assign(value=rows["value"].astype(float).where(rows["status"] == "ok")), directions
 
 

@@ -7,7 +7,7 @@ every report format starts from the same :class:`DatasetTable`.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Mapping, TypeVar
+from typing import Any, Mapping, TypeVar
 
 import numpy as np
 import pandas as pd
@@ -67,8 +67,13 @@ def metric_direction(metric: str, variant: str) -> str:
     return METRICS.get(metric, variant).info.direction
 
 
-def build_tables(results: pd.DataFrame, colour_notes: Mapping[str, str] | None = None
-                 ) -> list[DatasetTable]:
+MetricRecords = Mapping[tuple[str, str], Mapping[str, Any]]
+"""(name, variant) → a run's record of that metric (suite.json's ``metrics`` entries: label,
+direction, kind ...)."""
+
+
+def build_tables(results: pd.DataFrame, colour_notes: Mapping[str, str] | None = None,
+                 metrics: MetricRecords | None = None) -> list[DatasetTable]:
     """One :class:`DatasetTable` per dataset of a results table, in run order.
 
     Parameters
@@ -77,10 +82,12 @@ def build_tables(results: pd.DataFrame, colour_notes: Mapping[str, str] | None =
         Columns dataset, sample, algorithm, metric, variant, value (as ``results.csv``).
     colour_notes : mapping, optional
         Dataset label → colour note; defaults to ``results.attrs["colour_notes"]``.
+    metrics : mapping, optional
+        The run's own records of its metrics (see :func:`label_metrics`).
     """
     if colour_notes is None:
         colour_notes = results.attrs.get("colour_notes", {})
-    labelled, directions = label_metrics(results)
+    labelled, directions = label_metrics(results, metrics)
     tables = []
     for dataset, rows in labelled.groupby("dataset", sort=False):
         means = mean_table(rows)
@@ -101,15 +108,29 @@ def external_labels(results: pd.DataFrame) -> tuple[str, ...]:
     return tuple(pd.unique(results.loc[results["origin"] == "external", "algorithm"]).astype(str))
 
 
-def label_metrics(results: pd.DataFrame) -> tuple[pd.DataFrame, dict[str, str]]:
-    """Results with metric labels in the metric column (the suite's ``metric_label`` where one
-    was recorded, else :func:`metric_label`); label → direction."""
+def label_metrics(results: pd.DataFrame, metrics: MetricRecords | None = None
+                  ) -> tuple[pd.DataFrame, dict[str, str]]:
+    """Results with metric labels in the metric column; label → direction.
+
+    A metric the run recorded (``metrics``, from its suite.json) is labelled and oriented as it
+    was when the run was made, so a report does not change with the code or need the metric's
+    plugin; any other by the suite's ``metric_label`` where one was given, else
+    :func:`metric_label`, and :func:`metric_direction`, from the registry.
+    """
+    metrics = metrics or {}
     given = (results["metric_label"] if "metric_label" in results
              else pd.Series("", index=results.index)).fillna("")
     triples = pd.DataFrame({"metric": results["metric"], "variant": results["variant"],
                             "label": given}).drop_duplicates()
-    labels = {(m, v, g): g or metric_label(m, v) for m, v, g in triples.itertuples(index=False)}
-    directions = {labels[key]: metric_direction(*key[:2]) for key in labels}
+    labels, directions = {}, {}
+    for name, variant, label in triples.itertuples(index=False):
+        record = metrics.get((name, variant))
+        if record is not None:
+            labels[name, variant, label] = record["label"]
+            directions[record["label"]] = record["direction"]
+        else:
+            labels[name, variant, label] = label or metric_label(name, variant)
+            directions[labels[name, variant, label]] = metric_direction(name, variant)
     labelled = results.assign(metric=[labels[key] for key in
                                       zip(results["metric"], results["variant"], given)])
     return labelled, directions

@@ -21,8 +21,8 @@ __version__ = "0.1.0"
 
 # the application pipelines pull in every algorithm and scikit-image: imported on first use, so that
 # `import fusebench` (and every CLI command) stays quick
-_LAZY = {"Detection": ".algorithms.cwd", "accuracy_reliability": ".algorithms.cwd",
-         "detect_weapon": ".algorithms.cwd", "register": ".registration"}
+_LAZY = {"Detection": ".applications.cwd", "accuracy_reliability": ".applications.cwd",
+         "detect_weapon": ".applications.cwd", "register": ".applications.registration"}
 
 
 def __getattr__(name: str):

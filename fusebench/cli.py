@@ -660,7 +660,7 @@ REGISTER_FIGURE = "registration"
 
 def register_command(args: argparse.Namespace) -> int:
     """``fusebench register``: register EO frames to IR frames, print and write the result."""
-    from .registration import register
+    from .applications.registration import register
 
     ir_paths = _frame_files(args.ir_dir, args.pattern_ir, "IR")
     eo_paths = _frame_files(args.eo_dir, args.pattern_eo, "EO")

@@ -7,8 +7,8 @@ import pytest
 from scipy import ndimage
 from skimage.metrics import structural_similarity
 
-from fusebench.algorithms import cwd as algorithm
-from fusebench.algorithms.cwd import (accuracy_reliability, cluster_intensities, detect_weapon,
+from fusebench.applications import cwd as algorithm
+from fusebench.applications.cwd import (accuracy_reliability, cluster_intensities, detect_weapon,
                                       fcm_memberships, fuzzy_c_means, optimal_partition)
 from fusebench.datasets import cwd as dataset
 from fusebench.datasets.common import spatial_gaussian

@@ -10,8 +10,8 @@ from skimage.metrics import structural_similarity
 
 import fusebench
 import fusebench.algorithms.enhancement  # noqa: F401  (registers the four algorithms)
-from fusebench.algorithms.enhancement import (aindane, aindane_p, aindane_z, context_enhance,
-                                              enhanced_visible, histeq, histmatch)
+from fusebench.algorithms.enhancement import aindane, context_enhance, histeq, histmatch
+from fusebench.applications.enhancement import aindane_p, aindane_z, enhanced_visible
 from fusebench.algorithms.steerable import steerable
 from fusebench.bench.suite import validate_suite
 from fusebench.errors import InputError

@@ -14,8 +14,8 @@ from fusebench.datasets.bundled import bundled_image
 from fusebench.datasets.sample import Sample
 from fusebench.errors import FuseBenchError
 from fusebench.images import read_image, write_image
-from fusebench import registration
-from fusebench.registration import Registration, warp
+from fusebench.applications import registration
+from fusebench.applications.registration import Registration, warp
 
 TRUTH = (1.02, 3.0, -2.0)  # x_first = 1.02·x_second + 3, y_first = 1.02·y_second − 2
 

@@ -10,7 +10,7 @@ from fusebench.datasets.bundled import bundled_image
 from fusebench.datasets.video import video, video_sequence
 from fusebench.errors import InputError
 from fusebench.metrics.information import mutual_information
-from fusebench.registration import align_pair, changed_region, head_top, register, warp
+from fusebench.applications.registration import align_pair, changed_region, head_top, register, warp
 
 TRANSFORMS = [(1.1, 4.0, -3.0), (0.95, -5.0, 2.5), (1.2, -8.0, 6.0)]
 

@@ -3,7 +3,7 @@ import pandas as pd
 import pytest
 
 import fusebench
-from fusebench.algorithms.cwd import accuracy_reliability, detect_weapon
+from fusebench.applications.cwd import accuracy_reliability, detect_weapon
 from fusebench.reports.cwd_tables import cwd_tables
 from fusebench.reports.render import detection_markdown
 from fusebench.reports.robustness import (default_margin, mean_study, misregister,

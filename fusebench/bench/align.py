@@ -1,7 +1,7 @@
 """The suite option ``register = true``: align each sample's sources before fusing.
 
 Every source after the first is registered to the first (the fixed image) from the identity by
-:func:`fusebench.registration.align_pair` (scale and shift; its default similarity, the normalised
+:func:`fusebench.applications.registration.align_pair` (scale and shift; its default similarity, the normalised
 gradient field, which noisy infrared/visible pairs need) and warped into its geometry. The warp
 leaves pixels without data near the border, so the sample (sources, reference, target mask) is
 cropped to the rectangle that every warped source covers: nothing is extrapolated, and fused
@@ -17,7 +17,7 @@ import numpy as np
 from ..color import is_colour, luminance
 from ..datasets.sample import Sample
 from ..errors import FuseBenchError
-from .. import registration
+from ..applications import registration
 
 # A crop that keeps less than this fraction of a side means the registration went astray
 # (sources of one scene misregistered by more than a tenth of the frame are not a fusion input).

@@ -132,7 +132,7 @@ def video(*, frames: int = 12, size: int = 128, scale: float = 1.1, dx: float = 
     Sample
         Id ``"frameNN"``; sources (visible = the raw, unregistered EO frame, infrared), no
         reference; ``meta["transform"]`` = (k, Δx, Δy) mapping EO to IR, ``meta["frame"]`` the
-        frame index. Register the sequence with :func:`fusebench.registration.register` before
+        frame index. Register the sequence with :func:`fusebench.applications.registration.register` before
         fusing.
     """
     ir_frames, eo_frames, truth = video_sequence(frames, size, scale, dx, dy, seed)

@@ -5,8 +5,8 @@
 * Table 4.3 — clustering schemes (``fcm``, ``kmeans``, ``gmm``) at K = 8 (or the best K of the
   sweep, ``scheme_clusters="best"``: the largest accuracy + reliability, the smaller K on ties).
 
-Scores are :func:`fusebench.algorithms.cwd.accuracy_reliability` of
-:func:`fusebench.algorithms.cwd.detect_weapon`'s mask against the sample's ground-truth
+Scores are :func:`fusebench.applications.cwd.accuracy_reliability` of
+:func:`fusebench.applications.cwd.detect_weapon`'s mask against the sample's ground-truth
 ``meta["target_mask"]`` (the weapon of dataset ``cwd``; masks of user pairs: ``folder`` with
 ``mask=``), averaged
 over the samples with equal weight.
@@ -19,7 +19,7 @@ from typing import Any, Iterable, Sequence
 import numpy as np
 import pandas as pd
 
-from ..algorithms.cwd import accuracy_reliability, detect_weapon
+from ..applications.cwd import accuracy_reliability, detect_weapon
 from ..color import luminance
 from ..errors import InputError, ParameterError
 
@@ -70,7 +70,7 @@ def cwd_tables(samples: Iterable, *, clusters: Sequence[int] = range(2, 9),
     scheme_clusters : int or "best"
         K of table 4.3: a number, or ``"best"`` for the sweep's best K.
     **options
-        Further :func:`~fusebench.algorithms.cwd.detect_weapon` keywords (``m``,
+        Further :func:`~fusebench.applications.cwd.detect_weapon` keywords (``m``,
         ``threshold_membership``, ``pyramid``, ``levels``, ``seed``, ``weapon``).
 
     Returns

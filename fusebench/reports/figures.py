@@ -602,15 +602,15 @@ def registration_figure(registration, stem: Path, title: str = "", pdf: bool = T
     """The spread of per-frame registration estimates and the head-top trajectories.
 
     As the thesis' figs. 2.6–2.8: top row, histograms of the per-frame-pair estimates of k, Δx
-    and Δy (:attr:`~fusebench.registration.Registration.per_frame`, ``"estimate"``) with the final
+    and Δy (:attr:`~fusebench.applications.registration.Registration.per_frame`, ``"estimate"``) with the final
     (refined) transform marked by a solid line and the least-squares estimate by a dashed one;
     bottom, the IR head-tops and the EO head-tops mapped into IR coordinates by the final
     transform (image coordinates: y grows downwards).
 
     Parameters
     ----------
-    registration : fusebench.registration.Registration
-        Result of :func:`fusebench.registration.register`.
+    registration : fusebench.applications.registration.Registration
+        Result of :func:`fusebench.applications.registration.register`.
     stem : pathlib.Path
         Output path without suffix; ``<stem>.png`` and ``<stem>.pdf`` are written.
     title : str

@@ -14,7 +14,7 @@ Conventions (decided here, so results are comparable between runs):
   in y (rows), i.e. a diagonal displacement of ``t·√2`` pixels.
 * **Scale.** A scale change ``s`` magnifies the second source by ``1 + s`` about the image centre
   (so a pure scale change does not also translate the image).
-* Both are applied in one :func:`fusebench.registration.warp` (bilinear). Pixels that the warp
+* Both are applied in one :func:`fusebench.applications.registration.warp` (bilinear). Pixels that the warp
   maps from outside the image (NaN) are filled with the **nearest** valid pixel (edge
   replication).
 * **Margin.** The sources are fused at full size; then a fixed margin — the same for every
@@ -45,7 +45,7 @@ from scipy import ndimage
 from ..api import fuse, score
 from ..errors import InputError
 from ..metrics.features import FeatureCache
-from ..registration import warp
+from ..applications.registration import warp
 from ..registry import METRICS
 from .figures import LITERAL_TEXT, save_figure
 from .render import escape_latex, escape_markdown, markdown_table, number_cells, plain_value

@@ -24,7 +24,7 @@ from .color import COLOUR_MODES
 from .errors import FuseBenchError, ImageReadError, InputError, ParameterError, SuiteError
 from .images import (SUPPORTED_SUFFIXES, check_sources, output_image, read_image, write_bytes,
                      write_image)
-from .registry import ALGORITHMS, DATASETS, DEFAULT_VARIANT, METRICS, Plugin, Registry
+from .registry import ALGORITHMS, DATASETS, DEFAULT_VARIANT, DIRECTION_PHRASES, METRICS, Plugin, Registry
 
 DEFAULT_SUITE = Path("suites") / "quickstart.toml"
 REGISTRIES = {"algorithms": ALGORITHMS, "metrics": METRICS, "datasets": DATASETS}
@@ -291,7 +291,9 @@ def build_parser() -> argparse.ArgumentParser:
         "sources, reference metrics against the sample's reference. A margin of the largest "
         "displacement plus one pixel is cropped from every side of the fused image, the sources "
         "and the reference before scoring, so filled borders do not count. Conventions: the "
-        "docstring of fusebench.reports.robustness. Writes OUT_DIR/robustness.csv (every value, "
+        "docstring of fusebench.studies.robustness. The study runs through the bench runner into "
+        "OUT_DIR/run (or --run-dir): run again, it computes only what is missing, and -j sets the "
+        "workers. Writes OUT_DIR/robustness.csv (every value, "
         "full precision: dataset, sample, shift, scale as a fraction, algorithm, metric, value); "
         "the mean over samples, per metric rows misregistration and columns algorithms, with "
         "the relative drop from registered ((value at the largest shift or scale change - value "
@@ -328,6 +330,10 @@ def build_parser() -> argparse.ArgumentParser:
                             help="folder for robustness.csv, the tables and the figure")
     robustness.add_argument("--format", "-f", default="md", metavar="md|csv|json|latex",
                             help="format of the tables of means and drops (default md)")
+    robustness.add_argument("--run-dir", type=Path, metavar="DIR",
+                            help="run directory of the study's scores (default OUT_DIR/run)")
+    robustness.add_argument("--workers", "-j", type=_positive_int, metavar="N",
+                            help="worker processes (default: the CPUs available)")
     robustness.add_argument("--quiet", "-q", action="store_true", help="no progress output")
 
     datasets = commands.add_parser(
@@ -607,14 +613,15 @@ def _plain_name(text: str) -> str:
 
 def subjective_command(args: argparse.Namespace) -> int:
     """``fusebench subjective``: metrics against a dataset's subjective scores, in one format."""
-    from .reports.validation import (validate_metrics, validation_csv, validation_html,
-                                     validation_json, validation_latex, validation_markdown)
+    from .reports.validation import (validation_csv, validation_html, validation_json,
+                                     validation_latex, validation_markdown)
+    from .studies.subjective import subjective_study
 
     if args.format not in REPORT_FORMATS:
         raise ParameterError(f"unknown report format {args.format!r}; valid: {', '.join(REPORT_FORMATS)}")
     if args.format == "html" and args.output is None:
         raise ParameterError("--format html needs -o FILE (it writes one file with its images)")
-    validation = validate_metrics(args.dataset, args.metrics, params=_params(args.param),
+    validation = subjective_study(args.dataset, args.metrics, params=_params(args.param),
                                   root=args.root, run_dir=args.run_dir, workers=args.workers,
                                   seed=args.seed, n_bootstrap=args.bootstrap,
                                   progress=not args.quiet)
@@ -829,14 +836,9 @@ ROBUSTNESS_TABLES = {"md": "robustness.md", "csv": "robustness_summary.csv",
 
 def robustness_command(args: argparse.Namespace) -> int:
     """``fusebench robustness``: scores as the second source is misregistered, per sample and mean."""
-    import time
-
-    import pandas as pd
-
-    from .api import load_dataset
-    from .reports.robustness import (COLUMNS, mean_study, misregistration_figure,
-                                     misregistration_study, robustness_json, robustness_latex,
-                                     robustness_markdown)
+    from .reports.robustness import (mean_study, misregistration_figure, robustness_json,
+                                     robustness_latex, robustness_markdown)
+    from .studies.robustness import misregistration_study
 
     if args.format not in ROBUSTNESS_TABLES:
         raise ParameterError(f"unknown format {args.format!r}; valid: {', '.join(ROBUSTNESS_TABLES)}")
@@ -848,45 +850,23 @@ def robustness_command(args: argparse.Namespace) -> int:
         repeated = [value for index, value in enumerate(values) if value in values[:index]]
         if repeated:  # a repeated level or name would count twice in the means
             raise ParameterError(f"{option}: {repeated[0]} given more than once")
-    for name in args.algorithms:
-        ALGORITHMS.get(name)
-    reference_metrics = [name for name in args.metrics if METRICS.get(name).info.kind == "reference"]
     params = _dataset_params(args)
-    samples = _selected_samples(load_dataset(args.dataset, **params), args.samples, args.dataset)
-    for sample in samples:
-        if len(sample.sources) < 2:
-            raise InputError(f"dataset {args.dataset}: sample {sample.id} has {len(sample.sources)} "
-                             f"source(s); the study misregisters the second source, so it needs "
-                             f"a dataset of registered pairs")
-        if reference_metrics and sample.reference is None:
-            raise InputError(f"dataset {args.dataset}: sample {sample.id} has no reference, which "
-                             f"the reference metric(s) {', '.join(reference_metrics)} need; use "
-                             f"blind metrics (see 'fusebench list metrics')")
-
-    scales = [scale / 100 for scale in args.scales]
-    frames, margins = [], []
-    for index, sample in enumerate(samples, 1):
-        start = time.perf_counter()
-        frame = misregistration_study(sample.sources, args.algorithms, args.metrics,
-                                      shifts=args.shifts, scales=scales, reference=sample.reference,
-                                      data_range=sample.data_range)
-        margins.append(frame.attrs["margin"])
-        frames.append(frame.assign(dataset=args.dataset, sample=sample.id))
-        if not args.quiet:
-            print(f"robustness: sample {index}/{len(samples)} {sample.id}: {len(frame)} scores, "
-                  f"margin {frame.attrs['margin']} px, {time.perf_counter() - start:.1f} s",
-                  file=sys.stderr)
-    values = pd.concat(frames, ignore_index=True)[["dataset", "sample", *COLUMNS]]
+    values = misregistration_study(
+        args.dataset, args.algorithms, args.metrics, params=params, samples=args.samples or (),
+        shifts=args.shifts, scales=[scale / 100 for scale in args.scales],
+        run_dir=args.run_dir or args.output / "run", workers=args.workers,
+        progress=not args.quiet)
     mean = mean_study(values)
 
     label = args.dataset + (f" ({', '.join(f'{k}={v}' for k, v in params.items())})" if params else "")
-    ids = [sample.id for sample in samples]
-    plural = "" if len(ids) == 1 else "s"
+    margins = values.attrs["margins"]
+    plural = "" if len(margins) == 1 else "s"
     values_path = write_bytes(args.output / "robustness.csv",
                               values.to_csv(index=False, na_rep="nan").encode())
     figures = misregistration_figure(mean, args.output / ROBUSTNESS_STEM,
-                                     title=f"{label}: mean over {len(ids)} sample{plural}")
-    described = {"dataset": label, "samples": ids, "margins": margins}
+                                     title=f"{label}: mean over {len(margins)} sample{plural}")
+    described = {"dataset": label, "samples": list(margins), "margins": list(margins.values()),
+                 "directions": values.attrs["directions"]}
     if args.format == "md":
         text = robustness_markdown(mean, **described, figure=figures[0].name)
     elif args.format == "csv":
@@ -894,7 +874,8 @@ def robustness_command(args: argparse.Namespace) -> int:
     else:
         text = {"json": robustness_json, "latex": robustness_latex}[args.format](mean, **described)
     tables_path = write_bytes(args.output / ROBUSTNESS_TABLES[args.format], text.encode())
-    print(f"wrote {values_path}, {tables_path}, {', '.join(map(str, figures))}")
+    print(f"wrote {values_path}, {tables_path}, {', '.join(map(str, figures))} "
+          f"({values.attrs['tasks_computed']} task(s) computed into {values.attrs['run_dir']})")
     return 0
 
 
@@ -906,21 +887,6 @@ def _dataset_params(args: argparse.Namespace) -> dict[str, str]:
             raise ParameterError("give the root once: --root or --param root=...")
         params["root"] = str(args.root)
     return params
-
-
-def _selected_samples(samples: list, ids: Sequence[str] | None, dataset: str) -> list:
-    """The samples named by ``ids`` (every sample without), in the dataset's order."""
-    if not samples:
-        raise InputError(f"dataset {dataset} has no samples")
-    if ids is None:
-        return samples
-    known = [sample.id for sample in samples]
-    unknown = [sample_id for sample_id in ids if sample_id not in known]
-    if unknown:
-        shown = ", ".join(known[:FAILURES_SHOWN]) + (", …" if len(known) > FAILURES_SHOWN else "")
-        raise InputError(f"dataset {dataset} has no sample {', '.join(map(repr, unknown))}; its "
-                         f"{len(known)} sample id(s): {shown}")
-    return [sample for sample in samples if sample.id in ids]
 
 
 def info_command(args: argparse.Namespace) -> int:
@@ -1017,8 +983,7 @@ def _details(plugin: Plugin) -> list[str]:
     if plugin.info is not None:
         info = plugin.info
         low, high = info.range
-        better = "closest to 0" if info.direction == "zero" else info.direction
-        details.append(f"{better} is better; {info.kind}; range "
+        details.append(f"{DIRECTION_PHRASES[info.direction]}; {info.kind}; range "
                        f"[{low:g}, {high:g}]" + ("; colour as is" if info.colour else ""))
         if info.citation:
             details.append(f"ref: {info.citation}")

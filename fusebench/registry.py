@@ -40,6 +40,8 @@ from .errors import FuseBenchError, ParameterError, RegistrationError, UnknownNa
 
 DEFAULT_VARIANT = "default"
 DIRECTIONS = ("higher", "lower", "zero")  # which value is best; "zero": closest to 0
+DIRECTION_PHRASES = {"higher": "higher is better", "lower": "lower is better",
+                     "zero": "closest to 0 is best"}
 METRIC_KINDS = ("reference", "blind", "target", "fused")
 # what the harness can pass a metric, in the order MetricInfo.inputs lists them
 METRIC_INPUTS = ("fused", "sources", "reference", "target_mask", "data_range", "features")
@@ -216,10 +218,11 @@ def split_spec(spec: str, variant: str | None = None) -> tuple[str, str | None]:
 class Registry:
     """Plugins of one kind, keyed by (name, variant)."""
 
-    def __init__(self, kind: str, group: str, builtin_module: str, reserved: tuple[str, ...]):
+    def __init__(self, kind: str, group: str, builtin_modules: tuple[str, ...],
+                 reserved: tuple[str, ...]):
         self.kind = kind
         self.group = group
-        self.builtin_module = builtin_module
+        self.builtin_modules = builtin_modules
         self.reserved = reserved
         self._plugins: dict[tuple[str, str], Plugin] = {}
         self._loaded = False
@@ -315,7 +318,8 @@ class Registry:
         if self._loaded:
             return
         self._loaded = True
-        importlib.import_module(self.builtin_module)
+        for module in self.builtin_modules:
+            importlib.import_module(module)
         for ep in entry_points(group=self.group):
             try:
                 ep.load()
@@ -415,12 +419,15 @@ def import_plugins(specs: tuple[str, ...]) -> None:
             raise FuseBenchError(f"cannot import plugin {spec}: {type(exc).__name__}: {exc}") from None
 
 
-ALGORITHMS = Registry("algorithm", "fusebench.algorithms", "fusebench.algorithms", reserved=("sources",))
+ALGORITHMS = Registry("algorithm", "fusebench.algorithms", ("fusebench.algorithms",),
+                      reserved=("sources",))
 METRICS = Registry(
-    "metric", "fusebench.metrics", "fusebench.metrics",
+    "metric", "fusebench.metrics", ("fusebench.metrics",),
     reserved=("fused", "sources", "reference", "target_mask", "data_range", "features"),
 )
-DATASETS = Registry("dataset", "fusebench.datasets", "fusebench.datasets", reserved=())
+# the studies' datasets (misregistered pairs) are built-in datasets too
+DATASETS = Registry("dataset", "fusebench.datasets", ("fusebench.datasets", "fusebench.studies"),
+                    reserved=())
 
 def register_algorithm(name: str, *, variants=None, choices=None, citation: str = ""):
     """Register a fusion algorithm ``func(sources, **params) -> fused``.

@@ -9,8 +9,8 @@ from fusebench.registry import Registry, split_spec
 
 @pytest.fixture
 def registry():
-    # builtin_module points at a module with no plugins, so only what the test registers exists
-    return Registry("algorithm", "fusebench.test-none", "fusebench.errors", reserved=("sources",))
+    # builtin_modules names a module with no plugins, so only what the test registers exists
+    return Registry("algorithm", "fusebench.test-none", ("fusebench.errors",), reserved=("sources",))
 
 
 def test_parameters_come_from_the_signature(registry):

@@ -1,17 +1,21 @@
+import json
+
 import numpy as np
 import pandas as pd
 import pytest
 
 import fusebench
 from fusebench.applications.cwd import accuracy_reliability, detect_weapon
+from fusebench.bench import ResultStore
 from fusebench.reports.cwd_tables import cwd_tables
 from fusebench.reports.render import detection_markdown
-from fusebench.reports.robustness import (default_margin, mean_study, misregister,
-                                          misregistration_figure, misregistration_study,
-                                          relative_drops)
+from fusebench.reports.robustness import mean_study, misregistration_figure, relative_drops
+from fusebench.studies.robustness import (condition_id, condition_of, default_margin, misregister,
+                                          misregistration_study)
 
 ALGORITHMS = ["average", ("laplacian", {"levels": 3})]
 METRICS = ["qabf", "ssim"]
+PAIR = "camera/halves"
 
 
 @pytest.fixture(scope="module")
@@ -20,17 +24,37 @@ def sample():
 
 
 @pytest.fixture(scope="module")
-def study(sample):
-    assert sample.reference is not None
-    return misregistration_study(sample.sources, ALGORITHMS, METRICS, reference=sample.reference,
-                                 data_range=sample.data_range)
+def run_dir(tmp_path_factory):
+    return tmp_path_factory.mktemp("robustness") / "run"
+
+
+@pytest.fixture(scope="module")
+def study(sample, run_dir):
+    assert sample.id == PAIR and sample.reference is not None
+    return misregistration_study("multifocus", ALGORITHMS, METRICS, params={"size": 64},
+                                 samples=[PAIR], run_dir=run_dir, workers=1, progress=False)
 
 
 def test_study_shape(study):
-    assert list(study.columns) == ["shift", "scale", "algorithm", "metric", "value"]
+    assert list(study.columns) == ["dataset", "sample", "shift", "scale", "algorithm", "metric",
+                                   "value"]
     assert len(study) == 5 * 4 * 2 * 2
+    assert set(study["sample"]) == {PAIR} and set(study["dataset"]) == {"multifocus"}
     assert set(study["algorithm"]) == {"average", "laplacian(levels=3)"}
     assert np.isfinite(study["value"]).all()
+    assert study.attrs["directions"] == {"qabf": "higher", "ssim": "higher"}
+
+
+def test_the_study_is_a_run_in_the_store_and_resumes(study, run_dir):
+    with ResultStore(run_dir, create=False) as store:
+        stored = store.results()
+    assert len(stored) == len(study) and (stored["status"] == "ok").all()
+    assert condition_of(stored["sample"].iloc[0]) == (PAIR, 0.0, 0.0)
+    assert json.loads((run_dir / "suite.json").read_text())["datasets"][0]["name"] == "misregistered"
+    again = misregistration_study("multifocus", ALGORITHMS, METRICS, params={"size": 64},
+                                  samples=[PAIR], run_dir=run_dir, workers=1, progress=False)
+    assert again.attrs["tasks_computed"] == 0 and study.attrs["tasks_computed"] == 40
+    pd.testing.assert_frame_equal(again, study)
 
 
 def test_zero_misregistration_equals_direct(sample, study):
@@ -48,9 +72,21 @@ def test_zero_misregistration_equals_direct(sample, study):
             assert got.item() == pytest.approx(expected, abs=1e-12)
 
 
-def test_zero_misregistration_without_margin(sample):
-    frame = misregistration_study(sample.sources, ["average"], ["qabf"], shifts=(0,), scales=(0.0,),
-                                  margin=0)
+def test_a_misregistered_value_equals_fusing_the_moved_source(sample, study):
+    margin = study.attrs["margins"][PAIR]
+    crop = (slice(margin, -margin),) * 2
+    moved = [sample.sources[0], misregister(sample.sources[1], 2, 0.01)]
+    fused = fusebench.fuse(moved, "average")[crop]
+    expected = fusebench.score("qabf", fused, sources=[s[crop] for s in sample.sources])
+    got = study[(study["shift"] == 2) & (study["scale"] == 0.01) & (study["algorithm"] == "average")
+                & (study["metric"] == "qabf")]["value"]
+    assert got.item() == pytest.approx(expected, abs=1e-12)
+
+
+def test_zero_misregistration_without_margin(sample, tmp_path):
+    frame = misregistration_study("multifocus", ["average"], ["qabf"], params={"size": 64},
+                                  samples=[PAIR], shifts=(0,), scales=(0.0,), margin=0,
+                                  run_dir=tmp_path / "run", workers=1, progress=False)
     fused = fusebench.fuse(sample.sources, "average")
     assert frame["value"].item() == pytest.approx(
         fusebench.score("qabf", fused, sources=sample.sources), abs=1e-12)
@@ -74,18 +110,44 @@ def test_misregister_identity_and_shift():
     assert np.isfinite(moved).all()
 
 
+def test_condition_ids_read_back():
+    assert condition_of(condition_id("a/b@c", 1.5, 0.01)) == ("a/b@c", 1.5, 0.01)
+    with pytest.raises(fusebench.errors.InputError, match="not a misregistration condition"):
+        condition_of("camera/halves")
+
+
 def test_study_records_its_margin(sample, study):
-    assert study.attrs["margin"] == default_margin(sample.sources[0].shape, (0, 1, 2, 3, 4),
-                                                   (0.0, 0.01, 0.02, 0.03))
+    assert study.attrs["margins"] == {PAIR: default_margin(sample.sources[0].shape,
+                                                           (0, 1, 2, 3, 4),
+                                                           (0.0, 0.01, 0.02, 0.03))}
+
+
+@pytest.mark.parametrize(("arguments", "message"), [
+    ({"shifts": ()}, "shifts is empty"),
+    ({"scales": (0.0, 0.0)}, "given more than once"),
+    ({"samples": ["nope"]}, "has no sample 'nope'"),
+    ({"margin": 40}, "does not fit"),
+])
+def test_study_errors_are_one_line(tmp_path, arguments, message):
+    with pytest.raises(fusebench.errors.FuseBenchError, match=message):
+        misregistration_study("multifocus", ["average"], ["qabf"], params={"size": 64},
+                              run_dir=tmp_path / "run", workers=1, progress=False,
+                              **{"samples": [PAIR], **arguments})
+
+
+def test_reference_metrics_need_references(tmp_path):
+    with pytest.raises(fusebench.errors.InputError, match="has no reference"):
+        misregistration_study("irvis", ["average"], ["ssim"], params={"size": 64},
+                              run_dir=tmp_path / "run", workers=1, progress=False)
 
 
 def test_mean_study_averages_samples_and_relates_to_registered(study):
     other = study.assign(value=study["value"] * 0.5 + 0.1)
-    mean = mean_study(pd.concat([study.assign(sample="a"), other.assign(sample="b")]))
+    mean = mean_study(pd.concat([study, other.assign(sample="b")]))
     assert list(mean.columns) == ["shift", "scale", "algorithm", "metric", "value",
                                   "relative_change"]
-    assert mean[["shift", "scale", "algorithm", "metric"]].equals(
-        study[["shift", "scale", "algorithm", "metric"]])
+    conditions = ["shift", "scale", "algorithm", "metric"]
+    assert mean[conditions].equals(study[conditions])
     assert np.allclose(mean["value"], (study["value"] + other["value"]) / 2, rtol=0, atol=1e-15)
     row = mean[(mean["shift"] == 4) & (mean["scale"] == 0) & (mean["algorithm"] == "average")
                & (mean["metric"] == "ssim")]
@@ -97,7 +159,7 @@ def test_mean_study_averages_samples_and_relates_to_registered(study):
 
 
 def test_mean_study_rejects_uneven_samples(study):
-    uneven = pd.concat([study.assign(sample="a"), study.iloc[1:].assign(sample="b")])
+    uneven = pd.concat([study, study.iloc[1:].assign(sample="b")])
     with pytest.raises(fusebench.errors.InputError, match="different conditions"):
         mean_study(uneven)
 

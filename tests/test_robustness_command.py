@@ -10,7 +10,7 @@ import pytest
 
 import fusebench
 from fusebench import cli
-from fusebench.reports.robustness import default_margin, misregistration_study
+from fusebench.studies.robustness import default_margin, misregister
 
 DATASET, SIZE = "multifocus", 48  # 4 samples with a reference
 ALGORITHMS = ["average", "laplacian"]
@@ -55,13 +55,19 @@ def test_writes_values_tables_and_figure(studied, samples):
     code, out, err, folder = studied
     assert code == 0, err
     names = ["robustness.csv", "robustness.md", "robustness.png", "robustness.pdf"]
-    assert sorted(p.name for p in folder.iterdir()) == sorted(names)
+    assert sorted(p.name for p in folder.iterdir()) == sorted([*names, "run"])
     assert all((folder / name).stat().st_size > 0 for name in names)
     assert out.startswith("wrote ") and all(name in out for name in names)
-    progress = err.splitlines()
-    assert len(progress) == len(samples)
-    assert all(f"{i}/{len(samples)} {s.id}" in line
-               for i, (s, line) in enumerate(zip(samples, progress), 1))
+    tasks = len(samples) * len(SHIFTS) * len(SCALES) * len(ALGORITHMS)
+    assert f"({tasks} task(s) computed into {folder / 'run'})" in out
+
+
+def test_a_second_run_reads_the_stored_scores(studied, capsys):
+    folder = studied[3]
+    before = (folder / "robustness.csv").read_bytes()
+    code, out, err = run_main(capsys, "robustness", *STUDY, "-o", folder, "-q")
+    assert code == 0, err
+    assert "(0 task(s) computed" in out and (folder / "robustness.csv").read_bytes() == before
 
 
 def test_csv_holds_every_value(values, samples):
@@ -93,16 +99,19 @@ def test_registered_values_equal_a_direct_score(values, samples):
                 assert got.item() == pytest.approx(expected, abs=1e-12)
 
 
-def test_every_value_matches_the_library(values, samples):
+def test_every_value_matches_fusing_the_misregistered_sources(values, samples):
     sample = samples[-1]
-    study = misregistration_study(sample.sources, ALGORITHMS, METRICS, shifts=SHIFTS,
-                                  scales=[s / 100 for s in SCALES], reference=sample.reference,
-                                  data_range=sample.data_range)
-    mine = values[values["sample"] == sample.id].reset_index(drop=True)
-    assert np.allclose(mine["shift"], study["shift"]) and np.allclose(mine["scale"], study["scale"])
-    assert list(mine["algorithm"]) == list(study["algorithm"])
-    assert list(mine["metric"]) == list(study["metric"])
-    assert np.allclose(mine["value"], study["value"], rtol=0, atol=1e-12)  # CSV round trip
+    margin = default_margin((SIZE, SIZE), SHIFTS, [s / 100 for s in SCALES])
+    crop = (slice(margin, -margin),) * 2
+    registered = [source[crop] for source in sample.sources]
+    mine = values[values["sample"] == sample.id]
+    assert len(mine) == len(SHIFTS) * len(SCALES) * len(ALGORITHMS) * len(METRICS)
+    for row in mine.itertuples():
+        moved = [sample.sources[0], misregister(sample.sources[1], row.shift, row.scale)]
+        fused = fusebench.fuse(moved, row.algorithm)[crop]
+        expected = fusebench.score(row.metric, fused, sources=registered,
+                                   reference=sample.reference[crop], data_range=sample.data_range)
+        assert row.value == pytest.approx(expected, rel=0, abs=1e-12)  # CSV round trip
 
 
 def test_ssim_falls_with_shift(values):

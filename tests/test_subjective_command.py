@@ -1,4 +1,4 @@
-"""Validating metrics against subjective scores: ``graded_distortions``, ``validate_metrics``, the
+"""Validating metrics against subjective scores: ``graded_distortions``, ``subjective_study``, the
 renderers and ``fusebench subjective``."""
 
 import dataclasses
@@ -18,8 +18,8 @@ from fusebench.errors import ParameterError
 from fusebench.images import write_image
 from fusebench.registry import DATASETS
 from fusebench.reports.subjective import evaluate
-from fusebench.reports.validation import (SYNTHETIC_BANNER, validate_metrics, validation_html,
-                                          validation_markdown)
+from fusebench.reports.validation import SYNTHETIC_BANNER, validation_html, validation_markdown
+from fusebench.studies.subjective import subjective_study
 
 SMALL = {"images": ("camera", "coins"), "size": 64, "types": ("gaussian_blur", "jpeg")}
 SMALL_ARGS = ["-p", "images=camera,coins", "-p", "size=64", "-p", "types=gaussian_blur,jpeg"]
@@ -42,7 +42,7 @@ def run_dir(tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def validation(run_dir):
-    return validate_metrics("graded_distortions", ["rmse", "ssim"], params=SMALL, run_dir=run_dir,
+    return subjective_study("graded_distortions", ["rmse", "ssim"], params=SMALL, run_dir=run_dir,
                             workers=1, n_bootstrap=BOOTSTRAP, progress=False)
 
 
@@ -89,9 +89,9 @@ def test_graded_distortions_rejects_unknown_or_repeated_types():
             fusebench.load_dataset("graded_distortions", types=types)
 
 
-# --- validate_metrics -----------------------------------------------------------------------------
+# --- subjective_study -----------------------------------------------------------------------------
 
-def test_validate_metrics_evaluates_the_stored_values(validation, run_dir):
+def test_subjective_study_evaluates_the_stored_values(validation, run_dir):
     assert list(validation.evaluations) == ["rmse", "ssim"] and validation.synthetic
     assert validation.samples == 20 and validation.run_dir == run_dir
     with ResultStore(run_dir) as store:
@@ -116,7 +116,7 @@ def test_validate_metrics_evaluates_the_stored_values(validation, run_dir):
 
 
 def test_a_second_validation_computes_nothing(validation, run_dir):
-    again = validate_metrics("graded_distortions", ["rmse", "ssim"], params=SMALL, run_dir=run_dir,
+    again = subjective_study("graded_distortions", ["rmse", "ssim"], params=SMALL, run_dir=run_dir,
                              workers=1, n_bootstrap=BOOTSTRAP, progress=False)
     assert again.summary.tasks_total == 20 and again.summary.tasks_computed == 0
     assert again.evaluations["ssim"]["plcc"] == validation.evaluations["ssim"]["plcc"]

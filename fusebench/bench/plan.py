@@ -158,12 +158,16 @@ def content_key(*parts: Any) -> str:
 
 
 def sample_digest(sample: Sample) -> str:
-    """Hash of what a sample's results depend on: its images, target mask and data range (not its id)."""
+    """Hash of what a sample's results depend on: its images, target mask, data range, and the
+    images fused in their place and the crop where a study gives them (not its id)."""
     images = [image_digest(source) for source in sample.sources]
     reference = image_digest(sample.reference) if sample.reference is not None else None
     parts = ["sample", sample.data_range, images, reference]
     if sample.target_mask is not None:  # appended only when present: other samples keep their keys
         parts.append(image_digest(np.asarray(sample.target_mask, dtype=np.float64)))
+    if "fusion_sources" in sample.meta or sample.crop:  # likewise
+        parts.append(["fusion", [image_digest(image) for image in sample.fusion_sources],
+                      sample.crop])
     return content_key(*parts)
 
 

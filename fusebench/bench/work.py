@@ -172,7 +172,8 @@ def _fused(task: Task, sample: Sample, chunk: Chunk) -> tuple[np.ndarray, bool]:
         return read_result(task.result_file, sample), False
     if task.algorithm is None:
         return np.asarray(sample.meta["candidates"][task.label], dtype=np.float64), False
-    return fuse(sample.sources, task.algorithm.key, **task.algorithm.params), False
+    fused = fuse(sample.fusion_sources, task.algorithm.key, **task.algorithm.params)
+    return sample.cropped(fused), False
 
 
 _loaded: dict[str, dict[str, Sample]] = {}

@@ -29,7 +29,10 @@ class Sample:
         Anything else the generator knows: ground-truth masks, parameters, achieved RMSE.
         ``meta["candidates"]`` (label → image) holds images to score as if fused, with no fusion
         (the equal-RMSE distortion set). ``meta["target_mask"]`` (bool, H × W) is the ground-truth
-        target region that target metrics score against.
+        target region that target metrics score against. A study whose algorithms fuse other
+        images than those they are scored against gives them as ``meta["fusion_sources"]``, and
+        ``meta["crop"]`` (pixels) is cut from every side of the fused image before it is scored
+        (the misregistration study: :mod:`fusebench.studies.robustness`).
     """
 
     id: str
@@ -38,6 +41,21 @@ class Sample:
     data_range: float = 255.0
     source_names: tuple[str, ...] = ()
     meta: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def fusion_sources(self) -> list[np.ndarray]:
+        """What algorithms fuse: ``meta["fusion_sources"]``, else the sources."""
+        return self.meta.get("fusion_sources", self.sources)
+
+    @property
+    def crop(self) -> int:
+        """Pixels cut from every side of a fused image before scoring (``meta["crop"]``, 0)."""
+        return int(self.meta.get("crop", 0))
+
+    def cropped(self, fused: np.ndarray) -> np.ndarray:
+        """``fused`` with :attr:`crop` pixels cut from every side."""
+        margin = self.crop
+        return fused[margin:-margin, margin:-margin] if margin else fused
 
     @property
     def target_mask(self) -> np.ndarray | None:

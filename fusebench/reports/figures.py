@@ -20,12 +20,12 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from ..errors import InputError, ParameterError
+from ..registry import DIRECTION_PHRASES
 from .subjective import Fit, predict
 
 PNG_DPI = 150
 MAX_COLUMNS = 4
-DIRECTION_NOTES = {"higher": "(higher is better)", "lower": "(lower is better)",
-                   "zero": "(closest to 0 is best)"}
+DIRECTION_NOTES = {direction: f"({phrase})" for direction, phrase in DIRECTION_PHRASES.items()}
 # set for building *and* saving: tick labels are created lazily at draw time
 LITERAL_TEXT = {"text.usetex": False, "text.parse_math": False}
 _NOTE_SIZE = 8

@@ -1,177 +1,32 @@
-"""Robustness of fusion metrics to misregistration of the sources.
+"""Renderings of a misregistration study (:mod:`fusebench.studies.robustness`).
 
-:func:`misregistration_study` misregisters the **second** source by a grid of translations and
-scale changes, fuses the misregistered sources with each algorithm and scores the results;
-:func:`misregistration_figure` plots metric against misregistration. :func:`mean_study`
-averages the studies of several samples and adds the change from the registered condition,
-:func:`relative_drops` picks that change at the largest shift and at the largest scale change,
-and :func:`robustness_markdown`, :func:`robustness_latex` and :func:`robustness_json` render both
-(the ``fusebench robustness`` command).
-
-Conventions (decided here, so results are comparable between runs):
-
-* **Shift.** A shift of ``t`` pixels moves the second source by ``t`` in x (columns) *and* ``t``
-  in y (rows), i.e. a diagonal displacement of ``t·√2`` pixels.
-* **Scale.** A scale change ``s`` magnifies the second source by ``1 + s`` about the image centre
-  (so a pure scale change does not also translate the image).
-* Both are applied in one :func:`fusebench.applications.registration.warp` (bilinear). Pixels that the warp
-  maps from outside the image (NaN) are filled with the **nearest** valid pixel (edge
-  replication).
-* **Margin.** The sources are fused at full size; then a fixed margin — the same for every
-  condition, by default ``ceil(max shift + max scale · (side / 2)) + 1`` pixels — is cropped from
-  the fused image, the sources and the reference before scoring, so filled borders do not
-  dominate the scores.
-* **What is scored against.** The study asks how a metric's verdict degrades as misregistration
-  grows, so blind metrics score the fused image against the **original (registered)** sources
-  and reference metrics against the sample's reference (both cropped). A fused image built from
-  misaligned inputs then looks worse against the truth, which is what the study measures.
-* Colour sources are warped per channel. Source features are shared between all scores of the
-  study through one :class:`~fusebench.metrics.features.FeatureCache`.
+:func:`misregistration_figure` plots metric against misregistration; :func:`mean_study` averages
+the study's pairs and adds the change from the registered condition, :func:`relative_drops` picks
+that change at the largest shift and at the largest scale change, and
+:func:`robustness_markdown`, :func:`robustness_latex` and :func:`robustness_json` render both (the
+``fusebench robustness`` command). The study's conventions (shift, scale, margin, what is scored
+against) are in :mod:`fusebench.studies.robustness`.
 """
 
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
-from typing import Any, Sequence
+from typing import Mapping, Sequence
 
 import matplotlib
 import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
-from scipy import ndimage
 
-from ..api import fuse, score
+from .._moved import moved_names
 from ..errors import InputError
-from ..metrics.features import FeatureCache
-from ..applications.registration import warp
-from ..registry import METRICS
+from ..registry import DIRECTION_PHRASES, METRICS
 from .figures import LITERAL_TEXT, save_figure
 from .render import escape_latex, escape_markdown, markdown_table, number_cells, plain_value
 from .report import MISSING
 
-COLUMNS = ["shift", "scale", "algorithm", "metric", "value"]
-
-
-def _algorithm_spec(algorithm) -> tuple[str, dict[str, Any], str]:
-    """(name, params, label) of ``"name"`` or ``("name", params)``."""
-    if isinstance(algorithm, str):
-        return algorithm, {}, algorithm
-    try:
-        name, params = algorithm
-    except (TypeError, ValueError):
-        raise InputError(f"algorithm must be 'name' or ('name', params), got {algorithm!r}") from None
-    params = dict(params or {})
-    if not params:
-        return name, params, name
-    label = f"{name}(" + ", ".join(f"{k}={v!r}" for k, v in sorted(params.items())) + ")"
-    return name, params, label
-
-
-def _fill_nearest(image: np.ndarray) -> np.ndarray:
-    """Replace NaN pixels by the nearest finite pixel."""
-    missing = np.isnan(image)
-    if not missing.any():
-        return image
-    if missing.all():
-        raise InputError("misregistration moves the whole image out of view")
-    indices = ndimage.distance_transform_edt(missing, return_distances=False, return_indices=True)
-    return image[tuple(indices)]
-
-
-def misregister(image: np.ndarray, shift: float, scale: float) -> np.ndarray:
-    """``image`` shifted by ``shift`` px in x and y and magnified by ``1 + scale`` about its centre.
-
-    Borders are filled with the nearest pixel; ``shift = scale = 0`` returns a float copy.
-    """
-    image = np.asarray(image, dtype=np.float64)
-    if shift == 0 and scale == 0:
-        return image.copy()
-    k = 1.0 + float(scale)
-    if k <= 0:
-        raise InputError(f"scale change {scale!r} gives a non-positive magnification")
-    rows, cols = image.shape[:2]
-    cy, cx = (rows - 1) / 2.0, (cols - 1) / 2.0
-    dx, dy = cx * (1.0 - k) + shift, cy * (1.0 - k) + shift
-    if image.ndim == 2:
-        return _fill_nearest(warp(image, k, dx, dy, (rows, cols)))
-    return np.stack([_fill_nearest(warp(image[..., c], k, dx, dy, (rows, cols)))
-                     for c in range(image.shape[2])], axis=-1)
-
-
-def default_margin(shape: Sequence[int], shifts: Sequence[float], scales: Sequence[float]) -> int:
-    """Pixels cropped from each side: the largest displacement any condition causes, plus one."""
-    largest = max(abs(float(t)) for t in shifts) + max(abs(float(s)) for s in scales) * max(shape[:2]) / 2.0
-    return int(math.ceil(largest)) + 1
-
-
-def _crop(image, margin: int):
-    if image is None or margin == 0:
-        return image
-    return np.asarray(image)[margin:-margin, margin:-margin]
-
-
-def misregistration_study(sources: Sequence[np.ndarray], algorithms: Sequence, metrics: Sequence[str],
-                          *, shifts: Sequence[float] = (0, 1, 2, 3, 4),
-                          scales: Sequence[float] = (0.0, 0.01, 0.02, 0.03),
-                          reference: np.ndarray | None = None, data_range: float = 255,
-                          margin: int | None = None) -> pd.DataFrame:
-    """Scores of fused images as the second source is misregistered (see the module docstring).
-
-    Parameters
-    ----------
-    sources : sequence of ndarray
-        Registered sources (two or more); the second is misregistered.
-    algorithms : sequence
-        ``"name"`` or ``("name", params)`` each.
-    metrics : sequence of str
-        Metric names (``name`` or ``name:variant``). Reference metrics need ``reference``.
-    shifts : sequence of float
-        Translations in pixels, applied in x and y alike.
-    scales : sequence of float
-        Scale changes s (magnification 1 + s about the image centre).
-    reference : ndarray, optional
-        Ground truth for reference metrics.
-    data_range : float
-        Passed to :func:`fusebench.score`.
-    margin : int, optional
-        Pixels cropped from every side before scoring; default :func:`default_margin`.
-
-    Returns
-    -------
-    pandas.DataFrame
-        Tidy rows ``shift, scale, algorithm, metric, value`` over the full shift × scale grid;
-        ``attrs["margin"]`` is the margin cropped.
-    """
-    sources = [np.asarray(s, dtype=np.float64) for s in sources]
-    if len(sources) < 2:
-        raise InputError("misregistration_study needs at least two sources")
-    if not shifts or not scales or not algorithms or not metrics:
-        raise InputError("misregistration_study needs shifts, scales, algorithms and metrics")
-    shape = sources[0].shape[:2]
-    if margin is None:
-        margin = default_margin(shape, shifts, scales)
-    if margin < 0 or 2 * margin >= min(shape):
-        raise InputError(f"margin {margin} does not fit images of size {shape}")
-    specs = [_algorithm_spec(a) for a in algorithms]
-    cropped_sources = [_crop(s, margin) for s in sources]
-    cropped_reference = _crop(reference, margin)
-    cache = FeatureCache()
-    rows = []
-    for shift in shifts:
-        for scale in scales:
-            moved = [sources[0], misregister(sources[1], shift, scale), *sources[2:]]
-            for name, params, label in specs:
-                fused = _crop(fuse(moved, name, **params), margin)
-                for metric in metrics:
-                    value = score(metric, fused, sources=cropped_sources,
-                                  reference=cropped_reference, data_range=data_range,
-                                  features=cache)
-                    rows.append((shift, scale, label, metric, value))
-    frame = pd.DataFrame(rows, columns=COLUMNS)
-    frame.attrs["margin"] = margin
-    return frame
+CONDITION = ["shift", "scale", "algorithm", "metric"]  # what identifies a condition's value
 
 
 def misregistration_figure(frame: pd.DataFrame, stem, title: str = "", pdf: bool = True) -> list[Path]:
@@ -237,7 +92,6 @@ def embedded_figure(frame: pd.DataFrame, title: str) -> Figure:
 
 # --- several samples -----------------------------------------------------------------------------
 
-KEYS = COLUMNS[:-1]  # what identifies a condition
 DROP_COLUMNS = ["metric", "algorithm", "axis", "shift", "scale", "value", "relative_change"]
 
 
@@ -247,8 +101,9 @@ def mean_study(frame: pd.DataFrame) -> pd.DataFrame:
     Parameters
     ----------
     frame : pandas.DataFrame
-        :func:`misregistration_study` rows of one or more samples (e.g. concatenated, with a
-        ``sample`` column), every sample over the same conditions.
+        :func:`fusebench.studies.robustness.misregistration_study` rows (columns ``shift``,
+        ``scale``, ``algorithm``, ``metric``, ``value``; several pairs), every pair over the
+        same conditions.
 
     Returns
     -------
@@ -265,7 +120,7 @@ def mean_study(frame: pd.DataFrame) -> pd.DataFrame:
     """
     if frame.empty:
         raise InputError("mean_study needs a non-empty study")
-    groups = frame.groupby(KEYS, sort=False)["value"]
+    groups = frame.groupby(CONDITION, sort=False)["value"]
     if groups.size().nunique() > 1:
         raise InputError("the samples' studies cover different conditions; mean_study needs the "
                          "same shifts, scales, algorithms and metrics for every sample")
@@ -327,7 +182,7 @@ def _description(dataset: str, samples: Sequence[str], margins: Sequence[int]) -
             f"borders filled with the nearest pixel), the sources are fused, and a margin of "
             f"{margin} is cropped from every side of the fused image, the sources and the "
             f"reference before scoring. Blind metrics score against the registered sources, "
-            f"reference metrics against the reference (conventions: fusebench.reports.robustness).")
+            f"reference metrics against the reference (conventions: fusebench.studies.robustness).")
 
 
 def _drop_levels(mean: pd.DataFrame) -> str:
@@ -350,7 +205,15 @@ def _drop_header(drops: pd.DataFrame) -> dict[str, str]:
     return headings
 
 
-def _drop_rows(mean: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
+def _direction(metric: str, directions: Mapping[str, str] | None) -> str:
+    """A metric label's direction: as the study recorded it, else the registry's."""
+    if directions and metric in directions:
+        return directions[metric]
+    return METRICS.get(metric).info.direction
+
+
+def _drop_rows(mean: pd.DataFrame, directions: Mapping[str, str] | None
+               ) -> tuple[list[str], list[list[str]]]:
     """Headings and rows (metric, better, algorithm, one formatted change per axis)."""
     drops = relative_drops(mean)
     headings = _drop_header(drops)
@@ -361,13 +224,14 @@ def _drop_rows(mean: pd.DataFrame) -> tuple[list[str], list[list[str]]]:
     for metric in dict.fromkeys(mean["metric"]):
         for algorithm in dict.fromkeys(mean["algorithm"]):
             cells = number_cells(changes.loc[(metric, algorithm), list(headings)], None, 3)
-            rows.append([metric, METRICS.get(metric).info.direction, algorithm,
+            rows.append([metric, _direction(metric, directions), algorithm,
                          *(cell if cell == MISSING else f"{cell} %" for cell in cells)])
     return list(headings.values()), rows
 
 
 def robustness_markdown(mean: pd.DataFrame, *, dataset: str, samples: Sequence[str],
-                        margins: Sequence[int], figure: str | None = None) -> str:
+                        margins: Sequence[int], figure: str | None = None,
+                        directions: Mapping[str, str] | None = None) -> str:
     """The mean tables per metric and the relative-drop summary as Markdown.
 
     Parameters
@@ -382,6 +246,9 @@ def robustness_markdown(mean: pd.DataFrame, *, dataset: str, samples: Sequence[s
         Margin cropped from each sample.
     figure : str, optional
         Link target of the figure's PNG (relative to the Markdown file).
+    directions : mapping, optional
+        Metric label → direction, as the study's run recorded it (``attrs["directions"]`` of
+        :func:`~fusebench.studies.robustness.misregistration_study`); default: the registry's.
     """
     lines = [f"# Misregistration robustness: {escape_markdown(dataset)}", "",
              escape_markdown(_description(dataset, samples, margins)), "",
@@ -390,10 +257,11 @@ def robustness_markdown(mean: pd.DataFrame, *, dataset: str, samples: Sequence[s
         table = condition_table(mean, metric)
         rows = [[f"{shift:g}", _percent(scale), *number_cells(table.loc[(shift, scale)], None, 4)]
                 for shift, scale in table.index]
-        lines += [f"## {escape_markdown(metric)} ({METRICS.get(metric).info.direction} is better)",
+        lines += [f"## {escape_markdown(metric)} "
+                  f"({DIRECTION_PHRASES[_direction(metric, directions)]})",
                   "", markdown_table(["shift (px)", "scale change (%)", *table.columns], rows,
                                      numeric_from=2), ""]
-    headings, rows = _drop_rows(mean)
+    headings, rows = _drop_rows(mean, directions)
     lines += ["## Relative drop from registered", ""]
     if headings:
         lines += [escape_markdown(f"(value − registered) / |registered| in %, from "
@@ -408,7 +276,7 @@ def robustness_markdown(mean: pd.DataFrame, *, dataset: str, samples: Sequence[s
 
 
 def robustness_latex(mean: pd.DataFrame, *, dataset: str, samples: Sequence[str],
-                     margins: Sequence[int]) -> str:
+                     margins: Sequence[int], directions: Mapping[str, str] | None = None) -> str:
     """One booktabs table per metric and one of the relative drops (``\\usepackage{booktabs}``).
 
     Parameters as :func:`robustness_markdown`.
@@ -428,13 +296,14 @@ def robustness_latex(mean: pd.DataFrame, *, dataset: str, samples: Sequence[str]
         lines += [" & ".join([f"{shift:g}", _percent(scale),
                               *map(cell, number_cells(table.loc[(shift, scale)], None, 4))]) + r" \\"
                   for shift, scale in table.index]
-        direction = METRICS.get(metric).info.direction
+        direction = _direction(metric, directions)
         lines += [r"\bottomrule", r"\end{tabular}",
-                  rf"\caption{{{escape_latex(dataset)}: {escape_latex(metric)} ({direction} is "
-                  rf"better) against misregistration, mean over {len(samples)} sample(s).}}",
+                  rf"\caption{{{escape_latex(dataset)}: {escape_latex(metric)} "
+                  rf"({DIRECTION_PHRASES[direction]}) against misregistration, mean over "
+                  rf"{len(samples)} sample(s).}}",
                   r"\end{table}"]
         parts.append("\n".join(lines))
-    headings, rows = _drop_rows(mean)
+    headings, rows = _drop_rows(mean, directions)
     if headings:
         lines = [r"\begin{table}[htbp]", r"\centering",
                  r"\begin{tabular}{lll" + "r" * len(headings) + "}", r"\toprule",
@@ -450,7 +319,7 @@ def robustness_latex(mean: pd.DataFrame, *, dataset: str, samples: Sequence[str]
 
 
 def robustness_json(mean: pd.DataFrame, *, dataset: str, samples: Sequence[str],
-                    margins: Sequence[int]) -> str:
+                    margins: Sequence[int], directions: Mapping[str, str] | None = None) -> str:
     """The mean per condition and the relative drops at full precision (NaN as ``null``).
 
     Parameters as :func:`robustness_markdown`.
@@ -461,5 +330,11 @@ def robustness_json(mean: pd.DataFrame, *, dataset: str, samples: Sequence[str],
 
     document = {"dataset": dataset, "description": _description(dataset, samples, margins),
                 "samples": list(samples), "margins": dict(zip(samples, map(int, margins))),
+                "directions": {metric: _direction(metric, directions)
+                               for metric in dict.fromkeys(mean["metric"])},
                 "mean": records(mean), "relative_drops": records(relative_drops(mean))}
     return json.dumps(document, indent=1) + "\n"
+
+
+# the study itself lived here before it moved to fusebench.studies.robustness
+__getattr__ = moved_names(__name__, "fusebench.studies.robustness")

@@ -7,6 +7,7 @@
 """
 
 import importlib
+from importlib import metadata
 
 from .api import fuse, list_algorithms, list_datasets, list_metrics, load_dataset, score
 from .datasets.results import load_results
@@ -17,7 +18,10 @@ from .images import read_image, write_image
 from .metrics.phase_congruency import phase_congruency
 from .registry import register_algorithm, register_dataset, register_metric
 
-__version__ = "0.1.0"
+try:  # the one version source is pyproject.toml, through the installed distribution's metadata
+    __version__ = metadata.version("fusebench")
+except metadata.PackageNotFoundError:  # a source tree on sys.path, never installed
+    __version__ = "0+unknown"
 
 # the application pipelines pull in every algorithm and scikit-image: imported on first use, so that
 # `import fusebench` (and every CLI command) stays quick

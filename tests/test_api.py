@@ -70,3 +70,13 @@ def test_load_dataset_validates_parameters():
         fusebench.load_dataset("bars", colour="red")
     samples = fusebench.load_dataset("bars", size=32)
     assert samples[0].reference is not None and len(samples[0].sources) == 2
+
+
+def test_the_version_is_pyproject_s():
+    from importlib import metadata
+    from pathlib import Path
+
+    from fusebench.bench.suite import tomllib
+
+    project = tomllib.loads((Path(__file__).parents[1] / "pyproject.toml").read_text())["project"]
+    assert fusebench.__version__ == metadata.version("fusebench") == project["version"]

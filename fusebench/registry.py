@@ -20,6 +20,7 @@ and a one-line summary of how the variant differs.
 
 from __future__ import annotations
 
+import contextlib
 import difflib
 import functools
 import hashlib
@@ -326,6 +327,32 @@ class Registry:
             except Exception as exc:  # a broken third-party plugin must not disable the tool
                 warnings.warn(f"fusebench: cannot load {self.kind} plugin {ep.name!r} ({ep.value}): {exc}",
                               stacklevel=2)
+
+    @contextlib.contextmanager
+    def scoped(self) -> Iterator[Registry]:
+        """A block whose registrations are forgotten when it ends (tests, one-off plugins).
+
+        The built-ins and entry points are loaded first, so they stay registered.
+
+        Examples
+        --------
+        >>> import fusebench
+        >>> from fusebench.registry import METRICS
+        >>> with METRICS.scoped():
+        ...     @fusebench.register_metric("t_scoped_doc", kind="fused", direction="higher")
+        ...     def constant(fused):
+        ...         return 1.0
+        ...     "t_scoped_doc" in METRICS.names()
+        True
+        >>> "t_scoped_doc" in METRICS.names()
+        False
+        """
+        self._ensure_loaded()
+        saved = dict(self._plugins)
+        try:
+            yield self
+        finally:
+            self._plugins = saved
 
     def __iter__(self) -> Iterator[Plugin]:
         self._ensure_loaded()

@@ -26,3 +26,12 @@ def cli(capsys):
         return code, captured.out, captured.err
 
     return run
+
+
+@pytest.fixture
+def scoped_registries():
+    """Plugins a test registers are forgotten after it (the built-ins stay)."""
+    from fusebench.registry import ALGORITHMS, DATASETS, METRICS
+
+    with ALGORITHMS.scoped(), DATASETS.scoped(), METRICS.scoped():
+        yield

@@ -8,7 +8,7 @@ import sys
 import numpy as np
 import pytest
 
-from fusebench import cli
+from fusebench.cli import main
 from fusebench.datasets.video import video_sequence
 from fusebench.images import read_image, write_image
 
@@ -19,11 +19,6 @@ FRAMES, SIZE = 8, 128
 TRUTH = (1.1, 4.0, -3.0)
 TRANSFORM = re.compile(r"^transform \(EO -> IR\): scale=(\S+) dx=(\S+) dy=(\S+)$", re.M)
 
-
-def run_main(capsys, *argv):
-    code = cli.main([str(arg) for arg in argv])
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
 
 
 @pytest.fixture(scope="module")
@@ -48,7 +43,7 @@ def registered(folders, tmp_path_factory):
     capture.setattr(sys, "stdout", stdout)
     capture.setattr(sys, "stderr", stderr)
     try:
-        code = cli.main(["register", str(folders[0]), str(folders[1]), "-o", str(out),
+        code = main(["register", str(folders[0]), str(folders[1]), "-o", str(out),
                          "--truth", ",".join(map(str, TRUTH))])
     finally:
         capture.undo()
@@ -112,8 +107,8 @@ def test_register_writes_warped_frames_and_the_figure(registered, folders):
         assert (directory / f"registration.{suffix}").stat().st_size > 0
 
 
-def test_register_without_output_and_without_refinement(capsys, folders):
-    code, out, err = run_main(capsys, "register", *folders, "--no-refine")
+def test_register_without_output_and_without_refinement(cli, folders):
+    code, out, err = cli("register", *folders, "--no-refine")
     assert code == 0 and err == "", err
     scale, dx, dy = map(float, TRANSFORM.search(out).groups())
     least = re.search(r"before refinement: scale=(\S+) dx=(\S+) dy=(\S+)", out).groups()
@@ -121,36 +116,36 @@ def test_register_without_output_and_without_refinement(capsys, folders):
     assert "wrote" not in out
 
 
-def test_register_with_initial_starts_from_it(capsys, folders):
-    code, out, err = run_main(capsys, "register", *folders, "--initial", "1.1,4,-3", "--no-refine")
+def test_register_with_initial_starts_from_it(cli, folders):
+    code, out, err = cli("register", *folders, "--initial", "1.1,4,-3", "--no-refine")
     assert code == 0 and err == "", err
     assert "start (--initial), before refinement: scale=1.10000 dx=4.000 dy=-3.000" in out
     assert TRANSFORM.search(out).groups() == ("1.10000", "4.000", "-3.000")
 
 
-def test_patterns_select_the_frames(capsys, folders):
-    code, out, err = run_main(capsys, "register", *folders, "--pattern-ir", "frame0[0-5].png",
+def test_patterns_select_the_frames(cli, folders):
+    code, out, err = cli("register", *folders, "--pattern-ir", "frame0[0-5].png",
                               "--pattern-eo", "frame0[0-5].png", "--no-refine")
     assert code == 0 and err == "", err
     assert out.startswith("registered 6 frame pairs")
 
 
-def test_mismatched_counts_exit_2_with_one_error_line(capsys, folders):
-    code, out, err = run_main(capsys, "register", *folders, "--pattern-eo", "frame0[0-6].png")
+def test_mismatched_counts_exit_2_with_one_error_line(cli, folders):
+    code, out, err = cli("register", *folders, "--pattern-eo", "frame0[0-6].png")
     assert code == 2 and out == ""
     lines = err.splitlines()
     assert len(lines) == 1 and lines[0].startswith("fusebench: error: 8 IR frame(s)")
     assert "7 EO frame(s)" in lines[0]
 
 
-def test_unreadable_frames_are_reported(capsys, folders, tmp_path):
+def test_unreadable_frames_are_reported(cli, folders, tmp_path):
     eo = tmp_path / "eo"
     eo.mkdir()
     for path in sorted(folders[1].iterdir()):
         (eo / path.name).write_bytes(path.read_bytes())
     (eo / "frame02.png").write_bytes(b"not a png")
     (eo / "frame05.png").write_bytes(b"")
-    code, out, err = run_main(capsys, "register", folders[0], eo)
+    code, out, err = cli("register", folders[0], eo)
     assert code == 2 and out == ""
     lines = err.splitlines()
     assert len(lines) == 1 and "2 unreadable frame file(s)" in lines[0]
@@ -158,12 +153,12 @@ def test_unreadable_frames_are_reported(capsys, folders, tmp_path):
 
 
 @pytest.mark.parametrize("value", ["1.1,4", "1.1,4,-3,0", "a,b,c", "0,4,-3", "1.1,nan,3", ""])
-def test_initial_parsing_errors_exit_2(capsys, folders, value):
-    code, out, err = run_main(capsys, "register", *folders, f"--initial={value}")
+def test_initial_parsing_errors_exit_2(cli, folders, value):
+    code, out, err = cli("register", *folders, f"--initial={value}")
     assert code == 2 and out == ""
     assert "usage: fusebench register" in err and "expected K,DX,DY" in err
 
 
-def test_missing_folder_exits_2(capsys, folders, tmp_path):
-    code, _, err = run_main(capsys, "register", folders[0], tmp_path / "nowhere")
+def test_missing_folder_exits_2(cli, folders, tmp_path):
+    code, _, err = cli("register", folders[0], tmp_path / "nowhere")
     assert code == 2 and err.startswith("fusebench: error: EO folder") and len(err.splitlines()) == 1

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 import fusebench
-from fusebench import cli
+from fusebench.cli import main
 from fusebench.studies.robustness import default_margin, misregister
 
 DATASET, SIZE = "multifocus", 48  # 4 samples with a reference
@@ -19,11 +19,6 @@ SHIFTS, SCALES = [0, 1, 2], [0, 2]  # scales in percent, as on the command line
 STUDY = [DATASET, "-p", f"size={SIZE}", "-a", *ALGORITHMS, "-m", *METRICS,
          "--shifts", *map(str, SHIFTS), "--scales", *map(str, SCALES)]
 
-
-def run_main(capsys, *argv):
-    code = cli.main([str(arg) for arg in argv])
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
 
 
 @pytest.fixture(scope="module")
@@ -40,7 +35,7 @@ def studied(tmp_path_factory):
     capture.setattr(sys, "stdout", stdout)
     capture.setattr(sys, "stderr", stderr)
     try:
-        code = cli.main(["robustness", *STUDY, "-o", str(out)])
+        code = main(["robustness", *STUDY, "-o", str(out)])
     finally:
         capture.undo()
     return code, stdout.getvalue(), stderr.getvalue(), out
@@ -62,10 +57,10 @@ def test_writes_values_tables_and_figure(studied, samples):
     assert f"({tasks} task(s) computed into {folder / 'run'})" in out
 
 
-def test_a_second_run_reads_the_stored_scores(studied, capsys):
+def test_a_second_run_reads_the_stored_scores(studied, cli):
     folder = studied[3]
     before = (folder / "robustness.csv").read_bytes()
-    code, out, err = run_main(capsys, "robustness", *STUDY, "-o", folder, "-q")
+    code, out, err = cli("robustness", *STUDY, "-o", folder, "-q")
     assert code == 0, err
     assert "(0 task(s) computed" in out and (folder / "robustness.csv").read_bytes() == before
 
@@ -135,9 +130,9 @@ def test_markdown_has_means_and_relative_drops(studied, values):
 
 @pytest.mark.parametrize("form, name", [("csv", "robustness_summary.csv"),
                                         ("json", "robustness.json"), ("latex", "robustness.tex")])
-def test_other_formats(capsys, tmp_path, samples, form, name):
+def test_other_formats(cli, tmp_path, samples, form, name):
     sample = samples[0].id
-    code, out, err = run_main(capsys, "robustness", DATASET, "-p", f"size={SIZE}", "--samples",
+    code, out, err = cli("robustness", DATASET, "-p", f"size={SIZE}", "--samples",
                               sample, "-a", "average", "-m", "ssim", "--shifts", "0", "1",
                               "--scales", "0", "3", "-f", form, "-o", tmp_path, "--quiet")
     assert code == 0 and err == "", err
@@ -159,8 +154,8 @@ def test_other_formats(capsys, tmp_path, samples, form, name):
         assert text.count(r"\begin{tabular}") == 2 and r"scale change 3 \%" in text
 
 
-def test_help_explains_the_study(capsys):
-    code, out, _ = run_main(capsys, "robustness", "--help")
+def test_help_explains_the_study(cli):
+    code, out, _ = cli("robustness", "--help")
     text = " ".join(out.split())
     assert code == 0
     for phrase in ("second source", "registered sources", "reference", "margin",
@@ -186,14 +181,14 @@ def test_help_explains_the_study(capsys):
      "has no reference, which the reference metric(s) ssim need"),
     (["bars", "-a", "average", "-m", "ssim", "-f", "html"], "unknown format 'html'"),
 ])
-def test_errors_exit_2_with_a_message(capsys, tmp_path, argv, message):
+def test_errors_exit_2_with_a_message(cli, tmp_path, argv, message):
     out = tmp_path / "out"
-    code, _, err = run_main(capsys, "robustness", *argv, "-o", out)
+    code, _, err = cli("robustness", *argv, "-o", out)
     assert code == 2
     assert message in err and "Traceback" not in err
     assert not out.exists()
 
 
-def test_missing_output_is_a_usage_error(capsys):
-    code, _, err = run_main(capsys, "robustness", "bars", "-a", "average", "-m", "ssim")
+def test_missing_output_is_a_usage_error(cli):
+    code, _, err = cli("robustness", "bars", "-a", "average", "-m", "ssim")
     assert code == 2 and "the following arguments are required: --output/-o" in err

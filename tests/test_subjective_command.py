@@ -11,7 +11,7 @@ import pandas as pd
 import pytest
 
 import fusebench
-from fusebench import cli
+from fusebench.cli import main
 from fusebench.bench import ResultStore
 from fusebench.datasets.graded import LADDERS, LEVELS
 from fusebench.errors import ParameterError
@@ -27,12 +27,6 @@ BOOTSTRAP = 20
 B1_ROWS = ("CORR (PLCC)", "SROCC", "KROCC", "RMSE", "OR")
 
 
-def run_main(capsys, *argv):
-    """(exit code, stdout, stderr) of main(argv)."""
-    code = cli.main([str(arg) for arg in argv])
-    captured = capsys.readouterr()
-    return code, captured.out, captured.err
-
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
@@ -46,10 +40,9 @@ def validation(run_dir):
                             workers=1, n_bootstrap=BOOTSTRAP, progress=False)
 
 
-def small_command(capsys, run_dir, *more):
-    return run_main(capsys, "subjective", "graded_distortions", "--metrics", "rmse", "ssim",
-                    *SMALL_ARGS, "--run-dir", run_dir, "--workers", 1, "--bootstrap", BOOTSTRAP,
-                    "--quiet", *more)
+def small_command(cli, run_dir, *more):
+    return cli("subjective", "graded_distortions", "--metrics", "rmse", "ssim", *SMALL_ARGS,
+               "--run-dir", run_dir, "--workers", 1, "--bootstrap", BOOTSTRAP, "--quiet", *more)
 
 
 # --- graded_distortions ---------------------------------------------------------------------------
@@ -133,8 +126,8 @@ def test_renderers_escape_and_embed(validation, tmp_path):
 
 # --- fusebench subjective -------------------------------------------------------------------------
 
-def test_markdown_on_stdout_and_in_a_file_with_figures(capsys, validation, run_dir, tmp_path):
-    code, out, err = small_command(capsys, run_dir)
+def test_markdown_on_stdout_and_in_a_file_with_figures(cli, validation, run_dir, tmp_path):
+    code, out, err = small_command(cli, run_dir)
     assert code == 0 and err == "", err
     assert f"**{SYNTHETIC_BANNER}.**" in out
     header = next(line for line in out.splitlines() if line.startswith("| criterion"))
@@ -147,7 +140,7 @@ def test_markdown_on_stdout_and_in_a_file_with_figures(capsys, validation, run_d
     assert "0 of 20 task(s) computed now" in out
 
     target = tmp_path / "b1.md"
-    code, out, err = small_command(capsys, run_dir, "-o", target)
+    code, out, err = small_command(cli, run_dir, "-o", target)
     assert code == 0 and out == f"wrote {target}\n"
     text = target.read_text(encoding="utf-8")
     for index in range(2):
@@ -174,11 +167,11 @@ class _Page(HTMLParser):
         self.text.append(data)
 
 
-def test_json_csv_latex_and_html_outputs_parse(capsys, validation, run_dir, tmp_path):
+def test_json_csv_latex_and_html_outputs_parse(cli, validation, run_dir, tmp_path):
     outputs = {}
     for form in ("json", "csv", "latex", "html"):
         outputs[form] = tmp_path / f"b1.{form}"
-        code, out, err = small_command(capsys, run_dir, "--format", form, "-o", outputs[form])
+        code, out, err = small_command(cli, run_dir, "--format", form, "-o", outputs[form])
         assert code == 0 and err == "", err
 
     document = json.loads(outputs["json"].read_text(encoding="utf-8"))
@@ -221,7 +214,7 @@ CSV_ROWS = [("dist/a1.png", "refs/a.png", 10, 0.0), ("dist/a2.png", "refs/a.png"
             ("dist/b2.png", "refs/b.png", 45, 2.0), ("dist/b3.png", "refs/b.png", 80, 4.0)]
 
 
-def test_a_csv_dataset_through_the_command(capsys, tmp_path):
+def test_a_csv_dataset_through_the_command(cli, tmp_path):
     """subjective_csv with --root: real (not synthetic) scores with standard deviations."""
     rng = np.random.default_rng(5)
     references = {name: np.round(rng.uniform(0, 255, (24, 24))) for name in ("refs/a.png",
@@ -235,7 +228,7 @@ def test_a_csv_dataset_through_the_command(capsys, tmp_path):
         lines.append(f"{distorted},{reference},{score},{2 + blur}")
     (tmp_path / "data" / "scores.csv").write_text("\n".join(lines) + "\n")
 
-    code, out, err = run_main(capsys, "subjective", "subjective_csv", "--root", tmp_path / "data",
+    code, out, err = cli("subjective", "subjective_csv", "--root", tmp_path / "data",
                               "--metrics", "rmse", "ssim", "--run-dir", tmp_path / "run",
                               "--workers", 1, "--bootstrap", BOOTSTRAP, "--quiet",
                               "--format", "json")
@@ -248,7 +241,7 @@ def test_a_csv_dataset_through_the_command(capsys, tmp_path):
     assert rmse["criteria"]["OR"]["value"] is not None  # the std column defines it
     assert [row["sample"] for row in document["data"][:6]] == [row[0] for row in CSV_ROWS]
 
-    code, out, err = run_main(capsys, "subjective", "subjective_csv", "--root", tmp_path / "data",
+    code, out, err = cli("subjective", "subjective_csv", "--root", tmp_path / "data",
                               "--metrics", "rmse", "--run-dir", tmp_path / "run", "--workers", 1,
                               "--bootstrap", 0, "--quiet")
     assert code == 0 and SYNTHETIC_BANNER not in out and "0 of 6 task(s) computed now" in out
@@ -265,16 +258,16 @@ def test_a_csv_dataset_through_the_command(capsys, tmp_path):
     (["graded_distortions", "--metrics", "ssim", "--format", "pdf"], "unknown report format 'pdf'"),
     (["graded_distortions", "--metrics", "ssim", "--format", "html"], "--format html needs -o FILE"),
 ])
-def test_errors_are_one_line(capsys, tmp_path, argv, fragment):
-    code, out, err = run_main(capsys, "subjective", *argv, "--run-dir", tmp_path / "run", "--quiet")
+def test_errors_are_one_line(cli, tmp_path, argv, fragment):
+    code, out, err = cli("subjective", *argv, "--run-dir", tmp_path / "run", "--quiet")
     assert code == 2 and out == ""
     lines = err.splitlines()
     assert len(lines) == 1 and lines[0].startswith("fusebench: error: ") and fragment in lines[0], err
     assert not (tmp_path / "run").exists()  # nothing ran
 
 
-def test_option_values_are_checked(capsys, tmp_path):
+def test_option_values_are_checked(cli, tmp_path):
     for option, value in (("--bootstrap", "-1"), ("--seed", "x"), ("--workers", "0")):
-        code, _, err = run_main(capsys, "subjective", "graded_distortions", "--metrics", "ssim",
+        code, _, err = cli("subjective", "graded_distortions", "--metrics", "ssim",
                                 option, value)
         assert code == 2 and re.search(rf"{option}.*expected a", err), err

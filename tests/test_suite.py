@@ -17,11 +17,8 @@ QUICKSTART = Path(__file__).resolve().parents[1] / "suites" / "quickstart.toml"
 
 
 @pytest.fixture(autouse=True)
-def plugins(monkeypatch):
-    """Test plugins, registered into copies of the registries that are put back afterwards."""
-    for registry in (ALGORITHMS, DATASETS, METRICS):
-        registry.names()  # load the built-ins first, so that the copy holds them
-        monkeypatch.setattr(registry, "_plugins", dict(registry._plugins))
+def plugins(scoped_registries):
+    """Test plugins, forgotten after each test."""
 
     @fusebench.register_algorithm("t_suite_blend")
     def blend(sources, weight=0.5, offset=0.0):

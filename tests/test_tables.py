@@ -11,8 +11,13 @@ from fusebench.bench import RESULT_COLUMNS
 from fusebench.registry import import_plugins
 from fusebench.reports import best_marks, build_tables, mean_ranks, mean_table, render_text
 
-# the test metrics t_runner_error (lower is better) and t_runner_contrast (higher)
-import_plugins((str(Path(__file__).parent / "plugins" / "runner_plugins.py"),))
+
+
+@pytest.fixture(scope="module", autouse=True)
+def runner_plugins():
+    """The test metrics t_runner_error (lower is better) and t_runner_contrast (higher)."""
+    import_plugins((str(Path(__file__).parent / "plugins" / "runner_plugins.py"),))
+
 
 def results_frame(rows):
     """A results table from (sample, algorithm, metric, variant, value) tuples of one dataset."""

@@ -11,7 +11,6 @@ import fusebench
 from fusebench.bench.suite import (SuiteProblem, SuiteValidationError, load_suite, parse_suite,
                                    validate_suite)
 from fusebench.errors import SuiteError
-from fusebench.registry import ALGORITHMS, DATASETS, METRICS
 
 QUICKSTART = Path(__file__).resolve().parents[1] / "suites" / "quickstart.toml"
 

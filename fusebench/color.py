@@ -1,4 +1,4 @@
-"""BT.601 luminance/chrominance, the colour policy of fusion (SPEC §1, "Colour") and of scoring.
+"""BT.601 luminance/chrominance, the colour policy of fusion (docs/conventions.md) and of scoring.
 
 Scoring has two colour modes (:data:`COLOUR_MODES`, the ``colour`` option of
 :func:`fusebench.score`): ``"luminance"`` scores the BT.601 luminance of colour images, and

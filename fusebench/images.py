@@ -1,4 +1,4 @@
-"""Reading, writing and checking images (SPEC §1).
+"""Reading, writing and checking images (docs/conventions.md).
 
 Arrays are float64 in the file's native scale (0–255 for 8-bit, 0–65535 for 16-bit, 0–1 for float
 files) and travel with their ``data_range``. PNG goes through pypng, which keeps 16-bit colour
@@ -251,7 +251,7 @@ def is_integer_range(data_range: float) -> bool:
 
 
 def output_image(fused: np.ndarray, data_range: float, output: str = "image") -> np.ndarray:
-    """What the metrics see of a raw fused array (SPEC §1, "Fused output").
+    """What the metrics see of a raw fused array (docs/conventions.md, "Fused output").
 
     ``output="image"`` clips to ``[0, data_range]`` and, for integer ranges, rounds; ``"raw"``
     returns the array unchanged.

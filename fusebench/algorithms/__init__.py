@@ -1,3 +1,3 @@
-"""Built-in fusion algorithms (SPEC §2). Importing this package registers them."""
+"""Built-in fusion algorithms (docs/algorithms.md). Importing this package registers them."""
 
 from . import baselines, cwd, enhancement, pyramids, steerable, wavelets  # noqa: F401  (registration)

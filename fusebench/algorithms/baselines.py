@@ -1,4 +1,4 @@
-"""Single-scale baselines (SPEC §2): average, pixel maximum, PCA weighting, copy of one source.
+"""Single-scale baselines (docs/algorithms.md): average, pixel maximum, PCA weighting, a copy.
 
 They give the floor any multiresolution method should beat, and ``select`` is a sanity check for
 metrics (fusing by copying a source must score as that source).

@@ -1,4 +1,4 @@
-"""Pyramid fusion: Laplacian, gradient and ratio-of-low-pass pyramids (SPEC §2).
+"""Pyramid fusion: Laplacian, gradient and ratio-of-low-pass pyramids (docs/algorithms.md).
 
 The three algorithms share one REDUCE/EXPAND pair and one analysis/synthesis loop; they differ
 only in the bands a level yields and in how a level is rebuilt from its bands (a
@@ -15,7 +15,7 @@ these algorithms are compared with:
   ``mode="mirror"`` straight away) differs only within a few pixels of each level's corners, but
   these differences survive fusion (up to ~60 grey levels at the image corners, PSNR to the
   toolbox down to 44 dB on 8-bit TNO pairs), while with ``es2`` all three reproduce the toolbox
-  to rounding. (SPEC §2 names numpy ``reflect``, which fills the corners; we read it as ``es2``.)
+  to rounding. (A plain numpy ``reflect`` would fill the corners; docs/algorithms.md says ``es2``.)
 - **Odd sizes.** A level with an odd side is first extended by one mirrored row (bottom) and/or
   column (right), the toolbox's ``adb``. That level's bands live on the extended grid, the
   combination rules run there, and reconstruction crops back to the level's size after adding

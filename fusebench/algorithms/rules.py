@@ -1,4 +1,4 @@
-"""Coefficient combination rules shared by every multiresolution algorithm (SPEC §2).
+"""Coefficient combination rules shared by every multiresolution algorithm (docs/algorithms.md).
 
 All rules take a list of same-shape coefficient arrays, one per source, and return one array.
 Two-source rules generalise to N sources as documented per rule; ties go to the later source, as

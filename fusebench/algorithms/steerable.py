@@ -1,4 +1,4 @@
-"""Simoncelli steerable pyramid fusion through pyrtools (SPEC §2, the thesis' transform).
+"""Simoncelli steerable pyramid fusion through pyrtools (docs/algorithms.md, the thesis' transform).
 
 Each source is decomposed into a residual high-pass band, ``levels`` levels of 4 oriented
 band-pass bands (order 3) and a residual low-pass band. The band-pass and residual high-pass

@@ -1,4 +1,4 @@
-"""Wavelet fusion: the decimated DWT and Rockinger's shift-invariant Haar DWT (SPEC §2).
+"""Wavelet fusion: the decimated DWT and Rockinger's shift-invariant Haar DWT (docs/algorithms.md).
 
 Both decompose every source, combine the detail bands with a detail rule and the coarsest
 approximation with a base rule (:mod:`fusebench.algorithms.rules`), and invert.

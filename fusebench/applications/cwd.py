@@ -1,4 +1,4 @@
-"""Concealed-weapon detection and multiresolution mosaic (SPEC §2.1, thesis ch. 4).
+"""Concealed-weapon detection and multiresolution mosaic (docs/applications.md, thesis ch. 4).
 
 Given a visible image V and an infrared image R of the same scene:
 
@@ -18,7 +18,7 @@ Given a visible image V and an infrared image R of the same scene:
    the Laplacian pyramid of :mod:`fusebench.algorithms.pyramids`), the mask's Gaussian pyramid g_k gives per-level weights, each
    band is combined as c = g_k·c_R + (1 − g_k)·c_V and the result is reconstructed: the infrared
    image shows inside the detected region, the visible image elsewhere, blended over a width
-   that grows with the level, so the seams are smooth. The SPEC names no other combination; the
+   that grows with the level, so the seams are smooth. docs/applications.md names no other one; the
    thesis compares three ways of combining the region, which fusebench reads as ``combine`` =
    ``"spline"`` (the formula above), ``"binary"`` (g_k thresholded at ½, a hard cut at every scale:
    shows what the smooth weights buy) and ``"select"`` (inside the region the larger-magnitude
@@ -354,7 +354,7 @@ def mosaic(visible: np.ndarray, infrared: np.ndarray, mask: np.ndarray, *,
         Decomposition depth.
     combine : str
         How a band's coefficients are combined, with g_k the mask's Gaussian pyramid:
-        ``"spline"`` (default; the SPEC's c_k = g_k·c_R + (1 − g_k)·c_V, Burt and Adelson's
+        ``"spline"`` (default; c_k = g_k·c_R + (1 − g_k)·c_V, Burt and Adelson's
         multiresolution spline), ``"binary"`` (g_k thresholded at ½: a hard cut at every scale),
         ``"select"`` (in the region, the larger-magnitude coefficient of the two in the detail
         bands and the infrared base: the visible texture inside the region survives).

@@ -1,6 +1,6 @@
 """IR/visible (EO) registration from a moving person's head-top, refined by mutual information.
 
-Project SPEC §2.1, thesis ch. 2. The transform maps EO pixel coordinates to IR ones
+docs/applications.md, thesis ch. 2. The transform maps EO pixel coordinates to IR ones
 (x = column, y = row):
 
     x_IR = k · (cos θ · x_EO − sin θ · y_EO) + Δx
@@ -262,7 +262,7 @@ def _refine(fixed, moving, masks, start, *, rotation: bool, data_range: float, b
 
     * ``"mi"``: every 2^l-th pixel of both frames blurred by a Gaussian of σ = 2^l / 2 pixels, MI
       with ``bins / 2^l`` bins per axis (so about as many pixel pairs fall in each joint bin as at
-      level 0), bilinear interpolation; level 0 is the plain MI of SPEC §2.1.
+      level 0), bilinear interpolation; level 0 is the plain MI of docs/applications.md.
     * ``"gradient"``: the normalised gradient field measure (Haber & Modersitzki 2006), the mean
       over the pixels of cos² of the angle between the two gradients, each gradient's length
       softened by ε (its frame's median gradient magnitude, see :func:`_gradient_field`) so that
@@ -409,7 +409,7 @@ def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int 
              rotation: bool = False, data_range: float = 255.0,
              initial: tuple[float, float, float] | None = None, bins: int = HISTOGRAM_BINS,
              levels: int = 1, measure: str = "mi") -> Registration:
-    """Register an EO frame sequence to a synchronised IR sequence (SPEC §2.1, thesis ch. 2).
+    """Register an EO frame sequence to a synchronised IR one (docs/applications.md, thesis ch. 2).
 
     Parameters
     ----------
@@ -437,7 +437,7 @@ def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int 
     levels : int
         Levels of the coarse-to-fine MI search (1: full resolution only).
     measure : {"mi", "gradient"}
-        The similarity the refinement maximises (see :func:`_refine`): the SPEC's MI of the grey
+        The similarity the refinement maximises (see :func:`_refine`): the plain MI of the grey
         levels, or the normalised gradient field.
 
     Returns

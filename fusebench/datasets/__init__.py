@@ -1,4 +1,4 @@
-"""Built-in datasets (SPEC §5). Importing this package registers them.
+"""Built-in datasets (docs/datasets.md). Importing this package registers them.
 
 Generated sets (seeded, 8-bit valued, nothing downloaded): ``bars``, ``multifocus``, ``irvis``,
 ``distortions``, ``graded_distortions``, ``cwd`` (concealed-weapon scenes) and ``video`` (IR/EO

@@ -2,7 +2,7 @@
 machinery only).
 
 Five levels of each distortion type on a few bundled reference images, each level scored with a
-made-up DMOS, so that ``fusebench subjective`` (SPEC §6) can be run end to end offline, in tests and
+made-up DMOS, so that ``fusebench subjective`` (docs/reports.md) runs fully offline, in tests and
 in tutorials. The scores are **not** opinions of anybody: correlations computed on them say how a
 metric follows the levels of the model below, nothing about human perception. Use ``live`` or
 ``subjective_csv`` for real subjective data.

@@ -1,4 +1,4 @@
-"""``live`` and ``subjective_csv``: distorted images with subjective scores (SPEC §6).
+"""``live`` and ``subjective_csv``: distorted images with subjective scores (docs/datasets.md).
 
 Each distorted image becomes one :class:`~fusebench.datasets.Sample` in the *candidate* form of
 :mod:`fusebench.datasets.distortions`: ``sources`` is empty, ``reference`` is the undistorted image,

@@ -6,7 +6,7 @@ Registered night-time imagery in up to three bands — intensified **visual**, n
 
 ``FEL_images``
     Frame sequences ``<Name>_sequence/visual/<n>v.bmp`` + ``thermal/<n>i.bmp`` (Duine, Nato_camp,
-    Tree). Verified on the copy in ``../shared/data/TNO``.
+    Tree). Verified on a copy of the FEL folder (74 frames).
 ``DHV_images``
     Still scenes ``<scene>/VIS_*``, ``NIR_*``, ``IR_*`` and the sequences
     ``Fire_sequence/part_<k>/dhv/`` + ``thermal/`` (or ``rad/``), whose ``dhv`` frames are

@@ -1,4 +1,4 @@
-"""``video``: synthetic infrared/visible (EO) frame sequences for registration (SPEC §5, thesis ch. 2).
+"""``video``: synthetic IR/EO frame sequences for registration (thesis ch. 2, docs/datasets.md).
 
 A person-like figure (ellipse body under a head disk, as in ``irvis``) walks across a static
 scene, left to right and slightly downhill, so that its head-top moves in both axes. The scene is

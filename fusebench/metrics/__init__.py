@@ -1,4 +1,4 @@
-"""Built-in fusion-quality metrics (SPEC §4). Importing this package registers them.
+"""Built-in fusion-quality metrics (docs/metrics.md). Importing this package registers them.
 
 Modules by family: :mod:`.error` (rmse, nlse, psnr, corr), :mod:`.information` (histograms,
 entropy, mutual information; de, mi), :mod:`.structural` (SSIM map; ssim), :mod:`.target` (target_contrast, background_ssim against a

@@ -1,4 +1,4 @@
-"""Pixel-error reference metrics: rmse, nlse, psnr, corr (SPEC §4.1).
+"""Pixel-error reference metrics: rmse, nlse, psnr, corr (docs/metrics.md).
 
 R is the reference, F the fused image, L the data range. The declared ranges are the bounds the
 definitions guarantee for images within ``[0, L]`` (the harness' default ``output="image"``); a raw

@@ -1,4 +1,4 @@
-"""Image gradients and the Xydeas–Petrović edge-preservation metric ``qabf`` (SPEC §4.2).
+"""Image gradients and the Xydeas–Petrović edge-preservation metric ``qabf`` (docs/metrics.md).
 
 Q^AB/F asks how much of each source's local edge strength g and orientation α survives in the
 fused image. Per pixel and source X: a relative strength G^{XF} and an orientation agreement
@@ -13,7 +13,7 @@ metric using the same *scheme*: ``qabf`` (default) and ``piella_qe`` (default) s
 The three ``qabf`` variants share one pipeline (:func:`edge_preservation`); a
 :class:`QabfImplementation` holds what differs between them:
 
-- ``default`` (SPEC as written): Sobel with mirror borders, s_x the correlation with
+- ``default`` (docs/metrics.md): Sobel with mirror borders, s_x the correlation with
   [[−1,0,1],[−2,0,2],[−1,0,1]]; α = π/2 where s_x = 0; G = min/max of the
   strengths, 1 where equal; A = ||α_X − α_F| − π/2| / (π/2); Γ_g, κ_g, σ_g = 0.9994, −15, 0.5
   and Γ_α, κ_α, σ_α = 0.9879, −22, 0.8; weights g_X; Q = Σ_x Σ_X Q^{XF} w_X / Σ_x Σ_X w_X.
@@ -38,7 +38,7 @@ whole-sample mirror would force that derivative to 0 on every border pixel.
 
 Several sources. Every variant generalises by its weighting: the pooled sums run over all
 sources (for ``liu2012`` the per-pixel Σ_X Q^{XF} W_X / Σ_X W_X). Liu's guarded fused strength
-carries over from the first source to the next (SPEC): the first source compares with the
+carries over from the first source to the next, as documented: the first source compares with the
 unguarded g_F, every later one with g_F + 1e-5 where g_F = 0. Swapping the sources therefore
 changes ``liu2012`` at pixels where g_F = 0 < g_X only, there by Q_g(1e-5/g_X) − Q_g(0) ≈
 7e-7/g_X: below 1e-6 in all. N = 2 is exactly the MATLAB code; nothing here is two-source only.
@@ -378,7 +378,7 @@ def hong2007_implementation(intensity_scale: float = VIFB_INTENSITY_SCALE) -> Qa
 def qabf(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Xydeas–Petrović Q^AB/F: edge strength and orientation preserved, weighted by source edges.
 
-    SPEC §4.2 as written: mirror-boundary 3×3 Sobel, α = atan(s_y/s_x) (π/2 where s_x = 0),
+    docs/metrics.md: mirror-boundary 3×3 Sobel, α = atan(s_y/s_x) (π/2 where s_x = 0),
     G = min/max of the strengths (1 where equal), wrapped orientation agreement, Γ_g = 0.9994,
     κ_g = −15, σ_g = 0.5, Γ_α = 0.9879, κ_α = −22, σ_α = 0.8, weights g_X (L = 1), global
     weighted sum. See the module docstring for the guards and N sources.

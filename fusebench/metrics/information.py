@@ -1,4 +1,4 @@
-"""Histograms, entropy and mutual information, and the metrics de and mi (SPEC §1, §4.1).
+"""Histograms, entropy and mutual information, and the metrics de and mi (docs/metrics.md).
 
 The building blocks are plain functions so that other metrics (``mi_qu``) and the registration
 pipeline (MI over a changed region: pass ``x[mask]``, ``y[mask]``) reuse them.

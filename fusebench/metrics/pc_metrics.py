@@ -1,4 +1,4 @@
-"""Phase-congruency fusion metrics of Liu's thesis (SPEC §4.1, §4.2).
+"""Phase-congruency fusion metrics of Liu's thesis (docs/metrics.md).
 
 With a reference: ``pref`` (5×5-window correlation of PC maps) and ``fssim`` (SSIM with its
 structure term computed on PC maps). Blind: ``pblind`` and ``fblind`` (the same comparisons made
@@ -336,7 +336,7 @@ def pblind_prime_sources(source_features: Sequence,
                          threshold: float = FEATURE_THRESHOLD) -> PblindPrimeSources:
     """The sources' side of P′blind: masks, the "max" image, masked maps and their moments.
 
-    Following SPEC §4.2 and ``metricZhao.m``: masks m_i = P_i > threshold; the "max" image has
+    Following docs/metrics.md and ``metricZhao.m``: masks m_i = P_i > threshold; the "max" image has
     P_max = max_i P_i and, at each pixel, the M and m of the source with the largest PC (ties go
     to the later source, as ``metricZhao.m``'s ``mask = pc1 > pc2`` gives them to the second);
     m_max = P_max > threshold, which is the union of the m_i. Candidates are the N masked sources
@@ -615,7 +615,7 @@ def pblind_prime(fused: np.ndarray, sources: Sequence[np.ndarray], features: Fea
     features : FeatureCache
         Supplies the phase congruency and its moments, and keeps the sources' side.
     preset : {"liu2007", "kovesi2010"}
-        Phase-congruency preset (SPEC: liu2007).
+        Phase-congruency preset (the thesis': liu2007).
     threshold : float
         Feature threshold on PC (0.1).
 

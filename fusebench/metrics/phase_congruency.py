@@ -1,4 +1,4 @@
-"""Phase congruency of an image (SPEC §3): Kovesi's log-Gabor energy model, two generations.
+"""Phase congruency of an image (docs/metrics.md): Kovesi's log-Gabor energy model, two generations.
 
 :func:`phase_congruency` returns a :class:`PhaseCongruency` with the overall PC map, the
 per-orientation maps, the maximum and minimum moments of the PC covariance and the orientation.
@@ -9,8 +9,8 @@ Presets
     Kovesi's ``phasecong2`` generation as used in Liu's thesis and toolbox (``myphasecong3.m``):
     Gaussian angular spread, noise threshold from the median of the smallest-scale energy squared
     propagated through the filter bank, spread width ΣA/(max A + ε)/nscale, moments with
-    b = S_xy/norient. It follows SPEC §3 step by step. Where the SPEC and the MATLAB code differ,
-    the SPEC is followed:
+    b = S_xy/norient, step by step as docs/metrics.md defines it. Where that definition and the
+    MATLAB code differ, the definition is followed:
 
     - the low-pass filter is built on the same frequency grid as the log-Gabor filters and shifted
       with ``ifftshift`` (the toolbox's ``lowpassfilter`` divides odd sizes by N instead of N − 1
@@ -30,7 +30,7 @@ Both presets take ``noiseMethod``: −1 median (default), −2 the mode of the s
 amplitude histogram (50 bins over [0, max], as phasecong3's ``rayleighmode``; phasepack bins over
 [min, max]), ≥ 0 a fixed threshold used as T directly (no 1/1.7 rescaling in ``liu2007``).
 
-Choices where the SPEC is silent
+Choices beyond the definition
 --------------------------------
 - ``orientation`` is in degrees in [0, 180], anticlockwise, not rounded (the MATLAB codes return
   ``round`` of it). ``liu2007``: the principal axis of the moments, atan2(b, a − c)/2, with this
@@ -54,7 +54,7 @@ inverse transforms on the half plane, together as costly as one complex transfor
 plane but with contiguous real outputs (measured: also cheaper than one complex transform per
 filter, whose interleaved output makes the per-pixel steps slower). The radial factor is
 symmetric, so only the angular spread needs splitting; its angular distance Δθ is θ − φ
-wrapped into [−π, π], which equals the SPEC's atan2 form up to rounding. With
+wrapped into [−π, π], which equals the documented atan2 form up to rounding. With
 f_s = Re(ifft2(F_s))·√(HW), Parseval gives Σ_x f_i f_j = Σ_k F_e,i F_e,j, so ``liu2007``'s
 noise energy
 N² = 2p(Σ_x Σ_s f_s² + 2 Σ_x Σ_{i<j} f_i f_j) = 2p Σ_k (Σ_s F_e,s)² comes from the filters, once
@@ -254,7 +254,7 @@ PRESETS: dict[str, _Preset] = {
 
 
 def frequency_grid(rows: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
-    """Normalised frequency of each DFT index along the columns (x) and rows (y), SPEC §3 step 1.
+    """Normalised frequency of each DFT index along the columns (x) and rows (y), step 1.
 
     Even N: (−N/2 … N/2 − 1)/N; odd N: (−(N−1)/2 … (N−1)/2)/(N − 1); then ``ifftshift`` so
     that index 0 holds zero frequency. The 2-D grid is their outer combination, r = √(x² + y²),
@@ -434,7 +434,7 @@ def _filter_source(key: _BankKey) -> Callable[[int], _OrientationFilters]:
 
 def phase_congruency(image: np.ndarray, preset: str = "liu2007", *, workers: int | None = None,
                      **params: Any) -> PhaseCongruency:
-    """Phase congruency maps of a grey image (SPEC §3).
+    """Phase congruency maps of a grey image (docs/metrics.md, "Phase congruency").
 
     Parameters
     ----------
@@ -594,7 +594,7 @@ class _Lane:
         responses[scale] = fft.irfft(transformed, n=self.shape[1], axis=1, overwrite_x=True)
 
     def _noise_threshold(self, noise_gain: float) -> float:
-        """T_o from the smallest scale's responses (SPEC §3 step 4; phasecong3 for kovesi2010)."""
+        """T_o from the smallest scale's responses (step 4; phasecong3 for kovesi2010)."""
         method = self.params["noiseMethod"]
         if method >= 0:
             return method
@@ -653,7 +653,7 @@ def _orientation_block(even: list[np.ndarray], odd: list[np.ndarray], threshold:
                        spec: _Preset, params: Mapping[str, float], angle: float,
                        pc_out: np.ndarray, sums: _Sums, rows: slice,
                        scratch: np.ndarray) -> None:
-    """SPEC §3 steps 3, 5 and 6 for a block of rows of one orientation, added into ``sums``.
+    """Steps 3, 5 and 6 for a block of rows of one orientation, added into ``sums``.
 
     ``scratch`` holds the block's temporaries (_BLOCK_TEMPORARIES arrays of the block's shape).
     """
@@ -719,7 +719,7 @@ def _sum(arrays: list[np.ndarray], out: np.ndarray) -> np.ndarray:
 
 def _combine_block(pc_orient: np.ndarray, lane_sums: list[_Sums], spec: _Preset,
                    maps: list[np.ndarray], rows: slice) -> None:
-    """pc, M, m and orientation for a block of rows (SPEC §3 steps 6 and 7).
+    """pc, M, m and orientation for a block of rows (steps 6 and 7).
 
     a = Σ_o (PC_o cos φ_o)²/(norient/2), c = Σ_o (PC_o sin φ_o)²/(norient/2) and
     b = xy_factor·Σ_o (PC_o cos φ_o)(PC_o sin φ_o)/norient are one matrix product with PC_o².

@@ -1,4 +1,4 @@
-"""Piella & Heijmans' fusion quality indices ``piella_q``, ``piella_qw``, ``piella_qe`` (SPEC §4.2).
+"""Piella & Heijmans' quality indices ``piella_q``, ``piella_qw``, ``piella_qe`` (docs/metrics.md).
 
 Each sliding window w compares the fused image F with every source S_i by a similarity index
 and weighs the sources by their local saliency s_i (the window variance)::
@@ -10,7 +10,7 @@ and weighs the sources by their local saliency s_i (the window variance)::
 
 Variants (pinned by the parameter ``implementation``):
 
-``default`` (Piella & Heijmans 2003, as SPEC)
+``default`` (Piella & Heijmans 2003, as docs/metrics.md)
     sim = UIQI Q0 = 4 σ_xy μ_x μ_y / ((σ_x² + σ_y²)(μ_x² + μ_y²)) in 8×8 windows with uniform
     weights, stride 1, 'valid'; edge images: the mirror-boundary Sobel magnitude of
     :mod:`.gradient` (the very feature ``qabf`` uses, shared through the cache).
@@ -29,7 +29,7 @@ Guards, in the order applied:
   would make λ an arbitrary ratio of round-off; flatness is tested exactly (no change between
   neighbours inside the window, :func:`.windows.local_moments` with ``exact_flat``). Round-off
   below 0 in nearly flat windows is clamped to 0.
-- Zero saliency: where Σ_j s_j = 0, λ_i = 1/N (SPEC: ½ for two). ``liu2012`` does this as the
+- Zero saliency: where Σ_j s_j = 0, λ_i = 1/N (½ for two). ``liu2012`` does this as the
   toolbox does, adding 0.5 to every σ_i² there; the added 0.5 also enters c (the toolbox takes
   max over the guarded variances), so all-flat windows keep a small weight in ``liu2012``'s Q_W
   and none in the default's.
@@ -38,7 +38,7 @@ Guards, in the order applied:
 - Q_W with Σ_w max_i s_i = 0 (only when every source is constant; default only): c is uniform,
   Q_W = Q.
 
-Where the public code differs (fusebench follows the SPEC):
+Where the public code differs (fusebench follows docs/metrics.md):
 
 - ``metricPeilla.m``'s ``ssim_index`` fixes L = 255; here C1 = (0.01 L)², C2 = (0.03 L)² with
   L = ``data_range``, identical for 8-bit images.

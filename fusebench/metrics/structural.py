@@ -1,4 +1,4 @@
-"""The SSIM map and the metric ssim (SPEC §4.1).
+"""The SSIM map and the metric ssim (docs/metrics.md, "ssim").
 
 The computation reproduces Wang's reference MATLAB code ``ssim_index.m`` (2004): window
 ``fspecial('gaussian', 11, 1.5)`` normalised to sum 1, statistics by

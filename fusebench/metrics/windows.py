@@ -1,4 +1,4 @@
-"""Sliding-window statistics shared by the metric families (SPEC §4.1, §4.2).
+"""Sliding-window statistics shared by the metric families (docs/metrics.md, "Windows").
 
 Windows slide at stride 1 (:class:`Window`): the 11×11 Gaussian window of Wang's ``ssim_index.m``
 (``fspecial('gaussian', 11, 1.5)``, :func:`gaussian_filter`; ``ssim``, ``fssim``, ``fblind``,

@@ -536,7 +536,7 @@ def _surface_figure(images: Sequence[tuple[str, np.ndarray]], title: str, max_si
 def scatter_fit(metric_values: Sequence[float], scores: Sequence[float], fit: Fit, stem: Path,
                 title: str = "", xlabel: str = "metric value", ylabel: str = "subjective score",
                 pdf: bool = True) -> list[Path]:
-    """Scatter plot of subjective scores against a metric, with the curve fitted to them (SPEC §6).
+    """Scatter plot of subjective scores against a metric, with its fitted curve (docs/reports.md).
 
     Parameters
     ----------

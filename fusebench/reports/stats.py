@@ -1,4 +1,4 @@
-"""Summary statistics of one dataset's results (SPEC §7).
+"""Summary statistics of one dataset's results (docs/reports.md).
 
 Mean ± std per (metric, algorithm), mean ranks, win counts, the Friedman test with the Nemenyi
 critical difference, each metric's spread across algorithms (the thesis' "discrimination") and

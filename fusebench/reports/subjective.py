@@ -1,4 +1,4 @@
-"""Validation of an objective metric against subjective scores (SPEC §6).
+"""Validation of an objective metric against subjective scores (docs/reports.md).
 
 Per image a metric value x and a subjective score y (MOS or DMOS), optionally the score's standard
 deviation. The metric is mapped to the score scale by the 5-parameter logistic of Sheikh, Sabir &

@@ -1,4 +1,4 @@
-"""Result tables in the thesis' layout (SPEC §7): rows metrics, columns algorithms.
+"""Result tables in the thesis' layout (docs/reports.md): rows metrics, columns algorithms.
 
 Building a table (:func:`build_tables`) is separate from rendering it (:func:`render_text`), so
 every report format starts from the same :class:`DatasetTable`.

@@ -1,4 +1,4 @@
-"""Renderings of a study of metrics against subjective scores (SPEC §6).
+"""Renderings of a study of metrics against subjective scores (docs/reports.md).
 
 :func:`fusebench.studies.subjective.subjective_study` runs the study (through the benchmark
 runner) and returns a :class:`~fusebench.studies.subjective.Validation`. The renderers write the

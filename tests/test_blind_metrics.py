@@ -1,4 +1,4 @@
-"""Blind metrics mi_qu, qabf and Piella's Q, Q_W, Q_E (SPEC §4.2), with their variants."""
+"""Blind metrics mi_qu, qabf and Piella's Q, Q_W, Q_E (docs/metrics.md), with their variants."""
 
 from __future__ import annotations
 
@@ -392,7 +392,7 @@ def test_symmetric_in_the_sources(multifocus):
     (a, b), reference = multifocus
     fused = np.round(0.7 * a + 0.3 * b)
     for metric in BLIND:
-        # liu2012's guarded g_F carries over to the second source (SPEC): the guard differs
+        # liu2012's guarded g_F carries over to the second source (documented): the guard differs
         # between the orders only where g_F = 0 < g_X, by Q_g(1e-5/g_X) − Q_g(0).
         tolerance = 1e-6 if metric == "qabf:liu2012" else 1e-12
         assert score(metric, fused, [a, b]) == pytest.approx(score(metric, fused, [b, a]),

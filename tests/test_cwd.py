@@ -1,4 +1,4 @@
-"""Concealed-weapon detection, mosaic and the generated ``cwd`` scenes (SPEC §2.1, §5)."""
+"""Concealed-weapon detection, mosaic and the generated ``cwd`` scenes (docs/applications.md)."""
 
 import itertools
 
@@ -15,7 +15,7 @@ from fusebench.datasets.common import spatial_gaussian
 from fusebench.errors import ParameterError
 from fusebench.registry import ALGORITHMS, DATASETS
 
-# Measured on cwd(count=4, seed=0) (hot weapon) at the SPEC's K = 8, mean over the scenes
+# Measured on cwd(count=4, seed=0) (hot weapon) at the default K = 8, mean over the scenes
 # (accuracy, reliability): fcm (0.90, 0.98), kmeans (0.83, 0.99), gmm (0.68, 1.00). FCM's
 # memberships fall off as 1/d², so its weapon class (membership > 0.1) reaches down into the
 # warmest skin and the mean-of-members threshold lands on the weapon's rim (0.5–0.8 of its

@@ -1,4 +1,4 @@
-"""Generated datasets (SPEC §5): bars, multifocus, irvis, distortions."""
+"""Generated datasets (docs/datasets.md): bars, multifocus, irvis, distortions."""
 
 import numpy as np
 import pytest

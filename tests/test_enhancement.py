@@ -1,4 +1,4 @@
-"""Context enhancement (SPEC §2.1): context_enhance, aindane, histeq, histmatch."""
+"""Context enhancement (docs/applications.md): context_enhance, aindane, histeq, histmatch."""
 
 from pathlib import Path
 

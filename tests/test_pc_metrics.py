@@ -1,4 +1,4 @@
-"""Phase-congruency metrics pref, fssim, pblind, fblind, pblind_prime (SPEC §4.1, §4.2).
+"""Phase-congruency metrics pref, fssim, pblind, fblind, pblind_prime (docs/metrics.md).
 
 The building blocks are tested on hand-made maps; the registered metrics end to end on the real
 phase congruency (liu2007) through the feature cache.
@@ -70,7 +70,7 @@ def test_near_constant_windows_keep_their_correlation():
 
 
 def brute_force_window_rule(first: np.ndarray, second: np.ndarray, size: int = 5) -> np.ndarray:
-    """The rule window by window, straight from SPEC §4.1."""
+    """The rule window by window, straight from docs/metrics.md."""
     rows, cols = first.shape[0] - size + 1, first.shape[1] - size + 1
     result = np.empty((rows, cols))
     for i in range(rows):
@@ -178,7 +178,7 @@ def test_paired_statistics_equal_window_statistics(shape):
 
 
 def literal_pblind_prime(sources, fused, threshold=0.1):
-    """SPEC §4.2 / metricZhao.m for N sources, transcribed pixel rule by pixel rule."""
+    """docs/metrics.md / metricZhao.m for N sources, transcribed pixel rule by pixel rule."""
     pcs = [s.pc for s in sources]
     pc_max = np.max(pcs, axis=0)
     winners = [np.argmax([p[i, j] for p in pcs[::-1]]) for i, j in np.ndindex(pc_max.shape)]
@@ -292,7 +292,7 @@ def test_reference_metrics_of_an_image_with_itself(pair, cache):
 
 
 def test_metrics_agree_with_their_definitions_on_real_pc(pair, cache, fusions):
-    """The cached-moment paths equal the direct computations of SPEC §4.1/§4.2."""
+    """The cached-moment paths equal the direct computations of docs/metrics.md."""
     fused, reference = fusions["average"], pair.reference
     pc_fused, pc_reference = (cache.phase_congruency(image).pc for image in (fused, reference))
     direct_fssim = np.mean(fssim_map(window_statistics(reference, fused),

@@ -1,7 +1,7 @@
-"""Phase congruency (SPEC §3): both presets against independent references, and PC's properties.
+"""Phase congruency (docs/metrics.md): both presets against independent references, PC's properties.
 
 References: ``kovesi2010`` against phasepack's ``phasecong`` (a port of Kovesi's phasecong3);
-``liu2007`` against a line-by-line transcription of SPEC §3 below (full-plane complex FFTs, every
+``liu2007`` against a transcription of docs/metrics.md below (full-plane complex FFTs, every
 response held, the noise energy from the inverse-transformed filters), which the optimised module
 must match. Both agree to ~1e-14; the stated tolerance is 1e-10 absolute on maps in [0, 1].
 """
@@ -100,12 +100,12 @@ def test_mode_noise_method_runs_for_both_presets(camera):
         assert np.all(np.isfinite(result.pc)) and 0 <= result.pc.min() <= result.pc.max() <= 1
 
 
-# --- liu2007 against a transcription of SPEC §3 ---------------------------------------------------
+# --- liu2007 against a transcription of docs/metrics.md -------------------------------------------
 
 
 def spec_filters(shape, preset="liu2007", nscale=4, norient=6, minWaveLength=3, mult=2.1,
                  sigmaOnf=0.55, dThetaOnSigma=1.2):
-    """SPEC §3 steps 1–2: the full-plane filters F_so, as filters[o][s]."""
+    """Steps 1–2 of docs/metrics.md: the full-plane filters F_so, as filters[o][s]."""
     rows, cols = shape
     x, y = np.meshgrid(*frequency_grid(rows, cols))
     radius = np.sqrt(x**2 + y**2)
@@ -133,7 +133,7 @@ def spec_filters(shape, preset="liu2007", nscale=4, norient=6, minWaveLength=3, 
 
 def spec_liu2007(image, nscale=4, norient=6, minWaveLength=3, mult=2.1, sigmaOnf=0.55,
                  dThetaOnSigma=1.2, k=2.0, cutOff=0.5, g=10.0):
-    """SPEC §3 ``liu2007``, step by step, with full-plane complex transforms."""
+    """``liu2007`` of docs/metrics.md, step by step, with full-plane complex transforms."""
     rows, cols = image.shape
     spectrum = np.fft.fft2(image)
     pc_orient, total_energy, total_amplitude = [], 0, 0

@@ -1,4 +1,4 @@
-"""Laplacian, gradient and ratio-of-low-pass pyramid fusion (SPEC §2)."""
+"""Laplacian, gradient and ratio-of-low-pass pyramid fusion (docs/algorithms.md)."""
 
 import time
 
@@ -137,7 +137,7 @@ def test_gradient_reproduces_a_constant_image_except_in_corner_squares(levels):
 def test_gradient_is_close_but_not_exact_on_identical_textured_sources():
     image = smooth_texture((128, 128))
     fused = fusebench.fuse([image, image], "gradient", levels=4)
-    # Not invertible (SPEC): EXPAND(REDUCE(M)) + (M − w∗M) ≠ M loses contrast at every level. On
+    # Not invertible: EXPAND(REDUCE(M)) + (M − w∗M) ≠ M loses contrast at every level. On
     # smooth textures (σ = 2 px) the loss measures 26.4–28.3 dB PSNR over six seeds (27.3 for this
     # one): assert the method stays there, far from exact but faithful in structure.
     assert 25.0 < psnr(fused, image) < 30.0

@@ -1,4 +1,4 @@
-"""Reference metrics rmse, nlse, psnr, corr, de, mi, ssim (SPEC §4.1) and their building blocks."""
+"""Reference metrics rmse, nlse, psnr, corr, de, mi, ssim (docs/metrics.md) and their parts."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""IR/visible registration (SPEC §2.1) on the generated ``video`` set and on TNO FEL frames."""
+"""IR/EO registration (docs/applications.md) on the generated ``video`` set and TNO FEL frames."""
 
 import numpy as np
 import pytest
@@ -256,7 +256,7 @@ def test_tno_change_mask_finds_the_ir_person_only_when_smoothed(shared_data):
                          and min(top0, top1) - 5 <= head[1] <= max(bottom0, bottom1) else None)
         return found
 
-    # SPEC's mask (SSIM < 0.6 on raw frames) flags sensor noise all over: measured 1 of 21
+    # The default mask (SSIM < 0.6 on raw frames) flags sensor noise all over: measured 1 of 21
     assert sum(head is not None for head in on_person(ir)) <= 3
     robust = {"smoothing": 1.0, "largest": True}
     ir_heads, visual_heads = on_person(ir, **robust), on_person(visual, **robust)

@@ -1,4 +1,4 @@
-"""Subjective-score validation (SPEC §6): logistic fit, criteria, bootstrap, Williams' t, B.1."""
+"""Subjective-score validation (docs/reports.md): the fit, criteria, bootstrap, Williams' t, B.1."""
 
 import math
 import warnings

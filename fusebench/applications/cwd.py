@@ -471,4 +471,4 @@ def accuracy_reliability(truth: np.ndarray, detected: np.ndarray) -> tuple[float
         raise InputError(f"cwd: masks of different shapes {truth.shape} and {detected.shape}")
     both = np.count_nonzero(truth & detected)
     found, raised = np.count_nonzero(truth), np.count_nonzero(detected)
-    return (both / found if found else 1.0, both / raised if raised else 1.0)
+    return (float(both / found) if found else 1.0, float(both / raised) if raised else 1.0)

@@ -152,6 +152,32 @@ class Plugin:
         return bound
 
 
+_cited: set[int] = set()  # functions whose References section the registry wrote
+
+
+def _cite(func: Callable[..., Any], citation: str) -> None:
+    """Add a registered citation to the function's docstring as a NumPy "References" entry.
+
+    A docstring that has its own References section is left alone; one without gets a section,
+    and each further citation (a variant citing another copy) another entry.
+    """
+    doc = func.__doc__
+    if not citation or not doc or citation in doc:
+        return
+    ours = id(func) in _cited
+    if "References\n" in doc and not ours:
+        return
+    lines = doc.expandtabs().splitlines()
+    indent = min((len(line) - len(line.lstrip()) for line in lines[1:] if line.strip()), default=0)
+    pad = " " * indent
+    number = doc.count(f"{pad}.. [") + 1
+    text = doc.rstrip()
+    if not ours:
+        text += f"\n\n{pad}References\n{pad}----------"
+    func.__doc__ = f"{text}\n{pad}.. [{number}] {citation}\n{pad}"
+    _cited.add(id(func))
+
+
 def first_line(func: Callable[..., Any]) -> str:
     """The first line of a function's docstring ('' without one)."""
     doc = inspect.getdoc(func) or ""
@@ -314,6 +340,8 @@ class Registry:
                 f"and by {plugin.func.__module__}"
             )
         self._plugins[(plugin.name, plugin.variant)] = plugin
+        citation = plugin.info.citation if plugin.info is not None else plugin.meta.get("citation")
+        _cite(plugin.func, citation or "")
 
     def _ensure_loaded(self) -> None:
         if self._loaded:

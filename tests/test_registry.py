@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 
+import fusebench
 from fusebench.errors import FuseBenchError, ParameterError, UnknownNameError
 from fusebench.registry import Registry, split_spec
 
@@ -223,3 +224,34 @@ def test_unknown_names_suggest_close_ones():
     with pytest.raises(UnknownNameError, match="unknown variant 'liu2021' of metric 'qabf'; did you "
                                                "mean liu2012"):
         fusebench.score("qabf:liu2021", np.zeros((4, 4)))
+
+
+def test_registered_citations_become_the_docstring_s_references(scoped_registries):
+    @fusebench.register_metric("t_cited", variant="copy", citation="B. Copy, 2020",
+                               summary="a copy")
+    @fusebench.register_metric("t_cited", kind="fused", direction="higher",
+                               citation="A. Author, 2001")
+    def cited(fused):
+        """A metric.
+
+        Returns
+        -------
+        float
+        """
+        return 0.0
+
+    @fusebench.register_metric("t_cites_itself", kind="fused", direction="higher",
+                               citation="C. Elsewhere, 1999")
+    def cites_itself(fused):
+        """A metric with its own references.
+
+        References
+        ----------
+        .. [1] The paper.
+        """
+        return 0.0
+
+    lines = [line.strip() for line in cited.__doc__.splitlines() if line.strip()]
+    assert lines[-4:] == ["References", "----------", ".. [1] A. Author, 2001",
+                          ".. [2] B. Copy, 2020"]
+    assert "C. Elsewhere" not in cites_itself.__doc__

@@ -1,0 +1,20 @@
+# pre-commit install  — then every commit runs what .ci/run checks first
+repos:
+  - repo: local
+    hooks:
+      - id: ruff
+        name: ruff check
+        entry: ruff check --fix
+        language: system
+        types: [python]
+      - id: ruff-format
+        name: ruff format
+        entry: ruff format
+        language: system
+        types: [python]
+      - id: mypy
+        name: mypy (strict on registry, api, bench)
+        entry: mypy
+        language: system
+        pass_filenames: false
+        types: [python]

@@ -40,6 +40,7 @@ from typing import Any, Callable, Iterator, Mapping
 from .errors import FuseBenchError, ParameterError, RegistrationError, UnknownNameError
 
 DEFAULT_VARIANT = "default"
+PLUGIN_FILE_MODULE = "fusebench_suite_plugin_"  # prefix of the module names of plugin files
 DIRECTIONS = ("higher", "lower", "zero")  # which value is best; "zero": closest to 0
 DIRECTION_PHRASES = {"higher": "higher is better", "lower": "lower is better",
                      "zero": "closest to 0 is best"}
@@ -377,10 +378,16 @@ class Registry:
         """
         self._ensure_loaded()
         saved = dict(self._plugins)
+        imported = {name for name in sys.modules if name.startswith(PLUGIN_FILE_MODULE)}
         try:
             yield self
         finally:
             self._plugins = saved
+            # plugin files imported in the block registered only there: forget the modules too,
+            # so that the next suite naming them imports (and registers) them again
+            for name in [n for n in sys.modules if n.startswith(PLUGIN_FILE_MODULE)]:
+                if name not in imported:
+                    del sys.modules[name]
 
     def __iter__(self) -> Iterator[Plugin]:
         self._ensure_loaded()
@@ -453,7 +460,7 @@ def import_plugins(specs: tuple[str, ...]) -> None:
         try:
             if spec.endswith(".py"):
                 path = Path(spec).resolve()
-                module_name = "fusebench_suite_plugin_" + hashlib.sha1(str(path).encode()).hexdigest()[:12]
+                module_name = PLUGIN_FILE_MODULE + hashlib.sha1(str(path).encode()).hexdigest()[:12]
                 if module_name in sys.modules:
                     continue
                 loader_spec = importlib.util.spec_from_file_location(module_name, path)

@@ -5,6 +5,9 @@ from pathlib import Path
 import pytest
 
 SHARED_DATA = Path(__file__).resolve().parents[1].parent / "shared" / "data"
+# plugin files that suites import by path: collecting them for doctests would register their
+# plugins a second time, under another module
+collect_ignore = ["plugins"]
 
 
 @pytest.fixture(scope="session")

@@ -318,6 +318,7 @@ def liu_peilla(a, b, f, sw):
     return np.sum(cw / cw.sum() * q)
 
 
+@pytest.mark.slow
 def test_variants_match_transcriptions_of_the_matlab_code(camera_pair):
     first, second, fused = camera_pair
     for f in (fused, first, np.round((first + second) / 2)):
@@ -365,6 +366,7 @@ def test_mi_qu_is_the_sum_of_two_histogram2d_mutual_informations(camera_pair):
 
 # --- properties ----------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_perfect_fusion_beats_average_and_copying(multifocus):
     (a, b), reference = multifocus
     average = np.round((a + b) / 2)
@@ -374,6 +376,7 @@ def test_perfect_fusion_beats_average_and_copying(multifocus):
             assert perfect > score(metric, other, [a, b]), f"{metric}: perfect vs {label}"
 
 
+@pytest.mark.slow
 def test_values_lie_in_the_declared_ranges(multifocus, camera_pair):
     (a, b), reference = multifocus
     rng = np.random.default_rng(2)
@@ -388,6 +391,7 @@ def test_values_lie_in_the_declared_ranges(multifocus, camera_pair):
             assert low <= score(metric, fused, sources) <= high, metric
 
 
+@pytest.mark.slow
 def test_symmetric_in_the_sources(multifocus):
     (a, b), reference = multifocus
     fused = np.round(0.7 * a + 0.3 * b)
@@ -451,6 +455,7 @@ def test_degenerate_inputs_give_defined_values():
                                                                     [constant, zero])
 
 
+@pytest.mark.slow
 def test_several_sources(camera_pair):
     first, second, fused = camera_pair
     third = np.round((first + second) / 2)

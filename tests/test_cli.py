@@ -85,6 +85,7 @@ def assert_one_error_line(code, err, *fragments):
 
 # --- list ------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_list_shows_variants_parameters_and_metric_metadata(fusebench_command):
     code, out, err = fusebench_command("list")
     assert code == 0 and err == ""
@@ -105,6 +106,7 @@ def test_list_of_one_kind(capsys):
 
 # --- fuse and score --------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_fuse_writes_the_clipped_fused_image(fusebench_command, images, tmp_path):
     out_path = tmp_path / "out" / "fused.png"
     code, out, err = fusebench_command("fuse", images["a"], images["b"], "-a", "laplacian",
@@ -118,6 +120,7 @@ def test_fuse_writes_the_clipped_fused_image(fusebench_command, images, tmp_path
     np.testing.assert_array_equal(written, output_image(expected, 255))
 
 
+@pytest.mark.slow
 def test_score_prints_the_value(fusebench_command, images):
     fused = images["a"]
     code, out, err = fusebench_command("score", "ssim", "--fused", fused, "--reference", images["reference"])
@@ -153,6 +156,7 @@ def test_score_of_a_blind_metric_with_parameters(capsys, images):
     ("no reference", ["score", "rmse", "--fused", "{a}", "--sources", "{a}", "{b}"], ["needs a reference"]),
     ("missing file", ["score", "rmse", "--fused", "{a}", "--reference", "{missing}"], ["missing.png: no such file"]),
 ])
+@pytest.mark.slow
 def test_bad_input_gives_one_error_line_and_no_output(fusebench_command, images, tmp_path, case, argv,
                                                       fragments):
     out_path = tmp_path / "fused.png"
@@ -180,6 +184,7 @@ def test_help_exits_with_0(capsys):
 
 # --- run -------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 def test_run_prints_tables_and_writes_results(fusebench_command, tmp_path):
     suite = tmp_path / "tiny.toml"
     suite.write_text(TINY_SUITE)
@@ -227,6 +232,7 @@ def test_run_without_any_quickstart_is_a_clear_error(capsys, tmp_path, monkeypat
     assert_one_error_line(code, err, "no SUITE given and no suites/quickstart.toml found", "pass a suite file")
 
 
+@pytest.mark.slow
 def test_run_with_a_bad_suite_names_it(fusebench_command, tmp_path):
     suite = tmp_path / "bad.toml"
     suite.write_text(TINY_SUITE.replace('name = "average"', 'name = "averag"'))
@@ -271,6 +277,7 @@ def test_validate_reports_every_problem_with_its_line(capsys, tmp_path):
     assert "levels" in reported[2]
 
 
+@pytest.mark.slow
 def test_export_and_info_of_a_run(capsys, tmp_path):
     suite = tmp_path / "tiny.toml"
     suite.write_text(TINY_SUITE)

@@ -11,6 +11,8 @@ from fusebench.color import COLOUR_MODES, MATLAB_GREY_WEIGHTS, luminance
 from fusebench.images import read_image, write_image
 from fusebench.metrics.features import FeatureCache
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 VIFB = Path(__file__).resolve().parents[1].parent / "shared" / "data" / "VIFB-checkout"
 # the weights MATLAB's rgb2gray prints (format long) for double data
 MATLAB_WEIGHTS_PRINTED = (0.298936021293775, 0.587043074451121, 0.114020904255103)

@@ -99,6 +99,7 @@ def test_accuracy_reliability_hand_cases():
     assert accuracy_reliability(empty, empty) == (1.0, 1.0)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("clustering", algorithm.CLUSTERINGS)
 def test_detects_the_weapon(scenes, clustering):
     scores = np.array([accuracy_reliability(s.meta["weapon_mask"],
@@ -120,6 +121,7 @@ def test_cold_weapon():
     assert scores[:, 0].mean() >= 0.7 and scores[:, 1].mean() >= 0.95
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("combine", algorithm.COMBINATIONS)
 @pytest.mark.parametrize("pyramid", algorithm.PYRAMIDS)
 def test_mosaic_keeps_visible_outside_mask(scenes, pyramid, combine):
@@ -163,6 +165,7 @@ def test_combinations_on_empty_and_full_masks(pyramid):
         algorithm.mosaic(visible, infrared, full, combine="paste")
 
 
+@pytest.mark.slow
 def test_binary_combination_cuts_harder_than_the_spline(scenes):
     """A binary mask at every level leaves a sharper seam: the mosaic changes more steeply across
     the mask border than with the smooth weights."""
@@ -176,6 +179,7 @@ def test_binary_combination_cuts_harder_than_the_spline(scenes):
         assert steep["binary"] > steep["spline"]
 
 
+@pytest.mark.slow
 def test_cluster_number_sweep(scenes):
     """Thesis table 4.2 with FCM, K = 2..10 (measured accuracy / reliability):
 
@@ -198,6 +202,7 @@ def test_cluster_number_sweep(scenes):
     assert reliability[10] >= 0.99 and 0.65 <= accuracy[10] < accuracy[8]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("pyramid", algorithm.PYRAMIDS)
 def test_any_size(pyramid):
     rng = np.random.default_rng(3)

@@ -66,6 +66,7 @@ def test_enhancement_stays_in_the_visible_range_and_only_brightens():
     assert np.all(enhanced >= visible - 1e-9)
 
 
+@pytest.mark.slow
 def test_context_enhance_is_steerable_fusion_of_visible_and_enhanced(irvis_pairs):
     visible, infrared = irvis_pairs[0].sources
     expected = steerable([visible, enhanced_visible(visible, infrared)], levels=4)
@@ -179,6 +180,7 @@ def target_contrast(image, mask, data_range):
     return abs(image[mask].mean() - image[ring].mean()) / data_range
 
 
+@pytest.mark.slow
 def test_context_enhance_keeps_the_visible_background_better_than_fusion(irvis_pairs):
     for sample in irvis_pairs:
         visible = sample.sources[0]
@@ -190,6 +192,7 @@ def test_context_enhance_keeps_the_visible_background_better_than_fusion(irvis_p
         assert enhanced > 0.9, sample.id
 
 
+@pytest.mark.slow
 def test_context_enhance_raises_target_contrast_over_the_visible_image(irvis_pairs):
     for sample in irvis_pairs:
         visible = sample.sources[0]

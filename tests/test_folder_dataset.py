@@ -157,6 +157,7 @@ def test_loads_through_the_public_api(tmp_path):
     assert info["params"] == {"root": "", "sources": (), "reference": "", "mask": "", "names": ()}
 
 
+@pytest.mark.slow
 def test_reads_vifb_and_mfifb(shared_data):
     vifb = fusebench.load_dataset("folder", root=str(shared_data / "VIFB"),
                                   sources=("IR/*.jpg", "VI/*.jpg"))

@@ -129,6 +129,7 @@ def rounds_to(value: float, published: float, digits: int = 5) -> bool:
     return abs(value - published) <= 0.5 * unit * (1 + 1e-9)
 
 
+@pytest.mark.slow
 def test_mefb_variants_reproduce_the_published_table(shared_data):
     subset = shared_data / "MEFB-subset"
     _, table = mefb_table(subset)
@@ -214,6 +215,7 @@ def test_matlab_sobel_edges_marks_one_column_of_a_step():
     assert np.array_equal(np.flatnonzero(edges.any(axis=0)), [8]) and edges[:, 8].all()
 
 
+@pytest.mark.slow
 def test_fmi_mefb_agrees_with_the_authors_code():
     for name, values in ORACLE["mefb"].items():
         if "fmi" in values:
@@ -309,6 +311,7 @@ def _direct_fmi(fused, sources, feature, window=3):
     return float(np.mean(total / len(sources)))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("feature", ["none", "gradient", "edge", "dct", "wavelet"])
 def test_fmi_fast_path_equals_the_direct_computation(feature):
     for seed in range(3):

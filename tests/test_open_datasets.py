@@ -21,6 +21,8 @@ from fusebench.datasets.tno import tno
 from fusebench.errors import InputError, ParameterError
 from fusebench.images import read_image, write_image
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover

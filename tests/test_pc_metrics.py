@@ -291,6 +291,7 @@ def test_reference_metrics_of_an_image_with_itself(pair, cache):
         assert score(metric, pair.reference, pair, cache) == pytest.approx(1.0, abs=1e-12)
 
 
+@pytest.mark.slow
 def test_metrics_agree_with_their_definitions_on_real_pc(pair, cache, fusions):
     """The cached-moment paths equal the direct computations of docs/metrics.md."""
     fused, reference = fusions["average"], pair.reference
@@ -386,6 +387,7 @@ def test_constant_images_give_defined_values(cache):
     assert flat_score("pblind_prime", texture) == 0.0      # |m_max| = 0, fused has features
 
 
+@pytest.mark.slow
 def test_feature_cache_computes_each_pc_once(pair, fusions):
     first, second = pair.sources
     fused_images = [fusions["average"], as_image(np.maximum(first, second)),

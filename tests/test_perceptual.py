@@ -156,6 +156,7 @@ def _vifb_images(root: Path, pair: str, method: str):
     return read(root / "output" / "fused_images" / f"{pair}_{method}.jpg"), sources
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,vifb_name", [("qcb", "Qcb"), ("qcv", "Qcv")])
 def test_vifb_published_values(shared_data, name, vifb_name):
     root = shared_data / "VIFB-checkout"
@@ -175,6 +176,7 @@ def test_vifb_published_values(shared_data, name, vifb_name):
     assert total >= 12 and agree >= total - 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name,mefb_name", [("qcb", "Qcb"), ("qcv", "Qcv"), ("vif", "VIF"),
                                             ("mef_ssim", "MEF_SSIM")])
 def test_mefb_published_table(shared_data, name, mefb_name):
@@ -195,6 +197,7 @@ def test_mefb_published_table(shared_data, name, mefb_name):
     assert checked == 2 * len(MEFB_TABLE_METHODS[::3])
 
 
+@pytest.mark.slow
 def test_mefb_vif_near_saturated_windows(shared_data):
     # Igloo has saturated flat windows: MATLAB's variance round-off there (~1e-10, Sheikh's
     # threshold) picks the source at some pixels; the table still agrees to 2e-4
@@ -212,6 +215,7 @@ def test_mefb_vif_near_saturated_windows(shared_data):
 
 # --- speed ---------------------------------------------------------------------------------------
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", ["qcb", "qcv", "vif", "vif:cddfuse", "mef_ssim"])
 def test_speed_with_cached_sources(name):
     rng = np.random.default_rng(5)

@@ -59,6 +59,7 @@ def axis_degrees(first: np.ndarray, second: np.ndarray) -> np.ndarray:
 # --- kovesi2010 against phasepack ----------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("image_name", ["camera", "odd_crop"])
 def test_kovesi2010_matches_phasepack(image_name, request):
     image = request.getfixturevalue(image_name)
@@ -289,6 +290,7 @@ def test_cached_bank_holds_the_filters_of_each_orientation(preset):
 # --- properties -----------------------------------------------------------------------------------
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("preset", list(PRESETS))
 def test_maps_lie_in_their_ranges(camera, odd_crop, preset):
     for image in (camera, odd_crop):
@@ -339,6 +341,7 @@ def test_a_step_edge_is_congruent_and_flat_regions_are_not(preset):
     assert axis_degrees(phase_congruency(image.T, preset).orientation[128, 32], 90) < 1
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("preset", list(PRESETS))
 def test_brightness_offset_and_contrast_invariance(camera, preset):
     base = phase_congruency(camera, preset)
@@ -372,6 +375,7 @@ def test_constant_image_gives_zero_maps(preset, value):
     np.testing.assert_array_equal(result.orientation, 0)
 
 
+@pytest.mark.slow
 def test_integer_images_and_threads_give_the_same_maps(camera):
     result = phase_congruency(camera)
     as_bytes = phase_congruency(camera.astype(np.uint8))

@@ -9,6 +9,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "fusebench-example-plugin"
 
 

@@ -10,6 +10,8 @@ import pytest
 
 from published import mefb_table, vifb_values
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 SUITES = Path(__file__).resolve().parents[1] / "suites"
 RESAVED = {"SwinFusion", "YDTR"}  # VIFB's files of these were re-saved after VIFB scored them
 

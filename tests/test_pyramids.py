@@ -295,6 +295,7 @@ def test_registered_parameters_and_variants():
     assert ALGORITHM_REGISTRY.default_variant("rolp") == "rockinger"
 
 
+@pytest.mark.slow
 def test_a_512_pair_fuses_quickly():
     a, b = smooth_texture((512, 512), seed=1), smooth_texture((512, 512), seed=2)
     fusebench.fuse([a[:64, :64], b[:64, :64]], "laplacian")  # warm the registry

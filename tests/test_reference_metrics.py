@@ -202,12 +202,14 @@ def test_bounds_on_random_pairs():
         assert 0.0 <= mi(fused, reference, 255.0) <= min(h_ref, h_fused) + 1e-12
 
 
+@pytest.mark.slow
 def test_monotone_under_growing_noise(camera):
     noise = np.random.default_rng(11).normal(0.0, 1.0, camera.shape)
     series = [as_image(camera + sigma * noise) for sigma in (2, 5, 10, 20, 40)]
     assert_monotone(camera, series)
 
 
+@pytest.mark.slow
 def test_monotone_under_growing_blur(camera):
     series = [as_image(ndimage.gaussian_filter(camera, sigma)) for sigma in (0.5, 1, 2, 4)]
     assert_monotone(camera, series)

@@ -12,6 +12,8 @@ from fusebench.cli import main
 from fusebench.datasets.video import video_sequence
 from fusebench.images import read_image, write_image
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 # The brief's sequence (8 frames, 96 px, seed 1) registers to scale 1.1177 (1.6 % off the truth),
 # outside the 1 % asked for; at 128 px (the size test_registration uses) seed 1 lands within
 # 0.2 % and 0.1 px.

@@ -118,6 +118,7 @@ def run(tmp_path, register, directory):
     return run_suite(load_suite(path, run_dir=tmp_path / directory), workers=1, progress=False)
 
 
+@pytest.mark.slow
 def test_a_registering_suite_fuses_the_aligned_sources(tmp_path):
     write_pair(tmp_path / "data")
     plain = run(tmp_path, False, "plain")

@@ -12,6 +12,8 @@ from fusebench.errors import InputError
 from fusebench.metrics.information import mutual_information
 from fusebench.applications.registration import align_pair, changed_region, head_top, register, warp
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 TRANSFORMS = [(1.1, 4.0, -3.0), (0.95, -5.0, 2.5), (1.2, -8.0, 6.0)]
 
 

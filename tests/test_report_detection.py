@@ -11,6 +11,8 @@ from fusebench.reports import build_report, render_json, render_latex, render_ma
 from fusebench.reports.cwd_tables import cwd_tables
 from fusebench.reports.html import render_html
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 SUITE = """
 [suite]
 name = "cwd-report"

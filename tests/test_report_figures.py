@@ -40,6 +40,7 @@ DRAWINGS = {
 }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("name", sorted(DRAWINGS))
 def test_each_figure_writes_png_and_pdf_reproducibly_whatever_the_labels(tmp_path, name):
     # a dotted stem keeps its tail; missing folders are made

@@ -18,6 +18,8 @@ from fusebench.reports.html import render_html
 from fusebench.reports import report as report_module
 from fusebench.reports.report import build_report
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 PLUGINS = (Path(__file__).parent / "plugins" / "runner_plugins.py").resolve()
 CHROMIUM = Path("/usr/bin/chromium")
 CHROMEDRIVER = Path("/usr/bin/chromedriver")

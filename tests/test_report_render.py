@@ -15,6 +15,8 @@ from fusebench.cli import main
 from fusebench.reports import (build_report, render_csv, render_json, render_latex,
                                render_markdown, summary_frame)
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 PLUGINS = Path(__file__).parent / "plugins" / "runner_plugins.py"
 
 SUITE = f"""

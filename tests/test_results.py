@@ -14,6 +14,8 @@ from fusebench.bench.suite import validate_suite
 from fusebench.datasets.results import find_results, parse_pattern
 from fusebench.errors import FuseBenchError, InputError, ParameterError
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 
 def touch(folder: Path, *names: str) -> None:
     for name in names:

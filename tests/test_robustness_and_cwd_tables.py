@@ -35,6 +35,7 @@ def study(sample, run_dir):
                                  samples=[PAIR], run_dir=run_dir, workers=1, progress=False)
 
 
+@pytest.mark.slow
 def test_study_shape(study):
     assert list(study.columns) == ["dataset", "sample", "shift", "scale", "algorithm", "metric",
                                    "value"]
@@ -173,6 +174,7 @@ def test_relative_drops_pick_the_largest_shift_and_scale(study):
     assert (by_axis["shift"]["relative_change"] < 0).all()  # qabf and ssim fall with shift
 
 
+@pytest.mark.slow
 def test_figure_written(study, tmp_path):
     paths = misregistration_figure(study, tmp_path / "misreg", title="multifocus")
     assert [p.name for p in paths] == ["misreg.png", "misreg.pdf"]
@@ -189,6 +191,7 @@ def tables(cwd_samples):
     return cwd_tables(cwd_samples)
 
 
+@pytest.mark.slow
 def test_cwd_tables_shapes_and_ranges(tables):
     sweep, schemes = tables
     assert sweep.shape == (7, 2) and list(sweep.index) == list(range(2, 9))
@@ -211,6 +214,7 @@ def test_cwd_k8_fcm_row_matches_by_hand(cwd_samples, tables):
     assert np.allclose(schemes.loc["fcm"].to_numpy(), expected, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_cwd_best_k_and_markdown(cwd_samples, tables):
     sweep, _ = tables
     _, best = cwd_tables(cwd_samples, clusters=(4, 8), schemes=("fcm",), scheme_clusters="best")

@@ -12,6 +12,8 @@ import fusebench
 from fusebench.cli import main
 from fusebench.studies.robustness import default_margin, misregister
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 DATASET, SIZE = "multifocus", 48  # 4 samples with a reference
 ALGORITHMS = ["average", "laplacian"]
 METRICS = ["ssim", "qabf"]

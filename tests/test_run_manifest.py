@@ -10,6 +10,8 @@ import pytest
 
 import fusebench
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 PLUGIN = '''
 import fusebench
 

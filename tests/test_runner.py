@@ -101,8 +101,11 @@ def test_fused_images_are_written_losslessly_under_safe_paths(tmp_path):
     assert data_range == 65535
     np.testing.assert_array_equal(image, output_image(fused, 65535))
     manifest = json.loads((tmp_path / "run" / "suite.json").read_text())
-    assert manifest["algorithms"][1] == {"label": "t_runner_blend(weight=0.8)", "name": "t_runner_blend",
-                                         "variant": "default", "params": {"weight": 0.8}}
+    algorithm = manifest["algorithms"][1]
+    assert {key: algorithm[key] for key in ("label", "name", "variant", "params")} == {
+        "label": "t_runner_blend(weight=0.8)", "name": "t_runner_blend", "variant": "default",
+        "params": {"weight": 0.8}}
+    assert algorithm["distribution"] is None and algorithm["module"].startswith("fusebench_suite_")
 
 
 def test_keep_fused_chooses_the_images_written(tmp_path):

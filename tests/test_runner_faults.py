@@ -21,6 +21,8 @@ import pytest
 from fusebench.bench import ResultStore, load_suite, run_suite
 from fusebench.cli import main
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 PLUGINS = (Path(__file__).parent / "plugins" / "runner_plugins.py").resolve()
 PROJECT = Path(__file__).resolve().parents[1]
 KEY_COLUMNS = ["dataset", "sample", "algorithm", "metric", "variant"]

@@ -154,6 +154,7 @@ def test_cddfuse_evaluator_departs_from_the_defaults_on_a_real_pair(shared_data)
                                                                 rel=1e-5)
 
 
+@pytest.mark.slow
 def test_vifb_variants_reproduce_vifbs_published_values(shared_data):
     metrics = {"ce:vifb": "Cross_entropy", "mi_qu:vifb": "Mutinf", "psnr_sources:vifb": "Psnr",
                "rmse_sources:vifb": "Rmse", "ssim_sources:vifb": "Ssim"}
@@ -162,6 +163,7 @@ def test_vifb_variants_reproduce_vifbs_published_values(shared_data):
     assert mismatches == []
 
 
+@pytest.mark.slow
 def test_mefb_variants_reproduce_mefbs_table(shared_data):
     metrics = {"ce:mefb": "Cross_entropy", "psnr_sources:mefb": "Psnr"}
     pairs = {"Door": "input/Door/Door_{}.jpg", "Igloo": "input/Igloo/Igloo_{}.jpg"}

@@ -139,6 +139,7 @@ def test_cddfuse_evaluator_departs_from_the_defaults_on_a_real_pair(shared_data)
     assert value("en:cddfuse", fused) == pytest.approx(value("en", fused), abs=1e-12)
 
 
+@pytest.mark.slow
 def test_vifb_variants_reproduce_vifbs_published_values(shared_data):
     metrics = {"en:vifb": "Entropy", "sd:vifb": "Variance", "sf:vifb": "Spatial_frequency",
                "ag:vifb": "Avg_gradient", "ei:vifb": "Edge_intensity"}
@@ -148,6 +149,7 @@ def test_vifb_variants_reproduce_vifbs_published_values(shared_data):
     assert mismatches == []
 
 
+@pytest.mark.slow
 def test_mefb_variants_reproduce_mefbs_table(shared_data):
     metrics = {"en:mefb": "Entropy", "sd:mefb": "SD", "sf:mefb": "Spatial_frequency",
                "ag:mefb": "Avg_gradient", "ei:mefb": "Edge_intensity"}

@@ -60,6 +60,7 @@ ODD_SIZED_PC = {("random-2", "liu2012:pblind_prime"), ("random-2", "mefb:pblind_
 ROUND_OFF = {("mefb-Chair-GFF", "mefb:qc"): 1e-3}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("tag, key", [pytest.param(t, k, id=f"{t}-{k}") for t, k in ORACLE
                                       if (t, k) not in ODD_SIZED_PC])
 def test_reference_code_numbers(tag, key, request):
@@ -77,6 +78,7 @@ def test_reference_code_numbers(tag, key, request):
         assert value == pytest.approx(expected, rel=ROUND_OFF.get((tag, key), 1e-10))
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("tag", sorted(FIXTURE["cddfuse_qabf"]))
 def test_qabf_cddfuse_matches_the_evaluator(tag, request):
     """The evaluator computes in float32 (its images are float32): agreement ~5e-8."""
@@ -188,6 +190,7 @@ MEFB_METRICS = {"Qabf": "qabf:mefb", "Qw": "piella_qw:mefb", "Qy": "qy:mefb", "Q
 MEFB_TOLERANCE = {"Qabf": 6e-5, "Qw": 6e-5, "Qy": 6e-5, "Qc": 2e-3}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("method", ["GFF", "DEM", "MEFNet", "U2Fusion"])
 def test_mefb_published_table(shared_data, method):
     subset = shared_data / "MEFB-subset"

@@ -21,6 +21,8 @@ from fusebench.reports.subjective import evaluate
 from fusebench.reports.validation import SYNTHETIC_BANNER, validation_html, validation_markdown
 from fusebench.studies.subjective import subjective_study
 
+pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
+
 SMALL = {"images": ("camera", "coins"), "size": 64, "types": ("gaussian_blur", "jpeg")}
 SMALL_ARGS = ["-p", "images=camera,coins", "-p", "size=64", "-p", "types=gaussian_blur,jpeg"]
 BOOTSTRAP = 20

@@ -100,6 +100,7 @@ def test_data_driven_start_succeeds_where_a_naive_start_fails(low, high, true, n
     assert rmse is None or rmse > 2 * result["rmse"]
 
 
+@pytest.mark.slow
 def test_bootstrap_intervals_contain_the_estimate_and_follow_the_seed():
     x, y = draw(TRUE, 0, 1e-3, n=80, noise=2.0)
     std = np.full(x.size, 2.0)
@@ -154,6 +155,7 @@ def test_non_finite_metric_values_are_dropped_and_counted():
         assert result[key] == clean[key]
 
 
+@pytest.mark.slow
 def test_four_points_skip_the_5pl():
     result = evaluate([0.0, 1.0, 2.0, 3.0], [1.0, 2.0, 5.0, 6.0], n_bootstrap=BOOTSTRAP)
     attempts = result["fit"].attempts
@@ -202,6 +204,7 @@ def test_invalid_input_raises():
         evaluate([1.0, 2.0, 3.0], [1.0, 2.0, 3.0], score_std=[1.0, -1.0, 1.0])
 
 
+@pytest.mark.slow
 def test_identical_metrics_do_not_differ():
     x, y = draw(TRUE, 0, 1e-3, n=80, noise=2.0)
     result = compare_correlations(x, x, y, n_bootstrap=BOOTSTRAP)
@@ -211,6 +214,7 @@ def test_identical_metrics_do_not_differ():
     assert result["ci"] == (0.0, 0.0) and result["df"] == 77
 
 
+@pytest.mark.slow
 def test_a_clearly_better_metric_has_a_small_p_value():
     good, y = draw(TRUE, 0, 1e-3, n=80, noise=2.0)
     poor = -good + np.random.default_rng(1).normal(0, 1e-4, 80)  # noisier, and increasing
@@ -244,6 +248,7 @@ def test_compare_with_a_constant_metric_is_undefined():
     assert any("undefined" in note for note in result["notes"])
 
 
+@pytest.mark.slow
 def test_criteria_table_in_the_layout_of_table_b1():
     x, y = draw(TRUE, 0, 1e-3, n=80, noise=2.0)
     results = {"good": evaluate(x, y, score_std=np.full(80, 2.0), n_bootstrap=BOOTSTRAP),

@@ -103,6 +103,7 @@ def test_applicability():
     assert not is_applicable(METRICS.get("ssim"), without)
 
 
+@pytest.mark.slow
 def test_context_enhancement_raises_contrast_and_keeps_the_background():
     """On irvis, context_enhance: contrast far above the visible image's, background SSIM above
     every MRA fusion's (the issue's check, through the metrics)."""

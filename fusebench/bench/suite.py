@@ -645,7 +645,7 @@ class _Parser:
                 text = _default_label(plugin.name, plugin.variant, registry.default_variant(plugin.name),
                                       params if registry is ALGORITHMS else {})
             else:
-                text = label + _params_suffix({k: bound[k] for k in grids})
+                text = config_label(label, {k: bound[k] for k in grids})
             configs.append(PluginConfig(text, plugin.name, plugin.variant, params))
         if registry is DATASETS and "root" in plugin.params:
             self.check_root(bound["root"], where, root_line)
@@ -687,14 +687,29 @@ def _from_toml(value: Any) -> Any:
 
 def _default_label(name: str, variant: str, default_variant: str, params: Mapping[str, Any]) -> str:
     """``name[:variant][(k=v,...)]``: the variant when it is not the default, then ``params``."""
-    return (name if variant == default_variant else f"{name}:{variant}") + _params_suffix(params)
+    return config_label(name if variant == default_variant else f"{name}:{variant}", params)
 
 
-def _params_suffix(params: Mapping[str, Any]) -> str:
-    """``(k=v,...)`` sorted by key, or nothing when there are no parameters."""
+def config_label(name: str, params: Mapping[str, Any] | None = None) -> str:
+    """The label of a configuration: ``name(k=v,...)``, or ``name`` alone without parameters.
+
+    The one way fusebench writes a configuration: suites label theirs with it, and so does
+    ``fusebench robustness`` its dataset.
+
+    Parameters
+    ----------
+    name : str
+        What is configured, e.g. ``"laplacian"``, ``"qabf:liu2012"`` or a label given in a suite.
+    params : mapping, optional
+        Parameter values, written sorted by key; sequences as ``a-b``, booleans in lower case.
+
+    Returns
+    -------
+    str
+    """
     if not params:
-        return ""
-    return "(" + ",".join(f"{k}={_format_value(v)}" for k, v in sorted(params.items())) + ")"
+        return name
+    return f"{name}(" + ",".join(f"{k}={_format_value(v)}" for k, v in sorted(params.items())) + ")"
 
 
 def _format_value(value: Any) -> str:

@@ -538,3 +538,95 @@ def align_pair(fixed, moving, *, data_range: float = 255.0,
                         per_frame=[], warped=[warp(moving_image, scale, dx, dy, fixed_image.shape,
                                                    theta)],
                         mutual_information=information)
+
+
+TRANSFORM_FORMULA = ("x_IR = scale*(cos(rotation)*x_EO - sin(rotation)*y_EO) + dx, "
+                     "y_IR = scale*(sin(rotation)*x_EO + cos(rotation)*y_EO) + dy "
+                     "(pixels, x = column, y = row, rotation in radians)")
+
+
+def transform_errors(estimate, truth) -> dict[str, float]:
+    """Estimate − truth of (k, Δx, Δy): the scale in percent of the true one, shifts in pixels."""
+    return {"scale_percent": 100.0 * (estimate[0] / truth[0] - 1.0),
+            "dx": estimate[1] - truth[1], "dy": estimate[2] - truth[2]}
+
+
+def estimate_spread(per_frame) -> dict | None:
+    """Median and IQR of the per-frame-pair (k, Δx, Δy) estimates.
+
+    Parameters
+    ----------
+    per_frame : list of dict
+        :attr:`Registration.per_frame`.
+
+    Returns
+    -------
+    dict or None
+        ``"count"`` (frame pairs with an estimate) and per ``"scale"``, ``"dx"`` and ``"dy"`` a
+        dict of ``"median"`` and ``"iqr"``; None when no frame pair has an estimate.
+    """
+    estimates = np.array([entry["estimate"] for entry in per_frame
+                          if entry["estimate"] is not None], dtype=float).reshape(-1, 3)
+    if not len(estimates):
+        return None
+    spread: dict = {"count": int(len(estimates))}
+    for name, values in zip(("scale", "dx", "dy"), estimates.T):
+        low, median, high = np.percentile(values, [25, 50, 75])
+        spread[name] = {"median": float(median), "iqr": float(high - low)}
+    return spread
+
+
+def registration_record(result: Registration, frames=(), *, data_range: float,
+                        initial: tuple[float, float, float] | None = None,
+                        truth: tuple[float, float, float] | None = None,
+                        refined: bool = True) -> dict:
+    """A registration as a JSON-ready record (``fusebench register`` writes it as transform.json).
+
+    Parameters
+    ----------
+    result : Registration
+        What :func:`register` returned.
+    frames : sequence of (path, path, path)
+        The IR file, EO file and warped file of each frame pair, recorded as given.
+    data_range : float
+        L of the frames.
+    initial : tuple of float, optional
+        The ``initial`` (k, Δx, Δy) passed to :func:`register`.
+    truth : tuple of float, optional
+        The known (k, Δx, Δy): the record then holds the errors of the estimate and of the least
+        squares (:func:`transform_errors`).
+    refined : bool
+        Whether :func:`register` refined the start transform.
+
+    Returns
+    -------
+    dict
+        The transform (``"scale"``, ``"dx"``, ``"dy"``, ``"rotation"``, the formula in
+        ``"transform"``), the start (``"least_squares"``, ``"initial"``, ``"refined"``),
+        ``"truth"`` and ``"errors"`` (None without a truth), ``"mutual_information"``,
+        ``"data_range"``, ``"per_frame_spread"`` (:func:`estimate_spread`), ``"frames"`` and
+        ``"per_frame"`` (:attr:`Registration.per_frame`).
+    """
+    def named(transform):
+        return None if transform is None else dict(zip(("scale", "dx", "dy"), transform))
+
+    least = result.least_squares
+    errors = None if truth is None else {
+        "estimate": transform_errors((result.scale, result.dx, result.dy), truth),
+        "least_squares": transform_errors(least, truth)}
+    return {
+        "transform": TRANSFORM_FORMULA,
+        "scale": result.scale, "dx": result.dx, "dy": result.dy, "rotation": result.rotation,
+        "least_squares": named(least),
+        "initial": named(initial),
+        "refined": refined,
+        "truth": named(truth),
+        "errors": errors,
+        "mutual_information": result.mutual_information,
+        "data_range": data_range,
+        "per_frame_spread": estimate_spread(result.per_frame),
+        "frames": [{"ir": str(ir), "eo": str(eo), "warped": str(warped)}
+                   for ir, eo, warped in frames],
+        "per_frame": [{key: entry[key] for key in ("frame", "ir_head", "eo_head", "residual",
+                                                    "estimate")} for entry in result.per_frame],
+    }

@@ -1,0 +1,61 @@
+"""The ``fusebench`` command: run suites, list plugins, fuse and score image files.
+
+Every error a user can cause (a :class:`~fusebench.FuseBenchError`) ends the command with one line
+``fusebench: error: <message>`` on stderr and exit code 2; usage errors exit with 2 as well.
+
+One module per command, each with ``add_parser(commands)`` (its sub-parser) and ``run(args)``
+(its handler, returning the exit code); :mod:`.common` holds what several of them share. A
+command imports pandas and the like only in ``run``, so that building the parser stays quick.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Sequence
+
+import fusebench
+
+from ..errors import FuseBenchError
+from . import (datasets, evaluate, export, fuse, info, listing, register, report, robustness, run,
+               score, subjective, validate)
+from .common import EXIT_INTERRUPTED, EXIT_USER_ERROR, find_default_suite
+
+# in the order 'fusebench --help' lists them
+COMMANDS = (run, validate, evaluate, export, report, subjective, register, robustness, datasets,
+            info, listing, fuse, score)
+
+__all__ = ["COMMANDS", "build_parser", "find_default_suite", "main"]
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line ``argv`` (default: ``sys.argv[1:]``) and return the exit code."""
+    parser = build_parser()
+    try:
+        args = parser.parse_args(argv)
+    except SystemExit as exc:  # argparse exits on --help (0) and on usage errors (2)
+        return exc.code if isinstance(exc.code, int) else EXIT_USER_ERROR
+    try:
+        return args.command(args)
+    except FuseBenchError as exc:
+        message = " ".join(str(exc).split())  # exactly one line, whatever the message holds
+        print(f"fusebench: error: {message}", file=sys.stderr)
+        return EXIT_USER_ERROR
+    except KeyboardInterrupt:
+        print("fusebench: interrupted", file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser of the ``fusebench`` command and its subcommands."""
+    parser = argparse.ArgumentParser(
+        prog="fusebench",
+        description="Benchmark harness for pixel-level image fusion: fusion algorithms, objective "
+                    "metrics with and without a reference, generated datasets and reports.",
+        epilog="Run 'fusebench COMMAND --help' for the options of a command.",
+    )
+    parser.add_argument("--version", action="version", version=f"fusebench {fusebench.__version__}")
+    commands = parser.add_subparsers(title="commands", metavar="COMMAND", required=True)
+    for command in COMMANDS:
+        command.add_parser(commands)
+    return parser

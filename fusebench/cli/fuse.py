@@ -1,0 +1,39 @@
+"""``fusebench fuse``: fuse image files and write the fused image."""
+
+from __future__ import annotations
+
+import argparse
+from pathlib import Path
+
+from ..api import fuse
+from ..images import check_sources, output_image, write_image
+from .common import add_command, add_param_option, params, read_images
+
+
+def add_parser(commands) -> None:
+    """Add the ``fuse`` command to the ``fusebench`` sub-parsers ``commands``."""
+    parser = add_command(
+        commands, "fuse", run,
+        "fuse image files",
+        "Fuse two or more co-registered source images (PNG, BMP, JPEG, TIFF; one size and bit "
+        "depth) and write the result, clipped and rounded to the sources' bit depth.",
+        "example:\n"
+        "  fusebench fuse visible.png infrared.png -a laplacian --param levels=4 -o fused.png",
+    )
+    parser.add_argument("sources", nargs="+", type=Path, metavar="SOURCE",
+                        help="source images (at least two)")
+    parser.add_argument("-a", "--algorithm", required=True, metavar="NAME[:VARIANT]",
+                        help="fusion algorithm (see 'fusebench list algorithms')")
+    add_param_option(parser, "algorithm")
+    parser.add_argument("-o", "--output", required=True, type=Path, metavar="OUT",
+                        help="output image; the suffix selects the format (.png is lossless)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``fusebench fuse``: fuse image files and write the fused image."""
+    sources, data_range = read_images(args.sources)
+    check_sources(sources, names=[str(path) for path in args.sources])
+    fused = fuse(sources, args.algorithm, **params(args.param))
+    written = write_image(args.output, output_image(fused, data_range), data_range)
+    print(f"wrote {written}")
+    return 0

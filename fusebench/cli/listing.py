@@ -1,0 +1,85 @@
+"""``fusebench list``: the registered plugins with variants, parameters and metadata.
+
+(Named ``listing``, not ``list``, so as not to shadow the built-in where it is imported.)
+"""
+
+from __future__ import annotations
+
+import argparse
+from typing import Any
+
+from ..registry import (ALGORITHMS, DATASETS, DEFAULT_VARIANT, DIRECTION_PHRASES, METRICS, Plugin,
+                        Registry)
+from .common import add_command
+
+REGISTRIES = {"algorithms": ALGORITHMS, "metrics": METRICS, "datasets": DATASETS}
+
+
+def add_parser(commands) -> None:
+    """Add the ``list`` command to the ``fusebench`` sub-parsers ``commands``."""
+    parser = add_command(
+        commands, "list", run,
+        "list algorithms, metrics and datasets",
+        "List the registered plugins (built-in and third-party) with their variants, parameters "
+        "and defaults; metrics with direction (which is better), kind (reference or blind) and "
+        "range. A plugin is addressed as NAME or NAME:VARIANT.",
+    )
+    parser.add_argument("kind", nargs="?", choices=sorted(REGISTRIES), metavar="KIND",
+                        help="algorithms, metrics or datasets (default: all three)")
+
+
+def run(args: argparse.Namespace) -> int:
+    """``fusebench list``: registered plugins with variants, parameters and metadata."""
+    kinds = [args.kind] if args.kind else list(REGISTRIES)
+    print("\n\n".join(_listing(kind, REGISTRIES[kind]) for kind in kinds))
+    return 0
+
+
+def _listing(kind: str, registry: Registry) -> str:
+    plugins = list(registry)
+    names = [_display_name(plugin, registry) for plugin in plugins]
+    width = max(map(len, names), default=0) + 2
+    lines = [f"{kind} ({len(registry.names())})"]
+    for plugin, name in zip(plugins, names):
+        lines.append(f"  {name.ljust(width)}{plugin.description}")
+        lines.extend(f"  {'':{width}}{detail}" for detail in _details(plugin))
+    return "\n".join(lines)
+
+
+def _display_name(plugin: Plugin, registry: Registry) -> str:
+    variants = [p.variant for p in registry if p.name == plugin.name]
+    if variants == [DEFAULT_VARIANT]:
+        return plugin.name
+    is_default = plugin.variant == registry.default_variant(plugin.name)
+    return plugin.key + (" (default)" if is_default else "")
+
+
+def _details(plugin: Plugin) -> list[str]:
+    """Lines under a plugin's name: metric or dataset facts, then the parameters."""
+    meta = plugin.meta
+    details = []
+    if plugin.info is not None:
+        info = plugin.info
+        low, high = info.range
+        details.append(f"{DIRECTION_PHRASES[info.direction]}; {info.kind}; range "
+                       f"[{low:g}, {high:g}]" + ("; colour as is" if info.colour else ""))
+        if info.citation:
+            details.append(f"ref: {info.citation}")
+    if plugin.kind == "dataset":
+        details.append("with reference" if meta["has_reference"] else "no reference")
+    params = [f"{name}={_cli_value(default)}"
+              + (f" {{{'|'.join(map(_cli_value, plugin.choices[name]))}}}"
+                 if name in plugin.choices else "")
+              for name, default in plugin.params.items()]
+    if params:
+        details.append("params: " + ", ".join(params))
+    return details
+
+
+def _cli_value(value: Any) -> str:
+    """A value as it would be written after --param KEY= (``""`` for an empty one)."""
+    if isinstance(value, (tuple, list)):
+        return ",".join(map(_cli_value, value)) or '""'
+    if isinstance(value, bool):
+        return str(value).lower()
+    return str(value) or '""'

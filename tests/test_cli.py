@@ -1,6 +1,10 @@
 """The fusebench command, in-process through main() and as the installed console script."""
 
+import argparse
 import json
+import math
+import os
+import re
 import subprocess
 import sys
 from pathlib import Path
@@ -12,6 +16,8 @@ import tifffile
 
 import fusebench
 from fusebench import cli
+from fusebench.cli.common import number, write_output
+from fusebench.errors import ParameterError
 from fusebench.images import output_image, read_image, write_image
 
 CONSOLE_SCRIPT = Path(sys.executable).with_name("fusebench")
@@ -176,6 +182,82 @@ def test_usage_errors_exit_with_2(capsys, argv):
 def test_help_exits_with_0(capsys):
     code, out, _ = run_main(capsys, "run", "--help")
     assert code == 0 and "suites/quickstart.toml" in out and "--run-dir DIR" in out
+
+
+# --- the package: command modules and shared helpers ---------------------------------------------
+
+COMMAND_NAMES = ["run", "validate", "evaluate", "export", "report", "subjective", "register",
+                 "robustness", "datasets", "info", "list", "fuse", "score"]
+
+
+def test_every_command_module_has_add_parser_and_run():
+    for module in cli.COMMANDS:
+        assert callable(module.add_parser) and callable(module.run), module.__name__
+    # every module of the package but the shared ones is a command in COMMANDS
+    modules = {path.stem for path in Path(cli.__file__).parent.glob("*.py")} - {"__init__", "common"}
+    assert modules == {module.__name__.rpartition(".")[2] for module in cli.COMMANDS}
+
+
+def test_help_lists_every_command_in_order(capsys):
+    code, out, _ = run_main(capsys, "--help")
+    assert code == 0
+    listed = re.findall(r"^    (\S+)", out.partition("\ncommands:\n")[2], re.M)
+    assert listed == COMMAND_NAMES
+    code, out, _ = run_main(capsys, "datasets", "--help")
+    assert code == 0 and re.findall(r"^    (\S+)", out, re.M) == ["info"]
+
+
+def test_building_the_parser_imports_no_heavy_library():
+    code = ("import sys, fusebench.cli as cli; cli.build_parser(); "
+            "print(sorted(m for m in ('pandas', 'dask', 'matplotlib', 'tqdm') if m in sys.modules))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.strip() == "[]"
+
+
+@pytest.mark.parametrize("kind, allow_zero, finite, accepted, rejected, expected", [
+    (int, False, False, {"1": 1, "12": 12, " 3 ": 3}, ["0", "-1", "1.5", "x", ""],
+     "expected a positive integer"),
+    (int, True, False, {"0": 0, "7": 7}, ["-1", "0.0", "nan"], "expected a non-negative integer"),
+    (float, False, False, {"0.5": 0.5, "2": 2.0, "inf": math.inf}, ["0", "-0.1", "nan", "x"],
+     "expected a positive number"),
+    (float, True, True, {"0": 0.0, "1.5": 1.5}, ["-0.5", "inf", "nan", "x"],
+     "expected a non-negative number"),
+])
+def test_number_accepts_and_rejects_at_the_boundaries(kind, allow_zero, finite, accepted, rejected,
+                                                      expected):
+    convert = number(kind, allow_zero=allow_zero, finite=finite)
+    for text, value in accepted.items():
+        assert convert(text) == value and type(convert(text)) is kind
+    for text in rejected:
+        with pytest.raises(argparse.ArgumentTypeError) as raised:
+            convert(text)
+        assert str(raised.value) == f"{expected}, got {text!r}"
+        # converted by a command itself, the error names the option and is a user error
+        with pytest.raises(ParameterError) as raised:
+            convert(text, option="--digits")
+        assert str(raised.value) == f"--digits: {expected}, got {text!r}"
+
+
+def test_write_output_prints_to_stdout_without_a_path(capsys):
+    assert write_output("table\n", None) is None
+    assert capsys.readouterr().out == "table\n"
+
+
+def test_write_output_writes_a_file_atomically(capsys, tmp_path, monkeypatch):
+    path = tmp_path / "deep" / "report.md"
+    assert write_output("new ✓\n", path) == path
+    assert path.read_text(encoding="utf-8") == "new ✓\n" and capsys.readouterr().out == ""
+
+    def interrupted(source, target):
+        raise OSError("disk full")
+
+    # a write that fails leaves the old file whole and no temporary behind
+    monkeypatch.setattr(os, "replace", interrupted)
+    with pytest.raises(OSError):
+        write_output("half", path)
+    assert path.read_text(encoding="utf-8") == "new ✓\n"
+    assert [p.name for p in path.parent.iterdir()] == ["report.md"]
 
 
 # --- run -------------------------------------------------------------------------------------

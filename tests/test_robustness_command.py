@@ -148,6 +148,7 @@ def test_other_formats(cli, tmp_path, samples, form, name):
         document = json.loads(text)
         margin = default_margin((SIZE, SIZE), (0, 1), (0, 0.03))
         assert document["samples"] == [sample] and document["margins"] == {sample: margin}
+        assert document["dataset"] == f"{DATASET}(size={SIZE})"  # as a suite labels a configuration
         assert [row["value"] for row in document["mean"]] == pytest.approx(list(values["value"]))
         assert {row["axis"] for row in document["relative_drops"]} == {"shift", "scale"}
     else:

@@ -8,8 +8,8 @@ from pathlib import Path
 import pytest
 
 import fusebench
-from fusebench.bench.suite import (SuiteProblem, SuiteValidationError, load_suite, parse_suite,
-                                   validate_suite)
+from fusebench.bench.suite import (SuiteProblem, SuiteValidationError, config_label, load_suite,
+                                   parse_suite, validate_suite)
 from fusebench.errors import SuiteError
 
 QUICKSTART = Path(__file__).resolve().parents[1] / "suites" / "quickstart.toml"
@@ -137,6 +137,12 @@ def test_a_grid_expands_in_table_order_with_sorted_default_labels():
         "t_suite_blend(offset=1.5,weight=0.25)", "t_suite_blend(offset=2.5,weight=0.25)",
         "t_suite_blend(offset=3.5,weight=0.25)", "t_suite_blend(offset=1.5)",
         "t_suite_blend(offset=2.5)", "t_suite_blend(offset=3.5)"]
+
+
+def test_config_label_writes_a_configuration_as_suite_labels_do():
+    assert config_label("laplacian") == config_label("laplacian", {}) == "laplacian"
+    assert config_label("dwt", {"wavelet": "db2", "levels": 3}) == "dwt(levels=3,wavelet=db2)"
+    assert config_label("t", {"sizes": (3, 5), "flag": True}) == "t(flag=true,sizes=3-5)"
 
 
 def test_a_labelled_grid_names_the_grid_parameters_only(tmp_path):

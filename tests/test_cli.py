@@ -194,7 +194,8 @@ def test_every_command_module_has_add_parser_and_run():
     for module in cli.COMMANDS:
         assert callable(module.add_parser) and callable(module.run), module.__name__
     # every module of the package but the shared ones is a command in COMMANDS
-    modules = {path.stem for path in Path(cli.__file__).parent.glob("*.py")} - {"__init__", "common"}
+    modules = {path.stem for path in Path(cli.__file__).parent.glob("*.py")}
+    modules -= {"__init__", "common"}
     assert modules == {module.__name__.rpartition(".")[2] for module in cli.COMMANDS}
 
 
@@ -208,8 +209,9 @@ def test_help_lists_every_command_in_order(capsys):
 
 
 def test_building_the_parser_imports_no_heavy_library():
-    code = ("import sys, fusebench.cli as cli; cli.build_parser(); "
-            "print(sorted(m for m in ('pandas', 'dask', 'matplotlib', 'tqdm') if m in sys.modules))")
+    heavy = ("pandas", "dask", "matplotlib", "tqdm")
+    code = (f"import sys, fusebench.cli as cli; cli.build_parser(); "
+            f"print(sorted(m for m in {heavy} if m in sys.modules))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
     assert done.returncode == 0, done.stderr
     assert done.stdout.strip() == "[]"

@@ -12,13 +12,26 @@ from __future__ import annotations
 
 import argparse
 import sys
-from typing import Sequence
+from collections.abc import Sequence
 
 import fusebench
 
 from ..errors import FuseBenchError
-from . import (datasets, evaluate, export, fuse, info, listing, register, report, robustness, run,
-               score, subjective, validate)
+from . import (
+    datasets,
+    evaluate,
+    export,
+    fuse,
+    info,
+    listing,
+    register,
+    report,
+    robustness,
+    run,
+    score,
+    subjective,
+    validate,
+)
 from .common import EXIT_INTERRUPTED, EXIT_USER_ERROR, find_default_suite
 
 # in the order 'fusebench --help' lists them

@@ -8,8 +8,15 @@ from __future__ import annotations
 import argparse
 from typing import Any
 
-from ..registry import (ALGORITHMS, DATASETS, DEFAULT_VARIANT, DIRECTION_PHRASES, METRICS, Plugin,
-                        Registry)
+from ..registry import (
+    ALGORITHMS,
+    DATASETS,
+    DEFAULT_VARIANT,
+    DIRECTION_PHRASES,
+    METRICS,
+    Plugin,
+    Registry,
+)
 from .common import add_command
 
 REGISTRIES = {"algorithms": ALGORITHMS, "metrics": METRICS, "datasets": DATASETS}

@@ -71,8 +71,14 @@ def write_report(run_dir: Path, format: str, output: Path | None, digits: int | 
     surfaces : bool
         Add 3-D surface views of toy samples.
     """
-    from ..reports import (build_report, render_csv, render_html, render_json, render_latex,
-                           render_markdown)
+    from ..reports import (
+        build_report,
+        render_csv,
+        render_html,
+        render_json,
+        render_latex,
+        render_markdown,
+    )
 
     report = build_report(run_dir, surfaces=surfaces)
     if format == "html":

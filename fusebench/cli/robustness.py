@@ -77,8 +77,13 @@ def add_parser(commands) -> None:
 def run(args: argparse.Namespace) -> int:
     """``fusebench robustness``: scores as the second source is misregistered, and their mean."""
     from ..bench.suite import config_label
-    from ..reports.robustness import (mean_study, misregistration_figure, robustness_json,
-                                      robustness_latex, robustness_markdown)
+    from ..reports.robustness import (
+        mean_study,
+        misregistration_figure,
+        robustness_json,
+        robustness_latex,
+        robustness_markdown,
+    )
     from ..studies.robustness import misregistration_study
 
     if args.format not in TABLE_FILES:

@@ -6,8 +6,14 @@ import argparse
 import sys
 from pathlib import Path
 
-from .common import (DEFAULT_SUITE, EXIT_TASKS_FAILED, FAILURES_SHOWN, add_command,
-                     find_default_suite, number)
+from .common import (
+    DEFAULT_SUITE,
+    EXIT_TASKS_FAILED,
+    FAILURES_SHOWN,
+    add_command,
+    find_default_suite,
+    number,
+)
 
 
 def add_parser(commands) -> None:

@@ -6,8 +6,15 @@ import argparse
 import sys
 from pathlib import Path
 
-from .common import (EXIT_TASKS_FAILED, add_command, add_param_option, check_report_format, number,
-                     params, write_output)
+from .common import (
+    EXIT_TASKS_FAILED,
+    add_command,
+    add_param_option,
+    check_report_format,
+    number,
+    params,
+    write_output,
+)
 
 
 def add_parser(commands) -> None:
@@ -57,8 +64,13 @@ def add_parser(commands) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """``fusebench subjective``: metrics against a dataset's subjective scores, in one format."""
-    from ..reports.validation import (validation_csv, validation_html, validation_json,
-                                      validation_latex, validation_markdown)
+    from ..reports.validation import (
+        validation_csv,
+        validation_html,
+        validation_json,
+        validation_latex,
+        validation_markdown,
+    )
     from ..studies.subjective import subjective_study
 
     check_report_format(args.format, args.output)

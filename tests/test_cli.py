@@ -400,3 +400,25 @@ def test_datasets_info_describes_a_dataset_or_its_problems(capsys, tmp_path):
                             "-p", "sources=ir/*.png,vi/*.png")
     assert code == 0
     assert "missing partner: b" in out and "size mismatch in a" in out
+
+
+def test_list_citations_numbers_each_work_once_with_its_citers(cli):
+    code, out, err = cli("list", "metrics", "--citations")
+    assert code == 0 and err == ""
+    works = [line for line in out.splitlines() if line.startswith("  [")]
+    assert len(works) == len(set(works)) and out.startswith(f"metrics: {len(works)} works cited")
+    vifb = next(i for i, line in enumerate(out.splitlines()) if "VIFB: a visible and infrared" in line)
+    citers = out.splitlines()[vifb + 1]
+    assert "qabf:hong2007" in citers and "qcb:vifb" in citers and "qabf:default" not in citers
+
+
+@pytest.mark.slow
+def test_a_reader_that_leaves_early_ends_the_command_quietly():
+    import subprocess
+
+    command = [sys.executable, "-m", "fusebench", "list"]
+    listing = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    listing.stdout.readline()
+    listing.stdout.close()  # as `| head -1` does
+    assert listing.wait(timeout=120) == 141
+    assert listing.stderr.read() == b""

@@ -11,6 +11,7 @@ command imports pandas and the like only in ``run``, so that building the parser
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 from collections.abc import Sequence
 
@@ -32,7 +33,7 @@ from . import (
     subjective,
     validate,
 )
-from .common import EXIT_INTERRUPTED, EXIT_USER_ERROR, find_default_suite
+from .common import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, EXIT_USER_ERROR, find_default_suite
 
 # in the order 'fusebench --help' lists them
 COMMANDS = (run, validate, evaluate, export, report, subjective, register, robustness, datasets,
@@ -57,6 +58,11 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("fusebench: interrupted", file=sys.stderr)
         return EXIT_INTERRUPTED
+    except BrokenPipeError:
+        # the reader went away (`fusebench list | head`): stop quietly, as Unix tools do, and
+        # keep Python from failing again when it flushes stdout at exit
+        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        return EXIT_BROKEN_PIPE
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -19,6 +19,7 @@ from ..images import read_image, write_bytes
 EXIT_TASKS_FAILED = 1
 EXIT_USER_ERROR = 2
 EXIT_INTERRUPTED = 130
+EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a shell reports for a tool whose reader left
 FAILURES_SHOWN = 10
 DEFAULT_SUITE = Path("suites") / "quickstart.toml"
 REPORT_FORMATS = ("md", "latex", "csv", "json", "html")

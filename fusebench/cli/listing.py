@@ -33,13 +33,31 @@ def add_parser(commands) -> None:
     )
     parser.add_argument("kind", nargs="?", choices=sorted(REGISTRIES), metavar="KIND",
                         help="algorithms, metrics or datasets (default: all three)")
+    parser.add_argument("--citations", action="store_true",
+                        help="print the references instead: each work once, numbered, with the "
+                             "plugins (NAME:VARIANT) that cite it")
 
 
 def run(args: argparse.Namespace) -> int:
     """``fusebench list``: registered plugins with variants, parameters and metadata."""
     kinds = [args.kind] if args.kind else list(REGISTRIES)
-    print("\n\n".join(_listing(kind, REGISTRIES[kind]) for kind in kinds))
+    render = _citations if args.citations else _listing
+    print("\n\n".join(render(kind, REGISTRIES[kind]) for kind in kinds))
     return 0
+
+
+def _citations(kind: str, registry: Registry) -> str:
+    """The works a kind's plugins cite, in order of first citation, each with its citers."""
+    citers: dict[str, list[str]] = {}
+    for plugin in registry:
+        cited = plugin.info.citation if plugin.info is not None else plugin.meta.get("citation")
+        # a variant citing the paper and the copy it reproduces joins them with "; "
+        for work in filter(None, (part.strip() for part in (cited or "").split("; "))):
+            citers.setdefault(work, []).append(plugin.key)
+    lines = [f"{kind}: {len(citers)} works cited"]
+    for number, (work, keys) in enumerate(citers.items(), start=1):
+        lines += [f"  [{number}] {work}", f"      cited by {', '.join(keys)}"]
+    return "\n".join(lines)
 
 
 def _listing(kind: str, registry: Registry) -> str:

@@ -1,6 +1,8 @@
-"""Input handling shared by the metric families."""
+"""Input handling and per-pixel blocking shared by the metric families."""
 
 from __future__ import annotations
+
+from typing import Iterator
 
 import numpy as np
 
@@ -22,3 +24,18 @@ def float_pair(first: np.ndarray, second: np.ndarray) -> tuple[np.ndarray, np.nd
 
 LIU_2007_THESIS = ("Z. Liu, Investigations on multi-sensor image system and its surveillance "
                    "applications, PhD thesis, University of Ottawa, 2007")
+
+
+# Elements per block of row_blocks, 128 KiB of float64: a per-pixel computation's temporaries then
+# stay in the processor's cache, where whole-image ones (3.5 MB at 768 × 576) make each NumPy
+# operation several times slower per element.
+PIXEL_BLOCK_SIZE = 16384
+
+
+def row_blocks(shape: tuple[int, ...]) -> Iterator[slice]:
+    """Consecutive slices of whole rows covering an array of ``shape``, about
+    :data:`PIXEL_BLOCK_SIZE` elements each (at least one row)."""
+    rows = shape[0]
+    step = max(1, PIXEL_BLOCK_SIZE // max(1, int(np.prod(shape[1:]))))
+    for start in range(0, rows, step):
+        yield slice(start, min(start + step, rows))

@@ -42,6 +42,7 @@ from ..color import MATLAB_GREY_WEIGHTS
 from ..registry import register_metric
 from .copies import CDDFUSE_2023
 from .mefb import MEFB_2021, mefb_score
+from .common import row_blocks
 from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI, VIFB_2020, gradients
 from .windows import WINDOW_SIZE, box_sums, flat_windows, gaussian_filter, separable_filter
@@ -427,6 +428,7 @@ HAN_NOISE = 0.005 * 255 * 255  # Han et al.'s visual noise σ_n²
 HAN_SCALE_WEIGHTS = np.array([1.0, 0.0, 0.15, 1.0]) / 2.15
 HAN_PIXEL_OFFSET = 1e-7  # added to every pixel's VID and VIND before the sums
 CDDFUSE_NOISE = 2.0
+LN_10 = math.log(10)
 
 
 @functools.lru_cache(maxsize=8)
@@ -459,17 +461,17 @@ def vif_levels(image: np.ndarray) -> tuple[VifLevel, ...]:
     for scale in range(1, VIF_SCALES + 1):
         kernel = _vif_kernel(scale)
         if scale > 1:
-            current = np.ascontiguousarray(
-                separable_filter(current, kernel, "valid")[::2, ::2])
+            current = separable_filter(current, kernel, "valid", step=2)
         mean = separable_filter(current, kernel, "valid")
-        variance = np.maximum(separable_filter(current * current, kernel, "valid")
-                              - mean * mean, 0.0)
+        variance = separable_filter(current * current, kernel, "valid")
+        variance -= mean * mean
+        np.maximum(variance, 0.0, out=variance)
         levels.append(VifLevel(current, mean, variance))
     return tuple(levels)
 
 
 def vif_reference_guards(reference: VifLevel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The parts of :func:`vif_channel` that depend on the reference alone (read-only).
+    """The parts of :func:`vif_terms` that depend on the reference alone (read-only).
 
     Returns
     -------
@@ -493,50 +495,62 @@ def _cached_guards(features: FeatureCache, image: np.ndarray) -> tuple[tuple[np.
                         image)
 
 
-def vif_channel(reference: VifLevel, distorted: VifLevel, scale: int,
-                guards: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Gain g, and the information kept (VID numerator terms' argument) of one scale.
+def vif_product_mean(reference: VifLevel, distorted: VifLevel, scale: int) -> np.ndarray:
+    """E[r d] over the scale's windows (the filtered product; σ_rd = E[r d] − μ_r μ_d)."""
+    return separable_filter(reference.image * distorted.image, _vif_kernel(scale), "valid")
 
-    Sheikh's guarded estimates, in his order: g = σ_rd/(σ_r² + 1e-10), σ_v² = σ_d² − g σ_rd;
-    where σ_r² < 1e-10: g = 0, σ_v² = σ_d², σ_r² = 0; where σ_d² < 1e-10: g = 0, σ_v² = 0;
-    where g < 0: σ_v² = σ_d², g = 0; σ_v² floored at 1e-10.
+
+def vif_terms(reference: VifLevel, distorted: VifLevel, product_mean: np.ndarray,
+              guards: tuple[np.ndarray, np.ndarray, np.ndarray], visual_noise: float,
+              rows: slice) -> tuple[np.ndarray, np.ndarray]:
+    """Gain g and the VID argument g² σ_r²/(σ_v² + σ_n²) at ``rows`` of one scale.
+
+    Sheikh's guarded estimates: g = σ_rd/(σ_r² + 1e-10), σ_v² = σ_d² − g σ_rd; where
+    σ_r² < 1e-10 (σ_r² := 0), σ_d² < 1e-10 or g < 0: g = 0 and σ_v² = σ_d²; σ_v² floored at
+    1e-10. (His code sets σ_v² = 0 where σ_d² < 1e-10, which the floor makes 1e-10 as well.)
 
     Parameters
     ----------
-    guards : tuple of ndarray, optional
-        :func:`vif_reference_guards` of ``reference`` (computed here when not given).
+    reference, distorted : VifLevel
+        The scale of each image.
+    product_mean : ndarray
+        :func:`vif_product_mean` of the two.
+    guards : tuple of ndarray
+        :func:`vif_reference_guards` of ``reference``.
+    visual_noise : float
+        σ_n².
+    rows : slice
+        The window rows computed (the terms are per pixel: callers go a block at a time).
 
     Returns
     -------
-    gain, reference_variance, noise_variance : ndarray
-        g, σ_r² (guarded; read-only) and σ_v².
+    gain, signal : ndarray
+        g and g² σ_r²/(σ_v² + σ_n²), whose log10(1 + ·) is the information kept.
     """
-    kernel = _vif_kernel(scale)
-    covariance = (separable_filter(reference.image * distorted.image, kernel, "valid")
-                  - reference.mean * distorted.mean)
-    if guards is None:
-        guards = vif_reference_guards(reference)
-    denominator, flat_reference, reference_variance = guards
-    distorted_variance = distorted.variance
+    denominator, flat_reference, reference_variance = (guard[rows] for guard in guards)
+    distorted_variance = distorted.variance[rows]
+    covariance = product_mean[rows] - reference.mean[rows] * distorted.mean[rows]
     gain = covariance / denominator
-    noise = distorted_variance - gain * covariance
-    gain[flat_reference] = 0
-    noise[flat_reference] = distorted_variance[flat_reference]
-    flat_distorted = distorted_variance < VIF_GUARD
-    gain[flat_distorted] = 0
-    noise[flat_distorted] = 0
-    negative = gain < 0
-    noise[negative] = distorted_variance[negative]
-    gain[negative] = 0
-    np.maximum(noise, VIF_GUARD, out=noise, where=noise <= VIF_GUARD)
-    return gain, reference_variance, noise
+    no_gain = gain < 0
+    no_gain |= flat_reference
+    no_gain |= distorted_variance < VIF_GUARD
+    noise = np.multiply(gain, covariance, out=covariance)
+    np.subtract(distorted_variance, noise, out=noise)
+    np.copyto(noise, distorted_variance, where=no_gain)
+    np.maximum(noise, VIF_GUARD, out=noise)
+    noise += visual_noise
+    np.copyto(gain, 0.0, where=no_gain)
+    signal = gain * gain
+    signal *= reference_variance
+    signal /= noise
+    return gain, signal
 
 
-def _information_kept(gain: np.ndarray, reference_variance: np.ndarray, noise: np.ndarray,
-                      visual_noise: float) -> np.ndarray:
-    """VID terms: log10(1 + g² σ_r²/(σ_v² + σ_n²))."""
-    return np.log10(1 + gain * gain * reference_variance / (noise + visual_noise))
+def _natural_log_sum(signal: np.ndarray) -> float:
+    """Σ ln(1 + x), ``signal`` overwritten (ln is about half the cost of log10: callers divide
+    the sum by ln 10 once)."""
+    signal += 1
+    return float(np.sum(np.log(signal, out=signal)))
 
 
 def information_available(levels: tuple[VifLevel, ...],
@@ -577,21 +591,25 @@ def han_vif(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureC
             # being positive) adds exactly 0, so it is not computed (the scale itself is still
             # built, the coarser ones come from it).
             continue
-        chosen = None
-        for index in reversed(range(len(sources))):
-            gain, variance, noise = vif_channel(source_levels[index][scale - 1],
-                                                fused_levels[scale - 1], scale,
-                                                guards[index][scale - 1])
-            candidate = (gain, variance, noise, available[index][scale - 1])
-            if chosen is None:
-                chosen = candidate
-                continue
-            smaller = gain < chosen[0]
-            chosen = tuple(np.where(smaller, new, old) for new, old in zip(candidate, chosen))
-        gain, variance, noise, chosen_available = chosen
-        kept = _information_kept(gain, variance, noise, HAN_NOISE)
-        total += weight * (np.sum(kept + HAN_PIXEL_OFFSET)
-                           / np.sum(chosen_available + HAN_PIXEL_OFFSET))
+        distorted = fused_levels[scale - 1]
+        references = [levels[scale - 1] for levels in source_levels]
+        products = [vif_product_mean(reference, distorted, scale) for reference in references]
+        kept = chosen_available = 0.0
+        for rows in row_blocks(distorted.mean.shape):
+            chosen = None
+            for index in reversed(range(len(sources))):
+                gain, signal = vif_terms(references[index], distorted, products[index],
+                                         guards[index][scale - 1], HAN_NOISE, rows)
+                candidate = (gain, signal, available[index][scale - 1][rows])
+                if chosen is None:
+                    chosen = candidate
+                    continue
+                smaller = gain < chosen[0]
+                chosen = tuple(np.where(smaller, new, old) for new, old in zip(candidate, chosen))
+            kept += _natural_log_sum(chosen[1])
+            chosen_available += float(np.sum(chosen[2]))
+        offsets = distorted.mean.size * HAN_PIXEL_OFFSET  # c added to every pixel's terms
+        total += weight * ((kept / LN_10 + offsets) / (chosen_available + offsets))
     return float(total)
 
 
@@ -603,7 +621,7 @@ def vif(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
     """Visual information fidelity for fusion, VIFF (Han et al. 2013; higher is better).
 
     On each of four Gaussian scales (:func:`vif_levels`) every source is compared with the
-    fused image by Sheikh's gain–noise model (:func:`vif_channel`) with visual noise
+    fused image by Sheikh's gain–noise model (:func:`vif_terms`) with visual noise
     σ_n² = 0.005·255²; per pixel the source with the smaller gain counts; the scale's ratio
     Σ(VID + c)/Σ(VIND + c) is weighted (1, 0, 0.15, 1)/2.15. As the authors' code (MEFB's copy).
 
@@ -642,13 +660,16 @@ def vif_pixel(reference: np.ndarray, distorted: np.ndarray, features: FeatureCac
     guards = _cached_guards(features, reference)
     kept_total = available_total = 0.0
     for scale in range(1, VIF_SCALES + 1):
-        kept = _information_kept(*vif_channel(reference_levels[scale - 1],
-                                              distorted_levels[scale - 1], scale,
-                                              guards[scale - 1]), visual_noise)
-        kept_total += np.sum(kept)
+        reference_level = reference_levels[scale - 1]
+        distorted_level = distorted_levels[scale - 1]
+        product = vif_product_mean(reference_level, distorted_level, scale)
+        for rows in row_blocks(product.shape):
+            _, signal = vif_terms(reference_level, distorted_level, product, guards[scale - 1],
+                                  visual_noise, rows)
+            kept_total += _natural_log_sum(signal)
         available_total += np.sum(available[scale - 1])
     with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.float64(kept_total) / available_total
+        ratio = np.float64(kept_total / LN_10) / available_total
     return 1.0 if np.isnan(ratio) else float(ratio)
 
 

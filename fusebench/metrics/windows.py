@@ -50,19 +50,19 @@ GAUSSIAN_KERNEL = _gaussian_kernel(WINDOW_SIZE, WINDOW_SIGMA)
 _COLUMN_BLOCK = 16
 
 
-def _band_matrix(kernel: np.ndarray, rows: int) -> np.ndarray:
-    """The ``rows`` × (``rows`` + taps − 1) matrix whose row i is ``kernel`` shifted by i: its
-    product with as many consecutive image rows correlates them with ``kernel`` down the
-    columns."""
-    band = np.zeros((rows, rows + kernel.size - 1))
+def _band_matrix(kernel: np.ndarray, rows: int, step: int = 1) -> np.ndarray:
+    """The ``rows`` × ((``rows`` − 1)·``step`` + taps) matrix whose row i is ``kernel`` shifted
+    by i·``step``: its product with as many consecutive image rows correlates them with
+    ``kernel`` down the columns, keeping every ``step``-th output row."""
+    band = np.zeros((rows, (rows - 1) * step + kernel.size))
     for row in range(rows):
-        band[row, row:row + kernel.size] = kernel
+        band[row, row * step:row * step + kernel.size] = kernel
     return band
 
 
 @functools.lru_cache(maxsize=16)
-def _cached_band(kernel: tuple[float, ...]) -> np.ndarray:
-    return _band_matrix(np.array(kernel), _COLUMN_BLOCK)
+def _cached_band(kernel: tuple[float, ...], step: int = 1) -> np.ndarray:
+    return _band_matrix(np.array(kernel), _COLUMN_BLOCK, step)
 
 
 def gaussian_filter(image: np.ndarray, shape: str = "valid") -> np.ndarray:
@@ -85,7 +85,8 @@ def gaussian_filter(image: np.ndarray, shape: str = "valid") -> np.ndarray:
     return separable_filter(image, GAUSSIAN_KERNEL, shape)
 
 
-def separable_filter(image: np.ndarray, kernel: np.ndarray, shape: str = "valid") -> np.ndarray:
+def separable_filter(image: np.ndarray, kernel: np.ndarray, shape: str = "valid",
+                     step: int = 1) -> np.ndarray:
     """``filter2(outer(kernel, kernel), image, shape)`` for an odd-length 1-D ``kernel``.
 
     Two 1-D passes: along the rows by ``ndimage.correlate1d``, then down the columns as
@@ -99,6 +100,9 @@ def separable_filter(image: np.ndarray, kernel: np.ndarray, shape: str = "valid"
     kernel : ndarray, shape (taps,)
     shape : {"valid", "same"}
         As :func:`gaussian_filter`.
+    step : int
+        Keep every ``step``-th row and column of the result, from the first (the filtered image
+        ``[::step, ::step]``, the same values): the column pass computes only those.
 
     Returns
     -------
@@ -106,23 +110,26 @@ def separable_filter(image: np.ndarray, kernel: np.ndarray, shape: str = "valid"
     """
     taps = kernel.size
     margin = taps // 2
-    band = _cached_band(tuple(float(value) for value in kernel))
+    band = _cached_band(tuple(float(value) for value in kernel), step)
     rows, cols = image.shape
-    out_rows = rows - 2 * margin if shape == "valid" else rows
+    out_rows = -(-(rows - 2 * margin if shape == "valid" else rows) // step)
     blocks = -(-out_rows // _COLUMN_BLOCK)
     top = margin if shape == "same" else 0
     # The row pass goes into a buffer with zero rows around it: the zero padding of 'same', and
     # the rows a last, partial block reads beyond the image (the band's zeros meet them too).
-    padded = np.empty((blocks * _COLUMN_BLOCK + taps - 1, cols))
+    padded = np.empty(((blocks * _COLUMN_BLOCK - 1) * step + taps, cols))
     padded[:top] = 0.0
     padded[top + rows:] = 0.0
     ndimage.correlate1d(image, kernel, axis=1, mode="constant",
                         output=padded[top:top + rows])
     if shape == "valid":
         padded = padded[:, margin:cols - margin]
+    if step > 1:
+        padded = np.ascontiguousarray(padded[:, ::step])  # BLAS needs unit column stride
     row_step, col_step = padded.strides
     row_blocks = as_strided(padded, (blocks, band.shape[1], padded.shape[1]),
-                            (row_step * _COLUMN_BLOCK, row_step, col_step), writeable=False)
+                            (row_step * _COLUMN_BLOCK * step, row_step, col_step),
+                            writeable=False)
     return np.matmul(band, row_blocks).reshape(-1, padded.shape[1])[:out_rows]
 
 

@@ -57,12 +57,13 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
 from ..errors import ParameterError
 from ..registry import register_metric
+from .common import row_blocks
 from .features import FeatureCache
 from .mefb import MEFB_2021, mefb_score
 
@@ -138,21 +139,34 @@ def sobel_gradients(image: np.ndarray, scheme: str = "mirror") -> Gradients:
         integer, correctly rounded) is bit-identical to MATLAB's.
     """
     chosen = GRADIENT_SCHEMES[scheme]
-    s_x, s_y = _derivatives(image, chosen.boundary, SOBEL_CENTRE_WEIGHT)
-    if chosen.x_sign < 0:
-        np.negative(s_x, out=s_x)
-    return Gradients(_magnitude(s_x, s_y), _orientation(s_x, s_y, chosen.zero_x_offset))
+    magnitude = np.empty(np.shape(image))
+    orientation = np.empty(np.shape(image))
+    for rows, padded in _padded_blocks(image, chosen.boundary):
+        s_x, s_y = _derivatives(padded, SOBEL_CENTRE_WEIGHT)
+        if chosen.x_sign < 0:
+            np.negative(s_x, out=s_x)
+        magnitude[rows] = _magnitude(s_x, s_y)
+        orientation[rows] = _orientation(s_x, s_y, chosen.zero_x_offset)
+    return Gradients(magnitude, orientation)
 
 
-def _derivatives(image: np.ndarray, boundary: str,
-                 centre_weight: float) -> tuple[np.ndarray, np.ndarray]:
-    """3×3 Sobel (centre weight 2) or Prewitt (1) derivatives s_x, s_y, 'same' size.
+def _padded_blocks(image: np.ndarray, boundary: str) -> Iterator[tuple[slice, np.ndarray]]:
+    """Blocks of rows of ``image`` (:func:`.common.row_blocks`), each with the one-pixel border
+    its 3×3 derivatives read, from the image padded as ``numpy.pad`` mode ``boundary``: the
+    per-pixel arithmetic then runs on blocks that stay in cache."""
+    padded = np.pad(np.asarray(image, dtype=np.float64), 1, mode=boundary)
+    for rows in row_blocks(np.shape(image)):
+        yield rows, padded[rows.start:rows.stop + 2]
+
+
+def _derivatives(padded: np.ndarray, centre_weight: float) -> tuple[np.ndarray, np.ndarray]:
+    """3×3 Sobel (centre weight 2) or Prewitt (1) derivatives s_x, s_y of the pixels inside
+    ``padded`` (an image or a block of its rows with a one-pixel border, :func:`_padded_blocks`).
 
     s_x is the correlation with [[−1,0,1],[−c,0,c],[−1,0,1]] and s_y with its transpose, computed
     in separable form on slices of the padded image (about 4× faster than ``ndimage.sobel``).
     Exact on integer images, as MATLAB's 2-D filtering is.
     """
-    padded = np.pad(np.asarray(image, dtype=np.float64), 1, mode=boundary)
     across = padded[:, 2:] - padded[:, :-2]
     down = padded[2:] - padded[:-2]
     return (_smoothed(across[:-2], across[1:-1], across[2:], centre_weight),
@@ -199,13 +213,19 @@ def prewitt_magnitude(image: np.ndarray) -> np.ndarray:
     Correlation with [[1,0,−1]] × 3 rows and with its transpose ('same', zero padding); the
     magnitude √(x² + y²) does not depend on the kernels' signs.
     """
-    return _magnitude(*_derivatives(image, "constant", PREWITT_CENTRE_WEIGHT))
+    return _derivative_magnitude(image, "constant", PREWITT_CENTRE_WEIGHT)
 
 
 def sobel_magnitude(image: np.ndarray, scheme: str = "mirror") -> np.ndarray:
     """The magnitude of :func:`sobel_gradients` alone (no orientation: about half the cost)."""
-    return _magnitude(*_derivatives(image, GRADIENT_SCHEMES[scheme].boundary,
-                                    SOBEL_CENTRE_WEIGHT))
+    return _derivative_magnitude(image, GRADIENT_SCHEMES[scheme].boundary, SOBEL_CENTRE_WEIGHT)
+
+
+def _derivative_magnitude(image: np.ndarray, boundary: str, centre_weight: float) -> np.ndarray:
+    magnitude = np.empty(np.shape(image))
+    for rows, padded in _padded_blocks(image, boundary):
+        magnitude[rows] = _magnitude(*_derivatives(padded, centre_weight))
+    return magnitude
 
 
 # --- the shared Q^AB/F pipeline ------------------------------------------------------------------
@@ -287,22 +307,32 @@ def edge_preservation(fused: np.ndarray, sources: Sequence[np.ndarray], features
     float
     """
     fused_gradients = gradients(features, fused, implementation.scheme)
-    terms = []  # (Q^{XF}, w_X) of every source
-    for index, source in enumerate(sources):
-        source_gradients = gradients(features, source, implementation.scheme)
-        strength, weight = implementation.strength(source_gradients.magnitude,
-                                                   fused_gradients.magnitude, index)
-        quality = implementation.strength_sigmoid(strength)
-        quality *= implementation.orientation_sigmoid(
-            implementation.orientation(source_gradients.orientation, fused_gradients.orientation))
-        terms.append((quality, weight))
+    source_gradients = [gradients(features, source, implementation.scheme) for source in sources]
+    # Σ_x Σ_X Q^{XF} w_X, Σ_x Σ_X w_X and Σ_x Σ_X Q^{XF} (per-pixel pooling: Σ_x of the ratio),
+    # summed a block of rows at a time so that the per-pixel temporaries stay in cache
+    weighted = total_weight = total_quality = 0.0
+    for rows in row_blocks(fused_gradients.magnitude.shape):
+        terms = []  # (Q^{XF}, w_X) of every source
+        for index, source in enumerate(source_gradients):
+            strength, weight = implementation.strength(source.magnitude[rows],
+                                                       fused_gradients.magnitude[rows], index)
+            quality = implementation.strength_sigmoid(strength)
+            quality *= implementation.orientation_sigmoid(implementation.orientation(
+                source.orientation[rows], fused_gradients.orientation[rows]))
+            terms.append((quality, weight))
+        if implementation.per_pixel_pooling:
+            pooled = sum(quality * weight for quality, weight in terms)
+            weighted += float(np.sum(pooled / sum(weight for _, weight in terms)))
+            continue
+        weighted += sum(float(np.vdot(quality, weight)) for quality, weight in terms)
+        total_weight += sum(float(weight.sum()) for _, weight in terms)
+        total_quality += sum(float(quality.sum()) for quality, _ in terms)
+    pixels = fused_gradients.magnitude.size
     if implementation.per_pixel_pooling:
-        weighted = sum(quality * weight for quality, weight in terms)
-        return float(np.mean(weighted / sum(weight for _, weight in terms)))
-    total_weight = sum(float(weight.sum()) for _, weight in terms)
+        return weighted / pixels
     if total_weight == 0:  # no source has an edge anywhere: weigh every pixel and source equally
-        return sum(float(quality.mean()) for quality, _ in terms) / len(terms)
-    return float(sum(np.vdot(quality, weight) for quality, weight in terms) / total_weight)
+        return total_quality / (pixels * len(sources))
+    return weighted / total_weight
 
 
 def _ratio_strength(g_source: np.ndarray, g_fused: np.ndarray,

@@ -86,12 +86,16 @@ def liu_normalise(image: np.ndarray, *, divisor: float = 1.0) -> np.ndarray:
     ndarray of float64
         Integers 0..255; NaN for a constant non-zero image (0/0, as MATLAB).
     """
-    data = np.asarray(image, dtype=np.float64) / divisor
-    high, low = data.max(), data.min()
+    data = np.asarray(image, dtype=np.float64)
+    # dividing by a positive number keeps the order: the bounds are the image's, divided
+    high, low = data.max() / divisor, data.min() / divisor
     if high == 0 and low == 0:
-        return data
+        return data / divisor
+    normalised = np.empty(data.shape)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return matlab_round((data - low) / (high - low) * 255)
+        for rows in row_blocks(data.shape):
+            normalised[rows] = matlab_round((data[rows] / divisor - low) / (high - low) * 255)
+    return normalised
 
 
 def matlab_rgb2gray_uint8(image: np.ndarray) -> np.ndarray:
@@ -216,12 +220,16 @@ def chen_blum_masked_contrast(image: np.ndarray, divisor: float = 1.0) -> np.nda
     """
     c = CHEN_BLUM
     grey = liu_normalise(image, divisor=divisor)
-    filtered = _inverse(_spectrum(grey) * _chen_blum_csf(grey.shape), grey.shape)
-    fine, coarse = _contrast_blurs(filtered)
+    spectrum = _spectrum(grey)
+    spectrum *= _chen_blum_csf(grey.shape)
+    fine, coarse = _contrast_blurs(_inverse(spectrum, grey.shape))
+    masked = np.empty(grey.shape)
     with np.errstate(invalid="ignore", divide="ignore"):
-        contrast = np.abs(fine / coarse - 1)
-        squared = contrast * contrast  # p = 3 and q = 2 as products: pow() is several times slower
-        return c.t * (squared * contrast) / (c.h * squared + c.z)
+        for rows in row_blocks(grey.shape):
+            contrast = np.abs(fine[rows] / coarse[rows] - 1)
+            squared = contrast * contrast  # p = 3 and q = 2 as products: pow() is slower
+            masked[rows] = c.t * (squared * contrast) / (c.h * squared + c.z)
+    return masked
 
 
 def chen_blum(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache,
@@ -236,13 +244,17 @@ def chen_blum(fused: np.ndarray, sources: Sequence[np.ndarray], features: Featur
                            lambda images, divisor: _chen_blum_weights(source_contrasts),
                            tuple(sources), divisor=divisor)
     fused_contrast = chen_blum_masked_contrast(fused, divisor)
+    total = 0.0
     with np.errstate(invalid="ignore", divide="ignore"):
-        # min/max is the ratio C'_k/C'_F where C'_k < C'_F, else C'_F/C'_k (NaN where
-        # either is NaN or both are 0), with one division instead of two
-        quality = sum(weight * (np.minimum(contrast, fused_contrast)
-                                / np.maximum(contrast, fused_contrast))
-                      for weight, contrast in zip(weights, source_contrasts))
-    return float(np.mean(quality))
+        for rows in row_blocks(fused_contrast.shape):
+            fused_block = fused_contrast[rows]
+            # min/max is the ratio C'_k/C'_F where C'_k < C'_F, else C'_F/C'_k (NaN where
+            # either is NaN or both are 0), with one division instead of two
+            quality = sum(weight[rows] * (np.minimum(contrast[rows], fused_block)
+                                          / np.maximum(contrast[rows], fused_block))
+                          for weight, contrast in zip(weights, source_contrasts))
+            total += float(np.sum(quality))
+    return total / fused_contrast.size
 
 
 def _chen_blum_weights(contrasts: Sequence[np.ndarray]) -> tuple[np.ndarray, ...]:

@@ -38,7 +38,7 @@ from typing import Sequence
 import numpy as np
 import scipy.fft
 
-from ..color import MATLAB_GREY_WEIGHTS
+from ..color import MATLAB_GREY_WEIGHTS, is_colour
 from ..registry import register_metric
 from .copies import CDDFUSE_2023
 from .mefb import MEFB_2021, mefb_score
@@ -805,13 +805,20 @@ def mef_ssim_score(fused: np.ndarray, sources: Sequence[np.ndarray], features: F
             image = _downsample(image)
         desired = features.get("mef_ssim_desired", desired_patches, scaled_stacks[level])
         fused_mean = gaussian_filter(image)
-        fused_variance = gaussian_filter(image * image) - fused_mean * fused_mean
-        covariance = sum(coefficient * (gaussian_filter(x * image) - mean * fused_mean)
-                         for coefficient, mean, x in zip(desired.coefficients,
-                                                         desired.local_means,
-                                                         scaled_stacks[level]))
-        quality = (2 * covariance + stability) / (desired.variance + fused_variance + stability)
-        total *= float(np.mean(quality)) ** weight
+        fused_square = gaussian_filter(image * image)
+        products = [gaussian_filter(x * image) for x in scaled_stacks[level]]
+        quality_sum = 0.0
+        for rows in row_blocks(fused_mean.shape):
+            mean = fused_mean[rows]
+            fused_variance = fused_square[rows] - mean * mean
+            covariance = sum(coefficient[rows] * (product[rows] - local_mean[rows] * mean)
+                             for coefficient, local_mean, product in zip(desired.coefficients,
+                                                                         desired.local_means,
+                                                                         products))
+            quality = ((2 * covariance + stability)
+                       / (desired.variance[rows] + fused_variance + stability))
+            quality_sum += float(np.sum(quality))
+        total *= (quality_sum / fused_mean.size) ** weight
     return total
 
 
@@ -857,6 +864,8 @@ def mef_ssim_mefb(fused: np.ndarray, sources: Sequence[np.ndarray],
     """MEF-SSIM as MEFB's wrapper: every colour image reduced by MATLAB's ``rgb2gray`` on uint8
     data, so rounded to integer grey levels (grey images as they are), then ``mef_ms_ssim``."""
     def grey(image: np.ndarray) -> np.ndarray:
+        if not is_colour(image):  # as it is: a view would hash it for nothing
+            return image
         return features.view("matlab_rgb2gray_uint8", matlab_rgb2gray_uint8, image)
 
     return mef_ssim_score(grey(fused), [grey(source) for source in sources], features)

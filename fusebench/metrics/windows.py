@@ -117,7 +117,7 @@ def separable_filter(image: np.ndarray, kernel: np.ndarray, shape: str = "valid"
     top = margin if shape == "same" else 0
     # The row pass goes into a buffer with zero rows around it: the zero padding of 'same', and
     # the rows a last, partial block reads beyond the image (the band's zeros meet them too).
-    padded = np.empty(((blocks * _COLUMN_BLOCK - 1) * step + taps, cols))
+    padded = np.empty((max((blocks * _COLUMN_BLOCK - 1) * step + taps, top + rows), cols))
     padded[:top] = 0.0
     padded[top + rows:] = 0.0
     ndimage.correlate1d(image, kernel, axis=1, mode="constant",

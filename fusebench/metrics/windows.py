@@ -46,8 +46,13 @@ GAUSSIAN_KERNEL = _gaussian_kernel(WINDOW_SIZE, WINDOW_SIGMA)
 
 # --- filters -------------------------------------------------------------------------------------
 
-# Output rows per matrix product in the column pass of gaussian_filter (fastest of 8–64).
+# Output rows per matrix product in the column pass of gaussian_filter (fastest of 8–64). Kernels
+# longer than 11 taps take 8: with 16 the product's inner dimension (16 + taps − 1) reaches 32,
+# which ran up to 2× slower for the 17-tap kernel (OpenBLAS, AMD EPYC). Any block gives the same
+# values: the band's zeros add exact zeros.
 _COLUMN_BLOCK = 16
+_LONG_KERNEL_COLUMN_BLOCK = 8
+_LONG_KERNEL_TAPS = 12
 
 
 def _band_matrix(kernel: np.ndarray, rows: int, step: int = 1) -> np.ndarray:
@@ -62,7 +67,8 @@ def _band_matrix(kernel: np.ndarray, rows: int, step: int = 1) -> np.ndarray:
 
 @functools.lru_cache(maxsize=16)
 def _cached_band(kernel: tuple[float, ...], step: int = 1) -> np.ndarray:
-    return _band_matrix(np.array(kernel), _COLUMN_BLOCK, step)
+    block = _COLUMN_BLOCK if len(kernel) < _LONG_KERNEL_TAPS else _LONG_KERNEL_COLUMN_BLOCK
+    return _band_matrix(np.array(kernel), block, step)
 
 
 def gaussian_filter(image: np.ndarray, shape: str = "valid") -> np.ndarray:
@@ -111,13 +117,14 @@ def separable_filter(image: np.ndarray, kernel: np.ndarray, shape: str = "valid"
     taps = kernel.size
     margin = taps // 2
     band = _cached_band(tuple(float(value) for value in kernel), step)
+    block = band.shape[0]
     rows, cols = image.shape
     out_rows = -(-(rows - 2 * margin if shape == "valid" else rows) // step)
-    blocks = -(-out_rows // _COLUMN_BLOCK)
+    blocks = -(-out_rows // block)
     top = margin if shape == "same" else 0
     # The row pass goes into a buffer with zero rows around it: the zero padding of 'same', and
     # the rows a last, partial block reads beyond the image (the band's zeros meet them too).
-    padded = np.empty((max((blocks * _COLUMN_BLOCK - 1) * step + taps, top + rows), cols))
+    padded = np.empty((max((blocks * block - 1) * step + taps, top + rows), cols))
     padded[:top] = 0.0
     padded[top + rows:] = 0.0
     ndimage.correlate1d(image, kernel, axis=1, mode="constant",
@@ -128,7 +135,7 @@ def separable_filter(image: np.ndarray, kernel: np.ndarray, shape: str = "valid"
         padded = np.ascontiguousarray(padded[:, ::step])  # BLAS needs unit column stride
     row_step, col_step = padded.strides
     row_blocks = as_strided(padded, (blocks, band.shape[1], padded.shape[1]),
-                            (row_step * _COLUMN_BLOCK * step, row_step, col_step),
+                            (row_step * block * step, row_step, col_step),
                             writeable=False)
     return np.matmul(band, row_blocks).reshape(-1, padded.shape[1])[:out_rows]
 

@@ -476,8 +476,10 @@ def vif_levels(image: np.ndarray) -> tuple[VifLevel, ...]:
             current = separable_filter(current, kernel, "valid", step=2)
         mean = separable_filter(current, kernel, "valid")
         variance = separable_filter(current * current, kernel, "valid")
-        variance -= mean * mean
-        np.maximum(variance, 0.0, out=variance)
+        for rows in row_blocks(variance.shape):
+            block = variance[rows]
+            block -= mean[rows] * mean[rows]
+            np.maximum(block, 0.0, out=block)
         levels.append(VifLevel(current, mean, variance))
     return tuple(levels)
 
@@ -546,12 +548,11 @@ def vif_terms(reference: VifLevel, distorted: VifLevel, product_mean: np.ndarray
     no_gain = gain < 0
     no_gain |= flat_reference
     no_gain |= distorted_variance < VIF_GUARD
-    noise = np.multiply(gain, covariance, out=covariance)
+    np.copyto(gain, 0.0, where=no_gain)
+    noise = np.multiply(gain, covariance, out=covariance)  # σ_d² − g σ_rd is σ_d² where g = 0
     np.subtract(distorted_variance, noise, out=noise)
-    np.copyto(noise, distorted_variance, where=no_gain)
     np.maximum(noise, VIF_GUARD, out=noise)
     noise += visual_noise
-    np.copyto(gain, 0.0, where=no_gain)
     signal = gain * gain
     signal *= reference_variance
     signal /= noise
@@ -559,10 +560,20 @@ def vif_terms(reference: VifLevel, distorted: VifLevel, product_mean: np.ndarray
 
 
 def _natural_log_sum(signal: np.ndarray) -> float:
-    """Σ ln(1 + x), ``signal`` overwritten (ln is about half the cost of log10: callers divide
-    the sum by ln 10 once)."""
-    signal += 1
-    return float(np.sum(np.log(signal, out=signal)))
+    """Σ ln(1 + x) over a C-contiguous ``signal`` (overwritten).
+
+    ln costs about half of log10 (callers divide the sum by ln 10 once), and it is taken of the
+    products of pairs of factors, half as many logarithms: the factors are at most
+    1 + σ_d²/σ_n², so a product stays finite (for grey levels up to ~1e76) and adds one rounding.
+    """
+    factors = signal.ravel()
+    factors += 1
+    half = factors.size // 2
+    products = factors[:half] * factors[half:2 * half]
+    total = float(np.sum(np.log(products, out=products)))
+    if factors.size % 2:
+        total += math.log(factors[-1])
+    return total
 
 
 def information_available(levels: tuple[VifLevel, ...],

@@ -27,6 +27,9 @@ The three ``qabf`` variants share one pipeline (:func:`edge_preservation`); a
   wrapped A; Γ = 1, κ_g = −10, σ_g = 0.5, κ_α = −20, σ_α = 0.75; weights the guarded g_X; Q =
   mean over pixels of Σ_X Q^{XF} W_X / Σ_X W_X.
 
+``cddfuse`` is ``hong2007`` with the tie scale 1, in float32 (gradient scheme ``"cddfuse"``) as
+MMIF-CDDFuse's evaluator computes it; ``mefb`` is ``hong2007`` behind MEFB's colour wrapper.
+
 s_y is the correlation with [[−1,−2,−1],[0,0,0],[1,2,1]] everywhere. The sign of s_x matters only
 through the fixed α = π/2 of ``hong2007`` (its A does not wrap, so α → −α is not a symmetry there);
 the default's and Liu's wrapped A are unchanged by it.
@@ -101,16 +104,22 @@ class GradientScheme:
     zero_x_offset : float or None
         None: α = π/2 where s_x = 0. A number: s_x is replaced by it where s_x = 0 before
         α = atan(s_y/s_x), as Liu's toolbox does; the magnitude uses the unmodified s_x.
+    precision : numpy floating type
+        The type the image is converted to and the gradients computed in: float64, or float32
+        for CDDFuse's evaluator (its float32 images; Q^AB/F terms computed from float32
+        gradients stay in float32).
     """
 
     boundary: str
     x_sign: float
     zero_x_offset: float | None
+    precision: type = np.float64
 
 
 GRADIENT_SCHEMES = {
     "mirror": GradientScheme("symmetric", 1.0, None),
     "vifb": GradientScheme("constant", -1.0, None),
+    "cddfuse": GradientScheme("constant", -1.0, None, np.float32),
     "liu2012": GradientScheme("constant", 1.0, LIU_GUARD),
 }
 
@@ -129,19 +138,20 @@ def sobel_gradients(image: np.ndarray, scheme: str = "mirror") -> Gradients:
     Parameters
     ----------
     image : ndarray, shape (H, W)
-    scheme : {"mirror", "vifb", "liu2012"}
+    scheme : {"mirror", "vifb", "cddfuse", "liu2012"}
         See :class:`GradientScheme` and :data:`GRADIENT_SCHEMES`.
 
     Returns
     -------
     Gradients
-        On integer-valued images s_x, s_y are exact integers, so the magnitude (√ of an exact
-        integer, correctly rounded) is bit-identical to MATLAB's.
+        In the scheme's precision. On integer-valued images s_x, s_y are exact integers, so the
+        magnitude (√ of an exact integer, correctly rounded) is bit-identical to MATLAB's (to
+        NumPy's in float32).
     """
     chosen = GRADIENT_SCHEMES[scheme]
-    magnitude = np.empty(np.shape(image))
-    orientation = np.empty(np.shape(image))
-    for rows, padded in _padded_blocks(image, chosen.boundary):
+    magnitude = np.empty(np.shape(image), dtype=chosen.precision)
+    orientation = np.empty(np.shape(image), dtype=chosen.precision)
+    for rows, padded in _padded_blocks(image, chosen.boundary, chosen.precision):
         s_x, s_y = _derivatives(padded, SOBEL_CENTRE_WEIGHT)
         if chosen.x_sign < 0:
             np.negative(s_x, out=s_x)
@@ -150,11 +160,12 @@ def sobel_gradients(image: np.ndarray, scheme: str = "mirror") -> Gradients:
     return Gradients(magnitude, orientation)
 
 
-def _padded_blocks(image: np.ndarray, boundary: str) -> Iterator[tuple[slice, np.ndarray]]:
+def _padded_blocks(image: np.ndarray, boundary: str, precision: type = np.float64
+                   ) -> Iterator[tuple[slice, np.ndarray]]:
     """Blocks of rows of ``image`` (:func:`.common.row_blocks`), each with the one-pixel border
-    its 3×3 derivatives read, from the image padded as ``numpy.pad`` mode ``boundary``: the
-    per-pixel arithmetic then runs on blocks that stay in cache."""
-    padded = np.pad(np.asarray(image, dtype=np.float64), 1, mode=boundary)
+    its 3×3 derivatives read, from the image (as ``precision``) padded as ``numpy.pad`` mode
+    ``boundary``: the per-pixel arithmetic then runs on blocks that stay in cache."""
+    padded = np.pad(np.asarray(image, dtype=precision), 1, mode=boundary)
     for rows in row_blocks(np.shape(image)):
         yield rows, padded[rows.start:rows.stop + 2]
 
@@ -322,11 +333,14 @@ def edge_preservation(fused: np.ndarray, sources: Sequence[np.ndarray], features
             terms.append((quality, weight))
         if implementation.per_pixel_pooling:
             pooled = sum(quality * weight for quality, weight in terms)
-            weighted += float(np.sum(pooled / sum(weight for _, weight in terms)))
+            weighted += float(np.sum(pooled / sum(weight for _, weight in terms),
+                                     dtype=np.float64))
             continue
-        weighted += sum(float(np.vdot(quality, weight)) for quality, weight in terms)
-        total_weight += sum(float(weight.sum()) for _, weight in terms)
-        total_quality += sum(float(quality.sum()) for quality, _ in terms)
+        # sums in float64 whatever the terms' precision
+        weighted += sum(float(np.sum(quality * weight, dtype=np.float64))
+                        for quality, weight in terms)
+        total_weight += sum(float(weight.sum(dtype=np.float64)) for _, weight in terms)
+        total_quality += sum(float(quality.sum(dtype=np.float64)) for quality, _ in terms)
     pixels = fused_gradients.magnitude.size
     if implementation.per_pixel_pooling:
         return weighted / pixels
@@ -395,9 +409,11 @@ LIU2012_QABF = QabfImplementation("liu2012", _liu_strength, _wrapped_agreement,
                                   per_pixel_pooling=True, strength_bound=math.inf)
 
 
-def hong2007_implementation(intensity_scale: float = VIFB_INTENSITY_SCALE) -> QabfImplementation:
-    """The ``hong2007`` implementation with VIFB's tie value G = ``intensity_scale`` · g_F."""
-    return QabfImplementation("vifb", functools.partial(_vifb_strength,
+def hong2007_implementation(intensity_scale: float = VIFB_INTENSITY_SCALE,
+                            scheme: str = "vifb") -> QabfImplementation:
+    """The ``hong2007`` implementation with VIFB's tie value G = ``intensity_scale`` · g_F
+    (``scheme`` ``"cddfuse"``: the same gradients in float32)."""
+    return QabfImplementation(scheme, functools.partial(_vifb_strength,
                                                         intensity_scale=intensity_scale),
                               _unwrapped_agreement, _XYDEAS_STRENGTH, _XYDEAS_ORIENTATION,
                               per_pixel_pooling=False, strength_bound=math.inf)
@@ -512,10 +528,29 @@ CDDFUSE_2023 = ("Z. Zhao, H. Bai, J. Zhang, Y. Zhang, S. Xu, Z. Lin, R. Timofte,
                 "CDDFuse: correlation-driven dual-branch feature decomposition for multi-modality "
                 "image fusion, IEEE/CVF CVPR, 2023")
 
-register_metric("qabf", variant="cddfuse", pins={"intensity_scale": 1.0},
-                citation=f"{XYDEAS_2000}; {CDDFUSE_2023}",
-                summary="MMIF-CDDFuse utils/Evaluator.py's Qabf: hong2007 with the grey levels "
-                        "unscaled (tie G = g_F, not 255 g_F)")(qabf_hong2007)
+CDDFUSE_QABF = hong2007_implementation(1.0, scheme="cddfuse")
+
+
+@register_metric("qabf", variant="cddfuse", citation=f"{XYDEAS_2000}; {CDDFUSE_2023}",
+                 summary="MMIF-CDDFuse utils/Evaluator.py's Qabf: hong2007 with the grey levels "
+                         "unscaled (tie G = g_F, not 255 g_F), in float32 as the evaluator")
+def qabf_cddfuse(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
+    """Q^AB/F as MMIF-CDDFuse's ``Evaluator.Qabf``: :func:`qabf_hong2007` with
+    ``intensity_scale=1``, computed in float32 as the evaluator computes on its float32 images
+    (gradients, strengths, orientations and each pixel's Q^{XF}; the sums in float64, where
+    the evaluator sums in float32: the two agree to about 1e-7).
+
+    Parameters
+    ----------
+    fused : ndarray, shape (H, W)
+    sources : sequence of ndarray, shape (H, W)
+    features : FeatureCache
+
+    Returns
+    -------
+    float
+    """
+    return edge_preservation(fused, sources, features, CDDFUSE_QABF)
 
 
 @register_metric("qabf", variant="mefb", colour=True, citation=f"{XYDEAS_2000}; {MEFB_2021}",

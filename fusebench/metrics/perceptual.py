@@ -458,29 +458,34 @@ def _vif_kernel(scale: int) -> np.ndarray:
 @dataclass(frozen=True)
 class VifLevel:
     """One scale of an image: the image at that scale and its local Gaussian mean and variance
-    (biased, σ² = E[x²] − μ², clipped at 0, over 'valid' windows)."""
+    (biased, σ² = E[x²] − μ², clipped at 0, over 'valid' windows). The moments are computed on
+    first use: Han's VIF never needs those of the fused image's second scale (weighted 0)."""
 
     image: np.ndarray
-    mean: np.ndarray
-    variance: np.ndarray
+    scale: int
+
+    @functools.cached_property
+    def mean(self) -> np.ndarray:
+        return separable_filter(self.image, _vif_kernel(self.scale), "valid")
+
+    @functools.cached_property
+    def variance(self) -> np.ndarray:
+        variance = separable_filter(self.image * self.image, _vif_kernel(self.scale), "valid")
+        mean = self.mean
+        for rows in row_blocks(variance.shape):
+            block = variance[rows]
+            block -= mean[rows] * mean[rows]
+            np.maximum(block, 0.0, out=block)
+        return variance
 
 
 def vif_levels(image: np.ndarray) -> tuple[VifLevel, ...]:
     """The four scales of Sheikh's pixel-domain VIF: scale s > 1 is scale s − 1 filtered
     ('valid') with scale s's Gaussian and subsampled by 2 from its first pixel."""
-    levels = []
-    current = np.asarray(image, dtype=np.float64)
-    for scale in range(1, VIF_SCALES + 1):
-        kernel = _vif_kernel(scale)
-        if scale > 1:
-            current = separable_filter(current, kernel, "valid", step=2)
-        mean = separable_filter(current, kernel, "valid")
-        variance = separable_filter(current * current, kernel, "valid")
-        for rows in row_blocks(variance.shape):
-            block = variance[rows]
-            block -= mean[rows] * mean[rows]
-            np.maximum(block, 0.0, out=block)
-        levels.append(VifLevel(current, mean, variance))
+    levels = [VifLevel(np.asarray(image, dtype=np.float64), 1)]
+    for scale in range(2, VIF_SCALES + 1):
+        coarser = separable_filter(levels[-1].image, _vif_kernel(scale), "valid", step=2)
+        levels.append(VifLevel(coarser, scale))
     return tuple(levels)
 
 

@@ -789,12 +789,11 @@ def desired_patches(stack: tuple[np.ndarray, ...]) -> DesiredPatches:
 
 def _downsample(image: np.ndarray) -> np.ndarray:
     """``imfilter(I, ones(2)/4, 'symmetric', 'same')`` sampled at (1:2:end, 1:2:end)."""
-    padded = np.pad(image, ((0, 1), (0, 1)), mode="symmetric")
     rows, cols = image.shape
-    top = padded[0:rows:2, :]
-    bottom = padded[1:rows + 1:2, :]
-    pairs = top + bottom
-    return (pairs[:, 0:cols:2] + pairs[:, 1:cols + 1:2]) / 4
+    if rows % 2 or cols % 2:  # the mirrored last row or column completes the last 2×2 tiles
+        image = np.pad(image, ((0, rows % 2), (0, cols % 2)), mode="symmetric")
+    pairs = image[0::2] + image[1::2]
+    return (pairs[:, 0::2] + pairs[:, 1::2]) / 4
 
 
 def mef_ssim_scales(stack: tuple[np.ndarray, ...],

@@ -4,6 +4,7 @@ Usage::
 
     python benchmarks/bench_standard_metrics.py [--repeats 5] [--variant default]
     python benchmarks/bench_standard_metrics.py --cddfuse path/to/MMIF-CDDFuse   # + the evaluator
+    python benchmarks/bench_standard_metrics.py --cpu-time   # CPU time, on a shared machine
 
 For each metric of :data:`STANDARD_SET` (the ``--variant`` of each, where it has one, else its
 default) it reports the median time of one ``fusebench.score`` call with the sources' features
@@ -52,12 +53,12 @@ CDDFUSE_PAIRS = {"EN": "en", "SD": "sd", "SF": "sf", "AG": "ag", "MI": "mi_qu", 
                  "CC": "cc", "PSNR": "psnr_sources"}
 
 
-def median_seconds(call, repeats: int) -> float:
+def median_seconds(call, repeats: int, clock=time.perf_counter) -> float:
     times = []
     for repeat in range(repeats):
-        start = time.perf_counter()
+        start = clock()
         call(repeat)
-        times.append(time.perf_counter() - start)
+        times.append(clock() - start)
     return statistics.median(times)
 
 
@@ -71,7 +72,7 @@ def the_pair() -> tuple[list[np.ndarray], list[np.ndarray]]:
     return sources, fused
 
 
-def time_set(sources, fused, variant: str, repeats: int) -> None:
+def time_set(sources, fused, variant: str, repeats: int, clock) -> None:
     print(f"one call, {WIDTH} × {HEIGHT}, sources' features cached (median of {repeats}; "
           f"budget {METRIC_BUDGET * 1e3:.0f} ms):")
     total = 0.0
@@ -84,14 +85,15 @@ def time_set(sources, fused, variant: str, repeats: int) -> None:
         features = FeatureCache()
         fusebench.score(spec, fused[-1], sources=sources, features=features)  # sources' features
         seconds = median_seconds(
-            lambda i: fusebench.score(spec, fused[i], sources=sources, features=features), repeats)
+            lambda i: fusebench.score(spec, fused[i], sources=sources, features=features), repeats,
+            clock)
         total += seconds
         print(f"  {spec:22s} {seconds * 1e3:8.1f} ms  ({seconds / METRIC_BUDGET:4.2f} of budget)")
     print(f"  {'whole set':22s} {total * 1e3:8.1f} ms  ({total / SET_BUDGET:4.2f} of "
           f"{SET_BUDGET:g} s)")
 
 
-def compare_with_cddfuse(checkout: Path, sources, fused, repeats: int) -> None:
+def compare_with_cddfuse(checkout: Path, sources, fused, repeats: int, clock) -> None:
     spec = importlib.util.spec_from_file_location("cddfuse_evaluator", checkout / "utils" / "Evaluator.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
@@ -106,14 +108,15 @@ def compare_with_cddfuse(checkout: Path, sources, fused, repeats: int) -> None:
         args = (lambda f: (f,)) if one_image else (lambda f: (f, a, b))
         try:
             theirs = median_seconds(lambda i: getattr(evaluator, method)(*args(evaluated[i])),
-                                    repeats)
+                                    repeats, clock)
         except Exception as exc:  # e.g. its SSIM on today's scikit-image (float without data_range)
             print(f"  {method:5s} evaluator fails here: {type(exc).__name__}: {exc}")
             continue
         features = FeatureCache()
         fusebench.score(f"{name}:cddfuse", fused[-1], sources=sources, features=features)
         ours = median_seconds(lambda i: fusebench.score(f"{name}:cddfuse", fused[i],
-                                                        sources=sources, features=features), repeats)
+                                                        sources=sources, features=features),
+                              repeats, clock)
         difference = abs(getattr(evaluator, method)(*args(evaluated[0]))
                          - fusebench.score(f"{name}:cddfuse", fused[0], sources=sources))
         ours_total, theirs_total = ours_total + ours, theirs_total + theirs
@@ -131,11 +134,15 @@ def main() -> None:
                              "cddfuse)")
     parser.add_argument("--cddfuse", type=Path, metavar="CHECKOUT",
                         help="an MMIF-CDDFuse checkout, to time its Evaluator side by side")
+    parser.add_argument("--cpu-time", action="store_true",
+                        help="time the process's CPU time instead of the wall clock (on a "
+                             "machine shared with other jobs)")
     args = parser.parse_args()
+    clock = time.process_time if args.cpu_time else time.perf_counter
     sources, fused = the_pair()
-    time_set(sources, fused, args.variant, args.repeats)
+    time_set(sources, fused, args.variant, args.repeats, clock)
     if args.cddfuse is not None:
-        compare_with_cddfuse(args.cddfuse, sources, fused, args.repeats)
+        compare_with_cddfuse(args.cddfuse, sources, fused, args.repeats, clock)
 
 
 if __name__ == "__main__":

@@ -536,9 +536,10 @@ CDDFUSE_QABF = hong2007_implementation(1.0, scheme="cddfuse")
                          "unscaled (tie G = g_F, not 255 g_F), in float32 as the evaluator")
 def qabf_cddfuse(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Q^AB/F as MMIF-CDDFuse's ``Evaluator.Qabf``: :func:`qabf_hong2007` with
-    ``intensity_scale=1``, computed in float32 as the evaluator computes on its float32 images
-    (gradients, strengths, orientations and each pixel's Q^{XF}; the sums in float64, where
-    the evaluator sums in float32: the two agree to about 1e-7).
+    ``intensity_scale=1``, computed in float32 as the evaluator computes on its float32 images:
+    gradients, strengths, orientations and each pixel's Q^{XF}; the sums in float64, where the
+    evaluator sums in float32. The two agree to ~3e-8 on integer grey levels and to ~5e-5 on
+    non-integer ones, where single precision decides the ties g_X = g_F and s_x = 0.
 
     Parameters
     ----------

@@ -40,9 +40,9 @@ import scipy.fft
 
 from ..color import MATLAB_GREY_WEIGHTS, is_colour
 from ..registry import register_metric
+from .common import row_blocks
 from .copies import CDDFUSE_2023
 from .mefb import MEFB_2021, mefb_score
-from .common import row_blocks
 from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI, VIFB_2020, gradients
 from .windows import WINDOW_SIZE, box_sums, flat_windows, gaussian_filter, separable_filter

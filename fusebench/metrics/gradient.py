@@ -27,6 +27,9 @@ The three ``qabf`` variants share one pipeline (:func:`edge_preservation`); a
   wrapped A; Γ = 1, κ_g = −10, σ_g = 0.5, κ_α = −20, σ_α = 0.75; weights the guarded g_X; Q =
   mean over pixels of Σ_X Q^{XF} W_X / Σ_X W_X.
 
+``cddfuse`` is ``hong2007`` with the tie scale 1, in float32 (gradient scheme ``"cddfuse"``) as
+MMIF-CDDFuse's evaluator computes it; ``mefb`` is ``hong2007`` behind MEFB's colour wrapper.
+
 s_y is the correlation with [[−1,−2,−1],[0,0,0],[1,2,1]] everywhere. The sign of s_x matters only
 through the fixed α = π/2 of ``hong2007`` (its A does not wrap, so α → −α is not a symmetry there);
 the default's and Liu's wrapped A are unchanged by it.
@@ -57,12 +60,13 @@ from __future__ import annotations
 import functools
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
 from ..errors import ParameterError
 from ..registry import register_metric
+from .common import row_blocks
 from .features import FeatureCache
 from .mefb import MEFB_2021, mefb_score
 
@@ -100,16 +104,22 @@ class GradientScheme:
     zero_x_offset : float or None
         None: α = π/2 where s_x = 0. A number: s_x is replaced by it where s_x = 0 before
         α = atan(s_y/s_x), as Liu's toolbox does; the magnitude uses the unmodified s_x.
+    precision : numpy floating type
+        The type the image is converted to and the gradients computed in: float64, or float32
+        for CDDFuse's evaluator (its float32 images; Q^AB/F terms computed from float32
+        gradients stay in float32).
     """
 
     boundary: str
     x_sign: float
     zero_x_offset: float | None
+    precision: type = np.float64
 
 
 GRADIENT_SCHEMES = {
     "mirror": GradientScheme("symmetric", 1.0, None),
     "vifb": GradientScheme("constant", -1.0, None),
+    "cddfuse": GradientScheme("constant", -1.0, None, np.float32),
     "liu2012": GradientScheme("constant", 1.0, LIU_GUARD),
 }
 
@@ -128,31 +138,46 @@ def sobel_gradients(image: np.ndarray, scheme: str = "mirror") -> Gradients:
     Parameters
     ----------
     image : ndarray, shape (H, W)
-    scheme : {"mirror", "vifb", "liu2012"}
+    scheme : {"mirror", "vifb", "cddfuse", "liu2012"}
         See :class:`GradientScheme` and :data:`GRADIENT_SCHEMES`.
 
     Returns
     -------
     Gradients
-        On integer-valued images s_x, s_y are exact integers, so the magnitude (√ of an exact
-        integer, correctly rounded) is bit-identical to MATLAB's.
+        In the scheme's precision. On integer-valued images s_x, s_y are exact integers, so the
+        magnitude (√ of an exact integer, correctly rounded) is bit-identical to MATLAB's (to
+        NumPy's in float32).
     """
     chosen = GRADIENT_SCHEMES[scheme]
-    s_x, s_y = _derivatives(image, chosen.boundary, SOBEL_CENTRE_WEIGHT)
-    if chosen.x_sign < 0:
-        np.negative(s_x, out=s_x)
-    return Gradients(_magnitude(s_x, s_y), _orientation(s_x, s_y, chosen.zero_x_offset))
+    magnitude = np.empty(np.shape(image), dtype=chosen.precision)
+    orientation = np.empty(np.shape(image), dtype=chosen.precision)
+    for rows, padded in _padded_blocks(image, chosen.boundary, chosen.precision):
+        s_x, s_y = _derivatives(padded, SOBEL_CENTRE_WEIGHT)
+        if chosen.x_sign < 0:
+            np.negative(s_x, out=s_x)
+        magnitude[rows] = _magnitude(s_x, s_y)
+        orientation[rows] = _orientation(s_x, s_y, chosen.zero_x_offset)
+    return Gradients(magnitude, orientation)
 
 
-def _derivatives(image: np.ndarray, boundary: str,
-                 centre_weight: float) -> tuple[np.ndarray, np.ndarray]:
-    """3×3 Sobel (centre weight 2) or Prewitt (1) derivatives s_x, s_y, 'same' size.
+def _padded_blocks(image: np.ndarray, boundary: str, precision: type = np.float64
+                   ) -> Iterator[tuple[slice, np.ndarray]]:
+    """Blocks of rows of ``image`` (:func:`.common.row_blocks`), each with the one-pixel border
+    its 3×3 derivatives read, from the image (as ``precision``) padded as ``numpy.pad`` mode
+    ``boundary``: the per-pixel arithmetic then runs on blocks that stay in cache."""
+    padded = np.pad(np.asarray(image, dtype=precision), 1, mode=boundary)
+    for rows in row_blocks(np.shape(image)):
+        yield rows, padded[rows.start:rows.stop + 2]
+
+
+def _derivatives(padded: np.ndarray, centre_weight: float) -> tuple[np.ndarray, np.ndarray]:
+    """3×3 Sobel (centre weight 2) or Prewitt (1) derivatives s_x, s_y of the pixels inside
+    ``padded`` (an image or a block of its rows with a one-pixel border, :func:`_padded_blocks`).
 
     s_x is the correlation with [[−1,0,1],[−c,0,c],[−1,0,1]] and s_y with its transpose, computed
     in separable form on slices of the padded image (about 4× faster than ``ndimage.sobel``).
     Exact on integer images, as MATLAB's 2-D filtering is.
     """
-    padded = np.pad(np.asarray(image, dtype=np.float64), 1, mode=boundary)
     across = padded[:, 2:] - padded[:, :-2]
     down = padded[2:] - padded[:-2]
     return (_smoothed(across[:-2], across[1:-1], across[2:], centre_weight),
@@ -199,13 +224,19 @@ def prewitt_magnitude(image: np.ndarray) -> np.ndarray:
     Correlation with [[1,0,−1]] × 3 rows and with its transpose ('same', zero padding); the
     magnitude √(x² + y²) does not depend on the kernels' signs.
     """
-    return _magnitude(*_derivatives(image, "constant", PREWITT_CENTRE_WEIGHT))
+    return _derivative_magnitude(image, "constant", PREWITT_CENTRE_WEIGHT)
 
 
 def sobel_magnitude(image: np.ndarray, scheme: str = "mirror") -> np.ndarray:
     """The magnitude of :func:`sobel_gradients` alone (no orientation: about half the cost)."""
-    return _magnitude(*_derivatives(image, GRADIENT_SCHEMES[scheme].boundary,
-                                    SOBEL_CENTRE_WEIGHT))
+    return _derivative_magnitude(image, GRADIENT_SCHEMES[scheme].boundary, SOBEL_CENTRE_WEIGHT)
+
+
+def _derivative_magnitude(image: np.ndarray, boundary: str, centre_weight: float) -> np.ndarray:
+    magnitude = np.empty(np.shape(image))
+    for rows, padded in _padded_blocks(image, boundary):
+        magnitude[rows] = _magnitude(*_derivatives(padded, centre_weight))
+    return magnitude
 
 
 # --- the shared Q^AB/F pipeline ------------------------------------------------------------------
@@ -287,22 +318,35 @@ def edge_preservation(fused: np.ndarray, sources: Sequence[np.ndarray], features
     float
     """
     fused_gradients = gradients(features, fused, implementation.scheme)
-    terms = []  # (Q^{XF}, w_X) of every source
-    for index, source in enumerate(sources):
-        source_gradients = gradients(features, source, implementation.scheme)
-        strength, weight = implementation.strength(source_gradients.magnitude,
-                                                   fused_gradients.magnitude, index)
-        quality = implementation.strength_sigmoid(strength)
-        quality *= implementation.orientation_sigmoid(
-            implementation.orientation(source_gradients.orientation, fused_gradients.orientation))
-        terms.append((quality, weight))
+    source_gradients = [gradients(features, source, implementation.scheme) for source in sources]
+    # Σ_x Σ_X Q^{XF} w_X, Σ_x Σ_X w_X and Σ_x Σ_X Q^{XF} (per-pixel pooling: Σ_x of the ratio),
+    # summed a block of rows at a time so that the per-pixel temporaries stay in cache
+    weighted = total_weight = total_quality = 0.0
+    for rows in row_blocks(fused_gradients.magnitude.shape):
+        terms = []  # (Q^{XF}, w_X) of every source
+        for index, source in enumerate(source_gradients):
+            strength, weight = implementation.strength(source.magnitude[rows],
+                                                       fused_gradients.magnitude[rows], index)
+            quality = implementation.strength_sigmoid(strength)
+            quality *= implementation.orientation_sigmoid(implementation.orientation(
+                source.orientation[rows], fused_gradients.orientation[rows]))
+            terms.append((quality, weight))
+        if implementation.per_pixel_pooling:
+            pooled = sum(quality * weight for quality, weight in terms)
+            weighted += float(np.sum(pooled / sum(weight for _, weight in terms),
+                                     dtype=np.float64))
+            continue
+        # sums in float64 whatever the terms' precision
+        weighted += sum(float(np.sum(quality * weight, dtype=np.float64))
+                        for quality, weight in terms)
+        total_weight += sum(float(weight.sum(dtype=np.float64)) for _, weight in terms)
+        total_quality += sum(float(quality.sum(dtype=np.float64)) for quality, _ in terms)
+    pixels = fused_gradients.magnitude.size
     if implementation.per_pixel_pooling:
-        weighted = sum(quality * weight for quality, weight in terms)
-        return float(np.mean(weighted / sum(weight for _, weight in terms)))
-    total_weight = sum(float(weight.sum()) for _, weight in terms)
+        return weighted / pixels
     if total_weight == 0:  # no source has an edge anywhere: weigh every pixel and source equally
-        return sum(float(quality.mean()) for quality, _ in terms) / len(terms)
-    return float(sum(np.vdot(quality, weight) for quality, weight in terms) / total_weight)
+        return total_quality / (pixels * len(sources))
+    return weighted / total_weight
 
 
 def _ratio_strength(g_source: np.ndarray, g_fused: np.ndarray,
@@ -365,9 +409,11 @@ LIU2012_QABF = QabfImplementation("liu2012", _liu_strength, _wrapped_agreement,
                                   per_pixel_pooling=True, strength_bound=math.inf)
 
 
-def hong2007_implementation(intensity_scale: float = VIFB_INTENSITY_SCALE) -> QabfImplementation:
-    """The ``hong2007`` implementation with VIFB's tie value G = ``intensity_scale`` · g_F."""
-    return QabfImplementation("vifb", functools.partial(_vifb_strength,
+def hong2007_implementation(intensity_scale: float = VIFB_INTENSITY_SCALE,
+                            scheme: str = "vifb") -> QabfImplementation:
+    """The ``hong2007`` implementation with VIFB's tie value G = ``intensity_scale`` · g_F
+    (``scheme`` ``"cddfuse"``: the same gradients in float32)."""
+    return QabfImplementation(scheme, functools.partial(_vifb_strength,
                                                         intensity_scale=intensity_scale),
                               _unwrapped_agreement, _XYDEAS_STRENGTH, _XYDEAS_ORIENTATION,
                               per_pixel_pooling=False, strength_bound=math.inf)
@@ -482,10 +528,30 @@ CDDFUSE_2023 = ("Z. Zhao, H. Bai, J. Zhang, Y. Zhang, S. Xu, Z. Lin, R. Timofte,
                 "CDDFuse: correlation-driven dual-branch feature decomposition for multi-modality "
                 "image fusion, IEEE/CVF CVPR, 2023")
 
-register_metric("qabf", variant="cddfuse", pins={"intensity_scale": 1.0},
-                citation=f"{XYDEAS_2000}; {CDDFUSE_2023}",
-                summary="MMIF-CDDFuse utils/Evaluator.py's Qabf: hong2007 with the grey levels "
-                        "unscaled (tie G = g_F, not 255 g_F)")(qabf_hong2007)
+CDDFUSE_QABF = hong2007_implementation(1.0, scheme="cddfuse")
+
+
+@register_metric("qabf", variant="cddfuse", citation=f"{XYDEAS_2000}; {CDDFUSE_2023}",
+                 summary="MMIF-CDDFuse utils/Evaluator.py's Qabf: hong2007 with the grey levels "
+                         "unscaled (tie G = g_F, not 255 g_F), in float32 as the evaluator")
+def qabf_cddfuse(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
+    """Q^AB/F as MMIF-CDDFuse's ``Evaluator.Qabf``: :func:`qabf_hong2007` with
+    ``intensity_scale=1``, computed in float32 as the evaluator computes on its float32 images:
+    gradients, strengths, orientations and each pixel's Q^{XF}; the sums in float64, where the
+    evaluator sums in float32. The two agree to ~3e-8 on integer grey levels and to ~5e-5 on
+    non-integer ones, where single precision decides the ties g_X = g_F and s_x = 0.
+
+    Parameters
+    ----------
+    fused : ndarray, shape (H, W)
+    sources : sequence of ndarray, shape (H, W)
+    features : FeatureCache
+
+    Returns
+    -------
+    float
+    """
+    return edge_preservation(fused, sources, features, CDDFUSE_QABF)
 
 
 @register_metric("qabf", variant="mefb", colour=True, citation=f"{XYDEAS_2000}; {MEFB_2021}",

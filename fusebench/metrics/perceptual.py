@@ -38,8 +38,9 @@ from typing import Sequence
 import numpy as np
 import scipy.fft
 
-from ..color import MATLAB_GREY_WEIGHTS
+from ..color import MATLAB_GREY_WEIGHTS, is_colour
 from ..registry import register_metric
+from .common import row_blocks
 from .copies import CDDFUSE_2023
 from .mefb import MEFB_2021, mefb_score
 from .features import FeatureCache
@@ -85,12 +86,16 @@ def liu_normalise(image: np.ndarray, *, divisor: float = 1.0) -> np.ndarray:
     ndarray of float64
         Integers 0..255; NaN for a constant non-zero image (0/0, as MATLAB).
     """
-    data = np.asarray(image, dtype=np.float64) / divisor
-    high, low = data.max(), data.min()
+    data = np.asarray(image, dtype=np.float64)
+    # dividing by a positive number keeps the order: the bounds are the image's, divided
+    high, low = data.max() / divisor, data.min() / divisor
     if high == 0 and low == 0:
-        return data
+        return data / divisor
+    normalised = np.empty(data.shape)
     with np.errstate(invalid="ignore", divide="ignore"):
-        return matlab_round((data - low) / (high - low) * 255)
+        for rows in row_blocks(data.shape):
+            normalised[rows] = matlab_round((data[rows] / divisor - low) / (high - low) * 255)
+    return normalised
 
 
 def matlab_rgb2gray_uint8(image: np.ndarray) -> np.ndarray:
@@ -215,12 +220,16 @@ def chen_blum_masked_contrast(image: np.ndarray, divisor: float = 1.0) -> np.nda
     """
     c = CHEN_BLUM
     grey = liu_normalise(image, divisor=divisor)
-    filtered = _inverse(_spectrum(grey) * _chen_blum_csf(grey.shape), grey.shape)
-    fine, coarse = _contrast_blurs(filtered)
+    spectrum = _spectrum(grey)
+    spectrum *= _chen_blum_csf(grey.shape)
+    fine, coarse = _contrast_blurs(_inverse(spectrum, grey.shape))
+    masked = np.empty(grey.shape)
     with np.errstate(invalid="ignore", divide="ignore"):
-        contrast = np.abs(fine / coarse - 1)
-        squared = contrast * contrast  # p = 3 and q = 2 as products: pow() is several times slower
-        return c.t * (squared * contrast) / (c.h * squared + c.z)
+        for rows in row_blocks(grey.shape):
+            contrast = np.abs(fine[rows] / coarse[rows] - 1)
+            squared = contrast * contrast  # p = 3 and q = 2 as products: pow() is slower
+            masked[rows] = c.t * (squared * contrast) / (c.h * squared + c.z)
+    return masked
 
 
 def chen_blum(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache,
@@ -235,13 +244,17 @@ def chen_blum(fused: np.ndarray, sources: Sequence[np.ndarray], features: Featur
                            lambda images, divisor: _chen_blum_weights(source_contrasts),
                            tuple(sources), divisor=divisor)
     fused_contrast = chen_blum_masked_contrast(fused, divisor)
+    total = 0.0
     with np.errstate(invalid="ignore", divide="ignore"):
-        # min/max is the ratio C'_k/C'_F where C'_k < C'_F, else C'_F/C'_k (NaN where
-        # either is NaN or both are 0), with one division instead of two
-        quality = sum(weight * (np.minimum(contrast, fused_contrast)
-                                / np.maximum(contrast, fused_contrast))
-                      for weight, contrast in zip(weights, source_contrasts))
-    return float(np.mean(quality))
+        for rows in row_blocks(fused_contrast.shape):
+            fused_block = fused_contrast[rows]
+            # min/max is the ratio C'_k/C'_F where C'_k < C'_F, else C'_F/C'_k (NaN where
+            # either is NaN or both are 0), with one division instead of two
+            quality = sum(weight[rows] * (np.minimum(contrast[rows], fused_block)
+                                          / np.maximum(contrast[rows], fused_block))
+                          for weight, contrast in zip(weights, source_contrasts))
+            total += float(np.sum(quality))
+    return total / fused_contrast.size
 
 
 def _chen_blum_weights(contrasts: Sequence[np.ndarray]) -> tuple[np.ndarray, ...]:
@@ -427,6 +440,7 @@ HAN_NOISE = 0.005 * 255 * 255  # Han et al.'s visual noise σ_n²
 HAN_SCALE_WEIGHTS = np.array([1.0, 0.0, 0.15, 1.0]) / 2.15
 HAN_PIXEL_OFFSET = 1e-7  # added to every pixel's VID and VIND before the sums
 CDDFUSE_NOISE = 2.0
+LN_10 = math.log(10)
 
 
 @functools.lru_cache(maxsize=8)
@@ -444,32 +458,39 @@ def _vif_kernel(scale: int) -> np.ndarray:
 @dataclass(frozen=True)
 class VifLevel:
     """One scale of an image: the image at that scale and its local Gaussian mean and variance
-    (biased, σ² = E[x²] − μ², clipped at 0, over 'valid' windows)."""
+    (biased, σ² = E[x²] − μ², clipped at 0, over 'valid' windows). The moments are computed on
+    first use: Han's VIF never needs those of the fused image's second scale (weighted 0)."""
 
     image: np.ndarray
-    mean: np.ndarray
-    variance: np.ndarray
+    scale: int
+
+    @functools.cached_property
+    def mean(self) -> np.ndarray:
+        return separable_filter(self.image, _vif_kernel(self.scale), "valid")
+
+    @functools.cached_property
+    def variance(self) -> np.ndarray:
+        variance = separable_filter(self.image * self.image, _vif_kernel(self.scale), "valid")
+        mean = self.mean
+        for rows in row_blocks(variance.shape):
+            block = variance[rows]
+            block -= mean[rows] * mean[rows]
+            np.maximum(block, 0.0, out=block)
+        return variance
 
 
 def vif_levels(image: np.ndarray) -> tuple[VifLevel, ...]:
     """The four scales of Sheikh's pixel-domain VIF: scale s > 1 is scale s − 1 filtered
     ('valid') with scale s's Gaussian and subsampled by 2 from its first pixel."""
-    levels = []
-    current = np.asarray(image, dtype=np.float64)
-    for scale in range(1, VIF_SCALES + 1):
-        kernel = _vif_kernel(scale)
-        if scale > 1:
-            current = np.ascontiguousarray(
-                separable_filter(current, kernel, "valid")[::2, ::2])
-        mean = separable_filter(current, kernel, "valid")
-        variance = np.maximum(separable_filter(current * current, kernel, "valid")
-                              - mean * mean, 0.0)
-        levels.append(VifLevel(current, mean, variance))
+    levels = [VifLevel(np.asarray(image, dtype=np.float64), 1)]
+    for scale in range(2, VIF_SCALES + 1):
+        coarser = separable_filter(levels[-1].image, _vif_kernel(scale), "valid", step=2)
+        levels.append(VifLevel(coarser, scale))
     return tuple(levels)
 
 
 def vif_reference_guards(reference: VifLevel) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """The parts of :func:`vif_channel` that depend on the reference alone (read-only).
+    """The parts of :func:`vif_terms` that depend on the reference alone (read-only).
 
     Returns
     -------
@@ -493,50 +514,71 @@ def _cached_guards(features: FeatureCache, image: np.ndarray) -> tuple[tuple[np.
                         image)
 
 
-def vif_channel(reference: VifLevel, distorted: VifLevel, scale: int,
-                guards: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None,
-                ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Gain g, and the information kept (VID numerator terms' argument) of one scale.
+def vif_product_mean(reference: VifLevel, distorted: VifLevel, scale: int) -> np.ndarray:
+    """E[r d] over the scale's windows (the filtered product; σ_rd = E[r d] − μ_r μ_d)."""
+    return separable_filter(reference.image * distorted.image, _vif_kernel(scale), "valid")
 
-    Sheikh's guarded estimates, in his order: g = σ_rd/(σ_r² + 1e-10), σ_v² = σ_d² − g σ_rd;
-    where σ_r² < 1e-10: g = 0, σ_v² = σ_d², σ_r² = 0; where σ_d² < 1e-10: g = 0, σ_v² = 0;
-    where g < 0: σ_v² = σ_d², g = 0; σ_v² floored at 1e-10.
+
+def vif_terms(reference: VifLevel, distorted: VifLevel, product_mean: np.ndarray,
+              guards: tuple[np.ndarray, np.ndarray, np.ndarray], visual_noise: float,
+              rows: slice) -> tuple[np.ndarray, np.ndarray]:
+    """Gain g and the VID argument g² σ_r²/(σ_v² + σ_n²) at ``rows`` of one scale.
+
+    Sheikh's guarded estimates: g = σ_rd/(σ_r² + 1e-10), σ_v² = σ_d² − g σ_rd; where
+    σ_r² < 1e-10 (σ_r² := 0), σ_d² < 1e-10 or g < 0: g = 0 and σ_v² = σ_d²; σ_v² floored at
+    1e-10. (His code sets σ_v² = 0 where σ_d² < 1e-10, which the floor makes 1e-10 as well.)
 
     Parameters
     ----------
-    guards : tuple of ndarray, optional
-        :func:`vif_reference_guards` of ``reference`` (computed here when not given).
+    reference, distorted : VifLevel
+        The scale of each image.
+    product_mean : ndarray
+        :func:`vif_product_mean` of the two.
+    guards : tuple of ndarray
+        :func:`vif_reference_guards` of ``reference``.
+    visual_noise : float
+        σ_n².
+    rows : slice
+        The window rows computed (the terms are per pixel: callers go a block at a time).
 
     Returns
     -------
-    gain, reference_variance, noise_variance : ndarray
-        g, σ_r² (guarded; read-only) and σ_v².
+    gain, signal : ndarray
+        g and g² σ_r²/(σ_v² + σ_n²), whose log10(1 + ·) is the information kept.
     """
-    kernel = _vif_kernel(scale)
-    covariance = (separable_filter(reference.image * distorted.image, kernel, "valid")
-                  - reference.mean * distorted.mean)
-    if guards is None:
-        guards = vif_reference_guards(reference)
-    denominator, flat_reference, reference_variance = guards
-    distorted_variance = distorted.variance
+    denominator, flat_reference, reference_variance = (guard[rows] for guard in guards)
+    distorted_variance = distorted.variance[rows]
+    covariance = product_mean[rows] - reference.mean[rows] * distorted.mean[rows]
     gain = covariance / denominator
-    noise = distorted_variance - gain * covariance
-    gain[flat_reference] = 0
-    noise[flat_reference] = distorted_variance[flat_reference]
-    flat_distorted = distorted_variance < VIF_GUARD
-    gain[flat_distorted] = 0
-    noise[flat_distorted] = 0
-    negative = gain < 0
-    noise[negative] = distorted_variance[negative]
-    gain[negative] = 0
-    np.maximum(noise, VIF_GUARD, out=noise, where=noise <= VIF_GUARD)
-    return gain, reference_variance, noise
+    no_gain = gain < 0
+    no_gain |= flat_reference
+    no_gain |= distorted_variance < VIF_GUARD
+    np.copyto(gain, 0.0, where=no_gain)
+    noise = np.multiply(gain, covariance, out=covariance)  # σ_d² − g σ_rd is σ_d² where g = 0
+    np.subtract(distorted_variance, noise, out=noise)
+    np.maximum(noise, VIF_GUARD, out=noise)
+    noise += visual_noise
+    signal = gain * gain
+    signal *= reference_variance
+    signal /= noise
+    return gain, signal
 
 
-def _information_kept(gain: np.ndarray, reference_variance: np.ndarray, noise: np.ndarray,
-                      visual_noise: float) -> np.ndarray:
-    """VID terms: log10(1 + g² σ_r²/(σ_v² + σ_n²))."""
-    return np.log10(1 + gain * gain * reference_variance / (noise + visual_noise))
+def _natural_log_sum(signal: np.ndarray) -> float:
+    """Σ ln(1 + x) over a C-contiguous ``signal`` (overwritten).
+
+    ln costs about half of log10 (callers divide the sum by ln 10 once), and it is taken of the
+    products of pairs of factors, half as many logarithms: the factors are at most
+    1 + σ_d²/σ_n², so a product stays finite (for grey levels up to ~1e76) and adds one rounding.
+    """
+    factors = signal.ravel()
+    factors += 1
+    half = factors.size // 2
+    products = factors[:half] * factors[half:2 * half]
+    total = float(np.sum(np.log(products, out=products)))
+    if factors.size % 2:
+        total += math.log(factors[-1])
+    return total
 
 
 def information_available(levels: tuple[VifLevel, ...],
@@ -577,21 +619,25 @@ def han_vif(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureC
             # being positive) adds exactly 0, so it is not computed (the scale itself is still
             # built, the coarser ones come from it).
             continue
-        chosen = None
-        for index in reversed(range(len(sources))):
-            gain, variance, noise = vif_channel(source_levels[index][scale - 1],
-                                                fused_levels[scale - 1], scale,
-                                                guards[index][scale - 1])
-            candidate = (gain, variance, noise, available[index][scale - 1])
-            if chosen is None:
-                chosen = candidate
-                continue
-            smaller = gain < chosen[0]
-            chosen = tuple(np.where(smaller, new, old) for new, old in zip(candidate, chosen))
-        gain, variance, noise, chosen_available = chosen
-        kept = _information_kept(gain, variance, noise, HAN_NOISE)
-        total += weight * (np.sum(kept + HAN_PIXEL_OFFSET)
-                           / np.sum(chosen_available + HAN_PIXEL_OFFSET))
+        distorted = fused_levels[scale - 1]
+        references = [levels[scale - 1] for levels in source_levels]
+        products = [vif_product_mean(reference, distorted, scale) for reference in references]
+        kept = chosen_available = 0.0
+        for rows in row_blocks(distorted.mean.shape):
+            chosen = None
+            for index in reversed(range(len(sources))):
+                gain, signal = vif_terms(references[index], distorted, products[index],
+                                         guards[index][scale - 1], HAN_NOISE, rows)
+                candidate = (gain, signal, available[index][scale - 1][rows])
+                if chosen is None:
+                    chosen = candidate
+                    continue
+                smaller = gain < chosen[0]
+                chosen = tuple(np.where(smaller, new, old) for new, old in zip(candidate, chosen))
+            kept += _natural_log_sum(chosen[1])
+            chosen_available += float(np.sum(chosen[2]))
+        offsets = distorted.mean.size * HAN_PIXEL_OFFSET  # c added to every pixel's terms
+        total += weight * ((kept / LN_10 + offsets) / (chosen_available + offsets))
     return float(total)
 
 
@@ -603,7 +649,7 @@ def vif(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
     """Visual information fidelity for fusion, VIFF (Han et al. 2013; higher is better).
 
     On each of four Gaussian scales (:func:`vif_levels`) every source is compared with the
-    fused image by Sheikh's gain–noise model (:func:`vif_channel`) with visual noise
+    fused image by Sheikh's gain–noise model (:func:`vif_terms`) with visual noise
     σ_n² = 0.005·255²; per pixel the source with the smaller gain counts; the scale's ratio
     Σ(VID + c)/Σ(VIND + c) is weighted (1, 0, 0.15, 1)/2.15. As the authors' code (MEFB's copy).
 
@@ -642,13 +688,16 @@ def vif_pixel(reference: np.ndarray, distorted: np.ndarray, features: FeatureCac
     guards = _cached_guards(features, reference)
     kept_total = available_total = 0.0
     for scale in range(1, VIF_SCALES + 1):
-        kept = _information_kept(*vif_channel(reference_levels[scale - 1],
-                                              distorted_levels[scale - 1], scale,
-                                              guards[scale - 1]), visual_noise)
-        kept_total += np.sum(kept)
+        reference_level = reference_levels[scale - 1]
+        distorted_level = distorted_levels[scale - 1]
+        product = vif_product_mean(reference_level, distorted_level, scale)
+        for rows in row_blocks(product.shape):
+            _, signal = vif_terms(reference_level, distorted_level, product, guards[scale - 1],
+                                  visual_noise, rows)
+            kept_total += _natural_log_sum(signal)
         available_total += np.sum(available[scale - 1])
     with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.float64(kept_total) / available_total
+        ratio = np.float64(kept_total / LN_10) / available_total
     return 1.0 if np.isnan(ratio) else float(ratio)
 
 
@@ -740,12 +789,11 @@ def desired_patches(stack: tuple[np.ndarray, ...]) -> DesiredPatches:
 
 def _downsample(image: np.ndarray) -> np.ndarray:
     """``imfilter(I, ones(2)/4, 'symmetric', 'same')`` sampled at (1:2:end, 1:2:end)."""
-    padded = np.pad(image, ((0, 1), (0, 1)), mode="symmetric")
     rows, cols = image.shape
-    top = padded[0:rows:2, :]
-    bottom = padded[1:rows + 1:2, :]
-    pairs = top + bottom
-    return (pairs[:, 0:cols:2] + pairs[:, 1:cols + 1:2]) / 4
+    if rows % 2 or cols % 2:  # the mirrored last row or column completes the last 2×2 tiles
+        image = np.pad(image, ((0, rows % 2), (0, cols % 2)), mode="symmetric")
+    pairs = image[0::2] + image[1::2]
+    return (pairs[:, 0::2] + pairs[:, 1::2]) / 4
 
 
 def mef_ssim_scales(stack: tuple[np.ndarray, ...],
@@ -772,13 +820,20 @@ def mef_ssim_score(fused: np.ndarray, sources: Sequence[np.ndarray], features: F
             image = _downsample(image)
         desired = features.get("mef_ssim_desired", desired_patches, scaled_stacks[level])
         fused_mean = gaussian_filter(image)
-        fused_variance = gaussian_filter(image * image) - fused_mean * fused_mean
-        covariance = sum(coefficient * (gaussian_filter(x * image) - mean * fused_mean)
-                         for coefficient, mean, x in zip(desired.coefficients,
-                                                         desired.local_means,
-                                                         scaled_stacks[level]))
-        quality = (2 * covariance + stability) / (desired.variance + fused_variance + stability)
-        total *= float(np.mean(quality)) ** weight
+        fused_square = gaussian_filter(image * image)
+        products = [gaussian_filter(x * image) for x in scaled_stacks[level]]
+        quality_sum = 0.0
+        for rows in row_blocks(fused_mean.shape):
+            mean = fused_mean[rows]
+            fused_variance = fused_square[rows] - mean * mean
+            covariance = sum(coefficient[rows] * (product[rows] - local_mean[rows] * mean)
+                             for coefficient, local_mean, product in zip(desired.coefficients,
+                                                                         desired.local_means,
+                                                                         products))
+            quality = ((2 * covariance + stability)
+                       / (desired.variance[rows] + fused_variance + stability))
+            quality_sum += float(np.sum(quality))
+        total *= (quality_sum / fused_mean.size) ** weight
     return total
 
 
@@ -824,6 +879,8 @@ def mef_ssim_mefb(fused: np.ndarray, sources: Sequence[np.ndarray],
     """MEF-SSIM as MEFB's wrapper: every colour image reduced by MATLAB's ``rgb2gray`` on uint8
     data, so rounded to integer grey levels (grey images as they are), then ``mef_ms_ssim``."""
     def grey(image: np.ndarray) -> np.ndarray:
+        if not is_colour(image):  # as it is: a view would hash it for nothing
+            return image
         return features.view("matlab_rgb2gray_uint8", matlab_rgb2gray_uint8, image)
 
     return mef_ssim_score(grey(fused), [grey(source) for source in sources], features)

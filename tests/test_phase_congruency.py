@@ -3,7 +3,9 @@
 References: ``kovesi2010`` against phasepack's ``phasecong`` (a port of Kovesi's phasecong3);
 ``liu2007`` against a line-by-line transcription of SPEC §3 below (full-plane complex FFTs, every
 response held, the noise energy from the inverse-transformed filters), which the optimised module
-must match. Both agree to ~1e-14; the stated tolerance is 1e-10 absolute on maps in [0, 1].
+must match, with the SPEC's low-pass and with the toolbox's (``lowpass_grid="toolbox"``,
+transcribed from ``myphasecong3.m``'s ``lowpassfilter``). All agree to ~1e-14; the stated
+tolerance is 1e-10 absolute on maps in [0, 1].
 """
 
 from __future__ import annotations
@@ -18,10 +20,10 @@ from skimage import data
 import fusebench
 from fusebench.errors import InputError, ParameterError, UnknownNameError
 from fusebench.metrics.features import FeatureCache
-from fusebench.metrics.phase_congruency import (_FILTER_PARAMS, EPSILON, PRESETS, _BankKey,
-                                                _HalfPlaneGrid, _angular_distance, _cached_bank,
-                                                _mod_period, _rayleigh_mode, frequency_grid,
-                                                phase_congruency)
+from fusebench.metrics.phase_congruency import (_FILTER_PARAMS, EPSILON, LOWPASS_GRIDS, PRESETS,
+                                                _BankKey, _HalfPlaneGrid, _angular_distance,
+                                                _cached_bank, _mod_period, _rayleigh_mode,
+                                                frequency_grid, lowpass_filter, phase_congruency)
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")  # phasepack warns that pyfftw is missing
@@ -103,13 +105,26 @@ def test_mode_noise_method_runs_for_both_presets(camera):
 # --- liu2007 against a transcription of SPEC §3 ---------------------------------------------------
 
 
+def toolbox_lowpass(rows, cols):
+    """``lowpassfilter(size, 0.45, 15)`` of myphasecong3.m: a grid centred on index ⌊N/2⌋ (from
+    0) and divided by N, then ``fftshift`` of the whole filter."""
+    x = (np.arange(cols) - cols // 2) / cols
+    y = (np.arange(rows) - rows // 2) / rows
+    grid_x, grid_y = np.meshgrid(x, y)
+    return np.fft.fftshift(1 / (1 + (np.sqrt(grid_x**2 + grid_y**2) / 0.45) ** (2 * 15)))
+
+
 def spec_filters(shape, preset="liu2007", nscale=4, norient=6, minWaveLength=3, mult=2.1,
-                 sigmaOnf=0.55, dThetaOnSigma=1.2):
-    """SPEC §3 steps 1–2: the full-plane filters F_so, as filters[o][s]."""
+                 sigmaOnf=0.55, dThetaOnSigma=1.2, lowpass_grid="filters"):
+    """SPEC §3 steps 1–2: the full-plane filters F_so, as filters[o][s] (with the toolbox's
+    low-pass for ``lowpass_grid="toolbox"``)."""
     rows, cols = shape
     x, y = np.meshgrid(*frequency_grid(rows, cols))
     radius = np.sqrt(x**2 + y**2)
-    lowpass = 1 / (1 + (radius / 0.45) ** (2 * 15))
+    if lowpass_grid == "toolbox":
+        lowpass = toolbox_lowpass(rows, cols)
+    else:
+        lowpass = 1 / (1 + (radius / 0.45) ** (2 * 15))
     radius[0, 0] = 1
     theta = np.arctan2(-y, x)
     radial = []
@@ -132,13 +147,13 @@ def spec_filters(shape, preset="liu2007", nscale=4, norient=6, minWaveLength=3, 
 
 
 def spec_liu2007(image, nscale=4, norient=6, minWaveLength=3, mult=2.1, sigmaOnf=0.55,
-                 dThetaOnSigma=1.2, k=2.0, cutOff=0.5, g=10.0):
+                 dThetaOnSigma=1.2, k=2.0, cutOff=0.5, g=10.0, lowpass_grid="filters"):
     """SPEC §3 ``liu2007``, step by step, with full-plane complex transforms."""
     rows, cols = image.shape
     spectrum = np.fft.fft2(image)
     pc_orient, total_energy, total_amplitude = [], 0, 0
     bank = spec_filters(image.shape, "liu2007", nscale, norient, minWaveLength, mult, sigmaOnf,
-                        dThetaOnSigma)
+                        dThetaOnSigma, lowpass_grid)
     for filters in bank:
         responses = [np.fft.ifft2(spectrum * f) for f in filters]
         amplitudes = [np.abs(eo) for eo in responses]
@@ -173,12 +188,13 @@ def spec_liu2007(image, nscale=4, norient=6, minWaveLength=3, mult=2.1, sigmaOnf
     return pc, np.array(pc_orient), (a + c + d) / 2, (a + c - d) / 2
 
 
+@pytest.mark.parametrize("lowpass_grid", LOWPASS_GRIDS)
 @pytest.mark.parametrize("shape", [(48, 64), (37, 29), (30, 41)])
-def test_liu2007_follows_the_spec(camera, shape):
+def test_liu2007_follows_the_spec(camera, shape, lowpass_grid):
     image = camera[:shape[0], :shape[1]]
-    pc, pc_orient, maximum, minimum = spec_liu2007(image)
-    result = phase_congruency(image)
-    assert result.preset == "liu2007"
+    pc, pc_orient, maximum, minimum = spec_liu2007(image, lowpass_grid=lowpass_grid)
+    result = phase_congruency(image, lowpass_grid=lowpass_grid)
+    assert result.preset == "liu2007" and result.lowpass_grid == lowpass_grid
     np.testing.assert_allclose(result.pc, pc, rtol=0, atol=TOLERANCE)
     np.testing.assert_allclose(result.pc_orient, pc_orient, rtol=0, atol=TOLERANCE)
     np.testing.assert_allclose(result.M, maximum, rtol=0, atol=TOLERANCE)
@@ -218,17 +234,35 @@ def test_frequency_grid_of_a_4_by_5_image():
     np.testing.assert_array_equal(y, [0, 0.25, -0.5, -0.25])       # even: (−2…1)/4, shifted
 
 
+def test_lowpass_grids_of_a_4_by_5_image():
+    def butterworth(x, y):
+        return 1 / (1 + (math.hypot(x, y) / 0.45) ** 30)
+
+    # the toolbox's columns: (−2…2)/5 centred by fftshift, so index k holds (k + 1)/5 wrapped
+    # (zero frequency at index 4); its rows (even) are the filters' grid
+    toolbox_x, filters_x = [0.2, 0.4, -0.4, -0.2, 0], [0, 0.25, 0.5, -0.5, -0.25]
+    y = [0, 0.25, -0.5, -0.25]
+    for grid, x in (("toolbox", toolbox_x), ("filters", filters_x)):
+        expected = [[butterworth(column, row) for column in x] for row in y]
+        np.testing.assert_allclose(lowpass_filter(4, 5, grid), expected, rtol=1e-13, atol=0)
+    np.testing.assert_array_equal(lowpass_filter(6, 8, "toolbox"), lowpass_filter(6, 8))
+
+
+@pytest.mark.parametrize("lowpass_grid", LOWPASS_GRIDS)
 @pytest.mark.parametrize("preset", list(PRESETS))
-@pytest.mark.parametrize("shape", [(4, 5), (16, 16), (9, 12)])
-def test_half_plane_filters_are_the_symmetric_and_antisymmetric_parts(preset, shape):
-    """The module keeps F_e = (F(k) + F(−k))/2 and F_o = (F(k) − F(−k))/2 on the half plane."""
+@pytest.mark.parametrize("shape", [(4, 5), (16, 16), (9, 12), (13, 11)])
+def test_half_plane_filters_are_the_symmetric_and_antisymmetric_parts(preset, shape,
+                                                                      lowpass_grid):
+    """The module keeps F_e = (F(k) + F(−k))/2 and F_o = (F(k) − F(−k))/2 on the half plane,
+    also where the toolbox's low-pass is not symmetric (odd sizes)."""
     params = PRESETS[preset].resolve({})
     filter_params = tuple((name, params[name]) for name in _FILTER_PARAMS if name in params)
-    grid = _HalfPlaneGrid(_BankKey(shape, preset, filter_params))
+    grid = _HalfPlaneGrid(_BankKey(shape, preset, filter_params, lowpass_grid))
     rows, cols = shape
     negated = np.ix_((-np.arange(rows)) % rows, (-np.arange(cols)) % cols)
     half = slice(0, cols // 2 + 1)
-    for index, filters in enumerate(spec_filters(shape, preset, **dict(filter_params))):
+    bank = spec_filters(shape, preset, **dict(filter_params), lowpass_grid=lowpass_grid)
+    for index, filters in enumerate(bank):
         kept = grid.orientation(index, materialise=True)
         for scale, full in enumerate(filters):
             np.testing.assert_allclose(kept.even[scale], ((full + full[negated]) / 2)[:, half],
@@ -240,13 +274,15 @@ def test_half_plane_filters_are_the_symmetric_and_antisymmetric_parts(preset, sh
 
 def test_radial_filter_at_a_hand_computed_frequency():
     params = PRESETS["liu2007"].resolve({})
-    key = _BankKey((64, 64), "liu2007", tuple((name, params[name]) for name in _FILTER_PARAMS))
-    radial = _HalfPlaneGrid(key).radial[0]  # scale 1: f0 = 1/3
+    key = _BankKey((64, 64), "liu2007", tuple((name, params[name]) for name in _FILTER_PARAMS),
+                   "filters")
+    grid = _HalfPlaneGrid(key)
+    radial = grid.radial[0]  # scale 1: f0 = 1/3
     # along the positive x axis column j holds frequency j/64; the filter peaks next to 1/3
     assert int(np.argmax(radial[0])) == round(64 / 3)
-    lowpass = 1 / (1 + (0.25 / 0.45) ** 30)
-    expected = math.exp(-math.log(0.25 * 3) ** 2 / (2 * math.log(0.55) ** 2)) * lowpass
-    assert radial[0, 16] == pytest.approx(expected, rel=1e-12)
+    assert radial[0, 16] == pytest.approx(
+        math.exp(-math.log(0.25 * 3) ** 2 / (2 * math.log(0.55) ** 2)), rel=1e-12)
+    assert grid.lowpass[0][0, 16] == pytest.approx(1 / (1 + (0.25 / 0.45) ** 30), rel=1e-12)
 
 
 def test_angular_distance_equals_the_spec_atan2_form():
@@ -274,7 +310,8 @@ def test_mod_period_is_np_mod_bit_for_bit():
 def test_cached_bank_holds_the_filters_of_each_orientation(preset):
     params = PRESETS[preset].resolve({})
     key = _BankKey((24, 30), preset,
-                   tuple((name, params[name]) for name in _FILTER_PARAMS if name in params))
+                   tuple((name, params[name]) for name in _FILTER_PARAMS if name in params),
+                   "filters")
     _cached_bank.cache_clear()
     grid = _HalfPlaneGrid(key)
     for index, cached in enumerate(_cached_bank(key)):
@@ -396,8 +433,13 @@ def test_public_export_and_feature_cache(camera):
     assert fusebench.phase_congruency is phase_congruency
     cache = FeatureCache()
     first = cache.phase_congruency(camera, preset="kovesi2010")
-    again = cache.phase_congruency(camera.copy(), preset="kovesi2010")
+    again = cache.phase_congruency(camera.copy(), preset="kovesi2010", lowpass_grid="filters")
     assert again is first and cache.computed["phase_congruency"] == 1
+    odd = camera[:63, :45]
+    toolbox = cache.phase_congruency(odd, lowpass_grid="toolbox")
+    assert cache.phase_congruency(odd) is not toolbox and cache.computed["phase_congruency"] == 3
+    assert toolbox.lowpass_grid == "toolbox"
+    assert np.abs(toolbox.pc - cache.phase_congruency(odd).pc).max() > 1e-3
 
 
 # --- errors ---------------------------------------------------------------------------------------
@@ -410,6 +452,8 @@ def test_unknown_names_list_the_valid_ones(camera):
         phase_congruency(camera, "kovesi2010", dThetaOnSigma=1.2)
     with pytest.raises(UnknownNameError, match="nscales"):
         phase_congruency(camera, nscales=4)
+    with pytest.raises(UnknownNameError, match="valid: filters, toolbox"):
+        phase_congruency(camera, lowpass_grid="kovesi")
 
 
 @pytest.mark.parametrize("params", [

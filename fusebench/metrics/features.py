@@ -142,11 +142,17 @@ class FeatureCache:
         self._memory[key] = value
         return value
 
-    def phase_congruency(self, image: np.ndarray, preset: str = "liu2007", **params: Any):
-        """Phase congruency of ``image`` (see :func:`fusebench.phase_congruency`), cached."""
+    def phase_congruency(self, image: np.ndarray, preset: str = "liu2007",
+                         lowpass_grid: str = "filters", **params: Any):
+        """Phase congruency of ``image`` (see :func:`fusebench.phase_congruency`), cached.
+
+        The low-pass grid is always part of the key, so callers that leave it at its default
+        share the entries of those that name it.
+        """
         from .phase_congruency import phase_congruency
 
-        return self.get("phase_congruency", phase_congruency, image, preset=preset, **params)
+        return self.get("phase_congruency", phase_congruency, image, preset=preset,
+                        lowpass_grid=lowpass_grid, **params)
 
     def clear(self) -> None:
         """Forget the in-memory entries (the disk cache stays)."""

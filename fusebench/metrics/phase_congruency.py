@@ -13,9 +13,11 @@ Presets
     the SPEC is followed:
 
     - the low-pass filter is built on the same frequency grid as the log-Gabor filters and shifted
-      with ``ifftshift`` (the toolbox's ``lowpassfilter`` divides odd sizes by N instead of N − 1
+      with ``ifftshift``. The toolbox's ``lowpassfilter`` divides odd sizes by N instead of N − 1
       and centres with ``fftshift``, which puts it one sample off centre for odd sizes; even sizes
-      are identical);
+      are identical. ``lowpass_grid="toolbox"`` reproduces the toolbox's filter
+      (:func:`lowpass_filter`): with it ``pblind_prime:liu2012`` matches ``metricZhao.m`` under
+      Octave to ~1e-15 on odd sizes too, where the SPEC's grid is 0.4–1.5 % off;
     - ``PC_o`` is defined as 0 where ΣA_o = 0 (MATLAB gives 0/0 = NaN there).
 
 ``kovesi2010``
@@ -52,9 +54,11 @@ into its parts F_e and F_o that are symmetric and antisymmetric under k → −k
 e = Re(ifft2(Î·F)) = irfft2(Î·F_e) and o = Im(ifft2(Î·F)) = irfft2(−i·Î·F_o): two real
 inverse transforms on the half plane, together as costly as one complex transform on the full
 plane but with contiguous real outputs (measured: also cheaper than one complex transform per
-filter, whose interleaved output makes the per-pixel steps slower). The radial factor is
-symmetric, so only the angular spread needs splitting; its angular distance Δθ is θ − φ
-wrapped into [−π, π], which equals the SPEC's atan2 form up to rounding. With
+filter, whose interleaved output makes the per-pixel steps slower). The log-Gabor factor is
+symmetric, so only the product P of the low-pass and the angular spread needs splitting (the
+toolbox's low-pass is not symmetric for odd sizes); the filters' even and odd parts are the
+log-Gabor factor times P's. The angular distance Δθ is θ − φ wrapped into [−π, π], which
+equals the SPEC's atan2 form up to rounding. With
 f_s = Re(ifft2(F_s))·√(HW), Parseval gives Σ_x f_i f_j = Σ_k F_e,i F_e,j, so ``liu2007``'s
 noise energy
 N² = 2p(Σ_x Σ_s f_s² + 2 Σ_x Σ_{i<j} f_i f_j) = 2p Σ_k (Σ_s F_e,s)² comes from the filters, once
@@ -118,6 +122,8 @@ class PhaseCongruency:
     preset : str
     params : mapping
         Every parameter of the preset with its value (defaults filled in).
+    lowpass_grid : str
+        The grid the low-pass filter was evaluated on (see :func:`lowpass_filter`).
     """
 
     pc: np.ndarray
@@ -127,6 +133,7 @@ class PhaseCongruency:
     orientation: np.ndarray
     preset: str
     params: Mapping[str, float]
+    lowpass_grid: str
 
 
 # --- presets: what differs between the two generations -------------------------------------------
@@ -276,16 +283,44 @@ def _axis_frequencies(size: int) -> np.ndarray:
     return np.fft.ifftshift(values)
 
 
+#: Where the low-pass is evaluated: the log-Gabor filters' grid (SPEC) or the toolbox's.
+LOWPASS_GRIDS = ("filters", "toolbox")
+
+
+def lowpass_filter(rows: int, cols: int, grid: str = "filters") -> np.ndarray:
+    """The low-pass 1/(1 + (r/0.45)^30) by which every log-Gabor filter is multiplied, DFT order.
+
+    ``"filters"`` (SPEC §3 step 1): r on the log-Gabor filters' own grid
+    (:func:`frequency_grid`). ``"toolbox"``: r on the grid of ``lowpassfilter`` in Liu's toolbox
+    (``myphasecong3.m``, also in MEFB), per axis (j − ⌊N/2⌋)/N for j = 0 … N − 1 put in DFT
+    order with ``fftshift``. For even N the two grids are equal. For odd N the toolbox divides by
+    N instead of N − 1, and ``fftshift`` (which is not ``ifftshift`` for odd N) puts zero
+    frequency at index N − 1: index k holds the frequency of index k + 1, so the toolbox's filter
+    is one sample off centre and not symmetric under k → −k.
+
+    Returns
+    -------
+    ndarray, shape (rows, cols)
+    """
+    if grid == "filters":
+        x, y = frequency_grid(rows, cols)
+    else:
+        x, y = (np.fft.fftshift((np.arange(size) - size // 2) / size) for size in (cols, rows))
+    radius = np.sqrt(x[np.newaxis, :] ** 2 + y[:, np.newaxis] ** 2)
+    return 1 / (1 + (radius / LOWPASS_CUTOFF) ** (2 * LOWPASS_ORDER))
+
+
 _FILTER_PARAMS = ("nscale", "norient", "minWaveLength", "mult", "sigmaOnf", "dThetaOnSigma")
 
 
 @dataclass(frozen=True)
 class _BankKey:
-    """What the filters depend on: image shape, preset and the filter parameters."""
+    """What the filters depend on: image shape, preset, filter parameters and low-pass grid."""
 
     shape: tuple[int, int]
     preset: str
     params: tuple[tuple[str, float], ...]
+    lowpass_grid: str
 
     @property
     def half_plane_bytes(self) -> int:
@@ -336,22 +371,24 @@ class _HalfPlaneGrid:
         self.spread = PRESETS[key.preset].angular_spread
         x, y = frequency_grid(rows, cols)
         half = cols // 2 + 1
-        # The angular spread is needed at k and at −k (index negation, exact on the DFT grid).
-        negated_x = x[(-np.arange(half)) % cols]
-        negated_y = y[(-np.arange(rows)) % rows]
+        # The angular spread and the low-pass are needed at k and at −k (index negation, exact
+        # on the DFT grid).
+        negated_cols, negated_rows = (-np.arange(half)) % cols, (-np.arange(rows)) % rows
         self.angles = tuple(np.arctan2(-column_y[:, np.newaxis], row_x[np.newaxis, :])
-                            for row_x, column_y in ((x[:half], y), (negated_x, negated_y)))
+                            for row_x, column_y in ((x[:half], y),
+                                                    (x[negated_cols], y[negated_rows])))
+        lowpass = lowpass_filter(rows, cols, key.lowpass_grid)
+        self.lowpass = (lowpass[:, :half], lowpass[np.ix_(negated_rows, negated_cols)])
 
         radius = np.sqrt(x[np.newaxis, :half] ** 2 + y[:, np.newaxis] ** 2)
-        lowpass = 1 / (1 + (radius / LOWPASS_CUTOFF) ** (2 * LOWPASS_ORDER))
         radius[0, 0] = 1  # avoids ln 0 at zero frequency, where every filter is then set to 0
         log_radius = np.log(radius, out=radius)
         denominator = 2 * math.log(self.params["sigmaOnf"]) ** 2
+        # the log-Gabor factors alone: they are symmetric under k → −k, the low-pass need not be
         self.radial = np.empty((self.params["nscale"], *radius.shape))
         for scale, radial in enumerate(self.radial):
             centre = 1 / (self.params["minWaveLength"] * self.params["mult"] ** scale)
             np.exp(-((log_radius - math.log(centre)) ** 2) / denominator, out=radial)
-            radial *= lowpass
             radial[0, 0] = 0
         self.radial.flags.writeable = False
         # Full-plane sums of symmetric quantities from the half plane: every column except
@@ -371,7 +408,7 @@ class _HalfPlaneGrid:
         ``materialise`` computes them now, into ``out`` (shape (2, nscale, rows, half)) if given.
         """
         angle = index * math.pi / self.params["norient"]
-        symmetric, antisymmetric = self._angular_parts(angle)
+        symmetric, antisymmetric = self._even_odd_parts(angle)
         symmetric_squared = np.square(symmetric).reshape(-1)
         noise_energy = np.dot(self.noise_weights, symmetric_squared)
         symmetric_squared += np.square(antisymmetric).reshape(-1)
@@ -390,13 +427,15 @@ class _HalfPlaneGrid:
         noise_gain = float(noise_energy / smallest_power) if smallest_power > 0 else 0.0
         return _OrientationFilters(angle, even, odd, noise_gain)
 
-    def _angular_parts(self, angle: float) -> tuple[np.ndarray, np.ndarray]:
-        """(S(k) + S(−k))/2 and (S(k) − S(−k))/2 of the angular spread S, in row blocks."""
+    def _even_odd_parts(self, angle: float) -> tuple[np.ndarray, np.ndarray]:
+        """(P(k) + P(−k))/2 and (P(k) − P(−k))/2 of P = low-pass × angular spread, in row blocks."""
         symmetric = np.empty(self.angles[0].shape)
         antisymmetric = np.empty_like(symmetric)
         for rows in _row_blocks(symmetric.shape):
-            at_k, at_minus_k = (self.spread(_angular_distance(theta[rows], angle), self.params)
-                                for theta in self.angles)
+            at_k, at_minus_k = (
+                np.multiply(self.spread(_angular_distance(theta[rows], angle), self.params),
+                            lowpass[rows])
+                for theta, lowpass in zip(self.angles, self.lowpass))
             np.add(at_k, at_minus_k, out=symmetric[rows])
             np.subtract(at_k, at_minus_k, out=antisymmetric[rows])
         symmetric /= 2
@@ -432,7 +471,8 @@ def _filter_source(key: _BankKey) -> Callable[[int], _OrientationFilters]:
 # --- the computation ---------------------------------------------------------------------------
 
 
-def phase_congruency(image: np.ndarray, preset: str = "liu2007", *, workers: int | None = None,
+def phase_congruency(image: np.ndarray, preset: str = "liu2007", *,
+                     lowpass_grid: str = "filters", workers: int | None = None,
                      **params: Any) -> PhaseCongruency:
     """Phase congruency maps of a grey image (SPEC §3).
 
@@ -443,6 +483,10 @@ def phase_congruency(image: np.ndarray, preset: str = "liu2007", *, workers: int
     preset : {"liu2007", "kovesi2010"}
         ``liu2007``: Kovesi's phasecong2 generation as in Liu's thesis; ``kovesi2010``:
         phasecong3.
+    lowpass_grid : {"filters", "toolbox"}
+        Where the low-pass filter is evaluated (:func:`lowpass_filter`): ``"filters"``, the
+        log-Gabor filters' grid (SPEC); ``"toolbox"``, the grid of ``lowpassfilter`` in Liu's
+        ``myphasecong3.m``, which differs for odd sizes only.
     workers : int, optional
         Threads (default: the environment variable ``FUSEBENCH_THREADS`` if set, else the CPUs
         available to the process; fewer for large images, to bound memory). ``pc_orient``,
@@ -459,7 +503,7 @@ def phase_congruency(image: np.ndarray, preset: str = "liu2007", *, workers: int
     Raises
     ------
     UnknownNameError
-        Unknown preset or parameter (the message lists the valid ones).
+        Unknown preset, low-pass grid or parameter (the message lists the valid ones).
     ParameterError
         A parameter value out of range.
     InputError
@@ -469,13 +513,17 @@ def phase_congruency(image: np.ndarray, preset: str = "liu2007", *, workers: int
     if spec is None:
         raise UnknownNameError(f"unknown phase congruency preset {preset!r}; "
                                f"valid: {', '.join(PRESETS)}")
+    if lowpass_grid not in LOWPASS_GRIDS:
+        raise UnknownNameError(f"unknown low-pass grid {lowpass_grid!r}; "
+                               f"valid: {', '.join(LOWPASS_GRIDS)}")
     resolved = spec.resolve(params)
     image = check_image(image, "phase congruency input")
     if image.ndim != 2 or min(image.shape) < 2:
         raise InputError(f"phase congruency needs a 2-D image of at least 2 × 2, got shape "
                          f"{image.shape}")
     key = _BankKey(image.shape, spec.name,
-                   tuple((name, resolved[name]) for name in _FILTER_PARAMS if name in resolved))
+                   tuple((name, resolved[name]) for name in _FILTER_PARAMS if name in resolved),
+                   lowpass_grid)
     cpus = _available_cpus(workers)
     lanes = _lane_count(cpus, image.size, resolved)
     pc_orient = np.zeros((resolved["norient"], *image.shape))
@@ -494,7 +542,8 @@ def phase_congruency(image: np.ndarray, preset: str = "liu2007", *, workers: int
         array.flags.writeable = False
     pc, maximum, minimum, orientation = maps
     return PhaseCongruency(pc=pc, pc_orient=pc_orient, M=maximum, m=minimum,
-                           orientation=orientation, preset=spec.name, params=resolved)
+                           orientation=orientation, preset=spec.name, params=resolved,
+                           lowpass_grid=lowpass_grid)
 
 
 def _available_cpus(workers: int | None) -> int:

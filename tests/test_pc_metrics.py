@@ -1,12 +1,15 @@
 """Phase-congruency metrics pref, fssim, pblind, fblind, pblind_prime (SPEC §4.1, §4.2).
 
 The building blocks are tested on hand-made maps; the registered metrics end to end on the real
-phase congruency (liu2007) through the feature cache.
+phase congruency (liu2007) through the feature cache; ``pblind_prime:liu2012`` against Liu's
+``metricZhao.m`` run by Octave (tests/data/qp_octave.json).
 """
 
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 from types import SimpleNamespace
 
 import numpy as np
@@ -21,6 +24,7 @@ from fusebench.metrics.pc_metrics import (fssim_map, pblind_prime_score, pblind_
 from fusebench.metrics.structural import WindowStatistics, window_statistics
 from fusebench.metrics.windows import GAUSSIAN_KERNEL, Window, box_sums, local_moments
 from fusebench.registry import METRICS
+from structure_cases import synthetic_case
 
 PC_METRICS = ("pref", "fssim", "pblind", "fblind", "pblind_prime")
 BLIND = ("pblind", "fblind", "pblind_prime")
@@ -250,6 +254,11 @@ def test_metadata():
     assert listed["pblind_prime"]["range"] == (-1.0, 1.0)
     assert "Zhao" in listed["pblind_prime"]["citation"]
     assert listed["pblind_prime"]["params"]["threshold"] == 0.1
+    assert listed["pblind_prime"]["params"]["lowpass_grid"] == "filters"
+    toolbox = next(m for m in fusebench.list_metrics()
+                   if m["name"] == "pblind_prime" and m["variant"] == "liu2012")
+    assert "Zhao" in toolbox["citation"] and "Liu" in toolbox["citation"]
+    assert "lowpass_grid" not in toolbox["params"]  # pinned: metricZhao.m has no options
 
 
 # --- end to end, on the real phase congruency ----------------------------------------------------
@@ -423,3 +432,27 @@ def test_window_moments_are_shared_between_metrics(pair, fusions):
     assert features.computed["pblind_candidates"] == 1  # the sources' side, once per sample
     # the intensities' ssim-window moments: fssim, fblind and Piella's liu2012 share them
     assert features.computed["window_moments"] == images
+
+
+# --- Liu's toolbox: pblind_prime:liu2012 against metricZhao.m under Octave ----------------------
+
+QP_OCTAVE = json.loads((Path(__file__).parent / "data" / "qp_octave.json").read_text())["cases"]
+
+
+@pytest.mark.parametrize("case", QP_OCTAVE,
+                         ids=lambda case: f"{case['kind']}-{case['seed']}-{case['shape']}")
+def test_pblind_prime_liu2012_matches_metric_zhao(case):
+    """Agreement ≤ 4e-15 relative on every case; the SPEC's low-pass grid (the default) is
+    0.4–2.8 % off where a side is odd and equal where both are even."""
+    shape = tuple(case["shape"])
+    first, second, fused = synthetic_case(case["kind"], case["seed"], shape)
+    features = FeatureCache()
+    expected = case["metricZhao"]
+    value = fusebench.score("pblind_prime:liu2012", fused, sources=[first, second],
+                            features=features)
+    assert value == pytest.approx(expected, rel=1e-12)
+    default = fusebench.score("pblind_prime", fused, sources=[first, second], features=features)
+    if all(side % 2 == 0 for side in shape):
+        assert default == pytest.approx(expected, rel=1e-12)
+    else:
+        assert abs(default - expected) > 3e-3 * expected

@@ -10,8 +10,10 @@ tolerance is 1e-10 absolute on maps in [0, 1].
 
 from __future__ import annotations
 
+import json
 import math
 import warnings
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,6 +26,7 @@ from fusebench.metrics.phase_congruency import (_FILTER_PARAMS, EPSILON, LOWPASS
                                                 _BankKey, _HalfPlaneGrid, _angular_distance,
                                                 _cached_bank, _mod_period, _rayleigh_mode,
                                                 frequency_grid, lowpass_filter, phase_congruency)
+from structure_cases import synthetic_case
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")  # phasepack warns that pyfftw is missing
@@ -211,6 +214,17 @@ def test_liu2007_parameters_reach_the_computation(camera):
     np.testing.assert_allclose(result.pc_orient, pc_orient, rtol=0, atol=TOLERANCE)
     np.testing.assert_allclose(result.M, maximum, rtol=0, atol=TOLERANCE)
     assert result.params == {**PRESETS["liu2007"].defaults, **params}
+
+
+@pytest.mark.parametrize("case", json.loads(
+    (Path(__file__).parent / "data" / "qp_octave.json").read_text())["cases"],
+    ids=lambda case: f"{case['kind']}-{case['seed']}-{case['shape']}")
+def test_toolbox_lowpass_grid_gives_myphasecong3_maps(case):
+    """Octave running Liu's myphasecong3.m: the sums of its maps agree to ≤ 1e-13 relative."""
+    _, _, fused = synthetic_case(case["kind"], case["seed"], tuple(case["shape"]))
+    result = phase_congruency(fused, lowpass_grid="toolbox")
+    for name, expected in case["myphasecong3_fused_sums"].items():
+        assert getattr(result, name).sum() == pytest.approx(expected, rel=1e-12), name
 
 
 def test_liu2007_orientation_is_the_principal_axis_of_the_moments(camera):

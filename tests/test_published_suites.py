@@ -46,10 +46,9 @@ def test_vifb_published_suite_on_one_pair(shared_data, tmp_path, cli):
         assert all(equal), (label, kept[[not e for e in equal]])
 
 
-# known gaps (docs/metrics.md): Qp's phase congruency follows the SPEC's low-pass filter, not the
-# toolbox's off-centre one, on odd sizes (Chair is 231 × 343); Qc's MATLAB round-off in flat
-# saturated windows cannot be reproduced without MATLAB
-MEFB_KNOWN_GAPS = {"Qp", "Qc"}
+# known gap (docs/metrics.md): Qc's MATLAB round-off in flat saturated windows cannot be
+# reproduced without MATLAB
+MEFB_KNOWN_GAPS = {"Qc"}
 
 
 @pytest.fixture(scope="module")
@@ -80,8 +79,8 @@ def test_mefb_published_suite_on_one_pair(mefb_chair):
     assert (exact["relative"] <= 5e-5).all(), exact[exact["relative"] > 5e-5]
 
 
-@pytest.mark.xfail(strict=True, reason="Qp: SPEC low-pass on odd sizes (0.28 % off); Qc: MATLAB "
-                                       "round-off in flat saturated windows (up to 0.8 %)")
+@pytest.mark.xfail(strict=True, reason="Qc: MATLAB round-off in flat saturated windows (up to "
+                                       "0.8 %)")
 def test_mefb_known_gaps_on_one_pair(mefb_chair):
     gaps = mefb_chair[mefb_chair["metric_label"].isin(MEFB_KNOWN_GAPS)]
     assert (gaps["relative"] <= 1e-3).all()

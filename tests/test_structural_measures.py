@@ -47,21 +47,15 @@ def case_images(tag: str, shared: Path | None = None):
 
 def spec_of(key: str) -> str:
     variant, name = key.split(":")
-    return "pblind_prime" if key == "liu2012:pblind_prime" else f"{name}:{variant}"
+    return f"{name}:{variant}"
 
 
 ORACLE = [(tag, key) for tag, values in FIXTURE["octave"].items() for key in values]
-# fusebench's phase congruency departs from myphasecong3 on odd image sizes (pblind_prime, not
-# this family's code: 0.4 % and 1.5 % on the two odd synthetic cases, 0.25 % on MEFB's Chair)
-ODD_SIZED_PC = {("random-2", "liu2012:pblind_prime"), ("random-2", "mefb:pblind_prime"),
-                ("smooth-4", "liu2012:pblind_prime"), ("smooth-4", "mefb:pblind_prime"),
-                ("mefb-Chair-GFF", "mefb:pblind_prime")}
 # MEFB's Chair holds flat windows: there Octave's result is its own round-off (module docstring)
 ROUND_OFF = {("mefb-Chair-GFF", "mefb:qc"): 1e-3}
 
 
-@pytest.mark.parametrize("tag, key", [pytest.param(t, k, id=f"{t}-{k}") for t, k in ORACLE
-                                      if (t, k) not in ODD_SIZED_PC])
+@pytest.mark.parametrize("tag, key", [pytest.param(t, k, id=f"{t}-{k}") for t, k in ORACLE])
 def test_reference_code_numbers(tag, key, request):
     shared = request.getfixturevalue("shared_data") if tag.startswith(("vifb", "mefb")) else None
     a, b, f = case_images(tag, shared)
@@ -173,7 +167,7 @@ def test_flat_windows_are_exact_in_the_toolbox_variants():
 def test_mefb_wrapper_takes_the_first_channel_for_grey_sources():
     a, b, f = synthetic_case("colour", 6, (48, 40, 3))
     sources = [a[..., 0], b[..., 0]]
-    for metric, single in [("qabf:mefb", "qabf:hong2007"), ("pblind_prime:mefb", "pblind_prime")]:
+    for metric, single in [("qabf:mefb", "qabf:hong2007"), ("pblind_prime:mefb", "pblind_prime:liu2012")]:
         assert fusebench.score(metric, f, sources=sources) == fusebench.score(
             single, f[..., 0], sources=sources)
         # colour sources and fused image: fusebench's per-channel mode
@@ -183,9 +177,10 @@ def test_mefb_wrapper_takes_the_first_channel_for_grey_sources():
 
 # --- MEFB's published table -----------------------------------------------------------------------
 
-MEFB_METRICS = {"Qabf": "qabf:mefb", "Qw": "piella_qw:mefb", "Qy": "qy:mefb", "Qc": "qc:mefb"}
+MEFB_METRICS = {"Qabf": "qabf:mefb", "Qw": "piella_qw:mefb", "Qy": "qy:mefb", "Qc": "qc:mefb",
+                "Qp": "pblind_prime:mefb"}
 # 5 significant digits; qc:mefb's flat windows hold MATLAB's round-off (docs/metrics.md)
-MEFB_TOLERANCE = {"Qabf": 6e-5, "Qw": 6e-5, "Qy": 6e-5, "Qc": 2e-3}
+MEFB_TOLERANCE = {"Qabf": 6e-5, "Qw": 6e-5, "Qy": 6e-5, "Qc": 2e-3, "Qp": 6e-5}
 
 
 @pytest.mark.parametrize("method", ["GFF", "DEM", "MEFNet", "U2Fusion"])

@@ -3,7 +3,9 @@
 With a reference: ``pref`` (5×5-window correlation of PC maps) and ``fssim`` (SSIM with its
 structure term computed on PC maps). Blind: ``pblind`` and ``fblind`` (the same comparisons made
 against every source, keeping the best) and ``pblind_prime`` (P′blind of Zhao, Laganière & Liu,
-Liu's toolbox ``metricZhao.m``, "Q_P").
+Liu's toolbox ``metricZhao.m``, "Q_P"). ``pblind_prime:liu2012`` is ``metricZhao.m`` exactly: the
+default with the toolbox's low-pass grid, which differs on images with an odd side;
+``pblind_prime:mefb`` is it behind MEFB's colour wrapper.
 
 Every metric takes phase congruency from the harness' feature cache (``features``), never
 computing it itself, so each distinct image's PC is computed once per preset however many metrics
@@ -49,8 +51,9 @@ from ..errors import InputError
 from ..registry import register_metric
 from .common import LIU_2007_THESIS
 from .features import FeatureCache
+from .gradient import LIU_2012_TPAMI
 from .mefb import MEFB_2021, mefb_score
-from .phase_congruency import PRESETS
+from .phase_congruency import LOWPASS_GRIDS, PRESETS
 from .structural import WindowStatistics, ssim_constants
 from .windows import LocalMoments, Window, cached_moments, local_covariance, local_moments
 
@@ -446,14 +449,16 @@ def pblind_prime_score(sources: PblindPrimeSources, fused_features) -> float:
 
 # --- the registered metrics ----------------------------------------------------------------------
 
-def _phase_congruency(features: FeatureCache, images: Sequence[np.ndarray], preset: str) -> list:
-    return [features.phase_congruency(image, preset=preset) for image in images]
+def _phase_congruency(features: FeatureCache, images: Sequence[np.ndarray], **options: str) -> list:
+    """Each image's PC from the cache; ``options``: ``preset`` and optionally ``lowpass_grid``."""
+    return [features.phase_congruency(image, **options) for image in images]
 
 
 def _prepare_pblind_prime_sources(features: FeatureCache, sources: tuple, preset: str,
-                                  threshold: float) -> PblindPrimeSources:
+                                  lowpass_grid: str, threshold: float) -> PblindPrimeSources:
     """Cache entry of P′blind's source side; the sources' PC itself comes from the cache."""
-    return pblind_prime_sources(_phase_congruency(features, sources, preset), threshold)
+    congruency = _phase_congruency(features, sources, preset=preset, lowpass_grid=lowpass_grid)
+    return pblind_prime_sources(congruency, threshold)
 
 
 def _pc_map_moments(features: FeatureCache, image: np.ndarray, preset: str) -> MapMoments:
@@ -470,7 +475,8 @@ def _pblind_candidates(features: FeatureCache, sources: Sequence[np.ndarray],
     """The maps ``pblind`` compares the fused PC with: each source's PC and their pointwise
     maximum, cached per sample (``"pblind_candidates"``)."""
     def compute(sources: tuple, preset: str) -> list[MapMoments]:
-        maximum = np.maximum.reduce([pc.pc for pc in _phase_congruency(features, sources, preset)])
+        maximum = np.maximum.reduce(
+            [pc.pc for pc in _phase_congruency(features, sources, preset=preset)])
         return [*(_pc_map_moments(features, source, preset) for source in sources),
                 map_moments(maximum)]
 
@@ -597,10 +603,17 @@ def fblind(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
     return float(np.mean(_pointwise_maximum(maps)))
 
 
+#: Liu's ``metricZhao.m``: ``myphasecong3.m`` with its defaults (preset ``liu2007``) and its own
+#: ``lowpassfilter`` grid, feature threshold 0.1.
+TOOLBOX_QP = {"preset": "liu2007", "lowpass_grid": "toolbox", "threshold": FEATURE_THRESHOLD}
+
+
 @register_metric("pblind_prime", direction="higher", kind="blind", range=(-1.0, 1.0),
-                 citation=ZHAO_2007, **_PC_METRIC)
+                 citation=ZHAO_2007,
+                 choices={"preset": tuple(PRESETS), "lowpass_grid": LOWPASS_GRIDS})
 def pblind_prime(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache,
-                 preset: str = "liu2007", threshold: float = FEATURE_THRESHOLD) -> float:
+                 preset: str = "liu2007", lowpass_grid: str = "filters",
+                 threshold: float = FEATURE_THRESHOLD) -> float:
     """P′blind (Zhao, Laganière, Liu 2007; "Q_P" of Liu's toolbox): PC and moment preservation.
 
     Local correlations of the masked PC, maximum- and minimum-moment maps of the sources (and of
@@ -616,6 +629,10 @@ def pblind_prime(fused: np.ndarray, sources: Sequence[np.ndarray], features: Fea
         Supplies the phase congruency and its moments, and keeps the sources' side.
     preset : {"liu2007", "kovesi2010"}
         Phase-congruency preset (SPEC: liu2007).
+    lowpass_grid : {"filters", "toolbox"}
+        Grid of the phase congruency's low-pass filter (SPEC: ``"filters"``; ``"toolbox"``:
+        ``myphasecong3.m``'s, see :func:`.phase_congruency.lowpass_filter`). The two differ on
+        images with an odd side only.
     threshold : float
         Feature threshold on PC (0.1).
 
@@ -624,24 +641,37 @@ def pblind_prime(fused: np.ndarray, sources: Sequence[np.ndarray], features: Fea
     float
         In [−1, 1]; below 1 even for identical images (module docstring). Guard for sources
         without features: :func:`pblind_prime_score`.
+
+    References
+    ----------
+    .. [1] J. Zhao, R. Laganière, Z. Liu, Performance assessment of combinative pixel-level image
+       fusion based on an absolute feature measurement, Int. J. Innovative Computing,
+       Information and Control 3(6A), 1433–1447, 2007.
     """
     source_side = features.get("pblind_prime_sources",
-                               partial(_prepare_pblind_prime_sources, features),
-                               tuple(sources), preset=preset, threshold=threshold)
-    (pc_fused,) = _phase_congruency(features, [fused], preset)
+                               partial(_prepare_pblind_prime_sources, features), tuple(sources),
+                               preset=preset, lowpass_grid=lowpass_grid, threshold=threshold)
+    (pc_fused,) = _phase_congruency(features, [fused], preset=preset, lowpass_grid=lowpass_grid)
     return pblind_prime_score(source_side, pc_fused)
 
 
+register_metric("pblind_prime", variant="liu2012", citation=f"{ZHAO_2007}; {LIU_2012_TPAMI}",
+                pins=TOOLBOX_QP,
+                summary="Liu's metricZhao.m: the default with myphasecong3.m's low-pass grid, one "
+                        "sample off centre on odd sizes")(pblind_prime)
+
+
 @register_metric("pblind_prime", variant="mefb", colour=True, citation=f"{ZHAO_2007}; {MEFB_2021}",
-                 summary="MEFB's metricsQp.m: metricZhao.m (the default) behind MEFB's colour "
-                         "wrapper (grey sources with a colour fused image: its first channel)")
+                 summary="MEFB's metricsQp.m: liu2012 behind MEFB's colour wrapper (grey sources "
+                         "with a colour fused image: its first channel)")
 def pblind_prime_mefb(fused: np.ndarray, sources: Sequence[np.ndarray],
                       features: FeatureCache) -> float:
-    """MEFB's Q_P (``metricsQp.m``): :func:`pblind_prime` behind MEFB's colour wrapper.
+    """MEFB's Q_P (``metricsQp.m``): ``pblind_prime:liu2012`` behind MEFB's colour wrapper.
 
     The single-channel function is Liu's ``metricZhao.m`` with ``myphasecong3.m`` unchanged, i.e.
-    ``pblind_prime`` (preset ``liu2007``, threshold 0.1); only the wrapper differs
-    (:func:`.mefb.mefb_score`, colour reduced by the unrounded ``rgb2gray`` of ``double`` data).
+    :func:`pblind_prime` with :data:`TOOLBOX_QP` (``pblind_prime:liu2012``); only the wrapper
+    differs (:func:`.mefb.mefb_score`, colour reduced by the unrounded ``rgb2gray`` of ``double``
+    data).
 
     Parameters
     ----------
@@ -652,6 +682,11 @@ def pblind_prime_mefb(fused: np.ndarray, sources: Sequence[np.ndarray],
     Returns
     -------
     float
+
+    References
+    ----------
+    .. [1] X. Zhang, Benchmarking and comparing multi-exposure image fusion algorithms,
+       Information Fusion 74, 111–131, 2021.
     """
-    return mefb_score(lambda channel, pair: pblind_prime(channel, pair, features), fused,
-                      sources, features)
+    return mefb_score(lambda channel, pair: pblind_prime(channel, pair, features, **TOOLBOX_QP),
+                      fused, sources, features)

@@ -12,7 +12,8 @@ import pytest
 
 import fusebench
 from fusebench.metrics.features import FeatureCache
-from fusebench.metrics.perceptual import (_block_sums, _downsample, _freqspace, liu_normalise,
+from fusebench.metrics.mef_ssim import _downsample
+from fusebench.metrics.perceptual import (_block_sums, _freqspace, liu_normalise,
                                           matlab_rgb2gray_uint8, matlab_round)
 from published import MEFB_TABLE_METHODS, mefb_table, vifb_values
 from perceptual_inputs import case_images

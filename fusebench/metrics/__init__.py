@@ -12,6 +12,7 @@ from . import gradient, piella  # noqa: F401  (registration: qabf, piella_q, pie
 from . import target  # noqa: F401  (registration: target_contrast, background_ssim)
 from . import statistics  # noqa: F401  (registration: en, sd, sf, ag, ei)
 from . import similarity  # noqa: F401  (registration: psnr/mse/rmse/ssim_sources, cc, scd)
-from . import perceptual  # noqa: F401  (registration: qcb, qcv, vif, mef_ssim)
+from . import perceptual  # noqa: F401  (registration: qcb, qcv, vif)
+from . import mef_ssim  # noqa: F401  (registration: mef_ssim)
 from . import information_measures  # noqa: F401  (registration: nmi, te, qncie, fmi)
 from . import structural_measures  # noqa: F401  (registration: qsf, qm, qc, qy)

@@ -45,8 +45,16 @@ def bin_indices(image: np.ndarray, data_range: float, bins: int = HISTOGRAM_BINS
     """
     # (v·bins)/L rather than v·(bins/L): v·bins is exact for a power-of-two bin count, so a value
     # on a bin edge gets exactly its integer bin number.
-    position = np.asarray(image, dtype=np.float64) * bins / data_range
-    return np.clip(position, 0, bins - 1).astype(np.intp)
+    position = np.asarray(image, dtype=np.float64) * bins
+    position /= data_range
+    np.clip(position, 0, bins - 1, out=position)
+    return position.astype(np.intp)
+
+
+def cached_bin_indices(features: FeatureCache, image: np.ndarray, data_range: float,
+                       bins: int = HISTOGRAM_BINS) -> np.ndarray:
+    """:func:`bin_indices` of an image through the feature cache (feature ``"bin_indices"``)."""
+    return features.get("bin_indices", bin_indices, image, data_range=data_range, bins=bins)
 
 
 def histogram(image: np.ndarray, data_range: float, bins: int = HISTOGRAM_BINS) -> np.ndarray:
@@ -58,9 +66,32 @@ def joint_histogram(x: np.ndarray, y: np.ndarray, data_range: float,
                     bins: int = HISTOGRAM_BINS) -> np.ndarray:
     """Counts of pixel pairs (bin of x, bin of y), shape ``(bins, bins)``, rows indexed by x."""
     x, y = float_pair(x, y)
-    pair_index = (bin_indices(x, data_range, bins).ravel() * bins
-                  + bin_indices(y, data_range, bins).ravel())
+    return joint_histogram_of_bins(bin_indices(x, data_range, bins),
+                                   bin_indices(y, data_range, bins), bins)
+
+
+def joint_histogram_of_bins(x_bins: np.ndarray, y_bins: np.ndarray,
+                            bins: int = HISTOGRAM_BINS) -> np.ndarray:
+    """:func:`joint_histogram` from the two images' :func:`bin_indices` (arrays of one shape)."""
+    if x_bins.shape != y_bins.shape:
+        raise InputError(f"images differ in shape: {x_bins.shape} and {y_bins.shape}")
+    pair_index = x_bins.ravel() * bins
+    pair_index += y_bins.ravel()
     return np.bincount(pair_index, minlength=bins * bins).reshape(bins, bins)
+
+
+def cached_joint_histogram(features: FeatureCache, x: np.ndarray, y: np.ndarray,
+                           data_range: float) -> np.ndarray:
+    """:func:`joint_histogram` (256 bins) through the feature cache (feature ``"joint_histogram"``).
+
+    It is made from each image's cached bins (:func:`cached_bin_indices`), so an image paired
+    with several others (the fused image with every source) is binned once.
+    """
+    def compute(pair: tuple[np.ndarray, np.ndarray], data_range: float) -> np.ndarray:
+        return joint_histogram_of_bins(*(cached_bin_indices(features, image, data_range)
+                                         for image in pair))
+
+    return features.get("joint_histogram", compute, (x, y), data_range=data_range)
 
 
 def entropy(counts: np.ndarray, base: float = 2.0) -> float:
@@ -188,7 +219,7 @@ def mi_qu(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
         L; histograms span ``[0, L]`` (see the module docstring for the binning).
     features : FeatureCache
         Keeps each source's joint histogram with the fused image (``"joint_histogram"``), which
-        both units use.
+        both units use, and every image's bins (:func:`cached_joint_histogram`).
     unit : {"bits", "nats"}
         Logarithm base 2 (variant ``default``) or e (variant ``nats``), pinned by the variant;
         nats = bits · ln 2.
@@ -201,15 +232,8 @@ def mi_qu(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
         maximum N · H(F). Constant images give 0 (no guard needed).
     """
     base = MI_UNITS[unit]
-    joints = [features.get("joint_histogram", _joint_histogram_of_pair, (source, fused),
-                           data_range=data_range)
-              for source in sources]
+    joints = [cached_joint_histogram(features, source, fused, data_range) for source in sources]
     return float(sum(mutual_information_of(joint, base) for joint in joints))
-
-
-def _joint_histogram_of_pair(pair: tuple[np.ndarray, np.ndarray],
-                             data_range: float) -> np.ndarray:
-    return joint_histogram(*pair, data_range)
 
 
 # --- ce, and mi_qu as VIFB's and CDDFuse's copies compute it (statistics family) ------------------

@@ -24,8 +24,8 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..registry import register_metric
-from .information import (HISTOGRAM_BINS, _joint_histogram_of_pair, entropy, joint_histogram,
-                          mutual_information_of)
+from .information import (HISTOGRAM_BINS, cached_joint_histogram, entropy,
+                          joint_histogram_of_bins, mutual_information_of)
 from .mefb import MEFB_2021
 from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI
@@ -53,7 +53,11 @@ def matlab_round(values: np.ndarray) -> np.ndarray:
     """MATLAB's ``round``: halves away from zero (``np.round`` rounds them to even)."""
     whole = np.trunc(values)
     # values − whole is exact, so this never rounds 0.49999999999999994 up as floor(v + 0.5) does
-    return whole + np.sign(values) * (np.abs(values - whole) >= 0.5)
+    fraction = np.subtract(values, whole)
+    step = np.sign(values)
+    step *= np.abs(fraction, out=fraction) >= 0.5
+    whole += step
+    return whole
 
 
 def liu_normalise(image: np.ndarray) -> np.ndarray:
@@ -76,7 +80,10 @@ def liu_normalise(image: np.ndarray) -> np.ndarray:
     if high == 0 and low == 0:
         return image
     with np.errstate(invalid="ignore", divide="ignore"):
-        return matlab_round((image - low) / (high - low) * LIU_LEVELS)
+        scaled = image - low
+        scaled /= high - low
+        scaled *= LIU_LEVELS
+        return matlab_round(scaled)
 
 
 def _liu_normalised(features: FeatureCache, image: np.ndarray) -> np.ndarray:
@@ -94,17 +101,24 @@ def _liu_joint_histograms(sources: Sequence[np.ndarray], fused: np.ndarray,
     levels = [_liu_normalised(features, source) for source in sources]
     if any(np.isnan(image.flat[0]) for image in (*levels, fused_levels)):
         return None
-    # integer levels 0…255 with L = 256 and 256 bins: level v is bin v exactly
-    return [joint_histogram(source, fused_levels, HISTOGRAM_BINS, HISTOGRAM_BINS)
+    fused_bins = _liu_bins(fused_levels)
+    return [joint_histogram_of_bins(_cached_liu_bins(features, source), fused_bins)
             for source in levels]
+
+
+def _liu_bins(levels: np.ndarray) -> np.ndarray:
+    """The 256 histogram bins of Liu-normalised images: their integer levels 0…255 themselves."""
+    return levels.astype(np.intp)
+
+
+def _cached_liu_bins(features: FeatureCache, levels: np.ndarray) -> np.ndarray:
+    return features.get("liu_bins", _liu_bins, levels)
 
 
 def _joint_histograms(sources: Sequence[np.ndarray], fused: np.ndarray, data_range: float,
                       features: FeatureCache) -> list[np.ndarray]:
     """Joint histograms (source bins × fused bins) as :func:`~.information.mi_qu` caches them."""
-    return [features.get("joint_histogram", _joint_histogram_of_pair, (source, fused),
-                         data_range=data_range)
-            for source in sources]
+    return [cached_joint_histogram(features, source, fused, data_range) for source in sources]
 
 
 def _take_channel(image: np.ndarray, index: int) -> np.ndarray:
@@ -258,7 +272,7 @@ def tsallis_information(joint: np.ndarray, q: float, *,
     source_marginal, fused_marginal = p.sum(axis=1), p.sum(axis=0)
     if transposed_marginals:
         products = np.outer(fused_marginal, source_marginal)
-        cells = products != 0
+        cells = (products != 0) & (p > 0)  # empty cells add 0 (0^q = 0)
     else:
         products = np.outer(source_marginal, fused_marginal)
         cells = p > 0
@@ -423,11 +437,8 @@ def qncie(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
     >>> round(qncie(image, [image, image], 255.0, FeatureCache()), 12)
     1.0
     """
-    def pair_joint(x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        return features.get("joint_histogram", _joint_histogram_of_pair, (x, y),
-                            data_range=data_range)
-
-    return ncie(_correlation_matrix(sources, fused, pair_joint))
+    return ncie(_correlation_matrix(
+        sources, fused, lambda x, y: cached_joint_histogram(features, x, y, data_range)))
 
 
 def qncie_liu(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache) -> float:
@@ -443,8 +454,9 @@ def qncie_liu(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCac
     levels = [_liu_normalised(features, source) for source in sources]
     if any(np.isnan(image.flat[0]) for image in (*levels, fused_levels)):
         return math.nan
-    matrix = _correlation_matrix(levels, fused_levels, lambda x, y: joint_histogram(
-        x, y, HISTOGRAM_BINS, HISTOGRAM_BINS))
+    # the matrix of the images' bins: the sources' cached, the fused image's binned once
+    source_bins = [_cached_liu_bins(features, source) for source in levels]
+    matrix = _correlation_matrix(source_bins, _liu_bins(fused_levels), joint_histogram_of_bins)
     eigenvalues = np.linalg.eigvalsh(matrix)
     if np.any(eigenvalues <= 0):
         return math.nan

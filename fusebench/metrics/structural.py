@@ -52,6 +52,11 @@ class WindowStatistics:
         return cls(mean_x=x.mean, mean_y=y.mean, var_x=x.variance, var_y=y.variance,
                    cov_xy=local_covariance(x, y))
 
+    def window_rows(self, rows: slice) -> WindowStatistics:
+        """The statistics of the windows in ``rows`` (views; :func:`.windows.map_in_blocks`)."""
+        return WindowStatistics(self.mean_x[rows], self.mean_y[rows], self.var_x[rows],
+                                self.var_y[rows], self.cov_xy[rows])
+
 
 def window_statistics(x: np.ndarray, y: np.ndarray, shape: str = "valid") -> WindowStatistics:
     """Local means, variances and covariance of two images in the 11×11 Gaussian window (σ = 1.5).

@@ -48,8 +48,8 @@ from .gradient import LIU_2012_TPAMI
 from .mefb import MEFB_2021, mefb_score, rounded_matlab_grey
 from .piella import uiqi_map
 from .structural import WindowStatistics, ssim_map
-from .windows import (Window, _gaussian_kernel, cached_moments, flat_windows, local_covariance,
-                      separable_filter)
+from .windows import (LocalMoments, Window, _gaussian_kernel, cached_moments, flat_windows,
+                      local_covariance, map_in_blocks, separable_filter)
 
 ZHENG_2007 = ("Y. Zheng, E. A. Essock, B. C. Hansen, A. M. Haun, A new metric based on extended "
               "spatial frequency and its application to DWT based fusion algorithms, "
@@ -409,13 +409,23 @@ def qc(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache)
     fused_moments = cached_moments(features, fused, UIQI_WINDOW, exact_flat=True)
     first, second = (cached_moments(features, source, UIQI_WINDOW, exact_flat=True)
                      for source in sources)
-    first_covariance = local_covariance(first, fused_moments)
-    second_covariance = local_covariance(second, fused_moments)
-    share = covariance_share(first_covariance, second_covariance)
-    # the covariances are filtered once: uiqi_map takes them over (and overwrites them)
-    first_quality = uiqi_map(first, fused_moments, first_covariance)
-    second_quality = uiqi_map(second, fused_moments, second_covariance)
-    return float(np.mean(second_quality + share * (first_quality - second_quality)))
+
+    def cvejic_rows(rows: slice) -> np.ndarray:
+        fused_rows, first_rows, second_rows = (moments.window_rows(rows)
+                                               for moments in (fused_moments, first, second))
+        first_covariance = local_covariance(first_rows, fused_rows)
+        second_covariance = local_covariance(second_rows, fused_rows)
+        share = covariance_share(first_covariance, second_covariance)
+        # the covariances are filtered once: uiqi_map takes them over (and overwrites them)
+        first_quality = uiqi_map(first_rows, fused_rows, first_covariance)
+        second_quality = uiqi_map(second_rows, fused_rows, second_covariance)
+        # second + share · (first − second), in place
+        first_quality -= second_quality
+        first_quality *= share
+        first_quality += second_quality
+        return first_quality
+
+    return float(np.mean(map_in_blocks(cvejic_rows, fused_moments.mean.shape)))
 
 
 def liu_cvejic_map(fused: np.ndarray, sources: Sequence[np.ndarray],
@@ -550,15 +560,29 @@ def qy(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
     source_ssim, weight = features.get("yang_sources", partial(_yang_sources, features=features),
                                        tuple(sources), data_range=data_range)
     fused_moments = cached_moments(features, fused, Window.gaussian(), exact_flat=True)
-    fused_square = fused_moments.mean * fused_moments.mean
-    first_ssim, second_ssim = (
-        ssim_map(WindowStatistics.from_moments(moments, fused_moments), data_range,
-                 (features.get("gaussian_mean_square", lambda _: moments.mean * moments.mean,
-                               source), fused_square))
-        for source, moments in ((source, cached_moments(features, source, Window.gaussian(),
-                                                        exact_flat=True))
-                                for source in sources))
-    return float(np.mean(yang_combination(source_ssim, first_ssim, second_ssim, weight)))
+    source_moments = [cached_moments(features, source, Window.gaussian(), exact_flat=True)
+                      for source in sources]
+    source_squares = [_gaussian_mean_square(features, source, moments)
+                      for source, moments in zip(sources, source_moments)]
+    # the covariances filtered whole (a Gaussian filter costs more in blocks), the rest in blocks
+    statistics = [WindowStatistics.from_moments(moments, fused_moments)
+                  for moments in source_moments]
+
+    def yang_rows(rows: slice) -> np.ndarray:
+        fused_mean = fused_moments.mean[rows]
+        fused_square = fused_mean * fused_mean
+        first_ssim, second_ssim = (
+            ssim_map(pair.window_rows(rows), data_range, (square[rows], fused_square))
+            for pair, square in zip(statistics, source_squares))
+        return yang_combination(source_ssim[rows], first_ssim, second_ssim, weight[rows])
+
+    return float(np.mean(map_in_blocks(yang_rows, fused_moments.mean.shape)))
+
+
+def _gaussian_mean_square(features: FeatureCache, source: np.ndarray,
+                          moments: LocalMoments) -> np.ndarray:
+    """μ² of a source's Gaussian-window moments, per sample (feature ``"gaussian_mean_square"``)."""
+    return features.get("gaussian_mean_square", lambda _: moments.mean * moments.mean, source)
 
 
 def _liu_yang_sources(sources: tuple, features: FeatureCache) -> tuple[np.ndarray, np.ndarray]:

@@ -282,6 +282,39 @@ class LocalMoments:
     variance: np.ndarray
     flat: np.ndarray | None = None
 
+    def window_rows(self, rows: slice) -> LocalMoments:
+        """The moments of the windows in ``rows`` (consecutive rows of 'valid' windows), with the
+        image rows those windows cover.
+
+        Filters of such a block (:func:`local_covariance`) give exactly those rows of the whole
+        image's filters when ``rows.start`` is a multiple of 16 (:data:`MAP_BLOCK` is): box sums
+        always, Gaussian filters because :func:`separable_filter`'s column blocks then start at
+        the same rows.
+        """
+        if self.window.shape != "valid":
+            raise ParameterError("blocks of window rows need 'valid' windows")
+        image_rows = slice(rows.start, rows.stop + self.window.size - 1)
+        return LocalMoments(self.image[image_rows], self.window, self.mean[rows],
+                            self.variance[rows], None if self.flat is None else self.flat[rows])
+
+
+# Window rows per block in map_in_blocks (a multiple of separable_filter's 16 column rows).
+MAP_BLOCK = 64
+
+
+def map_in_blocks(compute: Callable[[slice], np.ndarray], shape: tuple[int, ...]) -> np.ndarray:
+    """The map of ``shape`` whose rows ``rows`` are ``compute(rows)``, a block of rows at a time.
+
+    A map of window values computed a block at a time (with :meth:`LocalMoments.window_rows`)
+    keeps its intermediates in the processor's cache, where whole-image temporaries pass through
+    memory; the values are the same.
+    """
+    out = np.empty(shape)
+    for start in range(0, shape[0], MAP_BLOCK):
+        rows = slice(start, min(start + MAP_BLOCK, shape[0]))
+        out[rows] = compute(rows)
+    return out
+
 
 def local_moments(image: np.ndarray, window: Window, exact_flat: bool = False) -> LocalMoments:
     """:class:`LocalMoments` of an image (integer images are converted: x² must not overflow).

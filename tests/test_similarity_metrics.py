@@ -60,13 +60,16 @@ def test_ssim_sources_is_the_mean_of_the_metric_ssim():
     assert value("ssim_sources:cddfuse", first, [first, first]) == pytest.approx(2.0)
 
 
-def test_ssim_sources_takes_the_sources_moments_from_the_cache():
+def test_ssim_sources_takes_the_moments_from_the_cache():
     rng = np.random.default_rng(4)
     sources = [rng.uniform(0, 255, (24, 24)) for _ in range(2)]
     features = FeatureCache()
     for k in range(3):
-        score("ssim_sources", rng.uniform(0, 255, (24, 24)), sources=sources, features=features)
-    assert features.computed["window_moments"] == 2
+        fused = rng.uniform(0, 255, (24, 24))
+        for metric in ("ssim_sources", "qy"):
+            score(metric, fused, sources=sources, features=features)
+    # each source's moments once per sample, each fused image's once, shared by the two metrics
+    assert features.computed["window_moments"] == 2 + 3
 
 
 def test_correlations():

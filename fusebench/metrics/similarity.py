@@ -22,7 +22,7 @@ from .common import float_pair
 from .copies import CDDFUSE_2023, MEFB_2021, VIFB_2020, evaluator_array, matlab_channel_views
 from .features import FeatureCache
 from .structural import WindowStatistics, ssim_map
-from .windows import Window, cached_moments, local_moments
+from .windows import Window, cached_moments, map_in_blocks
 
 JAGALINGAM_2015 = ("P. Jagalingam, A. V. Hegde, A review of quality metrics for fused image, "
                    "Aquatic Procedia 4, 133–142, 2015")
@@ -169,12 +169,19 @@ def psnr_sources_cddfuse(fused: np.ndarray, sources: list[np.ndarray]) -> float:
 
 def _wang_ssim_scores(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
                       features: FeatureCache) -> list[float]:
-    """Wang's SSIM (as the metric ``ssim``) of every source with F, the sources' moments cached."""
+    """Wang's SSIM (as the metric ``ssim``) of every source with F, each image's moments cached
+    (F's shared with the other metrics of its ``ssim`` window, ``qy``'s among them)."""
     window = Window.gaussian()
-    fused_moments = local_moments(fused, window)
-    return [float(np.mean(ssim_map(
-        WindowStatistics.from_moments(cached_moments(features, source, window), fused_moments),
-        data_range))) for source in sources]
+    fused_moments = cached_moments(features, fused, window)
+    return [_mean_ssim(WindowStatistics.from_moments(cached_moments(features, source, window),
+                                                     fused_moments), data_range)
+            for source in sources]
+
+
+def _mean_ssim(pair: WindowStatistics, data_range: float) -> float:
+    """The mean of :func:`.structural.ssim_map`, computed a block of windows at a time."""
+    return float(np.mean(map_in_blocks(lambda rows: ssim_map(pair.window_rows(rows), data_range),
+                                       pair.mean_x.shape)))
 
 
 @register_metric("ssim_sources", kind="blind", direction="higher", range=(-1.0, 1.0),

@@ -11,17 +11,18 @@ VIFB's and MEFB's ``metricsPsnr/Rmse/Ssim.m`` (single-channel functions, scored 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from typing import Sequence
 
 import numpy as np
-from skimage.metrics import structural_similarity
+from scipy import ndimage
 
 from ..errors import InputError
 from ..registry import register_metric
 from .common import float_pair
 from .copies import CDDFUSE_2023, MEFB_2021, VIFB_2020, evaluator_array, matlab_channel_views
 from .features import FeatureCache
-from .structural import WindowStatistics, ssim_map
+from .structural import WindowStatistics, ssim_constants, ssim_map
 from .windows import Window, cached_moments, map_in_blocks
 
 JAGALINGAM_2015 = ("P. Jagalingam, A. V. Hegde, A review of quality metrics for fused image, "
@@ -38,6 +39,8 @@ VIFB_PEAK = 255.0
 # skimage ≤ 0.19 took a float image's data range as that of its dtype, [−1, 1]: the evaluator's
 # SSIM of float32 images in 0…255 ran with L = 2
 EVALUATOR_SSIM_RANGE = 2.0
+EVALUATOR_SSIM_WINDOW = 7  # structural_similarity's default uniform window
+EVALUATOR_SAMPLE_COVARIANCE = EVALUATOR_SSIM_WINDOW**2 / (EVALUATOR_SSIM_WINDOW**2 - 1)
 
 
 def _squared_error_sum(source: np.ndarray, fused: np.ndarray) -> float:
@@ -228,21 +231,71 @@ def ssim_sources_vifb(fused: np.ndarray, sources: list[np.ndarray],
                                                                                features)]))
 
 
+@dataclass(frozen=True)
+class EvaluatorMoments:
+    """One image's local moments as scikit-image's SSIM takes them, in float32.
+
+    7×7 uniform window with reflected borders (``ndimage.uniform_filter``); ``variance`` is the
+    sample variance 49/48 (E[x²] − μ²), ``mean_square`` μ².
+    """
+
+    image: np.ndarray
+    mean: np.ndarray
+    variance: np.ndarray
+    mean_square: np.ndarray
+
+
+def _evaluator_box_mean(image: np.ndarray) -> np.ndarray:
+    return ndimage.uniform_filter(image, size=EVALUATOR_SSIM_WINDOW)
+
+
+def evaluator_moments(image: np.ndarray) -> EvaluatorMoments:
+    """:class:`EvaluatorMoments` of an image (at least 7×7), converted to float32."""
+    image = evaluator_array(image)
+    if image.ndim != 2 or min(image.shape) < EVALUATOR_SSIM_WINDOW:
+        raise InputError(f"scikit-image's SSIM needs 2-D images of at least 7×7, got "
+                         f"{image.shape}")
+    mean = _evaluator_box_mean(image)
+    variance = EVALUATOR_SAMPLE_COVARIANCE * (_evaluator_box_mean(image * image) - mean * mean)
+    return EvaluatorMoments(image, mean, variance, mean**2)
+
+
+def evaluator_ssim(first: EvaluatorMoments, second: EvaluatorMoments) -> float:
+    """``structural_similarity(first, second, data_range=2)`` of scikit-image 0.19 (its defaults).
+
+    Its float32 operations in its order (the same value bit for bit), from the two images' own
+    moments: the mean of the SSIM map with the 3-pixel border cropped, summed in float64.
+    """
+    c1, c2 = ssim_constants(EVALUATOR_SSIM_RANGE)
+    covariance = EVALUATOR_SAMPLE_COVARIANCE * (
+        _evaluator_box_mean(first.image * second.image) - first.mean * second.mean)
+    numerator = (2 * first.mean * second.mean + c1) * (2 * covariance + c2)
+    denominator = ((first.mean_square + second.mean_square + c1)
+                   * (first.variance + second.variance + c2))
+    border = EVALUATOR_SSIM_WINDOW // 2
+    return float((numerator / denominator)[border:-border, border:-border].mean(dtype=np.float64))
+
+
 @register_metric("ssim_sources", variant="cddfuse", range=(-2.0, 2.0), citation=CDDFUSE_2023,
                  summary="CDDFuse evaluator's SSIM: the sum of scikit-image's default SSIM (7×7 "
                          "box, sample covariance) with L = 2, in float32")
-def ssim_sources_cddfuse(fused: np.ndarray, sources: list[np.ndarray]) -> float:
+def ssim_sources_cddfuse(fused: np.ndarray, sources: list[np.ndarray],
+                         features: FeatureCache) -> float:
     """SSIM(F, A) + SSIM(F, B) as the evaluator's scikit-image 0.19 computed them.
 
     ``structural_similarity`` with its defaults (7×7 uniform window, sample covariance, the
     3-pixel border cropped) on the float32 images, with the data range it then took for float
     images, 2: C1 = 4e-4 and C2 = 3.6e-3 are negligible at grey levels 0…255, so flat windows
-    score by round-off. Scikit-image itself computes it (a second SSIM with another window and
-    covariance, not the metric ``ssim``'s).
+    score by round-off. :func:`evaluator_ssim` repeats scikit-image's computation (a second SSIM
+    with another window and covariance, not the metric ``ssim``'s), F's moments once for both
+    sources and the sources' from the feature cache (``"evaluator_moments"``).
     """
-    fused, first, second = _evaluator_pair(fused, sources)
-    return float(sum(structural_similarity(fused, source, data_range=EVALUATOR_SSIM_RANGE)
-                     for source in (first, second)))
+    if len(sources) != 2:
+        raise InputError(f"CDDFuse's evaluator scores two sources, got {len(sources)}")
+    fused_moments = evaluator_moments(fused)
+    return float(sum(evaluator_ssim(fused_moments,
+                                    features.get("evaluator_moments", evaluator_moments, source))
+                     for source in sources))
 
 
 # --- cc, scd -------------------------------------------------------------------------------------

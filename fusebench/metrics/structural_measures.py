@@ -291,6 +291,14 @@ class LiuMoments:
     variance: np.ndarray
     flat: np.ndarray
 
+    def window_rows(self, rows: slice) -> LiuMoments:
+        """The moments of the windows in ``rows``, with the image rows they cover (as
+        :meth:`.windows.LocalMoments.window_rows`: filtered blocks starting at multiples of 16
+        rows give exactly those rows of the whole image's filters)."""
+        image_rows = slice(rows.start, rows.stop + LIU_SSIM_SIZE - 1)
+        return LiuMoments(self.image[image_rows], self.mean[rows], self.variance[rows],
+                          self.flat[rows])
+
 
 def liu_moments(image: np.ndarray) -> LiuMoments:
     """:class:`LiuMoments` of an image (at least 11×11, as ``ssim_yang`` requires)."""
@@ -319,56 +327,72 @@ def _liu_mean_square(features: FeatureCache, image: np.ndarray) -> np.ndarray:
     return features.get("liu_ssim_mean_square", square, image)
 
 
-_LIU_BLOCK = 64  # output rows per block in liu_ssim (a multiple of separable_filter's 16)
-
-
-def liu_ssim(first: LiuMoments, second: LiuMoments,
-             features: FeatureCache | None = None) -> tuple[np.ndarray, np.ndarray]:
-    """``ssim_yang``'s SSIM map and covariance σ_12 of two images.
-
-    ((2 μ_1 μ_2 + C)(2 σ_12 + C)) / ((μ_1² + μ_2² + C)(σ_1² + σ_2² + C)), C = 2e-16, in the
-    toolbox's order of operations. With ``features``, μ² of each image comes from the cache
-    (the same values).
-    """
+def liu_covariance(first: LiuMoments, second: LiuMoments) -> np.ndarray:
+    """``ssim_yang``'s covariance σ_12 = E[xy] − μ_1 μ_2 of two images, exactly 0 where either
+    window is flat."""
     if first.image.shape != second.image.shape:
         raise InputError(f"images differ in shape: {first.image.shape} and {second.image.shape}")
-    # The same operations in the same order as the formula, in place (fewer temporaries), a
-    # block of output rows at a time so that the intermediates stay in the processor's cache.
-    # Blocks start at multiples of 16 rows, where separable_filter's own row blocks do: the
-    # filtered block is bit for bit the corresponding rows of the whole image's.
-    out_rows = first.mean.shape[0]
-    ssim = np.empty_like(first.mean)
-    covariance = np.empty_like(first.mean)
-    if features is not None:
-        first_square = _liu_mean_square(features, first.image)
-        second_square = _liu_mean_square(features, second.image)
-    margin = LIU_SSIM_SIZE - 1
-    for start in range(0, out_rows, _LIU_BLOCK):
-        rows = slice(start, min(start + _LIU_BLOCK, out_rows))
-        images = slice(start, rows.stop + margin)
-        product = first.mean[rows] * second.mean[rows]
-        block = _liu_filter(first.image[images] * second.image[images])
-        block -= product
-        block[first.flat[rows] | second.flat[rows]] = 0.0
-        covariance[rows] = block
-        numerator = np.multiply(product, 2, out=product)
-        numerator += LIU_SSIM_CONSTANT
-        term = np.multiply(block, 2, out=block)
-        term += LIU_SSIM_CONSTANT
-        numerator *= term
-        if features is not None:
-            denominator = np.add(first_square[rows], second_square[rows])
-        else:
-            denominator = np.multiply(first.mean[rows], first.mean[rows])
-            np.multiply(second.mean[rows], second.mean[rows], out=term)
-            denominator += term
-        denominator += LIU_SSIM_CONSTANT
-        np.add(first.variance[rows], second.variance[rows], out=term)
-        term += LIU_SSIM_CONSTANT
-        denominator *= term
-        with np.errstate(divide="ignore", invalid="ignore"):
-            np.divide(numerator, denominator, out=ssim[rows])
-    return ssim, covariance
+    covariance = _liu_filter(first.image * second.image)
+    covariance -= first.mean * second.mean
+    covariance[first.flat | second.flat] = 0.0
+    return covariance
+
+
+def liu_ssim(first: LiuMoments, second: LiuMoments, covariance: np.ndarray,
+             mean_squares: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+    """``ssim_yang``'s SSIM map of two images from their moments and :func:`liu_covariance`.
+
+    ((2 μ_1 μ_2 + C)(2 σ_12 + C)) / ((μ_1² + μ_2² + C)(σ_1² + σ_2² + C)), C = 2e-16, in the
+    toolbox's order of operations. The arguments may be blocks of window rows
+    (:meth:`LiuMoments.window_rows`, for :func:`.windows.map_in_blocks`); ``mean_squares``
+    are μ_1² and μ_2² when the caller has them (the same values).
+    """
+    # the same operations in the same order as the formula, in place (fewer temporaries)
+    numerator = first.mean * second.mean
+    numerator *= 2
+    numerator += LIU_SSIM_CONSTANT
+    term = covariance * 2
+    term += LIU_SSIM_CONSTANT
+    numerator *= term
+    if mean_squares is not None:
+        denominator = np.add(*mean_squares)
+    else:
+        denominator = first.mean * first.mean
+        np.multiply(second.mean, second.mean, out=term)
+        denominator += term
+    denominator += LIU_SSIM_CONSTANT
+    np.add(first.variance, second.variance, out=term)
+    term += LIU_SSIM_CONSTANT
+    denominator *= term
+    with np.errstate(divide="ignore", invalid="ignore"):
+        numerator /= denominator
+    return numerator
+
+
+def _liu_ssim_with_fused(features: FeatureCache, fused: np.ndarray,
+                         sources: Sequence[np.ndarray], compute) -> np.ndarray:
+    """The map ``compute(rows, ssim_maps, covariances)`` (each source's with F), a block of
+    window rows at a time (:func:`.windows.map_in_blocks`).
+
+    The covariances are filtered over the whole image (a Gaussian filter costs more in blocks)
+    and are this call's own (``compute`` may overwrite them); μ² of the sources comes from the
+    cache, F's is computed per block.
+    """
+    fused_moments = _cached_liu_moments(features, fused)
+    source_moments = [_cached_liu_moments(features, source) for source in sources]
+    source_squares = [_liu_mean_square(features, source) for source in sources]
+    covariances = [liu_covariance(moments, fused_moments) for moments in source_moments]
+
+    def block(rows: slice) -> np.ndarray:
+        fused_rows = fused_moments.window_rows(rows)
+        fused_square = fused_rows.mean * fused_rows.mean
+        maps = [liu_ssim(moments.window_rows(rows), fused_rows, covariance[rows],
+                         (square[rows], fused_square))
+                for moments, square, covariance in zip(source_moments, source_squares,
+                                                       covariances)]
+        return compute(rows, maps, [covariance[rows] for covariance in covariances])
+
+    return map_in_blocks(block, fused_moments.mean.shape)
 
 
 # --- qc ------------------------------------------------------------------------------------------
@@ -437,21 +461,23 @@ def liu_cvejic_map(fused: np.ndarray, sources: Sequence[np.ndarray],
     weight, is clipped); NaN where σ_AF + σ_BF = 0 = σ_AF.
     """
     _two_sources("qc", sources)
-    fused_moments = _cached_liu_moments(features, fused)
-    (first_ssim, first_cov), (second_ssim, second_cov) = (
-        liu_ssim(_cached_liu_moments(features, source), fused_moments, features)
-        for source in sources)
-    # share * SSIM(A, F) + (1 − share) * SSIM(B, F), the same operations in place
-    with np.errstate(divide="ignore", invalid="ignore"):
-        share = np.add(first_cov, second_cov, out=second_cov)
-        np.divide(first_cov, share, out=share)
-        quality = np.multiply(share, first_ssim, out=first_cov)
-        np.subtract(1, share, out=first_ssim)
-        first_ssim *= second_ssim
-        quality += first_ssim
-    quality[share < 0] = 0.0
-    quality[share > 1] = 1.0
-    return quality
+
+    def cvejic_rows(rows: slice, ssim_maps: list[np.ndarray],
+                    covariances: list[np.ndarray]) -> np.ndarray:
+        (first_ssim, second_ssim), (first_cov, second_cov) = ssim_maps, covariances
+        # share * SSIM(A, F) + (1 − share) * SSIM(B, F), the same operations in place
+        with np.errstate(divide="ignore", invalid="ignore"):
+            share = np.add(first_cov, second_cov, out=second_cov)
+            np.divide(first_cov, share, out=share)
+            quality = np.multiply(share, first_ssim, out=first_cov)
+            np.subtract(1, share, out=first_ssim)
+            first_ssim *= second_ssim
+            quality += first_ssim
+        quality[share < 0] = 0.0
+        quality[share > 1] = 1.0
+        return quality
+
+    return _liu_ssim_with_fused(features, fused, sources, cvejic_rows)
 
 
 @register_metric("qc", variant="liu2012", citation=f"{CVEJIC_2005}; {LIU_2012_TPAMI}",
@@ -588,7 +614,7 @@ def _gaussian_mean_square(features: FeatureCache, source: np.ndarray,
 def _liu_yang_sources(sources: tuple, features: FeatureCache) -> tuple[np.ndarray, np.ndarray]:
     """``metricYang.m``'s SSIM(A, B) map and unguarded λ = σ_A² / (σ_A² + σ_B²), per sample."""
     first, second = (_cached_liu_moments(features, source) for source in sources)
-    source_ssim, _ = liu_ssim(first, second)
+    source_ssim = liu_ssim(first, second, liu_covariance(first, second))
     with np.errstate(divide="ignore", invalid="ignore"):
         weight = first.variance / (first.variance + second.variance)
     return source_ssim, weight
@@ -598,13 +624,14 @@ def liu_yang_map(fused: np.ndarray, sources: Sequence[np.ndarray],
                  features: FeatureCache) -> np.ndarray:
     """``metricYang.m``'s per-window values (NaN where σ_A² + σ_B² = 0 = σ_A², any SSIM(A, B))."""
     _two_sources("qy", sources)
-    first, second = (_cached_liu_moments(features, source) for source in sources)
-    fused_moments = _cached_liu_moments(features, fused)
     source_ssim, weight = features.get("liu_yang_sources",
                                        partial(_liu_yang_sources, features=features),
                                        tuple(sources))
-    return yang_combination(source_ssim, liu_ssim(first, fused_moments, features)[0],
-                            liu_ssim(second, fused_moments, features)[0], weight)
+
+    def yang_rows(rows: slice, ssim_maps: list[np.ndarray], _) -> np.ndarray:
+        return yang_combination(source_ssim[rows], *ssim_maps, weight[rows])
+
+    return _liu_ssim_with_fused(features, fused, sources, yang_rows)
 
 
 @register_metric("qy", variant="liu2012", citation=f"{YANG_2008}; {LIU_2012_TPAMI}",

@@ -74,7 +74,7 @@ def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | Non
     features : FeatureCache, optional
         Cache of per-image features (phase congruency, gradients) shared between calls; pass one
         to score several metrics or fused images of one sample without recomputing the sources'
-        features. Default: a fresh cache for this call.
+        features (or validating the sources again). Default: a fresh cache for this call.
     colour : {"luminance", "per-channel"}
         How colour (H, W, 3) images reach a metric that does not declare colour support
         (``info.colour``; such metrics always get the images unchanged):
@@ -119,7 +119,7 @@ def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | Non
     if kind == "reference":
         if reference is None:
             raise InputError(f"metric {plugin.key} needs a reference image")
-        reference = check_image(reference, "reference image")
+        reference = features.checked_image(reference, "reference image")
         compared = slice(None) if plugin.info.colour else slice(0, 2)
         if reference.shape[compared] != fused.shape[compared]:
             raise InputError(f"reference {reference.shape} and fused image {fused.shape} differ in shape")
@@ -129,7 +129,7 @@ def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | Non
     if needs_sources(plugin):
         if sources is None:
             raise InputError(f"metric {plugin.key} needs the source images")
-        checked = check_sources(sources)
+        checked = check_sources(sources, check=features.checked_image)
         if checked[0].shape[:2] != fused.shape[:2]:
             raise InputError(f"sources {checked[0].shape[:2]} and fused image {fused.shape[:2]} differ in size")
     if kind == "target":

@@ -11,7 +11,7 @@ import io
 import os
 import tempfile
 from pathlib import Path
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -229,15 +229,18 @@ def check_image(image: np.ndarray, name: str) -> np.ndarray:
 
 
 def check_sources(sources: Sequence[np.ndarray], names: Sequence[str] | None = None,
-                  minimum: int = 2) -> list[np.ndarray]:
-    """Validate a list of source images: at least ``minimum``, each valid, all of one H × W."""
+                  minimum: int = 2,
+                  check: Callable[[np.ndarray, str], np.ndarray] = check_image
+                  ) -> list[np.ndarray]:
+    """Validate a list of source images: at least ``minimum``, each valid (``check(image, name)``:
+    :func:`check_image`, or a feature cache's memo of it), all of one H × W."""
     if isinstance(sources, np.ndarray):
         raise InputError("sources must be a list of images, not a single array")
     sources = list(sources)
     if len(sources) < minimum:
         raise InputError(f"need at least {minimum} source images, got {len(sources)}")
     names = list(names) if names is not None else [f"source {i + 1}" for i in range(len(sources))]
-    checked = [check_image(s, n) for s, n in zip(sources, names)]
+    checked = [check(s, n) for s, n in zip(sources, names)]
     shapes = {s.shape[:2] for s in checked}
     if len(shapes) > 1:
         listing = ", ".join(f"{n}: {s.shape[0]}×{s.shape[1]}" for s, n in zip(checked, names))

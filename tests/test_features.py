@@ -1,7 +1,9 @@
 """The feature cache: computed once per image content and parameters, optionally on disk."""
 
 import numpy as np
+import pytest
 
+from fusebench.errors import InputError
 from fusebench.metrics.features import FeatureCache, image_digest
 
 
@@ -79,3 +81,26 @@ def test_a_tuple_of_images_is_keyed_by_each_image():
     assert cache.computed["sum"] == 4
     # each part's digest is remembered: a tuple is not stacked and hashed as a whole
     assert {id(first), id(second)} <= set(cache._digests)
+
+
+def test_an_array_is_validated_once(monkeypatch):
+    from fusebench.metrics import features
+
+    checks = []
+    real_check = features.check_image
+    monkeypatch.setattr(features, "check_image",
+                        lambda image, name: checks.append(name) or real_check(image, name))
+    cache = FeatureCache()
+    image = np.zeros((4, 5))
+    assert cache.checked_image(image, "source 1") is image
+    assert cache.checked_image(image, "source 1") is image
+    assert checks == ["source 1"]
+    bad = np.full((4, 5), np.nan)
+    for _ in range(2):  # a failed check is not remembered
+        with pytest.raises(InputError, match="source 2"):
+            cache.checked_image(bad, "source 2")
+    # an array converted on the way (integers to float64) is checked every time
+    levels = np.zeros((4, 5), dtype=np.uint8)
+    assert cache.checked_image(levels, "source 3").dtype == np.float64
+    cache.checked_image(levels, "source 3")
+    assert checks == ["source 1", "source 2", "source 2", "source 3", "source 3"]

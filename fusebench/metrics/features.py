@@ -26,6 +26,8 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..images import check_image
+
 
 def image_digest(image: np.ndarray) -> str:
     """Content hash of an array (values, shape and dtype)."""
@@ -57,6 +59,8 @@ class FeatureCache:
         # Hashing a 512×512 image costs ~2.5 ms and metrics look the same arrays up many times,
         # so digests are remembered per array object (arrays given to the cache must not change).
         self._digests: dict[int, tuple[weakref.ref, str]] = {}
+        # the same for the arrays that passed check_image as they are (a sample's sources)
+        self._checked: dict[int, weakref.ref] = {}
 
     def digest(self, image: np.ndarray) -> str:
         """:func:`image_digest` of ``image``, remembered while the array object lives."""
@@ -70,6 +74,24 @@ class FeatureCache:
             return value
         self._digests[id(image)] = (reference, value)
         return value
+
+    def checked_image(self, image: np.ndarray, name: str) -> np.ndarray:
+        """:func:`fusebench.images.check_image` of ``image``, once per array object.
+
+        An array that passes unchanged (float64) is remembered while it lives, so a sample's
+        sources are validated once however many metrics and fused images score them; like every
+        array given to the cache, it must not change afterwards.
+        """
+        known = self._checked.get(id(image))
+        if known is not None and known() is image:
+            return image
+        checked = check_image(image, name)
+        if checked is image:
+            try:
+                self._checked[id(image)] = weakref.ref(image)
+            except TypeError:  # not weak-referenceable: just do not remember
+                pass
+        return checked
 
     def get(self, feature: str, compute: Callable[..., Any], image: np.ndarray | tuple,
             **params: Any) -> Any:
@@ -152,6 +174,7 @@ class FeatureCache:
         """Forget the in-memory entries (the disk cache stays)."""
         self._memory.clear()
         self._digests.clear()
+        self._checked.clear()
 
     def _load(self, key: str) -> Any:
         if self.directory is None:

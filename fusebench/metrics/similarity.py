@@ -302,10 +302,20 @@ def ssim_sources_cddfuse(fused: np.ndarray, sources: list[np.ndarray],
 
 def _correlation(x: np.ndarray, y: np.ndarray) -> float:
     """Pearson correlation of two images; 0 when either is constant (no linear relation to see)."""
-    x = x - x.mean()
-    y = y - y.mean()
-    norm = math.sqrt(float(np.dot(x.ravel(), x.ravel())) * float(np.dot(y.ravel(), y.ravel())))
-    return 0.0 if norm == 0.0 else float(np.dot(x.ravel(), y.ravel())) / norm
+    return _centred_correlation(_Centred(x), _Centred(y))
+
+
+class _Centred:
+    """An image minus its mean, flattened, with its sum of squares (a correlation's parts)."""
+
+    def __init__(self, image: np.ndarray):
+        self.values = (image - image.mean()).ravel()
+        self.squares = float(np.dot(self.values, self.values))
+
+
+def _centred_correlation(x: _Centred, y: _Centred) -> float:
+    norm = math.sqrt(x.squares * y.squares)
+    return 0.0 if norm == 0.0 else float(np.dot(x.values, y.values)) / norm
 
 
 def _evaluator_correlation(x: np.ndarray, y: np.ndarray) -> np.floating:
@@ -338,7 +348,9 @@ def cc(fused: np.ndarray, sources: list[np.ndarray]) -> float:
     1.0
     """
     fused = np.asarray(fused, dtype=np.float64)
-    return float(np.mean([_correlation(*float_pair(source, fused)) for source in sources]))
+    centred = _Centred(fused)  # once for every source
+    return float(np.mean([_centred_correlation(_Centred(float_pair(source, fused)[0]), centred)
+                          for source in sources]))
 
 
 @register_metric("cc", variant="cddfuse", citation=CDDFUSE_2023,

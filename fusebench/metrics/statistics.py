@@ -134,7 +134,7 @@ def _squared_differences(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(F(i, j) − F(i, j−1))² along rows and (F(i, j) − F(i−1, j))² down columns."""
     along_rows = np.diff(image, axis=1)
     down_columns = np.diff(image, axis=0)
-    return along_rows * along_rows, down_columns * down_columns
+    return np.square(along_rows, out=along_rows), np.square(down_columns, out=down_columns)
 
 
 @register_metric("sf", variant="mefb", citation=MEFB_2021,
@@ -245,9 +245,14 @@ def ag(fused: np.ndarray) -> float:
     if min(fused.shape) < 2:
         raise InputError(f"the average gradient needs at least 2×2 pixels, got {fused.shape}")
     corner = fused[:-1, :-1]
-    across = fused[:-1, 1:] - corner
-    down = fused[1:, :-1] - corner
-    return float(np.mean(np.sqrt((across * across + down * down) / 2)))
+    # √((across² + down²)/2), in place
+    strength = np.subtract(fused[:-1, 1:], corner)
+    strength *= strength
+    down = np.subtract(fused[1:, :-1], corner)
+    down *= down
+    strength += down
+    strength /= 2
+    return float(np.mean(np.sqrt(strength, out=strength)))
 
 
 @register_metric("ag", variant="vifb", citation=VIFB_2020,

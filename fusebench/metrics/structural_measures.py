@@ -212,7 +212,10 @@ def _edge_preservation(source: HaarDetails, fused: HaarDetails) -> np.ndarray:
     """EP = Σ_bands exp(−|band_X − band_F|), in (0, 3]."""
     total = None
     for source_band, fused_band in zip(source.bands, fused.bands):
-        term = np.exp(-np.abs(source_band - fused_band))
+        term = np.subtract(source_band, fused_band)
+        np.abs(term, out=term)
+        np.negative(term, out=term)
+        np.exp(term, out=term)
         total = term if total is None else np.add(total, term, out=total)
     return total
 
@@ -220,6 +223,15 @@ def _edge_preservation(source: HaarDetails, fused: HaarDetails) -> np.ndarray:
 def _detail_energy(details: HaarDetails) -> np.ndarray:
     """W = H² + V² + D²."""
     return sum(band * band for band in details.bands)
+
+
+def _detail_energies(features: FeatureCache, image: np.ndarray) -> list[np.ndarray]:
+    """W of every Haar level of an image, cached (a source's, per sample)."""
+    def energies(image: np.ndarray) -> list[np.ndarray]:
+        return [_detail_energy(level)
+                for level in features.get("haar_details", haar_details, image)]
+
+    return features.get("haar_detail_energies", energies, image)
 
 
 @register_metric("qm", kind="blind", direction="higher", range=(0.0, 3.0),
@@ -240,7 +252,7 @@ def qm(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache)
     sources : sequence of ndarray, shape (H, W)
         One or more, at least 4×4.
     features : FeatureCache
-        Keeps every image's Haar details (``"haar_details"``).
+        Keeps every image's Haar details (``"haar_details"``) and the sources' detail energies.
 
     Returns
     -------
@@ -249,13 +261,14 @@ def qm(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache)
     """
     fused_details = features.get("haar_details", haar_details, fused)
     source_details = [features.get("haar_details", haar_details, source) for source in sources]
+    source_energies = [_detail_energies(features, source) for source in sources]
     value = 1.0
     for level, exponent in enumerate(QM_LEVELS):
         preserved = weights = 0.0
         mean_preservation = 0.0
-        for details in source_details:
+        for details, energies in zip(source_details, source_energies):
             preservation = _edge_preservation(details[level], fused_details[level])
-            energy = _detail_energy(details[level])
+            energy = energies[level]
             preserved += float(np.vdot(preservation, energy))
             weights += float(energy.sum())
             mean_preservation += float(preservation.mean()) / len(sources)

@@ -78,23 +78,27 @@ PIELLA_2003 = ("G. Piella, H. Heijmans, A new quality metric for image fusion, P
 
 # --- similarity indices --------------------------------------------------------------------------
 
-def uiqi_map(first: LocalMoments, second: LocalMoments,
-             covariance: np.ndarray | None = None) -> np.ndarray:
+def uiqi_map(first: LocalMoments, second: LocalMoments, covariance: np.ndarray | None = None,
+             mean_squares: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Wang & Bovik's universal image quality index Q0 per window, with the zero guard.
 
     Q0 = 4 σ_xy μ_x μ_y / ((σ_x² + σ_y²)(μ_x² + μ_y²)); where the denominator is 0, 1 if the two
     windows are equal and 0 otherwise.
 
     ``covariance``, when given, is :func:`.windows.local_covariance` of the two (already
-    computed by the caller); it is overwritten with the result.
+    computed by the caller); it is overwritten with the result. ``mean_squares`` are μ_x² and
+    μ_y² when the caller has them (the same values).
     """
     # the formula's operations in its order, in place
     quality = local_covariance(first, second) if covariance is None else covariance
     quality *= 4.0
     quality *= first.mean
     quality *= second.mean
-    squares = first.mean * first.mean
-    squares += second.mean * second.mean
+    if mean_squares is None:
+        squares = first.mean * first.mean
+        squares += second.mean * second.mean
+    else:
+        squares = np.add(*mean_squares)
     denominator = first.variance + second.variance
     denominator *= squares
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -410,6 +410,12 @@ def _liu_ssim_with_fused(features: FeatureCache, fused: np.ndarray,
 
 # --- qc ------------------------------------------------------------------------------------------
 
+def _mean_square(features: FeatureCache, image: np.ndarray, moments: LocalMoments) -> np.ndarray:
+    """μ² of an image's window moments, cached (a source's, per sample)."""
+    return features.get("window_mean_square", lambda _, window: moments.mean * moments.mean,
+                        image, window=moments.window)
+
+
 def covariance_share(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     """Cvejic's sim = σ_AF / (σ_AF + σ_BF) clipped to [0, 1]; ½ where the sum is 0."""
     total = first + second
@@ -446,16 +452,21 @@ def qc(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache)
     fused_moments = cached_moments(features, fused, UIQI_WINDOW, exact_flat=True)
     first, second = (cached_moments(features, source, UIQI_WINDOW, exact_flat=True)
                      for source in sources)
+    first_square, second_square = (_mean_square(features, source, moments)
+                                   for source, moments in zip(sources, (first, second)))
 
     def cvejic_rows(rows: slice) -> np.ndarray:
         fused_rows, first_rows, second_rows = (moments.window_rows(rows)
                                                for moments in (fused_moments, first, second))
+        fused_square = fused_rows.mean * fused_rows.mean
         first_covariance = local_covariance(first_rows, fused_rows)
         second_covariance = local_covariance(second_rows, fused_rows)
         share = covariance_share(first_covariance, second_covariance)
         # the covariances are filtered once: uiqi_map takes them over (and overwrites them)
-        first_quality = uiqi_map(first_rows, fused_rows, first_covariance)
-        second_quality = uiqi_map(second_rows, fused_rows, second_covariance)
+        first_quality = uiqi_map(first_rows, fused_rows, first_covariance,
+                                 (first_square[rows], fused_square))
+        second_quality = uiqi_map(second_rows, fused_rows, second_covariance,
+                                  (second_square[rows], fused_square))
         # second + share · (first − second), in place
         first_quality -= second_quality
         first_quality *= share
@@ -601,7 +612,7 @@ def qy(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
     fused_moments = cached_moments(features, fused, Window.gaussian(), exact_flat=True)
     source_moments = [cached_moments(features, source, Window.gaussian(), exact_flat=True)
                       for source in sources]
-    source_squares = [_gaussian_mean_square(features, source, moments)
+    source_squares = [_mean_square(features, source, moments)
                       for source, moments in zip(sources, source_moments)]
     # the covariances filtered whole (a Gaussian filter costs more in blocks), the rest in blocks
     statistics = [WindowStatistics.from_moments(moments, fused_moments)
@@ -618,10 +629,6 @@ def qy(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
     return float(np.mean(map_in_blocks(yang_rows, fused_moments.mean.shape)))
 
 
-def _gaussian_mean_square(features: FeatureCache, source: np.ndarray,
-                          moments: LocalMoments) -> np.ndarray:
-    """μ² of a source's Gaussian-window moments, per sample (feature ``"gaussian_mean_square"``)."""
-    return features.get("gaussian_mean_square", lambda _: moments.mean * moments.mean, source)
 
 
 def _liu_yang_sources(sources: tuple, features: FeatureCache) -> tuple[np.ndarray, np.ndarray]:

@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import partial
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -383,7 +383,9 @@ def liu_ssim(first: LiuMoments, second: LiuMoments, covariance: np.ndarray,
 
 
 def _liu_ssim_with_fused(features: FeatureCache, fused: np.ndarray,
-                         sources: Sequence[np.ndarray], compute) -> np.ndarray:
+                         sources: Sequence[np.ndarray],
+                         compute: Callable[[slice, list[np.ndarray], list[np.ndarray]], np.ndarray]
+                         ) -> np.ndarray:
     """The map ``compute(rows, ssim_maps, covariances)`` (each source's with F), a block of
     window rows at a time (:func:`.windows.map_in_blocks`).
 
@@ -441,7 +443,7 @@ def qc(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache)
     sources : sequence of two ndarray, shape (H, W)
         At least 8×8.
     features : FeatureCache
-        Keeps every image's window moments (shared with ``piella_q``).
+        Keeps every image's window moments (shared with ``piella_q``) and the sources' μ².
 
     Returns
     -------
@@ -627,8 +629,6 @@ def qy(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
         return yang_combination(source_ssim[rows], first_ssim, second_ssim, weight[rows])
 
     return float(np.mean(map_in_blocks(yang_rows, fused_moments.mean.shape)))
-
-
 
 
 def _liu_yang_sources(sources: tuple, features: FeatureCache) -> tuple[np.ndarray, np.ndarray]:

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from fusebench.errors import InputError
-from fusebench.metrics.features import FeatureCache, image_digest
+from fusebench.metrics.features import CACHE_DIGEST, FeatureCache, image_digest
 
 
 def gradient_x(image, *, scale=1.0):
@@ -33,9 +33,11 @@ def test_parameters_and_content_are_part_of_the_key():
 
 def test_digest_tells_shape_and_dtype_apart():
     image = np.zeros((4, 6))
-    assert image_digest(image) != image_digest(image.reshape(6, 4))
-    assert image_digest(image) != image_digest(image.astype(np.float32))
-    assert image_digest(image) == image_digest(np.zeros((4, 6)))
+    for algorithm in ("blake2b", CACHE_DIGEST):
+        digest = image_digest(image, algorithm)
+        assert digest != image_digest(image.reshape(6, 4), algorithm)
+        assert digest != image_digest(image.astype(np.float32), algorithm)
+        assert digest == image_digest(np.zeros((4, 6)), algorithm)
 
 
 def test_disk_cache_is_reused_by_a_new_cache(tmp_path):
@@ -59,7 +61,7 @@ def test_damaged_disk_entry_is_recomputed(tmp_path):
 def test_digest_is_remembered_per_array_object():
     cache = FeatureCache()
     image = np.arange(12.0).reshape(3, 4)
-    assert cache.digest(image) == image_digest(image)
+    assert cache.digest(image) == image_digest(image, CACHE_DIGEST)
     assert id(image) in cache._digests
     other = image + 0  # equal content, another object: same digest, computed afresh
     assert cache.digest(other) == cache.digest(image)

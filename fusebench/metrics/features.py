@@ -29,10 +29,22 @@ import numpy as np
 from ..images import check_image
 
 
-def image_digest(image: np.ndarray) -> str:
-    """Content hash of an array (values, shape and dtype)."""
+# The feature cache's content hash: SHA-1 hashes a 768 × 576 float64 image 2–2.5× faster than
+# BLAKE2b where the processor has SHA instructions (x86 since about 2017–2021, ARMv8) and about as
+# fast elsewhere. The run plan's keys, which must stay the same across versions, keep BLAKE2b.
+CACHE_DIGEST = "sha1"
+
+
+def image_digest(image: np.ndarray, algorithm: str = "blake2b") -> str:
+    """Content hash of an array (values, shape and dtype).
+
+    ``algorithm`` is a :mod:`hashlib` name; ``"blake2b"`` (16 bytes, the run plan's keys) or
+    :data:`CACHE_DIGEST` (the feature cache's).
+    """
     array = np.ascontiguousarray(image)
-    digest = hashlib.blake2b(array.view(np.uint8), digest_size=16)
+    data = array.view(np.uint8)
+    digest = (hashlib.blake2b(data, digest_size=16) if algorithm == "blake2b"
+              else hashlib.new(algorithm, data))
     digest.update(repr((array.shape, array.dtype.str)).encode())
     return digest.hexdigest()
 
@@ -56,18 +68,19 @@ class FeatureCache:
         self.directory = Path(directory) if directory is not None else None
         self.computed: Counter[str] = Counter()
         self._memory: dict[str, Any] = {}
-        # Hashing a 512×512 image costs ~2.5 ms and metrics look the same arrays up many times,
+        # Hashing a 768×576 image costs a few ms and metrics look the same arrays up many times,
         # so digests are remembered per array object (arrays given to the cache must not change).
         self._digests: dict[int, tuple[weakref.ref, str]] = {}
         # the same for the arrays that passed check_image as they are (a sample's sources)
         self._checked: dict[int, weakref.ref] = {}
 
     def digest(self, image: np.ndarray) -> str:
-        """:func:`image_digest` of ``image``, remembered while the array object lives."""
+        """:func:`image_digest` (:data:`CACHE_DIGEST`) of ``image``, remembered while the array
+        object lives."""
         known = self._digests.get(id(image))
         if known is not None and known[0]() is image:
             return known[1]
-        value = image_digest(image)
+        value = image_digest(image, CACHE_DIGEST)
         try:
             reference = weakref.ref(image)
         except TypeError:  # not weak-referenceable (e.g. a list): just do not remember

@@ -1,8 +1,10 @@
 """The feature cache: computed once per image content and parameters, optionally on disk."""
 
 import numpy as np
+import pytest
 
-from fusebench.metrics.features import FeatureCache, image_digest
+from fusebench.errors import InputError
+from fusebench.metrics.features import CACHE_DIGEST, FeatureCache, image_digest
 
 
 def gradient_x(image, *, scale=1.0):
@@ -31,9 +33,11 @@ def test_parameters_and_content_are_part_of_the_key():
 
 def test_digest_tells_shape_and_dtype_apart():
     image = np.zeros((4, 6))
-    assert image_digest(image) != image_digest(image.reshape(6, 4))
-    assert image_digest(image) != image_digest(image.astype(np.float32))
-    assert image_digest(image) == image_digest(np.zeros((4, 6)))
+    for algorithm in ("blake2b", CACHE_DIGEST):
+        digest = image_digest(image, algorithm)
+        assert digest != image_digest(image.reshape(6, 4), algorithm)
+        assert digest != image_digest(image.astype(np.float32), algorithm)
+        assert digest == image_digest(np.zeros((4, 6)), algorithm)
 
 
 def test_disk_cache_is_reused_by_a_new_cache(tmp_path):
@@ -57,7 +61,7 @@ def test_damaged_disk_entry_is_recomputed(tmp_path):
 def test_digest_is_remembered_per_array_object():
     cache = FeatureCache()
     image = np.arange(12.0).reshape(3, 4)
-    assert cache.digest(image) == image_digest(image)
+    assert cache.digest(image) == image_digest(image, CACHE_DIGEST)
     assert id(image) in cache._digests
     other = image + 0  # equal content, another object: same digest, computed afresh
     assert cache.digest(other) == cache.digest(image)
@@ -79,3 +83,26 @@ def test_a_tuple_of_images_is_keyed_by_each_image():
     assert cache.computed["sum"] == 4
     # each part's digest is remembered: a tuple is not stacked and hashed as a whole
     assert {id(first), id(second)} <= set(cache._digests)
+
+
+def test_an_array_is_validated_once(monkeypatch):
+    from fusebench.metrics import features
+
+    checks = []
+    real_check = features.check_image
+    monkeypatch.setattr(features, "check_image",
+                        lambda image, name: checks.append(name) or real_check(image, name))
+    cache = FeatureCache()
+    image = np.zeros((4, 5))
+    assert cache.checked_image(image, "source 1") is image
+    assert cache.checked_image(image, "source 1") is image
+    assert checks == ["source 1"]
+    bad = np.full((4, 5), np.nan)
+    for _ in range(2):  # a failed check is not remembered
+        with pytest.raises(InputError, match="source 2"):
+            cache.checked_image(bad, "source 2")
+    # an array converted on the way (integers to float64) is checked every time
+    levels = np.zeros((4, 5), dtype=np.uint8)
+    assert cache.checked_image(levels, "source 3").dtype == np.float64
+    cache.checked_image(levels, "source 3")
+    assert checks == ["source 1", "source 2", "source 2", "source 3", "source 3"]

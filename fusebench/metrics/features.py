@@ -26,11 +26,25 @@ from typing import Any, Callable
 
 import numpy as np
 
+from ..images import check_image
 
-def image_digest(image: np.ndarray) -> str:
-    """Content hash of an array (values, shape and dtype)."""
+
+# The feature cache's content hash: SHA-1 hashes a 768 × 576 float64 image 2–2.5× faster than
+# BLAKE2b where the processor has SHA instructions (x86 since about 2017–2021, ARMv8) and about as
+# fast elsewhere. The run plan's keys, which must stay the same across versions, keep BLAKE2b.
+CACHE_DIGEST = "sha1"
+
+
+def image_digest(image: np.ndarray, algorithm: str = "blake2b") -> str:
+    """Content hash of an array (values, shape and dtype).
+
+    ``algorithm`` is a :mod:`hashlib` name; ``"blake2b"`` (16 bytes, the run plan's keys) or
+    :data:`CACHE_DIGEST` (the feature cache's).
+    """
     array = np.ascontiguousarray(image)
-    digest = hashlib.blake2b(array.view(np.uint8), digest_size=16)
+    data = array.view(np.uint8)
+    digest = (hashlib.blake2b(data, digest_size=16) if algorithm == "blake2b"
+              else hashlib.new(algorithm, data))
     digest.update(repr((array.shape, array.dtype.str)).encode())
     return digest.hexdigest()
 
@@ -54,22 +68,43 @@ class FeatureCache:
         self.directory = Path(directory) if directory is not None else None
         self.computed: Counter[str] = Counter()
         self._memory: dict[str, Any] = {}
-        # Hashing a 512×512 image costs ~2.5 ms and metrics look the same arrays up many times,
+        # Hashing a 768×576 image costs a few ms and metrics look the same arrays up many times,
         # so digests are remembered per array object (arrays given to the cache must not change).
         self._digests: dict[int, tuple[weakref.ref, str]] = {}
+        # the same for the arrays that passed check_image as they are (a sample's sources)
+        self._checked: dict[int, weakref.ref] = {}
 
     def digest(self, image: np.ndarray) -> str:
-        """:func:`image_digest` of ``image``, remembered while the array object lives."""
+        """:func:`image_digest` (:data:`CACHE_DIGEST`) of ``image``, remembered while the array
+        object lives."""
         known = self._digests.get(id(image))
         if known is not None and known[0]() is image:
             return known[1]
-        value = image_digest(image)
+        value = image_digest(image, CACHE_DIGEST)
         try:
             reference = weakref.ref(image)
         except TypeError:  # not weak-referenceable (e.g. a list): just do not remember
             return value
         self._digests[id(image)] = (reference, value)
         return value
+
+    def checked_image(self, image: np.ndarray, name: str) -> np.ndarray:
+        """:func:`fusebench.images.check_image` of ``image``, once per array object.
+
+        An array that passes unchanged (float64) is remembered while it lives, so a sample's
+        sources are validated once however many metrics and fused images score them; like every
+        array given to the cache, it must not change afterwards.
+        """
+        known = self._checked.get(id(image))
+        if known is not None and known() is image:
+            return image
+        checked = check_image(image, name)
+        if checked is image:
+            try:
+                self._checked[id(image)] = weakref.ref(image)
+            except TypeError:  # not weak-referenceable: just do not remember
+                pass
+        return checked
 
     def get(self, feature: str, compute: Callable[..., Any], image: np.ndarray | tuple,
             **params: Any) -> Any:
@@ -158,6 +193,7 @@ class FeatureCache:
         """Forget the in-memory entries (the disk cache stays)."""
         self._memory.clear()
         self._digests.clear()
+        self._checked.clear()
 
     def _load(self, key: str) -> Any:
         if self.directory is None:

@@ -11,7 +11,7 @@ import io
 import os
 import tempfile
 from pathlib import Path
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -232,8 +232,11 @@ def check_sources(sources: Sequence[np.ndarray], names: Sequence[str] | None = N
                   minimum: int = 2,
                   check: Callable[[np.ndarray, str], np.ndarray] = check_image
                   ) -> list[np.ndarray]:
-    """Validate a list of source images: at least ``minimum``, each valid (``check(image, name)``:
-    :func:`check_image`, or a feature cache's memo of it), all of one H × W."""
+    """Validate a list of source images: at least ``minimum``, each valid, all of one H × W.
+
+    ``check(image, name)`` validates one image: :func:`check_image`, or a feature cache's memo of
+    it (:meth:`~fusebench.metrics.features.FeatureCache.checked_image`).
+    """
     if isinstance(sources, np.ndarray):
         raise InputError("sources must be a list of images, not a single array")
     sources = list(sources)

@@ -28,7 +28,6 @@ import numpy as np
 
 from ..images import check_image
 
-
 # The feature cache's content hash: SHA-1 hashes a 768 × 576 float64 image 2–2.5× faster than
 # BLAKE2b where the processor has SHA instructions (x86 since about 2017–2021, ARMv8) and about as
 # fast elsewhere. The run plan's keys, which must stay the same across versions, keep BLAKE2b.
@@ -75,8 +74,7 @@ class FeatureCache:
         self._checked: dict[int, weakref.ref] = {}
 
     def digest(self, image: np.ndarray) -> str:
-        """:func:`image_digest` (:data:`CACHE_DIGEST`) of ``image``, remembered while the array
-        object lives."""
+        """:func:`image_digest` of ``image`` (:data:`CACHE_DIGEST`), remembered while it lives."""
         known = self._digests.get(id(image))
         if known is not None and known[0]() is image:
             return known[1]

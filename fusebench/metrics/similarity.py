@@ -172,8 +172,11 @@ def psnr_sources_cddfuse(fused: np.ndarray, sources: list[np.ndarray]) -> float:
 
 def _wang_ssim_scores(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
                       features: FeatureCache) -> list[float]:
-    """Wang's SSIM (as the metric ``ssim``) of every source with F, each image's moments cached
-    (F's shared with the other metrics of its ``ssim`` window, ``qy``'s among them)."""
+    """Wang's SSIM (as the metric ``ssim``) of every source with F.
+
+    Each image's moments come from the cache (F's are shared with the other metrics of the
+    ``ssim`` window, ``qy``'s among them).
+    """
     window = Window.gaussian()
     fused_moments = cached_moments(features, fused, window)
     return [_mean_ssim(WindowStatistics.from_moments(cached_moments(features, source, window),

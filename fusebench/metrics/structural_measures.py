@@ -37,7 +37,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from functools import partial
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -305,9 +305,11 @@ class LiuMoments:
     flat: np.ndarray
 
     def window_rows(self, rows: slice) -> LiuMoments:
-        """The moments of the windows in ``rows``, with the image rows they cover (as
-        :meth:`.windows.LocalMoments.window_rows`: filtered blocks starting at multiples of 16
-        rows give exactly those rows of the whole image's filters)."""
+        """The moments of the windows in ``rows``, with the image rows they cover.
+
+        As :meth:`.windows.LocalMoments.window_rows`: filtered blocks starting at multiples of 16
+        rows give exactly those rows of the whole image's filters.
+        """
         image_rows = slice(rows.start, rows.stop + LIU_SSIM_SIZE - 1)
         return LiuMoments(self.image[image_rows], self.mean[rows], self.variance[rows],
                           self.flat[rows])
@@ -341,8 +343,10 @@ def _liu_mean_square(features: FeatureCache, image: np.ndarray) -> np.ndarray:
 
 
 def liu_covariance(first: LiuMoments, second: LiuMoments) -> np.ndarray:
-    """``ssim_yang``'s covariance σ_12 = E[xy] − μ_1 μ_2 of two images, exactly 0 where either
-    window is flat."""
+    """``ssim_yang``'s covariance σ_12 = E[xy] − μ_1 μ_2 of two images.
+
+    Exactly 0 where either window is flat.
+    """
     if first.image.shape != second.image.shape:
         raise InputError(f"images differ in shape: {first.image.shape} and {second.image.shape}")
     covariance = _liu_filter(first.image * second.image)
@@ -386,12 +390,12 @@ def _liu_ssim_with_fused(features: FeatureCache, fused: np.ndarray,
                          sources: Sequence[np.ndarray],
                          compute: Callable[[slice, list[np.ndarray], list[np.ndarray]], np.ndarray]
                          ) -> np.ndarray:
-    """The map ``compute(rows, ssim_maps, covariances)`` (each source's with F), a block of
-    window rows at a time (:func:`.windows.map_in_blocks`).
+    """The map ``compute(rows, ssim_maps, covariances)``, a block of window rows at a time.
 
-    The covariances are filtered over the whole image (a Gaussian filter costs more in blocks)
-    and are this call's own (``compute`` may overwrite them); μ² of the sources comes from the
-    cache, F's is computed per block.
+    ``ssim_maps`` and ``covariances`` are each source's with F in those rows
+    (:func:`.windows.map_in_blocks`). The covariances are filtered over the whole image (a
+    Gaussian filter costs more in blocks) and are this call's own (``compute`` may overwrite
+    them); μ² of the sources comes from the cache, F's is computed per block.
     """
     fused_moments = _cached_liu_moments(features, fused)
     source_moments = [_cached_liu_moments(features, source) for source in sources]

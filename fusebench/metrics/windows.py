@@ -297,13 +297,12 @@ class LocalMoments:
     flat: np.ndarray | None = None
 
     def window_rows(self, rows: slice) -> LocalMoments:
-        """The moments of the windows in ``rows`` (consecutive rows of 'valid' windows), with the
-        image rows those windows cover.
+        """The moments of the windows in ``rows``, with the image rows those windows cover.
 
-        Filters of such a block (:func:`local_covariance`) give exactly those rows of the whole
-        image's filters when ``rows.start`` is a multiple of 16 (:data:`MAP_BLOCK` is): box sums
-        always, Gaussian filters because :func:`separable_filter`'s column blocks then start at
-        the same rows.
+        ``rows`` are consecutive rows of 'valid' windows. Filters of such a block
+        (:func:`local_covariance`) give exactly those rows of the whole image's filters when
+        ``rows.start`` is a multiple of 16 (:data:`MAP_BLOCK` is): box sums always, Gaussian
+        filters because :func:`separable_filter`'s column blocks then start at the same rows.
         """
         if self.window.shape != "valid":
             raise ParameterError("blocks of window rows need 'valid' windows")
@@ -312,7 +311,7 @@ class LocalMoments:
                             self.variance[rows], None if self.flat is None else self.flat[rows])
 
 
-# Window rows per block in map_in_blocks (a multiple of separable_filter's 16 column rows).
+# Window rows per block in map_in_blocks (a multiple of separable_filter's column blocks, 16 or 8).
 MAP_BLOCK = 64
 
 

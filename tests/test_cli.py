@@ -414,11 +414,14 @@ def test_list_citations_numbers_each_work_once_with_its_citers(cli):
 
 @pytest.mark.slow
 def test_a_reader_that_leaves_early_ends_the_command_quietly():
-    import subprocess
-
-    command = [sys.executable, "-m", "fusebench", "list"]
-    listing = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE)
-    listing.stdout.readline()
-    listing.stdout.close()  # as `| head -1` does
-    assert listing.wait(timeout=120) == 141
-    assert listing.stderr.read() == b""
+    # a reader that has already left (as `| head -1` has once it read its line): the first write
+    # fails, whatever the size of the listing and the pipe's buffer
+    read_end, write_end = os.pipe()
+    os.close(read_end)
+    try:
+        listing = subprocess.run([sys.executable, "-m", "fusebench", "list"], stdout=write_end,
+                                 stderr=subprocess.PIPE, timeout=120)
+    finally:
+        os.close(write_end)
+    assert listing.returncode == 141
+    assert listing.stderr == b""

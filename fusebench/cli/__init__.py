@@ -50,7 +50,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except SystemExit as exc:  # argparse exits on --help (0) and on usage errors (2)
         return exc.code if isinstance(exc.code, int) else EXIT_USER_ERROR
     try:
-        return args.command(args)
+        code = args.command(args)
+        sys.stdout.flush()  # inside the try: a reader that left shows up here, not at exit
+        return code
     except FuseBenchError as exc:
         message = " ".join(str(exc).split())  # exactly one line, whatever the message holds
         print(f"fusebench: error: {message}", file=sys.stderr)

@@ -51,19 +51,28 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
 
-    sample = fusebench.load_dataset("multifocus", mask="blobs", images=("camera",), size=args.size)[0]
+    sample = fusebench.load_dataset("multifocus", mask="blobs", images=("camera",), size=args.size)[
+        0
+    ]
     base = fusebench.fuse(sample.sources, "laplacian")
     rng = np.random.default_rng(0)
     # a distinct fused image per call, so its own features are computed inside the timing
-    fused_images = [np.clip(np.round(base + rng.normal(0, 0.5, base.shape)), 0, 255)
-                    for _ in range(args.repeats + 1)]
+    fused_images = [
+        np.clip(np.round(base + rng.normal(0, 0.5, base.shape)), 0, 255)
+        for _ in range(args.repeats + 1)
+    ]
 
     metrics = [m for m in fusebench.list_metrics()]
     cache = FeatureCache()
     for metric in metrics:  # warm the cache with the sources' and the reference's features
         spec = f"{metric['name']}:{metric['variant']}"
-        fusebench.score(spec, fused_images[-1], sources=sample.sources, reference=sample.reference,
-                        features=cache)
+        fusebench.score(
+            spec,
+            fused_images[-1],
+            sources=sample.sources,
+            reference=sample.reference,
+            features=cache,
+        )
 
     # The per-metric figures leave out the fused image's phase congruency (timed on its own below);
     # its gradients and other cheap intermediates are computed inside the timing.
@@ -77,9 +86,15 @@ def main() -> None:
         if metric["kind"] == "blind":
             blind_specs.append(spec)
         seconds = median_seconds(
-            lambda i: fusebench.score(spec, fused_images[i], sources=sample.sources,
-                                      reference=sample.reference, features=cache),
-            args.repeats)
+            lambda i: fusebench.score(
+                spec,
+                fused_images[i],
+                sources=sample.sources,
+                reference=sample.reference,
+                features=cache,
+            ),
+            args.repeats,
+        )
         uses_pc = "phase_congruency" in metric["needs"]
         ratio = "(PC metric)" if uses_pc else f"{seconds / METRIC_BUDGET:.2f}"
         print(f"{spec:<24}{seconds * 1e3:>9.1f}{ratio:>16}")
@@ -87,21 +102,37 @@ def main() -> None:
 
     fresh = [np.clip(f + 1, 0, 255) for f in fused_images]  # unseen by the cache again
     blind_set = median_seconds(
-        lambda i: [fusebench.score(spec, fresh[i], sources=sample.sources, features=cache)
-                   for spec in blind_specs], args.repeats)
-    print(f"\nwhole blind set ({len(blind_specs)} metrics): {blind_set * 1e3:.0f} ms, "
-          f"ratio to the {BLIND_SET_BUDGET:.1f} s budget {blind_set / BLIND_SET_BUDGET:.2f}")
+        lambda i: [
+            fusebench.score(spec, fresh[i], sources=sample.sources, features=cache)
+            for spec in blind_specs
+        ],
+        args.repeats,
+    )
+    print(
+        f"\nwhole blind set ({len(blind_specs)} metrics): {blind_set * 1e3:.0f} ms, "
+        f"ratio to the {BLIND_SET_BUDGET:.1f} s budget {blind_set / BLIND_SET_BUDGET:.2f}"
+    )
 
     from skimage.metrics import structural_similarity
 
     skimage_ssim = median_seconds(
-        lambda i: structural_similarity(sample.reference, fused_images[i], data_range=255,
-                                        gaussian_weights=True, sigma=1.5,
-                                        use_sample_covariance=False), args.repeats)
-    ours = median_seconds(lambda i: fusebench.score("ssim", fused_images[i], reference=sample.reference),
-                          args.repeats)
-    print(f"baseline: scikit-image SSIM {skimage_ssim * 1e3:.1f} ms; fusebench ssim {ours * 1e3:.1f} ms "
-          f"(ratio {skimage_ssim / ours:.2f}× faster)")
+        lambda i: structural_similarity(
+            sample.reference,
+            fused_images[i],
+            data_range=255,
+            gaussian_weights=True,
+            sigma=1.5,
+            use_sample_covariance=False,
+        ),
+        args.repeats,
+    )
+    ours = median_seconds(
+        lambda i: fusebench.score("ssim", fused_images[i], reference=sample.reference), args.repeats
+    )
+    print(
+        f"baseline: scikit-image SSIM {skimage_ssim * 1e3:.1f} ms; fusebench ssim {ours * 1e3:.1f} ms "
+        f"(ratio {skimage_ssim / ours:.2f}× faster)"
+    )
 
 
 if __name__ == "__main__":

@@ -59,6 +59,7 @@ def contenders(image: np.ndarray) -> dict:
         def call():
             pc_module._cached_bank.cache_clear()
             return phase_congruency(image, preset)
+
         return call
 
     return {
@@ -153,21 +154,27 @@ def stage_profile(image: np.ndarray, preset: str, repeats: int) -> tuple[float, 
         start = time.perf_counter()
         pc_module._cached_bank(bank_key(image.shape, preset))
         builds.append(time.perf_counter() - start)
-    return (statistics.median(wholes) * 1e3,
-            {stage: statistics.median(times) * 1e3 for stage, times in stages.items()},
-            statistics.median(builds) * 1e3)
+    return (
+        statistics.median(wholes) * 1e3,
+        {stage: statistics.median(times) * 1e3 for stage, times in stages.items()},
+        statistics.median(builds) * 1e3,
+    )
 
 
 def bank_key(shape: tuple[int, int], preset: str) -> pc_module._BankKey:
     """The filter cache's key for ``preset`` at its defaults, as phase_congruency forms it."""
     params = pc_module.PRESETS[preset].resolve({})
-    return pc_module._BankKey(shape, preset, tuple(
-        (name, params[name]) for name in pc_module._FILTER_PARAMS if name in params))
+    return pc_module._BankKey(
+        shape,
+        preset,
+        tuple((name, params[name]) for name in pc_module._FILTER_PARAMS if name in params),
+    )
 
 
 def peak_memory(preset: str) -> dict:
-    output = subprocess.run([sys.executable, "-c", MEMORY_PROBE, preset], check=True,
-                            capture_output=True, text=True).stdout
+    output = subprocess.run(
+        [sys.executable, "-c", MEMORY_PROBE, preset], check=True, capture_output=True, text=True
+    ).stdout
     return json.loads(output.strip().splitlines()[-1])
 
 
@@ -180,14 +187,18 @@ def main() -> None:
 
     image = data.camera().astype(np.float64)
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
-    print(f"image {image.shape[0]}×{image.shape[1]} float64, {cpus} CPU(s), "
-          f"numpy {np.__version__}, {args.repeats} interleaved repeats (median, min)")
+    print(
+        f"image {image.shape[0]}×{image.shape[1]} float64, {cpus} CPU(s), "
+        f"numpy {np.__version__}, {args.repeats} interleaved repeats (median, min)"
+    )
     seconds = time_interleaved(image, args.repeats)
     baseline = statistics.median(seconds["phasepack.phasecong(nscale=4)"])
     for name, values in seconds.items():
         median = statistics.median(values)
-        print(f"  {name:32s} {median * 1e3:8.1f} ms  (min {min(values) * 1e3:6.1f})"
-              f"  phasepack/this {baseline / median:5.2f}×")
+        print(
+            f"  {name:32s} {median * 1e3:8.1f} ms  (min {min(values) * 1e3:6.1f})"
+            f"  phasepack/this {baseline / median:5.2f}×"
+        )
 
     print("kovesi2010 vs phasepack, largest absolute difference:")
     for name, value in agreement(image).items():
@@ -200,18 +211,24 @@ def main() -> None:
             print(f"  {preset}: {whole:.1f} ms")
             for stage, ms in stages.items():
                 print(f"    {stage:64s} {ms:6.1f}")
-            print(f"    {'other (input checks, rfft2, allocation, threads; by difference)':64s} "
-                  f"{whole - sum(stages.values()):6.1f}")
+            print(
+                f"    {'other (input checks, rfft2, allocation, threads; by difference)':64s} "
+                f"{whole - sum(stages.values()):6.1f}"
+            )
             print(f"    {'cold calls only: building the filter bank':64s} {build:6.1f}")
 
     if not args.skip_memory:
-        print("peak resident memory, 4096×4096 float64 "
-              "(a subprocess each, interpreter and image included):")
+        print(
+            "peak resident memory, 4096×4096 float64 "
+            "(a subprocess each, interpreter and image included):"
+        )
         for preset in ("liu2007", "kovesi2010"):
             probe = peak_memory(preset)
-            print(f"  {preset:10s} peak {probe['peak_kib'] / 2**20:5.2f} GiB "
-                  f"(before the call {probe['before_kib'] / 2**20:4.2f} GiB), "
-                  f"{probe['seconds']:5.1f} s")
+            print(
+                f"  {preset:10s} peak {probe['peak_kib'] / 2**20:5.2f} GiB "
+                f"(before the call {probe['before_kib'] / 2**20:4.2f} GiB), "
+                f"{probe['seconds']:5.1f} s"
+            )
 
 
 if __name__ == "__main__":

@@ -38,24 +38,43 @@ OVERHEAD_SAMPLES = (200, 1000)
 def suite_text(size: int) -> str:
     """The suite file: every registered metric variant."""
     metrics = ", ".join(f'"{plugin.key}"' for plugin in fusebench.registry.METRICS)
-    datasets = "".join(f'''
+    datasets = "".join(
+        f'''
 [[datasets]]
 name = "multifocus"
 label = "mf-{mask}"
 mask = "{mask}"
 images = {json.dumps(IMAGES)}
 size = {size}
-''' for mask in ("halves", "blobs"))
-    algorithms = "".join(f'\n[[algorithms]]\nname = "{name}"\n' + ("levels = 4\n" if name != "average" else "")
-                         for name in ALGORITHMS)
+'''
+        for mask in ("halves", "blobs")
+    )
+    algorithms = "".join(
+        f'\n[[algorithms]]\nname = "{name}"\n' + ("levels = 4\n" if name != "average" else "")
+        for name in ALGORITHMS
+    )
     return f'[suite]\nname = "bench"\nmetrics = [{metrics}]\n{datasets}{algorithms}'
 
 
 def timed_cli_run(suite: Path, run_dir: Path, workers: int) -> float:
     """Wall time of ``fusebench run`` in a new process (start-up and imports included)."""
     start = time.perf_counter()
-    subprocess.run([sys.executable, "-m", "fusebench", "run", str(suite), "--run-dir", str(run_dir),
-                    "--workers", str(workers), "--quiet"], check=True, stdout=subprocess.DEVNULL)
+    subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fusebench",
+            "run",
+            str(suite),
+            "--run-dir",
+            str(run_dir),
+            "--workers",
+            str(workers),
+            "--quiet",
+        ],
+        check=True,
+        stdout=subprocess.DEVNULL,
+    )
     return time.perf_counter() - start
 
 
@@ -64,8 +83,10 @@ def parallel_and_cached(size: int) -> None:
         suite_file = Path(tmp) / "bench.toml"
         suite_file.write_text(suite_text(size))
         suite = load_suite(suite_file)
-        print(f"suite: 8 pairs {size}×{size} × {len(ALGORITHMS)} algorithms × {len(suite.metrics)} "
-              f"metric variants")
+        print(
+            f"suite: 8 pairs {size}×{size} × {len(ALGORITHMS)} algorithms × {len(suite.metrics)} "
+            f"metric variants"
+        )
         # run_suite in this process (what the runner costs), then `fusebench run` in new processes
         # (what a user waits for, Python's start-up and imports included)
         one, first = timed_run(suite, Path(tmp) / "api1", 1)
@@ -73,22 +94,30 @@ def parallel_and_cached(size: int) -> None:
         cached, third = timed_run(suite, Path(tmp) / "api2", 2)
         assert first.ok and second.ok and third.tasks_computed == 0
         print(f"  run_suite, {len(first.results)} scores")
-        report(one, two, cached, first.results["value"].tolist() == second.results["value"].tolist())
+        report(
+            one, two, cached, first.results["value"].tolist() == second.results["value"].tolist()
+        )
         one = timed_cli_run(suite_file, Path(tmp) / "cli1", 1)
         two = timed_cli_run(suite_file, Path(tmp) / "cli2", 2)
         cached = timed_cli_run(suite_file, Path(tmp) / "cli2", 2)
         with ResultStore(Path(tmp) / "cli2", create=False) as store:
             assert not store.task_summary(store.latest_run())["tasks"]  # nothing recomputed
         print("  fusebench run (a new process each)")
-        report(one, two, cached, load_results(Path(tmp) / "cli1")["value"].tolist()
-               == first.results["value"].tolist())
+        report(
+            one,
+            two,
+            cached,
+            load_results(Path(tmp) / "cli1")["value"].tolist() == first.results["value"].tolist(),
+        )
 
 
 def report(one: float, two: float, cached: float, identical: bool) -> None:
     print(f"    workers=1              {one:8.2f} s")
     print(f"    workers=2              {two:8.2f} s   speed-up {one / two:.2f}×  (target ≥ 1.7×)")
-    print(f"    cached re-run          {cached:8.2f} s   {100 * cached / two:.1f} % of the first "
-          f"run (target < 5 %)")
+    print(
+        f"    cached re-run          {cached:8.2f} s   {100 * cached / two:.1f} % of the first "
+        f"run (target < 5 %)"
+    )
     print(f"    values identical to workers=1 (run_suite): {identical}")
 
 
@@ -105,11 +134,13 @@ def overhead() -> None:
     timings = {}
     with tempfile.TemporaryDirectory() as tmp:
         for count in OVERHEAD_SAMPLES:
-            suite = parse_suite({
-                "suite": {"name": "overhead", "metrics": ["rmse"], "plugins": [plugin]},
-                "datasets": [{"name": "bench_tiny_pairs", "count": count}],
-                "algorithms": [{"name": "average"}],
-            })
+            suite = parse_suite(
+                {
+                    "suite": {"name": "overhead", "metrics": ["rmse"], "plugins": [plugin]},
+                    "datasets": [{"name": "bench_tiny_pairs", "count": count}],
+                    "algorithms": [{"name": "average"}],
+                }
+            )
             samples = fusebench.load_dataset("bench_tiny_pairs", count=count)
             start = time.perf_counter()
             for sample in samples:
@@ -125,8 +156,10 @@ def overhead() -> None:
     for count, (loop, runner) in timings.items():
         print(f"  {count:5d} rows: plain loop {loop:7.3f} s, run_suite {runner:7.3f} s")
     fixed = (run_s - loop_s) - per_row * small
-    print(f"  overhead {1000 * per_row:.2f} ms per score row (target < 5 ms), plus {fixed:.2f} s "
-          f"per run (planning, store, starting the worker)")
+    print(
+        f"  overhead {1000 * per_row:.2f} ms per score row (target < 5 ms), plus {fixed:.2f} s "
+        f"per run (planning, store, starting the worker)"
+    )
 
 
 def main(argv=None) -> int:

@@ -44,13 +44,48 @@ from fusebench.registry import METRICS  # noqa: E402
 METRIC_BUDGET = 0.050
 SET_BUDGET = 0.5
 HEIGHT, WIDTH = 576, 768
-STANDARD_SET = ("en", "sd", "sf", "ag", "ei", "ce", "mi_qu", "nmi", "fmi", "qncie", "te", "qsf",
-                "qm", "qc", "qy", "qcb", "qcv", "vif", "scd", "cc", "psnr_sources",
-                "rmse_sources", "ssim_sources", "qabf", "mef_ssim")
+STANDARD_SET = (
+    "en",
+    "sd",
+    "sf",
+    "ag",
+    "ei",
+    "ce",
+    "mi_qu",
+    "nmi",
+    "fmi",
+    "qncie",
+    "te",
+    "qsf",
+    "qm",
+    "qc",
+    "qy",
+    "qcb",
+    "qcv",
+    "vif",
+    "scd",
+    "cc",
+    "psnr_sources",
+    "rmse_sources",
+    "ssim_sources",
+    "qabf",
+    "mef_ssim",
+)
 # the evaluator's method → fusebench's metric (its cddfuse variant)
-CDDFUSE_PAIRS = {"EN": "en", "SD": "sd", "SF": "sf", "AG": "ag", "MI": "mi_qu", "SCD": "scd",
-                 "VIFF": "vif", "Qabf": "qabf", "SSIM": "ssim_sources", "MSE": "mse_sources",
-                 "CC": "cc", "PSNR": "psnr_sources"}
+CDDFUSE_PAIRS = {
+    "EN": "en",
+    "SD": "sd",
+    "SF": "sf",
+    "AG": "ag",
+    "MI": "mi_qu",
+    "SCD": "scd",
+    "VIFF": "vif",
+    "Qabf": "qabf",
+    "SSIM": "ssim_sources",
+    "MSE": "mse_sources",
+    "CC": "cc",
+    "PSNR": "psnr_sources",
+}
 
 
 def median_seconds(call, repeats: int, clock=time.perf_counter) -> float:
@@ -73,8 +108,10 @@ def the_pair() -> tuple[list[np.ndarray], list[np.ndarray]]:
 
 
 def time_set(sources, fused, variant: str, repeats: int, clock) -> None:
-    print(f"one call, {WIDTH} × {HEIGHT}, sources' features cached (median of {repeats}; "
-          f"budget {METRIC_BUDGET * 1e3:.0f} ms):")
+    print(
+        f"one call, {WIDTH} × {HEIGHT}, sources' features cached (median of {repeats}; "
+        f"budget {METRIC_BUDGET * 1e3:.0f} ms):"
+    )
     total = 0.0
     for name in STANDARD_SET:
         if name not in METRICS.names():
@@ -85,16 +122,22 @@ def time_set(sources, fused, variant: str, repeats: int, clock) -> None:
         features = FeatureCache()
         fusebench.score(spec, fused[-1], sources=sources, features=features)  # sources' features
         seconds = median_seconds(
-            lambda i: fusebench.score(spec, fused[i], sources=sources, features=features), repeats,
-            clock)
+            lambda i: fusebench.score(spec, fused[i], sources=sources, features=features),
+            repeats,
+            clock,
+        )
         total += seconds
         print(f"  {spec:22s} {seconds * 1e3:8.1f} ms  ({seconds / METRIC_BUDGET:4.2f} of budget)")
-    print(f"  {'whole set':22s} {total * 1e3:8.1f} ms  ({total / SET_BUDGET:4.2f} of "
-          f"{SET_BUDGET:g} s)")
+    print(
+        f"  {'whole set':22s} {total * 1e3:8.1f} ms  ({total / SET_BUDGET:4.2f} of "
+        f"{SET_BUDGET:g} s)"
+    )
 
 
 def compare_with_cddfuse(checkout: Path, sources, fused, repeats: int, clock) -> None:
-    spec = importlib.util.spec_from_file_location("cddfuse_evaluator", checkout / "utils" / "Evaluator.py")
+    spec = importlib.util.spec_from_file_location(
+        "cddfuse_evaluator", checkout / "utils" / "Evaluator.py"
+    )
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
     evaluator = module.Evaluator
@@ -107,36 +150,56 @@ def compare_with_cddfuse(checkout: Path, sources, fused, repeats: int, clock) ->
         one_image = method in ("EN", "SD", "SF", "AG")
         args = (lambda f: (f,)) if one_image else (lambda f: (f, a, b))
         try:
-            theirs = median_seconds(lambda i: getattr(evaluator, method)(*args(evaluated[i])),
-                                    repeats, clock)
+            theirs = median_seconds(
+                lambda i: getattr(evaluator, method)(*args(evaluated[i])), repeats, clock
+            )
         except Exception as exc:  # e.g. its SSIM on today's scikit-image (float without data_range)
             print(f"  {method:5s} evaluator fails here: {type(exc).__name__}: {exc}")
             continue
         features = FeatureCache()
         fusebench.score(f"{name}:cddfuse", fused[-1], sources=sources, features=features)
-        ours = median_seconds(lambda i: fusebench.score(f"{name}:cddfuse", fused[i],
-                                                        sources=sources, features=features),
-                              repeats, clock)
-        difference = abs(getattr(evaluator, method)(*args(evaluated[0]))
-                         - fusebench.score(f"{name}:cddfuse", fused[0], sources=sources))
+        ours = median_seconds(
+            lambda i: fusebench.score(
+                f"{name}:cddfuse", fused[i], sources=sources, features=features
+            ),
+            repeats,
+            clock,
+        )
+        difference = abs(
+            getattr(evaluator, method)(*args(evaluated[0]))
+            - fusebench.score(f"{name}:cddfuse", fused[0], sources=sources)
+        )
         ours_total, theirs_total = ours_total + ours, theirs_total + theirs
-        print(f"  {method:5s} evaluator {theirs * 1e3:8.1f} ms  fusebench {ours * 1e3:7.1f} ms  "
-              f"{theirs / ours:6.1f}×  |difference| {difference:.1e}")
-    print(f"  total evaluator {theirs_total:.2f} s, fusebench {ours_total:.3f} s: "
-          f"{theirs_total / ours_total:.1f}× faster")
+        print(
+            f"  {method:5s} evaluator {theirs * 1e3:8.1f} ms  fusebench {ours * 1e3:7.1f} ms  "
+            f"{theirs / ours:6.1f}×  |difference| {difference:.1e}"
+        )
+    print(
+        f"  total evaluator {theirs_total:.2f} s, fusebench {ours_total:.3f} s: "
+        f"{theirs_total / ours_total:.1f}× faster"
+    )
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
-    parser.add_argument("--variant", default="default",
-                        help="variant to time where a metric has it (default, vifb, mefb, liu2012, "
-                             "cddfuse)")
-    parser.add_argument("--cddfuse", type=Path, metavar="CHECKOUT",
-                        help="an MMIF-CDDFuse checkout, to time its Evaluator side by side")
-    parser.add_argument("--cpu-time", action="store_true",
-                        help="time the process's CPU time instead of the wall clock (on a "
-                             "machine shared with other jobs)")
+    parser.add_argument(
+        "--variant",
+        default="default",
+        help="variant to time where a metric has it (default, vifb, mefb, liu2012, cddfuse)",
+    )
+    parser.add_argument(
+        "--cddfuse",
+        type=Path,
+        metavar="CHECKOUT",
+        help="an MMIF-CDDFuse checkout, to time its Evaluator side by side",
+    )
+    parser.add_argument(
+        "--cpu-time",
+        action="store_true",
+        help="time the process's CPU time instead of the wall clock (on a "
+        "machine shared with other jobs)",
+    )
     args = parser.parse_args()
     clock = time.process_time if args.cpu_time else time.perf_counter
     sources, fused = the_pair()

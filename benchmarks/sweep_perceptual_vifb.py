@@ -42,10 +42,17 @@ def main(names: list[str]) -> None:
             cache = caches.setdefault(pair, FeatureCache())
             if len(caches) > 1:  # one pair's cache at a time
                 caches = {pair: cache}
-            sources = [read(CHECKOUT / "input" / "VI" / f"{pair}.jpg"),
-                       read(CHECKOUT / "input" / "IR" / f"{pair}.jpg")]
-            got = fusebench.score(METRICS[vifb_name], read(fused_path), sources=sources,
-                                  colour="per-channel", features=cache)
+            sources = [
+                read(CHECKOUT / "input" / "VI" / f"{pair}.jpg"),
+                read(CHECKOUT / "input" / "IR" / f"{pair}.jpg"),
+            ]
+            got = fusebench.score(
+                METRICS[vifb_name],
+                read(fused_path),
+                sources=sources,
+                colour="per-channel",
+                features=cache,
+            )
             error = abs(got - value) / abs(value)
             errors.append(error)
             equal = float(f"{got:.5g}") == value
@@ -53,11 +60,15 @@ def main(names: list[str]) -> None:
             differing[method] += not equal
             worst.append((error, pair, method, value, got))
         errors = np.array(errors)
-        print(f"{vifb_name}: {len(errors)} images, {exact} equal to 5 significant digits, "
-              f"{np.mean(errors <= 1e-3):.1%} within 1e-3 relative, median relative error "
-              f"{np.median(errors):.2e}")
-        print("  not equal, by method: " + ", ".join(f"{method} {count}" for method, count
-                                                     in differing.most_common() if count))
+        print(
+            f"{vifb_name}: {len(errors)} images, {exact} equal to 5 significant digits, "
+            f"{np.mean(errors <= 1e-3):.1%} within 1e-3 relative, median relative error "
+            f"{np.median(errors):.2e}"
+        )
+        print(
+            "  not equal, by method: "
+            + ", ".join(f"{method} {count}" for method, count in differing.most_common() if count)
+        )
         for error, pair, method, value, got in sorted(worst, reverse=True)[:6]:
             print(f"  {pair} {method}: VIFB {value}, fusebench {got:.6g} ({error:.1e})")
 

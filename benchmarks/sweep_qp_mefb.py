@@ -62,9 +62,11 @@ def main(checkout: Path) -> None:
             errors.append(error)
             worst.append((error, pair, method, published, value))
     errors = np.array(errors)
-    print(f"Qp: {len(errors)} fused images, {np.sum(errors <= 5e-5)} within 5e-5 relative, "
-          f"{np.sum(errors <= 1e-3)} within 1e-3; median {np.median(errors):.1e}, "
-          f"largest {errors.max():.1e}")
+    print(
+        f"Qp: {len(errors)} fused images, {np.sum(errors <= 5e-5)} within 5e-5 relative, "
+        f"{np.sum(errors <= 1e-3)} within 1e-3; median {np.median(errors):.1e}, "
+        f"largest {errors.max():.1e}"
+    )
     print(f"  skipped (not the sources' size): {', '.join(skipped) or 'none'}")
     for error, pair, method, published, value in sorted(worst, reverse=True)[:6]:
         print(f"  {pair} {method}: MEFB {published}, fusebench {value:.6g} ({error:.1e})")

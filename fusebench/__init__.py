@@ -12,8 +12,14 @@ from importlib import metadata
 from .api import fuse, list_algorithms, list_datasets, list_metrics, load_dataset, score
 from .datasets.results import load_results
 from .datasets.sample import Sample
-from .errors import (FuseBenchError, ImageReadError, InputError, ParameterError, SuiteError,
-                     UnknownNameError)
+from .errors import (
+    FuseBenchError,
+    ImageReadError,
+    InputError,
+    ParameterError,
+    SuiteError,
+    UnknownNameError,
+)
 from .images import read_image, write_image
 from .metrics.phase_congruency import phase_congruency
 from .registry import register_algorithm, register_dataset, register_metric
@@ -25,8 +31,12 @@ except metadata.PackageNotFoundError:  # a source tree on sys.path, never instal
 
 # the application pipelines pull in every algorithm and scikit-image: imported on first use, so that
 # `import fusebench` (and every CLI command) stays quick
-_LAZY = {"Detection": ".applications.cwd", "accuracy_reliability": ".applications.cwd",
-         "detect_weapon": ".applications.cwd", "register": ".applications.registration"}
+_LAZY = {
+    "Detection": ".applications.cwd",
+    "accuracy_reliability": ".applications.cwd",
+    "detect_weapon": ".applications.cwd",
+    "register": ".applications.registration",
+}
 
 
 def __getattr__(name: str):
@@ -34,10 +44,30 @@ def __getattr__(name: str):
         return getattr(importlib.import_module(_LAZY[name], __name__), name)
     raise AttributeError(f"module 'fusebench' has no attribute {name!r}")
 
+
 __all__ = [
-    "Detection", "accuracy_reliability", "detect_weapon",
-    "FuseBenchError", "ImageReadError", "InputError", "ParameterError", "Sample", "SuiteError",
-    "UnknownNameError", "fuse", "list_algorithms", "list_datasets", "list_metrics", "load_dataset",
-    "load_results", "phase_congruency", "read_image", "register", "register_algorithm", "register_dataset", "register_metric",
-    "score", "write_image",
+    "Detection",
+    "accuracy_reliability",
+    "detect_weapon",
+    "FuseBenchError",
+    "ImageReadError",
+    "InputError",
+    "ParameterError",
+    "Sample",
+    "SuiteError",
+    "UnknownNameError",
+    "fuse",
+    "list_algorithms",
+    "list_datasets",
+    "list_metrics",
+    "load_dataset",
+    "load_results",
+    "phase_congruency",
+    "read_image",
+    "register",
+    "register_algorithm",
+    "register_dataset",
+    "register_metric",
+    "score",
+    "write_image",
 ]

@@ -4,7 +4,8 @@ from __future__ import annotations
 
 import importlib
 import warnings
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 
 def moved_names(old: str, new: str) -> Callable[[str], Any]:
@@ -22,6 +23,7 @@ def moved_names(old: str, new: str) -> Callable[[str], Any]:
 
         __getattr__ = moved_names(__name__, "fusebench.applications.cwd")
     """
+
     def forward(name: str) -> Any:
         if name.startswith("__"):  # copy, pickle and inspect probe dunders: not ours to forward
             raise AttributeError(name)

@@ -2,21 +2,29 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from functools import partial
-from typing import Any, Sequence
+from typing import Any
 
 import numpy as np
 
-from .color import (check_colour_mode, grey_luminance, is_colour, luminance, matlab_grey,
-                    with_chroma_of)
+from .color import (
+    check_colour_mode,
+    grey_luminance,
+    is_colour,
+    luminance,
+    matlab_grey,
+    with_chroma_of,
+)
 from .errors import FuseBenchError, InputError
 from .images import check_image, check_sources
 from .metrics.features import FeatureCache
 from .registry import ALGORITHMS, DATASETS, METRICS, Plugin
 
 
-def fuse(sources: Sequence[np.ndarray], algorithm: str, *, variant: str | None = None,
-         **params: Any) -> np.ndarray:
+def fuse(
+    sources: Sequence[np.ndarray], algorithm: str, *, variant: str | None = None, **params: Any
+) -> np.ndarray:
     """Fuse registered source images with a fusion algorithm.
 
     Parameters
@@ -42,16 +50,27 @@ def fuse(sources: Sequence[np.ndarray], algorithm: str, *, variant: str | None =
     fused_y = np.asarray(plugin.func([luminance(s) for s in checked], **kwargs), dtype=np.float64)
     expected = checked[0].shape[:2]
     if fused_y.shape != expected:
-        raise FuseBenchError(f"algorithm {plugin.key} returned shape {fused_y.shape}, expected {expected}")
+        raise FuseBenchError(
+            f"algorithm {plugin.key} returned shape {fused_y.shape}, expected {expected}"
+        )
     if not np.all(np.isfinite(fused_y)):
         raise FuseBenchError(f"algorithm {plugin.key} produced NaN/Inf values")
     return with_chroma_of(fused_y, checked)
 
 
-def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | None = None,
-          reference: np.ndarray | None = None, target_mask: np.ndarray | None = None,
-          data_range: float = 255, variant: str | None = None, features: Any = None,
-          colour: str = "luminance", **params: Any) -> float:
+def score(
+    metric: str,
+    fused: np.ndarray,
+    *,
+    sources: Sequence[np.ndarray] | None = None,
+    reference: np.ndarray | None = None,
+    target_mask: np.ndarray | None = None,
+    data_range: float = 255,
+    variant: str | None = None,
+    features: Any = None,
+    colour: str = "luminance",
+    **params: Any,
+) -> float:
     """Score a fused image with a registered metric.
 
     Parameters
@@ -122,7 +141,9 @@ def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | Non
         reference = features.checked_image(reference, "reference image")
         compared = slice(None) if plugin.info.colour else slice(0, 2)
         if reference.shape[compared] != fused.shape[compared]:
-            raise InputError(f"reference {reference.shape} and fused image {fused.shape} differ in shape")
+            raise InputError(
+                f"reference {reference.shape} and fused image {fused.shape} differ in shape"
+            )
     else:
         reference = None
     checked = None
@@ -131,14 +152,17 @@ def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | Non
             raise InputError(f"metric {plugin.key} needs the source images")
         checked = check_sources(sources, check=features.checked_image)
         if checked[0].shape[:2] != fused.shape[:2]:
-            raise InputError(f"sources {checked[0].shape[:2]} and fused image {fused.shape[:2]} differ in size")
+            raise InputError(
+                f"sources {checked[0].shape[:2]} and fused image {fused.shape[:2]} differ in size"
+            )
     if kind == "target":
         if target_mask is None:
             raise InputError(f"metric {plugin.key} needs a target mask")
         target_mask = np.asarray(target_mask)
         if target_mask.shape != fused.shape[:2]:
-            raise InputError(f"target mask {target_mask.shape} and fused image {fused.shape[:2]} "
-                             "differ in size")
+            raise InputError(
+                f"target mask {target_mask.shape} and fused image {fused.shape[:2]} differ in size"
+            )
         target_mask = target_mask.astype(bool, copy=False)
 
     if plugin.info.colour:
@@ -151,16 +175,20 @@ def score(metric: str, fused: np.ndarray, *, sources: Sequence[np.ndarray] | Non
     accepted = plugin.info.inputs
     values = []
     for view in views:
-        supplied: dict[str, Any] = {"fused": view(fused), "data_range": float(data_range),
-                                    "features": features}
+        supplied: dict[str, Any] = {
+            "fused": view(fused),
+            "data_range": float(data_range),
+            "features": features,
+        }
         if reference is not None:
             supplied["reference"] = view(reference)
         if checked is not None:
             supplied["sources"] = [view(s) for s in checked]
         if kind == "target":
             supplied["target_mask"] = target_mask
-        values.append(float(plugin.func(**{k: v for k, v in supplied.items() if k in accepted},
-                                         **kwargs)))
+        values.append(
+            float(plugin.func(**{k: v for k, v in supplied.items() if k in accepted}, **kwargs))
+        )
     # MATLAB's mean(g) of the channel scores: summed in order, divided by their count
     return values[0] if len(values) == 1 else sum(values) / len(values)
 
@@ -181,13 +209,17 @@ def _grey_view(features: FeatureCache, reduce, image: np.ndarray) -> np.ndarray:
     if not is_colour(image):
         return image
     # the reduction's name is part of the key: luminance and MATLAB grey of one image differ
-    return features.view("grey", lambda array, method: reduce(array), image,
-                         method=reduce.__name__)
+    return features.view("grey", lambda array, method: reduce(array), image, method=reduce.__name__)
 
 
 def _describe(plugin: Plugin) -> dict[str, Any]:
-    return {"name": plugin.name, "variant": plugin.variant, "description": plugin.description,
-            "params": plugin.params, **plugin.meta}  # a metric's meta mirrors its MetricInfo
+    return {
+        "name": plugin.name,
+        "variant": plugin.variant,
+        "description": plugin.description,
+        "params": plugin.params,
+        **plugin.meta,
+    }  # a metric's meta mirrors its MetricInfo
 
 
 def list_algorithms() -> list[dict[str, Any]]:
@@ -197,7 +229,8 @@ def list_algorithms() -> list[dict[str, Any]]:
 
 def list_metrics() -> list[dict[str, Any]]:
     """Every registered metric variant with its metadata (:class:`~fusebench.registry.MetricInfo`:
-    direction, kind, inputs, range, citation, colour, summary)."""
+    direction, kind, inputs, range, citation, colour, summary).
+    """
     return [_describe(p) for p in METRICS]
 
 
@@ -256,6 +289,8 @@ def colour_note(sources: Sequence[np.ndarray]) -> str:
 def scoring_note(colour: str) -> str:
     """A sentence for reports on how colour images were scored in a ``colour`` mode."""
     if colour == "per-channel":
-        return ("colour images scored per RGB channel (against the same channel of colour sources, "
-                "grey sources as they are) and the channel scores averaged")
+        return (
+            "colour images scored per RGB channel (against the same channel of colour sources, "
+            "grey sources as they are) and the channel scores averaged"
+        )
     return "colour images scored on their luminance (BT.601 Y)"

@@ -18,22 +18,28 @@ COLOUR_MODES = ("luminance", "per-channel")
 
 # Rows give Y, Cb, Cr from R, G, B. Chrominance is kept zero-centred (no offset), so the
 # transform does not depend on the data range.
-_RGB_TO_YCBCR = np.array([
-    [0.299, 0.587, 0.114],
-    [-0.168736, -0.331264, 0.5],
-    [0.5, -0.418688, -0.081312],
-])
+_RGB_TO_YCBCR = np.array(
+    [
+        [0.299, 0.587, 0.114],
+        [-0.168736, -0.331264, 0.5],
+        [0.5, -0.418688, -0.081312],
+    ]
+)
 _YCBCR_TO_RGB = np.linalg.inv(_RGB_TO_YCBCR)
 
 # MATLAB's rgb2gray takes its weights as the first row of the inverse of its NTSC YIQ-to-RGB
 # matrix (ntsc2rgb), not the rounded 0.299/0.587/0.114; computed the same way so that scores of
 # double data match MATLAB's to the last bits: [0.298936021293775, 0.587043074451121,
 # 0.114020904255103].
-MATLAB_GREY_WEIGHTS = np.linalg.inv(np.array([
-    [1.0, 0.956, 0.621],
-    [1.0, -0.272, -0.647],
-    [1.0, -1.106, 1.703],
-]))[0]
+MATLAB_GREY_WEIGHTS = np.linalg.inv(
+    np.array(
+        [
+            [1.0, 0.956, 0.621],
+            [1.0, -0.272, -0.647],
+            [1.0, -1.106, 1.703],
+        ]
+    )
+)[0]
 
 
 def is_colour(image: np.ndarray) -> bool:
@@ -48,8 +54,11 @@ def luminance(image: np.ndarray) -> np.ndarray:
 
 def has_equal_channels(image: np.ndarray) -> bool:
     """True for an (H, W, 3) image whose three channels are exactly equal (grey stored as RGB)."""
-    return (is_colour(image) and np.array_equal(image[..., 0], image[..., 1])
-            and np.array_equal(image[..., 0], image[..., 2]))
+    return (
+        is_colour(image)
+        and np.array_equal(image[..., 0], image[..., 1])
+        and np.array_equal(image[..., 0], image[..., 2])
+    )
 
 
 def grey_luminance(image: np.ndarray) -> np.ndarray:
@@ -84,8 +93,9 @@ def matlab_grey(image: np.ndarray) -> np.ndarray:
 def check_colour_mode(colour: str) -> str:
     """``colour`` if it is one of :data:`COLOUR_MODES`, else :class:`ParameterError` naming them."""
     if not isinstance(colour, str) or colour not in COLOUR_MODES:
-        raise ParameterError(f"colour must be one of {', '.join(map(repr, COLOUR_MODES))}, "
-                             f"not {colour!r}")
+        raise ParameterError(
+            f"colour must be one of {', '.join(map(repr, COLOUR_MODES))}, not {colour!r}"
+        )
     return colour
 
 

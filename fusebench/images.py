@@ -10,8 +10,8 @@ from __future__ import annotations
 import io
 import os
 import tempfile
-from pathlib import Path
 from collections.abc import Callable, Sequence
+from pathlib import Path
 
 import numpy as np
 
@@ -50,8 +50,10 @@ def read_image(path: str | os.PathLike, *, keep_channels: bool = False) -> tuple
     """
     path = Path(path)
     if path.suffix.lower() not in SUPPORTED_SUFFIXES:
-        raise ImageReadError(f"{path}: unsupported image format {path.suffix!r} "
-                             f"(supported: {', '.join(SUPPORTED_SUFFIXES)})")
+        raise ImageReadError(
+            f"{path}: unsupported image format {path.suffix!r} "
+            f"(supported: {', '.join(SUPPORTED_SUFFIXES)})"
+        )
     if not path.is_file():
         raise ImageReadError(f"{path}: no such file")
     try:
@@ -66,10 +68,21 @@ def read_image(path: str | os.PathLike, *, keep_channels: bool = False) -> tuple
 
 # leading bytes of each format: files are decoded by what they hold, as MATLAB's imread does
 # (MEFB ships JPEG files named .png), not by their suffix
-SIGNATURES = ((b"\x89PNG\r\n\x1a\n", "png"), (b"II*\x00", "tiff"), (b"MM\x00*", "tiff"),
-              (b"\xff\xd8\xff", "jpeg"), (b"BM", "bmp"))
-SUFFIX_FORMATS = {".png": "png", ".tif": "tiff", ".tiff": "tiff", ".bmp": "bmp", ".jpg": "jpeg",
-                  ".jpeg": "jpeg"}
+SIGNATURES = (
+    (b"\x89PNG\r\n\x1a\n", "png"),
+    (b"II*\x00", "tiff"),
+    (b"MM\x00*", "tiff"),
+    (b"\xff\xd8\xff", "jpeg"),
+    (b"BM", "bmp"),
+)
+SUFFIX_FORMATS = {
+    ".png": "png",
+    ".tif": "tiff",
+    ".tiff": "tiff",
+    ".bmp": "bmp",
+    ".jpg": "jpeg",
+    ".jpeg": "jpeg",
+}
 
 
 def _format_of(path: Path) -> str:
@@ -88,7 +101,9 @@ def _read_png(path: Path) -> np.ndarray:
     data = np.vstack([np.asarray(row, dtype=dtype) for row in rows])
     planes = info["planes"]
     if info["bitdepth"] not in (8, 16):  # 1/2/4-bit grey: scale to 8 bits
-        data = (data.astype(np.float64) * 255 / (2 ** info["bitdepth"] - 1)).round().astype(np.uint8)
+        data = (
+            (data.astype(np.float64) * 255 / (2 ** info["bitdepth"] - 1)).round().astype(np.uint8)
+        )
     return data.reshape(height, width, planes) if planes > 1 else data.reshape(height, width)
 
 
@@ -120,8 +135,10 @@ def _to_float(raw: np.ndarray, path: Path, keep_channels: bool = False) -> tuple
         image = raw.astype(np.float64)
         check_finite(image, str(path))
         if image.min() < 0 or image.max() > 1:
-            raise ImageReadError(f"{path}: float image values must lie in [0, 1] "
-                                 f"(found {image.min():g} … {image.max():g})")
+            raise ImageReadError(
+                f"{path}: float image values must lie in [0, 1] "
+                f"(found {image.min():g} … {image.max():g})"
+            )
         return image, 1.0
     raise ImageReadError(f"{path}: unsupported pixel type {raw.dtype} (8/16-bit integer or float)")
 
@@ -150,8 +167,9 @@ def write_image(path: str | os.PathLike, image: np.ndarray, data_range: float = 
     return write_bytes(path, encode_image(image, data_range, path.suffix, name=str(path)))
 
 
-def encode_image(image: np.ndarray, data_range: float = 255, suffix: str = ".png",
-                 name: str = "image") -> bytes:
+def encode_image(
+    image: np.ndarray, data_range: float = 255, suffix: str = ".png", name: str = "image"
+) -> bytes:
     """The bytes of the file :func:`write_image` would write for ``suffix`` (e.g. ``".png"``).
 
     ``name`` is used in error messages.
@@ -228,10 +246,12 @@ def check_image(image: np.ndarray, name: str) -> np.ndarray:
     return array
 
 
-def check_sources(sources: Sequence[np.ndarray], names: Sequence[str] | None = None,
-                  minimum: int = 2,
-                  check: Callable[[np.ndarray, str], np.ndarray] = check_image
-                  ) -> list[np.ndarray]:
+def check_sources(
+    sources: Sequence[np.ndarray],
+    names: Sequence[str] | None = None,
+    minimum: int = 2,
+    check: Callable[[np.ndarray, str], np.ndarray] = check_image,
+) -> list[np.ndarray]:
     """Validate a list of source images: at least ``minimum``, each valid, all of one H × W.
 
     ``check(image, name)`` validates one image: :func:`check_image`, or a feature cache's memo of

@@ -27,23 +27,27 @@ import hashlib
 import importlib
 import importlib.util
 import inspect
+import math
 import sys
 import warnings
-import math
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import asdict, dataclass, field
 from importlib import metadata
 from importlib.metadata import entry_points, packages_distributions
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any, Callable, Iterator, Mapping
+from typing import Any
 
 from .errors import FuseBenchError, ParameterError, RegistrationError, UnknownNameError
 
 DEFAULT_VARIANT = "default"
 PLUGIN_FILE_MODULE = "fusebench_suite_plugin_"  # prefix of the module names of plugin files
 DIRECTIONS = ("higher", "lower", "zero")  # which value is best; "zero": closest to 0
-DIRECTION_PHRASES = {"higher": "higher is better", "lower": "lower is better",
-                     "zero": "closest to 0 is best"}
+DIRECTION_PHRASES = {
+    "higher": "higher is better",
+    "lower": "lower is better",
+    "zero": "closest to 0 is best",
+}
 METRIC_KINDS = ("reference", "blind", "target", "fused")
 # what the harness can pass a metric, in the order MetricInfo.inputs lists them
 METRIC_INPUTS = ("fused", "sources", "reference", "target_mask", "data_range", "features")
@@ -210,8 +214,7 @@ def _coerce(plugin: Plugin, name: str, value: Any) -> Any:
             return tuple(_coerce_element(element, part) for part in parts)
     except ValueError:
         raise ParameterError(
-            f"{plugin.kind} {plugin.key}: {name}={value!r} is not a valid "
-            f"{type(default).__name__}"
+            f"{plugin.kind} {plugin.key}: {name}={value!r} is not a valid {type(default).__name__}"
         ) from None
     return _literal(text)
 
@@ -239,15 +242,18 @@ def split_spec(spec: str, variant: str | None = None) -> tuple[str, str | None]:
     """Split ``"name:variant"`` into its parts; an explicit ``variant`` must agree."""
     name, _, spec_variant = spec.partition(":")
     if spec_variant and variant and spec_variant != variant:
-        raise ParameterError(f"{spec!r} names variant {spec_variant!r} but variant={variant!r} given")
+        raise ParameterError(
+            f"{spec!r} names variant {spec_variant!r} but variant={variant!r} given"
+        )
     return name.strip(), (spec_variant or variant or None)
 
 
 class Registry:
     """Plugins of one kind, keyed by (name, variant)."""
 
-    def __init__(self, kind: str, group: str, builtin_modules: tuple[str, ...],
-                 reserved: tuple[str, ...]):
+    def __init__(
+        self, kind: str, group: str, builtin_modules: tuple[str, ...], reserved: tuple[str, ...]
+    ):
         self.kind = kind
         self.group = group
         self.builtin_modules = builtin_modules
@@ -272,16 +278,30 @@ class Registry:
                 if unknown:
                     raise TypeError(f"{name}:{variant} pins unknown parameters {sorted(unknown)}")
                 self._add(
-                    Plugin(self.kind, name, variant, func, defaults, dict(fixed), dict(choices or {}),
-                           dict(meta))
+                    Plugin(
+                        self.kind,
+                        name,
+                        variant,
+                        func,
+                        defaults,
+                        dict(fixed),
+                        dict(choices or {}),
+                        dict(meta),
+                    )
                 )
             return func
 
         return decorator
 
-    def add_metric(self, name: str, variant: str | None, func: Callable[..., Any],
-                   fixed: Mapping[str, Any], choices: Mapping[str, tuple],
-                   given: Mapping[str, Any]) -> Plugin:
+    def add_metric(
+        self,
+        name: str,
+        variant: str | None,
+        func: Callable[..., Any],
+        fixed: Mapping[str, Any],
+        choices: Mapping[str, tuple],
+        given: Mapping[str, Any],
+    ) -> Plugin:
         """Register one metric variant; unset fields of ``given`` come from the name's default.
 
         Raises
@@ -300,30 +320,49 @@ class Registry:
         where = f"metric {name}:{variant or DEFAULT_VARIANT}"
         for key, allowed in (("direction", DIRECTIONS), ("kind", METRIC_KINDS)):
             if key not in fields:
-                raise RegistrationError(f"{where}: the first variant of a metric needs {key}= "
-                                        f"(one of {', '.join(allowed)})")
+                raise RegistrationError(
+                    f"{where}: the first variant of a metric needs {key}= "
+                    f"(one of {', '.join(allowed)})"
+                )
             if fields[key] not in allowed:
-                raise RegistrationError(f"{where}: {key} must be one of {', '.join(allowed)}, got "
-                                        f"{fields[key]!r}")
+                raise RegistrationError(
+                    f"{where}: {key} must be one of {', '.join(allowed)}, got {fields[key]!r}"
+                )
         inputs = metric_inputs(func, fields["kind"], where)
         info = MetricInfo(
-            direction=fields["direction"], kind=fields["kind"], inputs=inputs,
+            direction=fields["direction"],
+            kind=fields["kind"],
+            inputs=inputs,
             range=tuple(fields.get("range", (-math.inf, math.inf))),
-            citation=fields.get("citation", ""), colour=bool(fields.get("colour", False)),
-            summary=given.get("summary") or first_line(func))
+            citation=fields.get("citation", ""),
+            colour=bool(fields.get("colour", False)),
+            summary=given.get("summary") or first_line(func),
+        )
         defaults = self._defaults_of(name, func)
         unknown = set(fixed) - set(defaults)
         if unknown:
             raise RegistrationError(f"{where} pins unknown parameters {sorted(unknown)}")
-        plugin = Plugin(self.kind, name, variant or DEFAULT_VARIANT, func, defaults, dict(fixed),
-                        dict(choices), MappingProxyType(asdict(info)), info)
+        plugin = Plugin(
+            self.kind,
+            name,
+            variant or DEFAULT_VARIANT,
+            func,
+            defaults,
+            dict(fixed),
+            dict(choices),
+            MappingProxyType(asdict(info)),
+            info,
+        )
         self._add(plugin)
         return plugin
 
     def _defaults_of(self, name: str, func: Callable[..., Any]) -> dict[str, Any]:
         defaults = {}
         for param in inspect.signature(func).parameters.values():
-            if param.name in self.reserved or param.kind in (param.VAR_POSITIONAL, param.VAR_KEYWORD):
+            if param.name in self.reserved or param.kind in (
+                param.VAR_POSITIONAL,
+                param.VAR_KEYWORD,
+            ):
                 continue
             if param.default is param.empty:
                 raise TypeError(
@@ -354,8 +393,10 @@ class Registry:
             try:
                 ep.load()
             except Exception as exc:  # a broken third-party plugin must not disable the tool
-                warnings.warn(f"fusebench: cannot load {self.kind} plugin {ep.name!r} ({ep.value}): {exc}",
-                              stacklevel=2)
+                warnings.warn(
+                    f"fusebench: cannot load {self.kind} plugin {ep.name!r} ({ep.value}): {exc}",
+                    stacklevel=2,
+                )
 
     @contextlib.contextmanager
     def scoped(self) -> Iterator[Registry]:
@@ -391,7 +432,12 @@ class Registry:
 
     def __iter__(self) -> Iterator[Plugin]:
         self._ensure_loaded()
-        return iter(sorted(self._plugins.values(), key=lambda p: (p.name, p.variant != self.default_variant(p.name), p.variant)))
+        return iter(
+            sorted(
+                self._plugins.values(),
+                key=lambda p: (p.name, p.variant != self.default_variant(p.name), p.variant),
+            )
+        )
 
     def names(self) -> list[str]:
         """Registered names, sorted."""
@@ -426,8 +472,9 @@ class Registry:
     def _unknown(self, name: str) -> UnknownNameError:
         close = difflib.get_close_matches(name, self.names(), n=1)
         hint = f"did you mean {close[0]}? " if close else ""
-        return UnknownNameError(f"unknown {self.kind} {name!r}; {hint}valid: "
-                                f"{', '.join(self.names())}")
+        return UnknownNameError(
+            f"unknown {self.kind} {name!r}; {hint}valid: {', '.join(self.names())}"
+        )
 
 
 @functools.cache
@@ -437,7 +484,8 @@ def _distributions() -> Mapping[str, list[str]]:
 
 def provider(plugin: Plugin) -> dict[str, str | None]:
     """Where a plugin comes from: its module, and the installed distribution and version that
-    provide it (None for a plugin file of a suite or a module outside any distribution)."""
+    provide it (None for a plugin file of a suite or a module outside any distribution).
+    """
     module = getattr(plugin.func, "__module__", None) or ""
     names = _distributions().get(module.partition(".")[0], [])
     distribution = names[0] if names else None
@@ -478,18 +526,25 @@ def import_plugins(specs: tuple[str, ...]) -> None:
         except FuseBenchError:
             raise
         except Exception as exc:
-            raise FuseBenchError(f"cannot import plugin {spec}: {type(exc).__name__}: {exc}") from None
+            raise FuseBenchError(
+                f"cannot import plugin {spec}: {type(exc).__name__}: {exc}"
+            ) from None
 
 
-ALGORITHMS = Registry("algorithm", "fusebench.algorithms", ("fusebench.algorithms",),
-                      reserved=("sources",))
+ALGORITHMS = Registry(
+    "algorithm", "fusebench.algorithms", ("fusebench.algorithms",), reserved=("sources",)
+)
 METRICS = Registry(
-    "metric", "fusebench.metrics", ("fusebench.metrics",),
+    "metric",
+    "fusebench.metrics",
+    ("fusebench.metrics",),
     reserved=("fused", "sources", "reference", "target_mask", "data_range", "features"),
 )
 # the studies' datasets (misregistered pairs) are built-in datasets too
-DATASETS = Registry("dataset", "fusebench.datasets", ("fusebench.datasets", "fusebench.studies"),
-                    reserved=())
+DATASETS = Registry(
+    "dataset", "fusebench.datasets", ("fusebench.datasets", "fusebench.studies"), reserved=()
+)
+
 
 def register_algorithm(name: str, *, variants=None, choices=None, citation: str = ""):
     """Register a fusion algorithm ``func(sources, **params) -> fused``.
@@ -569,8 +624,14 @@ def register_metric(
     """
     if variants is not None and (variant is not None or pins is not None):
         raise RegistrationError(f"metric {name}: give variants= or variant=/pins=, not both")
-    given = {"direction": direction, "kind": kind, "range": range, "citation": citation,
-             "colour": colour, "summary": summary}
+    given = {
+        "direction": direction,
+        "kind": kind,
+        "range": range,
+        "citation": citation,
+        "colour": colour,
+        "summary": summary,
+    }
 
     def decorator(func: Callable[..., Any]) -> Callable[..., Any]:
         for each, fixed in (variants or {variant: pins or {}}).items():
@@ -594,20 +655,38 @@ def metric_inputs(func: Callable[..., Any], kind: str, where: str) -> tuple[str,
     missing = [name for name in ("fused", *required) if name not in inputs]
     extra = [name for name in forbidden if name in inputs]
     if missing or extra:
-        wrong = "; ".join(filter(None, [
-            f"its function does not take {', '.join(missing)}" if missing else "",
-            f"its function takes {', '.join(extra)}, which kind {kind!r} metrics are never given"
-            if extra else ""]))
-        raise RegistrationError(f"{where} (kind {kind!r}): {wrong}; kind {kind!r} takes "
-                                f"{', '.join(('fused', *required))}"
-                                + (f" and never {', '.join(forbidden)}" if forbidden else ""))
+        wrong = "; ".join(
+            filter(
+                None,
+                [
+                    f"its function does not take {', '.join(missing)}" if missing else "",
+                    f"its function takes {', '.join(extra)}, which kind {kind!r} metrics are never given"
+                    if extra
+                    else "",
+                ],
+            )
+        )
+        raise RegistrationError(
+            f"{where} (kind {kind!r}): {wrong}; kind {kind!r} takes "
+            f"{', '.join(('fused', *required))}"
+            + (f" and never {', '.join(forbidden)}" if forbidden else "")
+        )
     return inputs
 
 
-def register_dataset(name: str, *, has_reference: bool, modalities: tuple[str, ...] = (),
-                     citation: str = "", choices=None):
+def register_dataset(
+    name: str,
+    *,
+    has_reference: bool,
+    modalities: tuple[str, ...] = (),
+    citation: str = "",
+    choices=None,
+):
     """Register a dataset ``func(**params) -> iterable of Sample``."""
     return DATASETS.register(
-        name, choices=choices, has_reference=has_reference, modalities=tuple(modalities),
+        name,
+        choices=choices,
+        has_reference=has_reference,
+        modalities=tuple(modalities),
         citation=citation,
     )

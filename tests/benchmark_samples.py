@@ -9,9 +9,10 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from published import MEFB_TABLE_METHODS, mefb_table, vifb_values
+
 from fusebench import read_image, score
 from fusebench.metrics.features import FeatureCache
-from published import MEFB_TABLE_METHODS, mefb_table, vifb_values
 
 # fused images VIFB scored before they were re-saved in the repository (SOURCES.md)
 VIFB_RESAVED_METHODS = {"SwinFusion", "YDTR"}
@@ -22,8 +23,9 @@ def printed(value: float) -> float:
     return float(f"{value:.5g}")
 
 
-def vifb_mismatches(shared_data: Path, pairs: tuple[str, ...],
-                    metrics: dict[str, str]) -> tuple[int, list]:
+def vifb_mismatches(
+    shared_data: Path, pairs: tuple[str, ...], metrics: dict[str, str]
+) -> tuple[int, list]:
     """(number compared, [(metric, pair, method, ours, published)] differing at 5 digits).
 
     ``metrics`` maps fusebench names to VIFB's; every method with a fused image is compared
@@ -37,21 +39,23 @@ def vifb_mismatches(shared_data: Path, pairs: tuple[str, ...],
         ir = read_image(checkout / "input" / "IR" / f"{pair}.jpg", keep_channels=True)[0]
         features = FeatureCache()
         for path in sorted((checkout / "output" / "fused_images").glob(f"{pair}_*.jpg")):
-            method = path.stem[len(pair) + 1:]
+            method = path.stem[len(pair) + 1 :]
             if method in VIFB_RESAVED_METHODS:
                 continue
             fused = read_image(path, keep_channels=True)[0]
             for ours in metrics:
-                value = score(ours, fused, sources=[vi, ir], colour="per-channel",
-                              features=features)
+                value = score(
+                    ours, fused, sources=[vi, ir], colour="per-channel", features=features
+                )
                 compared += 1
                 if printed(value) != published[ours][pair, method]:
                     mismatches.append((ours, pair, method, value, published[ours][pair, method]))
     return compared, mismatches
 
 
-def mefb_mismatches(shared_data: Path, pairs: dict[str, str],
-                    metrics: dict[str, str]) -> tuple[int, list]:
+def mefb_mismatches(
+    shared_data: Path, pairs: dict[str, str], metrics: dict[str, str]
+) -> tuple[int, list]:
     """As :func:`vifb_mismatches` for MEFB's table; ``pairs`` maps table names to file stems.
 
     ``pairs``: e.g. ``{"Door": "input/Door/Door_{}.jpg"}`` with ``{}`` for A or B.
@@ -60,15 +64,13 @@ def mefb_mismatches(shared_data: Path, pairs: dict[str, str],
     _, table = mefb_table(subset)
     compared, mismatches = 0, []
     for pair, pattern in pairs.items():
-        a, b = (read_image(subset / pattern.format(side), keep_channels=True)[0]
-                for side in "AB")
+        a, b = (read_image(subset / pattern.format(side), keep_channels=True)[0] for side in "AB")
         features = FeatureCache()
         for method in MEFB_TABLE_METHODS:
             found = sorted((subset / "output" / "fused_images").glob(f"{pair}_{method}.*"))
             fused = read_image(found[0], keep_channels=True)[0]
             for ours, theirs in metrics.items():
-                value = score(ours, fused, sources=[a, b], colour="per-channel",
-                              features=features)
+                value = score(ours, fused, sources=[a, b], colour="per-channel", features=features)
                 compared += 1
                 if printed(value) != table[pair, method, theirs]:
                     mismatches.append((ours, pair, method, value, table[pair, method, theirs]))

@@ -41,8 +41,13 @@ def generated_triple(kind: str, seed: int) -> tuple[np.ndarray, np.ndarray, np.n
     return fused, first, second
 
 
-GENERATED_CASES = [("random", 1), ("random", 2), ("smooth-edges", 3), ("flat-regions", 4),
-                   ("raw-fused", 5)]
+GENERATED_CASES = [
+    ("random", 1),
+    ("random", 2),
+    ("smooth-edges", 3),
+    ("flat-regions", 4),
+    ("raw-fused", 5),
+]
 REAL_CASES = [("fight", "ADF"), ("kettle", "CNN"), ("manWalking", "GFF")]
 
 
@@ -56,8 +61,11 @@ def real_triple(shared_data: Path, pair: str, method: str):
     def grey(path: Path) -> np.ndarray:
         return np.round(luminance(read_image(path)[0]))
 
-    return (grey(root / "output" / "fused_images" / f"{pair}_{method}.jpg"),
-            grey(root / "input" / "VI" / f"{pair}.jpg"), grey(root / "input" / "IR" / f"{pair}.jpg"))
+    return (
+        grey(root / "output" / "fused_images" / f"{pair}_{method}.jpg"),
+        grey(root / "input" / "VI" / f"{pair}.jpg"),
+        grey(root / "input" / "IR" / f"{pair}.jpg"),
+    )
 
 
 def matlab_case(kind: str, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

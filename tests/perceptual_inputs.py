@@ -30,7 +30,7 @@ def case_images(seed: int, height: int, width: int, channels: int) -> list[np.nd
             wave = wave[..., None] + rng.uniform(-30, 30, channels)
         image = wave + rng.normal(0, 10, shape)
         top, left = rng.integers(0, height // 2), rng.integers(0, width // 2)
-        image[top:top + height // 3, left:left + width // 3] = rng.integers(0, 256)
+        image[top : top + height // 3, left : left + width // 3] = rng.integers(0, 256)
         images.append(np.clip(np.round(image), 0, 255))
     share = rng.uniform(0.3, 0.7)
     blend = share * images[0] + (1 - share) * images[1] + rng.normal(0, 4, shape)

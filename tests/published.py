@@ -14,12 +14,45 @@ from pathlib import Path
 
 import numpy as np
 
-VIFB_METRICS = ("Avg_gradient", "Cross_entropy", "Edge_intensity", "Entropy", "Mutinf", "Psnr",
-                "Qabf", "Qcb", "Qcv", "Rmse", "Spatial_frequency", "Ssim", "Variance")
+VIFB_METRICS = (
+    "Avg_gradient",
+    "Cross_entropy",
+    "Edge_intensity",
+    "Entropy",
+    "Mutinf",
+    "Psnr",
+    "Qabf",
+    "Qcb",
+    "Qcv",
+    "Rmse",
+    "Spatial_frequency",
+    "Ssim",
+    "Variance",
+)
 # the method axis of MEFB's published table, matched value by value (SOURCES.md)
-MEFB_TABLE_METHODS = ("DEM", "DSIFT_EF", "FMMEF", "GD", "GFF", "MEFOpt", "MEFAW", "MEFDSIFT", "MGFF",
-                      "MTI", "PMEF", "PWA", "SPD_MEF", "IFCNN", "MEFCNN", "MEFNet", "Deepfuse",
-                      "FusionDN", "MEF-GAN", "PMGI", "U2Fusion")
+MEFB_TABLE_METHODS = (
+    "DEM",
+    "DSIFT_EF",
+    "FMMEF",
+    "GD",
+    "GFF",
+    "MEFOpt",
+    "MEFAW",
+    "MEFDSIFT",
+    "MGFF",
+    "MTI",
+    "PMEF",
+    "PWA",
+    "SPD_MEF",
+    "IFCNN",
+    "MEFCNN",
+    "MEFNet",
+    "Deepfuse",
+    "FusionDN",
+    "MEF-GAN",
+    "PMGI",
+    "U2Fusion",
+)
 CONFIG_NAME = re.compile(r"struct\('name','([^']*)'")
 
 
@@ -28,10 +61,10 @@ def vifb_values(checkout: Path, metric: str) -> dict[tuple[str, str], float]:
     pairs = config_names(checkout / "util" / "configImgsVI.m")
     values = {}
     for path in (checkout / "output" / "evaluation_metrics_single").glob(f"*_{metric}.txt"):
-        stem = path.name[:-len(f"_{metric}.txt")]
+        stem = path.name[: -len(f"_{metric}.txt")]
         # the longest pair name that prefixes the stem (walking2_X is not walking's "2_X")
         pair = max((p for p in pairs if stem.startswith(p + "_")), key=len)
-        values[pair, stem[len(pair) + 1:]] = float(path.read_text())
+        values[pair, stem[len(pair) + 1 :]] = float(path.read_text())
     return values
 
 
@@ -48,7 +81,9 @@ def mefb_table(subset: Path) -> tuple[list[str], dict[tuple[str, str, str], floa
     """
     from scipy.io import loadmat
 
-    table = loadmat(subset / "output" / "evaluation_metrics" / "evaluationMetrics.mat")["resultsMetrics"]
+    table = loadmat(subset / "output" / "evaluation_metrics" / "evaluationMetrics.mat")[
+        "resultsMetrics"
+    ]
     pairs = config_names(subset / "util" / "configImgs.m")
     metrics = config_names(subset / "util" / "configMetrics.m")
     assert table.shape == (len(pairs), len(MEFB_TABLE_METHODS), len(metrics))

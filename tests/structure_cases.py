@@ -10,8 +10,9 @@ from __future__ import annotations
 import numpy as np
 
 
-def synthetic_case(kind: str, seed: int, shape: tuple[int, ...]) -> tuple[np.ndarray, np.ndarray,
-                                                                        np.ndarray]:
+def synthetic_case(
+    kind: str, seed: int, shape: tuple[int, ...]
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(source A, source B, fused) of integer grey levels 0..255 as float64.
 
     kind
@@ -46,5 +47,11 @@ def synthetic_case(kind: str, seed: int, shape: tuple[int, ...]) -> tuple[np.nda
     return tuple(images)
 
 
-CASES = [("random", 1, (64, 48)), ("random", 2, (61, 47)), ("smooth", 3, (72, 96)),
-         ("smooth", 4, (57, 83)), ("zeros", 5, (64, 64)), ("colour", 6, (48, 40, 3))]
+CASES = [
+    ("random", 1, (64, 48)),
+    ("random", 2, (61, 47)),
+    ("smooth", 3, (72, 96)),
+    ("smooth", 4, (57, 83)),
+    ("zeros", 5, (64, 64)),
+    ("colour", 6, (48, 40, 3)),
+]

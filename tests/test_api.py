@@ -20,7 +20,10 @@ def test_fuse_rejects_bad_sources():
         fusebench.fuse([good, np.full((32, 32), np.nan)], "laplacian")
     with pytest.raises(InputError, match="too small for 4 levels"):
         fusebench.fuse([np.zeros((8, 8))] * 2, "laplacian", levels=4)
-    with pytest.raises(UnknownNameError, match="unknown algorithm 'lapalcian'; did you mean laplacian\\? valid: .*laplacian"):
+    with pytest.raises(
+        UnknownNameError,
+        match="unknown algorithm 'lapalcian'; did you mean laplacian\\? valid: .*laplacian",
+    ):
         fusebench.fuse([good, good], "lapalcian")
     with pytest.raises(UnknownNameError, match="unknown parameter"):
         fusebench.fuse([good, good], "laplacian", level=3)
@@ -33,7 +36,9 @@ def test_colour_and_grey_fusion_keeps_the_colour():
     assert fused.shape == (40, 48, 3)
     # the luminance is the average of the luminances, the chrominance the visible image's
     np.testing.assert_allclose(luminance(fused), (luminance(visible) + infrared) / 2, atol=1e-9)
-    np.testing.assert_allclose(rgb_to_ycbcr(fused)[..., 1:], rgb_to_ycbcr(visible)[..., 1:], atol=1e-9)
+    np.testing.assert_allclose(
+        rgb_to_ycbcr(fused)[..., 1:], rgb_to_ycbcr(visible)[..., 1:], atol=1e-9
+    )
 
 
 def test_fused_output_is_float64_and_raw():

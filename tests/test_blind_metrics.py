@@ -12,16 +12,29 @@ from skimage import data
 import fusebench
 from fusebench.errors import InputError, ParameterError
 from fusebench.metrics.features import FeatureCache
-from fusebench.metrics.gradient import (DEFAULT_QABF, LIU2012_QABF, hong2007_implementation,
-                                        prewitt_magnitude, sobel_gradients)
+from fusebench.metrics.gradient import (
+    DEFAULT_QABF,
+    LIU2012_QABF,
+    hong2007_implementation,
+    prewitt_magnitude,
+    sobel_gradients,
+)
 from fusebench.metrics.information import entropy, histogram
-from fusebench.metrics.windows import (GAUSSIAN_KERNEL, Window, any_in_windows, flat_windows,
-                                       gaussian_filter)
+from fusebench.metrics.windows import (
+    GAUSSIAN_KERNEL,
+    Window,
+    any_in_windows,
+    flat_windows,
+    gaussian_filter,
+)
 from fusebench.registry import METRICS
 
 QABF = ("qabf", "qabf:hong2007", "qabf:liu2012")
-PIELLA = tuple(f"{name}{variant}" for name in ("piella_q", "piella_qw", "piella_qe")
-               for variant in ("", ":liu2012"))
+PIELLA = tuple(
+    f"{name}{variant}"
+    for name in ("piella_q", "piella_qw", "piella_qe")
+    for variant in ("", ":liu2012")
+)
 BLIND = ("mi_qu", "mi_qu:nats", *QABF, *PIELLA)
 HALF_PI = math.pi / 2
 
@@ -143,7 +156,7 @@ def q0(mean_x, var_x, mean_y, var_y, cov):
 
 def test_piella_q_of_one_window_by_hand():
     var = (64**2 - 1) / 12  # 341.25
-    fused = 2 * RAMP + 3    # μ = 66, σ² = 4 var, σ_xy = 2 var with the ramp
+    fused = 2 * RAMP + 3  # μ = 66, σ² = 4 var, σ_xy = 2 var with the ramp
     expected = q0(31.5, var, 66.0, 4 * var, 2 * var)
     # = 4 · 2v · μ_x μ_y / (5v (μ_x² + μ_y²)) = 1.6 · 2079 / 5348.25
     assert expected == pytest.approx(1.6 * 2079 / 5348.25, rel=1e-15)
@@ -170,8 +183,7 @@ def test_piella_qw_weights_windows_by_the_larger_saliency():
     # E[A·F] = 64 · 4 / 8 = 32, σ_AF = 32 − 8 · 2.25 = 14.
     q0_a = q0(8.0, 448.0, 2.25, 5.25 / 4, 14.0)
     q_window1 = (448 * q0_a + 5.25 * half) / (448 + 5.25)
-    assert score("piella_q", fused, [a, b]) == pytest.approx((q_window0 + q_window1) / 2,
-                                                             rel=1e-14)
+    assert score("piella_q", fused, [a, b]) == pytest.approx((q_window0 + q_window1) / 2, rel=1e-14)
     # c(w) = max(s_A, s_B): 5.25 for window 0, 448 for window 1
     expected = (5.25 * q_window0 + 448 * q_window1) / (5.25 + 448)
     assert score("piella_qw", fused, [a, b]) == pytest.approx(expected, rel=1e-14)
@@ -179,8 +191,8 @@ def test_piella_qw_weights_windows_by_the_larger_saliency():
 
 def test_uiqi_guard_for_zero_denominators():
     flat = np.full((8, 8), 7.0)
-    assert score("piella_q", flat, [flat, flat]) == 1.0           # equal flat windows
-    assert score("piella_q", flat + 1, [flat, flat]) == 0.0       # different flat windows
+    assert score("piella_q", flat, [flat, flat]) == 1.0  # equal flat windows
+    assert score("piella_q", flat + 1, [flat, flat]) == 0.0  # different flat windows
     zero = np.zeros((8, 8))
     assert score("piella_q", zero, [zero, zero]) == 1.0
     # A flat source against a varying fused window: σ_xy = 0, a defined 0 (no guard needed).
@@ -192,17 +204,23 @@ def test_window_helpers_match_brute_force():
     image = rng.integers(0, 3, (17, 21)).astype(float)
     image[2:14, 3:16] = 2.5
     windows = np.lib.stride_tricks.sliding_window_view
-    np.testing.assert_array_equal(Window.box(8).mean(image) * 64,
-                                  windows(image, (8, 8)).sum(axis=(2, 3)))
+    np.testing.assert_array_equal(
+        Window.box(8).mean(image) * 64, windows(image, (8, 8)).sum(axis=(2, 3))
+    )
     for size in (8, 11):
         expected = np.ptp(windows(image, (size, size)), axis=(2, 3)) == 0
         np.testing.assert_array_equal(flat_windows(image, size), expected)
     mask = rng.random((15, 16)) > 0.97
-    np.testing.assert_array_equal(any_in_windows(mask, 5, 7),
-                                  windows(mask, (5, 7)).any(axis=(2, 3)))
+    np.testing.assert_array_equal(
+        any_in_windows(mask, 5, 7), windows(mask, (5, 7)).any(axis=(2, 3))
+    )
     gaussian = np.outer(GAUSSIAN_KERNEL, GAUSSIAN_KERNEL)
-    np.testing.assert_allclose(gaussian_filter(image, "valid"),
-                               signal.correlate2d(image, gaussian, "valid"), rtol=0, atol=1e-13)
+    np.testing.assert_allclose(
+        gaussian_filter(image, "valid"),
+        signal.correlate2d(image, gaussian, "valid"),
+        rtol=0,
+        atol=1e-13,
+    )
 
 
 def test_gaussian_filter_is_filter2_and_c_contiguous():
@@ -213,8 +231,9 @@ def test_gaussian_filter_is_filter2_and_c_contiguous():
         for shape in ("valid", "same"):
             filtered = gaussian_filter(image, shape)
             assert filtered.flags.c_contiguous
-            np.testing.assert_allclose(filtered, signal.correlate2d(image, window, shape),
-                                       rtol=0, atol=1e-12)
+            np.testing.assert_allclose(
+                filtered, signal.correlate2d(image, window, shape), rtol=0, atol=1e-12
+            )
 
 
 def test_liu2012_piella_q_with_one_source_twice_is_ssim(camera_pair):
@@ -229,14 +248,16 @@ def test_liu2012_constant_sources_by_hand():
     # luminance term (C2/C2 = 1), C1 = (0.01 · 255)².
     c1 = (0.01 * 255) ** 2
     a, b, f = (np.full((16, 16), level) for level in (100.0, 50.0, 75.0))
-    expected = 0.5 * ((2 * 75 * 100 + c1) / (75**2 + 100**2 + c1)
-                      + (2 * 75 * 50 + c1) / (75**2 + 50**2 + c1))
+    expected = 0.5 * (
+        (2 * 75 * 100 + c1) / (75**2 + 100**2 + c1) + (2 * 75 * 50 + c1) / (75**2 + 50**2 + c1)
+    )
     assert score("piella_q:liu2012", f, [a, b]) == pytest.approx(expected, rel=1e-12)
     # the guarded variances are all 0.5: uniform weights, Q_W = Q
     assert score("piella_qw:liu2012", f, [a, b]) == pytest.approx(expected, rel=1e-12)
 
 
 # --- direct transcriptions of the circulating MATLAB code ----------------------------------------
+
 
 def vifb_qabf(a, b, f):
     """VIFB's metricsQabf.m, line by line with 2-D convolutions (conv2 flips the kernels)."""
@@ -257,8 +278,12 @@ def vifb_qabf(a, b, f):
         with np.errstate(divide="ignore", invalid="ignore"):
             strength = np.where(g > gf, gf / g, np.where(g == gf, gf, g / gf))
         agreement = 1 - np.abs(angle - af) / HALF_PI
-        return (0.9994 / (1 + np.exp(-15 * (strength - 0.5)))
-                * 0.9879 / (1 + np.exp(-22 * (agreement - 0.8))))
+        return (
+            0.9994
+            / (1 + np.exp(-15 * (strength - 0.5)))
+            * 0.9879
+            / (1 + np.exp(-22 * (agreement - 0.8)))
+        )
 
     return np.sum(preservation(ga, aa) * ga + preservation(gb, ab) * gb) / np.sum(ga + gb)
 
@@ -323,13 +348,17 @@ def test_variants_match_transcriptions_of_the_matlab_code(camera_pair):
     first, second, fused = camera_pair
     for f in (fused, first, np.round((first + second) / 2)):
         assert score("qabf:hong2007", f, [first, second]) == pytest.approx(
-            vifb_qabf(first, second, f), abs=1e-12)
+            vifb_qabf(first, second, f), abs=1e-12
+        )
         assert score("qabf:liu2012", f, [first, second]) == pytest.approx(
-            liu_xydeas(first, second, f), abs=1e-12)
+            liu_xydeas(first, second, f), abs=1e-12
+        )
         assert score("piella_q:liu2012", f, [first, second]) == pytest.approx(
-            liu_peilla(first, second, f, 1), abs=1e-12)
+            liu_peilla(first, second, f, 1), abs=1e-12
+        )
         assert score("piella_qw:liu2012", f, [first, second]) == pytest.approx(
-            liu_peilla(first, second, f, 2), abs=1e-12)
+            liu_peilla(first, second, f, 2), abs=1e-12
+        )
 
 
 def test_hong2007_intensity_scale_only_moves_ties(camera_pair):
@@ -345,6 +374,7 @@ def test_hong2007_intensity_scale_only_moves_ties(camera_pair):
 
 # --- mutual information --------------------------------------------------------------------------
 
+
 def test_mi_qu_is_the_sum_of_two_histogram2d_mutual_informations(camera_pair):
     first, second, fused = camera_pair
 
@@ -358,13 +388,15 @@ def test_mi_qu_is_the_sum_of_two_histogram2d_mutual_informations(camera_pair):
     expected = mutual_information(first, fused) + mutual_information(second, fused)
     bits = score("mi_qu", fused, [first, second])
     assert bits == pytest.approx(expected, rel=1e-12)
-    assert score("mi_qu:nats", fused, [first, second]) == pytest.approx(bits * math.log(2),
-                                                                        rel=1e-12)
+    assert score("mi_qu:nats", fused, [first, second]) == pytest.approx(
+        bits * math.log(2), rel=1e-12
+    )
     three = score("mi_qu", fused, [first, second, second])
     assert three == pytest.approx(expected + mutual_information(second, fused), rel=1e-12)
 
 
 # --- properties ----------------------------------------------------------------------------------
+
 
 @pytest.mark.slow
 def test_perfect_fusion_beats_average_and_copying(multifocus):
@@ -381,8 +413,12 @@ def test_values_lie_in_the_declared_ranges(multifocus, camera_pair):
     (a, b), reference = multifocus
     rng = np.random.default_rng(2)
     noise = np.clip(np.round(reference + rng.normal(0, 30, reference.shape)), 0, 255)
-    cases = [(reference, [a, b]), (noise, [a, b]), (255 - reference, [a, b]),
-             (camera_pair[2], list(camera_pair[:2]))]
+    cases = [
+        (reference, [a, b]),
+        (noise, [a, b]),
+        (255 - reference, [a, b]),
+        (camera_pair[2], list(camera_pair[:2])),
+    ]
     ranges = {(m["name"], m["variant"]): m["range"] for m in fusebench.list_metrics()}
     for metric in BLIND:
         name, _, variant = metric.partition(":")
@@ -399,8 +435,9 @@ def test_symmetric_in_the_sources(multifocus):
         # liu2012's guarded g_F carries over to the second source (documented): the guard differs
         # between the orders only where g_F = 0 < g_X, by Q_g(1e-5/g_X) − Q_g(0).
         tolerance = 1e-6 if metric == "qabf:liu2012" else 1e-12
-        assert score(metric, fused, [a, b]) == pytest.approx(score(metric, fused, [b, a]),
-                                                             abs=tolerance), metric
+        assert score(metric, fused, [a, b]) == pytest.approx(
+            score(metric, fused, [b, a]), abs=tolerance
+        ), metric
 
 
 def test_identical_images_give_the_maximum_where_the_definition_says_so(camera_pair):
@@ -429,9 +466,14 @@ def test_degenerate_inputs_give_defined_values():
     shape = (16, 16)
     constant, zero = np.full(shape, 120.0), np.zeros(shape)
     noise = np.random.default_rng(4).integers(0, 256, shape).astype(float)
-    cases = [(constant, [constant, constant]), (zero, [zero, zero]),
-             (np.full(shape, 60.0), [constant, zero]), (noise, [constant, constant]),
-             (constant, [noise, constant]), (noise, [zero, zero])]
+    cases = [
+        (constant, [constant, constant]),
+        (zero, [zero, zero]),
+        (np.full(shape, 60.0), [constant, zero]),
+        (noise, [constant, constant]),
+        (constant, [noise, constant]),
+        (noise, [zero, zero]),
+    ]
     for metric in BLIND:
         for fused, sources in cases:
             assert math.isfinite(score(metric, fused, sources)), metric
@@ -445,14 +487,16 @@ def test_degenerate_inputs_give_defined_values():
     expected = sigmoid(0, 0.9994, -15, 0.5) * sigmoid(1, 0.9879, -22, 0.8)
     assert score("qabf:hong2007", zero, [zero, zero]) == pytest.approx(expected, rel=1e-12)
     # liu2012: the 1e-5 guards make G = 1, α = 0 on both → its peak
-    assert score("qabf:liu2012", zero, [zero, zero]) == pytest.approx(LIU2012_QABF.peak(),
-                                                                     rel=1e-14)
+    assert score("qabf:liu2012", zero, [zero, zero]) == pytest.approx(
+        LIU2012_QABF.peak(), rel=1e-14
+    )
     for metric in ("mi_qu", "mi_qu:nats"):
         assert score(metric, constant, [constant, zero]) == 0.0
     # Piella default, constant sources: Q_W falls back to uniform weights, = Q
     for fused in (constant, noise):
-        assert score("piella_qw", fused, [constant, zero]) == score("piella_q", fused,
-                                                                    [constant, zero])
+        assert score("piella_qw", fused, [constant, zero]) == score(
+            "piella_q", fused, [constant, zero]
+        )
 
 
 @pytest.mark.slow
@@ -466,10 +510,12 @@ def test_several_sources(camera_pair):
     # pooling variants), Piella (λ = 1/3 each instead of ½, same maximum saliency).
     for metric in ("qabf", "qabf:hong2007", *PIELLA):
         assert score(metric, fused, [first, first, first]) == pytest.approx(
-            score(metric, fused, [first, first]), abs=1e-12), metric
+            score(metric, fused, [first, first]), abs=1e-12
+        ), metric
     # liu2012 also up to its carried-over guard
     assert score("qabf:liu2012", fused, [first] * 3) == pytest.approx(
-        score("qabf:liu2012", fused, [first] * 2), abs=1e-6)
+        score("qabf:liu2012", fused, [first] * 2), abs=1e-6
+    )
 
 
 def test_refusals_are_clear():
@@ -523,9 +569,13 @@ def test_mi_qu_units_share_the_joint_histograms(multifocus):
 
 def test_metadata():
     listed = {(m["name"], m["variant"]): m for m in fusebench.list_metrics()}
-    expected = {"mi_qu": ("default", "nats"), "qabf": ("default", "hong2007", "liu2012"),
-                "piella_q": ("default", "liu2012"), "piella_qw": ("default", "liu2012"),
-                "piella_qe": ("default", "liu2012")}
+    expected = {
+        "mi_qu": ("default", "nats"),
+        "qabf": ("default", "hong2007", "liu2012"),
+        "piella_q": ("default", "liu2012"),
+        "piella_qw": ("default", "liu2012"),
+        "piella_qe": ("default", "liu2012"),
+    }
     for name, variants in expected.items():
         assert METRICS.default_variant(name) == "default"
         for variant in variants:
@@ -538,9 +588,17 @@ def test_metadata():
     assert "Piella" in listed["piella_qe", "liu2012"]["citation"]
     assert "Qu" in listed["mi_qu", "default"]["citation"]
     assert listed["qabf", "default"]["inputs"] == ("fused", "sources", "features")
-    assert listed["piella_qe", "default"]["inputs"] == ("fused", "sources", "data_range", "features")
-    summaries = {listed[name, variant]["description"] for name, variants in expected.items()
-                 for variant in variants}
+    assert listed["piella_qe", "default"]["inputs"] == (
+        "fused",
+        "sources",
+        "data_range",
+        "features",
+    )
+    summaries = {
+        listed[name, variant]["description"]
+        for name, variants in expected.items()
+        for variant in variants
+    }
     assert len(summaries) == sum(map(len, expected.values()))  # every variant says how it differs
     assert listed["qabf", "hong2007"]["params"] == {"intensity_scale": 255.0}
     assert listed["piella_q", "liu2012"]["params"] == {}
@@ -552,6 +610,7 @@ def test_16bit_rescaling_changes_only_the_scale_dependent_guards(camera_pair):
     first, second, fused = camera_pair
     for metric in ("mi_qu", "qabf", *PIELLA):
         eight = score(metric, fused, [first, second])
-        sixteen = fusebench.score(metric, fused * 257, sources=[first * 257, second * 257],
-                                  data_range=65535)
+        sixteen = fusebench.score(
+            metric, fused * 257, sources=[first * 257, second * 257], data_range=65535
+        )
         assert sixteen == pytest.approx(eight, rel=1e-10), metric

@@ -8,8 +8,14 @@ from scipy import ndimage
 from skimage.metrics import structural_similarity
 
 from fusebench.applications import cwd as algorithm
-from fusebench.applications.cwd import (accuracy_reliability, cluster_intensities, detect_weapon,
-                                      fcm_memberships, fuzzy_c_means, optimal_partition)
+from fusebench.applications.cwd import (
+    accuracy_reliability,
+    cluster_intensities,
+    detect_weapon,
+    fcm_memberships,
+    fuzzy_c_means,
+    optimal_partition,
+)
 from fusebench.datasets import cwd as dataset
 from fusebench.datasets.common import spatial_gaussian
 from fusebench.errors import ParameterError
@@ -51,11 +57,17 @@ def test_optimal_partition_is_exact():
         assert np.unique(labels).tolist() == list(range(groups)) and (np.diff(labels) >= 0).all()
 
         def cost(labels):
-            return sum(np.cov(values[labels == g], aweights=weights[labels == g], bias=True)
-                       * weights[labels == g].sum() for g in range(groups) if (labels == g).sum() > 1)
+            return sum(
+                np.cov(values[labels == g], aweights=weights[labels == g], bias=True)
+                * weights[labels == g].sum()
+                for g in range(groups)
+                if (labels == g).sum() > 1
+            )
 
-        best = min(cost(np.searchsorted(np.array(cuts), np.arange(size), side="right"))
-                   for cuts in itertools.combinations(range(1, size), groups - 1))
+        best = min(
+            cost(np.searchsorted(np.array(cuts), np.arange(size), side="right"))
+            for cuts in itertools.combinations(range(1, size), groups - 1)
+        )
         assert cost(labels) == pytest.approx(best, abs=1e-9)
 
 
@@ -70,8 +82,12 @@ def test_fcm_start_reaches_the_best_optimum(scenes):
 
     centres, _ = cluster_intensities(scenes[0].sources[1], clusters=8)
     rng = np.random.default_rng(0)
-    best = min(objective(fuzzy_c_means(values, np.sort(rng.choice(values, 8, replace=False)),
-                                       weights=weights)) for _ in range(20))
+    best = min(
+        objective(
+            fuzzy_c_means(values, np.sort(rng.choice(values, 8, replace=False)), weights=weights)
+        )
+        for _ in range(20)
+    )
     assert objective(centres) <= best * 1.005
 
 
@@ -87,10 +103,10 @@ def test_deterministic(scenes, clustering):
 
 def test_accuracy_reliability_hand_cases():
     truth = np.zeros((4, 4), bool)
-    truth[:2, :2] = True                     # 4 pixels
+    truth[:2, :2] = True  # 4 pixels
     detected = np.zeros((4, 4), bool)
-    detected[:2, :1] = True                  # 2 of them
-    detected[3, 3] = True                    # and one false alarm
+    detected[:2, :1] = True  # 2 of them
+    detected[3, 3] = True  # and one false alarm
     assert accuracy_reliability(truth, detected) == pytest.approx((0.5, 2 / 3))
     assert accuracy_reliability(truth, truth) == (1.0, 1.0)
     empty = np.zeros_like(truth)
@@ -102,9 +118,14 @@ def test_accuracy_reliability_hand_cases():
 @pytest.mark.slow
 @pytest.mark.parametrize("clustering", algorithm.CLUSTERINGS)
 def test_detects_the_weapon(scenes, clustering):
-    scores = np.array([accuracy_reliability(s.meta["weapon_mask"],
-                                            detect_weapon(*s.sources, clustering=clustering).mask)
-                       for s in scenes])
+    scores = np.array(
+        [
+            accuracy_reliability(
+                s.meta["weapon_mask"], detect_weapon(*s.sources, clustering=clustering).mask
+            )
+            for s in scenes
+        ]
+    )
     accuracy, reliability = scores.mean(axis=0)
     least_accuracy, least_reliability = EXPECTED[clustering]
     assert accuracy >= least_accuracy
@@ -115,9 +136,14 @@ def test_cold_weapon():
     # Colder than anything else, the weapon has a class of its own at K = 8: the threshold is the
     # weapon's own mean and the detection its core without the blurred rim (measured 0.76, 1.00).
     scenes = list(dataset.cwd(count=2, weapon="cold"))
-    scores = np.array([accuracy_reliability(s.meta["weapon_mask"],
-                                            detect_weapon(*s.sources, weapon="cold").mask)
-                       for s in scenes])
+    scores = np.array(
+        [
+            accuracy_reliability(
+                s.meta["weapon_mask"], detect_weapon(*s.sources, weapon="cold").mask
+            )
+            for s in scenes
+        ]
+    )
     assert scores[:, 0].mean() >= 0.7 and scores[:, 1].mean() >= 0.95
 
 
@@ -132,8 +158,10 @@ def test_mosaic_keeps_visible_outside_mask(scenes, pyramid, combine):
         _, ssim_map = structural_similarity(visible, detection.mosaic, data_range=255, full=True)
         assert ssim_map[outside].mean() >= 0.95
         inside = detection.mask
-        assert np.abs(detection.mosaic[inside] - sample.sources[1][inside]).mean() < \
-            np.abs(visible[inside] - sample.sources[1][inside]).mean()
+        assert (
+            np.abs(detection.mosaic[inside] - sample.sources[1][inside]).mean()
+            < np.abs(visible[inside] - sample.sources[1][inside]).mean()
+        )
 
 
 @pytest.mark.parametrize("pyramid", algorithm.PYRAMIDS)
@@ -149,18 +177,28 @@ def test_combinations_on_empty_and_full_masks(pyramid):
     if pyramid == "laplacian":
         np.testing.assert_allclose(rebuilt(visible), visible, atol=1e-9)
     for combine in algorithm.COMBINATIONS:
-        np.testing.assert_allclose(algorithm.mosaic(visible, infrared, empty, pyramid=pyramid,
-                                                    combine=combine), rebuilt(visible), atol=1e-9)
+        np.testing.assert_allclose(
+            algorithm.mosaic(visible, infrared, empty, pyramid=pyramid, combine=combine),
+            rebuilt(visible),
+            atol=1e-9,
+        )
     for combine in ("spline", "binary"):
-        np.testing.assert_allclose(algorithm.mosaic(visible, infrared, full, pyramid=pyramid,
-                                                    combine=combine), rebuilt(infrared), atol=1e-9)
+        np.testing.assert_allclose(
+            algorithm.mosaic(visible, infrared, full, pyramid=pyramid, combine=combine),
+            rebuilt(infrared),
+            atol=1e-9,
+        )
     # "select" over the whole frame: the larger detail of either image on the infrared base,
     # so it keeps more of the visible image's detail than the infrared image does
     selected = algorithm.mosaic(visible, infrared, full, pyramid=pyramid, combine="select")
+
     def detail(image):
         return image - ndimage.gaussian_filter(image, 2)
-    assert (np.corrcoef(detail(selected).ravel(), detail(visible).ravel())[0, 1]
-            > np.corrcoef(detail(infrared).ravel(), detail(visible).ravel())[0, 1] + 0.3)
+
+    assert (
+        np.corrcoef(detail(selected).ravel(), detail(visible).ravel())[0, 1]
+        > np.corrcoef(detail(infrared).ravel(), detail(visible).ravel())[0, 1] + 0.3
+    )
     with pytest.raises(ParameterError, match="combine"):
         algorithm.mosaic(visible, infrared, full, combine="paste")
 
@@ -171,7 +209,9 @@ def test_binary_combination_cuts_harder_than_the_spline(scenes):
     the mask border than with the smooth weights."""
     for sample in scenes:
         mask = sample.meta["weapon_mask"]
-        ring = ndimage.binary_dilation(mask, iterations=2) & ~ndimage.binary_erosion(mask, iterations=2)
+        ring = ndimage.binary_dilation(mask, iterations=2) & ~ndimage.binary_erosion(
+            mask, iterations=2
+        )
         steep = {}
         for combine in ("spline", "binary"):
             image = algorithm.mosaic(*sample.sources, mask, combine=combine)
@@ -187,10 +227,19 @@ def test_cluster_number_sweep(scenes):
     9 0.82/0.98, 10 0.74/1.00.
     """
     ks = range(2, 11)
-    table = {k: np.mean([accuracy_reliability(s.meta["weapon_mask"],
-                                              detect_weapon(*s.sources, clusters=k,
-                                                            pyramid="laplacian").mask)
-                         for s in scenes], axis=0) for k in ks}
+    table = {
+        k: np.mean(
+            [
+                accuracy_reliability(
+                    s.meta["weapon_mask"],
+                    detect_weapon(*s.sources, clusters=k, pyramid="laplacian").mask,
+                )
+                for s in scenes
+            ],
+            axis=0,
+        )
+        for k in ks
+    }
     accuracy = {k: a for k, (a, _) in table.items()}
     reliability = {k: r for k, (_, r) in table.items()}
     # too few clusters: the warm body joins the weapon class and its upper part is detected too
@@ -218,7 +267,9 @@ def test_registered(scenes):
     plugin = ALGORITHMS.get("cwd")
     fused = plugin.func(scenes[0].sources, **plugin.bind({"clustering": "kmeans"}))
     assert fused.shape == scenes[0].sources[0].shape
-    samples = list(DATASETS.get("cwd").func(**DATASETS.get("cwd").bind({"count": "2", "size": "64"})))
+    samples = list(
+        DATASETS.get("cwd").func(**DATASETS.get("cwd").bind({"count": "2", "size": "64"}))
+    )
     assert [s.id for s in samples] == ["scene01", "scene02"]
     sample = samples[0]
     assert sample.source_names == ("visible", "infrared") and sample.reference is None

@@ -65,8 +65,9 @@ def test_bars_noise_is_seeded():
 @pytest.mark.parametrize("mask", ["halves", "blobs", "depth"])
 @pytest.mark.parametrize("blur", ["gaussian", "disk"])
 def test_multifocus_sources_are_sharp_where_the_focus_map_says(mask, blur):
-    samples = fusebench.load_dataset("multifocus", images=("camera", "motorcycle"), size=SMALL,
-                                     mask=mask, blur=blur)
+    samples = fusebench.load_dataset(
+        "multifocus", images=("camera", "motorcycle"), size=SMALL, mask=mask, blur=blur
+    )
     assert [s.id for s in samples] == [f"camera/{mask}", f"motorcycle/{mask}"]
     for sample in samples:
         focus = sample.meta["focus_map"]
@@ -88,8 +89,10 @@ def test_multifocus_is_deterministic_and_blobs_follow_the_seed():
     assert_identical(first, fusebench.load_dataset("multifocus", **params, seed=3))
     other = fusebench.load_dataset("multifocus", **params, seed=4)
     assert not np.array_equal(first[0].meta["focus_map"], other[0].meta["focus_map"])
-    halves = fusebench.load_dataset("multifocus", images=("coins",), size=SMALL)[0].meta["focus_map"]
-    assert halves[:, : SMALL // 2].all() and not halves[:, SMALL // 2:].any()
+    halves = fusebench.load_dataset("multifocus", images=("coins",), size=SMALL)[0].meta[
+        "focus_map"
+    ]
+    assert halves[:, : SMALL // 2].all() and not halves[:, SMALL // 2 :].any()
 
 
 def test_multifocus_depth_uses_the_motorcycle_disparity():
@@ -116,8 +119,9 @@ def test_multifocus_from_a_user_folder(tmp_path):
     samples = fusebench.load_dataset("multifocus", folder=str(tmp_path), size=32)
     assert [s.id for s in samples] == ["grey/halves", "rgb/halves"]
     assert all(s.reference.shape == (32, 32) for s in samples)
-    colour = fusebench.load_dataset("multifocus", folder=str(tmp_path), images=("rgb",), size=0,
-                                    colour=True)
+    colour = fusebench.load_dataset(
+        "multifocus", folder=str(tmp_path), images=("rgb",), size=0, colour=True
+    )
     assert [s.id for s in colour] == ["rgb/halves"]
     stored, _ = fusebench.read_image(tmp_path / "rgb.png")
     assert np.array_equal(colour[0].reference, stored)  # native size and colour kept exactly
@@ -128,8 +132,10 @@ def test_multifocus_from_a_user_folder(tmp_path):
 
 
 def test_colour_references_stay_rgb_when_asked():
-    grey, colour = (fusebench.load_dataset("multifocus", images=("astronaut",), size=SMALL,
-                                           colour=flag)[0] for flag in (False, True))
+    grey, colour = (
+        fusebench.load_dataset("multifocus", images=("astronaut",), size=SMALL, colour=flag)[0]
+        for flag in (False, True)
+    )
     assert grey.reference.shape == (SMALL, SMALL)
     assert colour.reference.shape == colour.sources[0].shape == (SMALL, SMALL, 3)
     focus = colour.meta["focus_map"]
@@ -167,12 +173,24 @@ def test_irvis_is_seeded():
 def test_distortions_reach_the_target_rmse():
     samples = fusebench.load_dataset("distortions", images=("camera", "astronaut"), size=96)
     for sample in samples:
-        assert list(sample.meta["candidates"]) == list(DISTORTIONS) == [
-            "salt_pepper", "gaussian_noise", "speckle", "mean_shift", "contrast_stretch",
-            "gaussian_blur", "jpeg"]
+        assert (
+            list(sample.meta["candidates"])
+            == list(DISTORTIONS)
+            == [
+                "salt_pepper",
+                "gaussian_noise",
+                "speckle",
+                "mean_shift",
+                "contrast_stretch",
+                "gaussian_blur",
+                "jpeg",
+            ]
+        )
         assert sample.sources == [] and sample.meta["target_rmse"] == 11.0
         reference = sample.reference
-        assert np.array_equal(reference, np.round(luminance(fit_to_size(bundled_image(sample.id), 96))))
+        assert np.array_equal(
+            reference, np.round(luminance(fit_to_size(bundled_image(sample.id), 96)))
+        )
         for name, image in sample.meta["candidates"].items():
             assert_8bit(image)
             achieved = sample.meta["rmse"][name]
@@ -194,8 +212,7 @@ def test_distortions_other_target_seed_and_colour():
     assert all(rmses[n] == pytest.approx(6.0, rel=0.02) for n in DISTORTIONS if n != "jpeg")
     other = fusebench.load_dataset("distortions", **params, target_rmse=6.0, seed=5)[0]
     for name in ("salt_pepper", "gaussian_noise", "speckle"):  # mean_shift: dither moot at 6.0
-        assert not np.array_equal(first[0].meta["candidates"][name],
-                                  other.meta["candidates"][name])
+        assert not np.array_equal(first[0].meta["candidates"][name], other.meta["candidates"][name])
     for name in ("contrast_stretch", "gaussian_blur", "jpeg"):
         assert np.array_equal(first[0].meta["candidates"][name], other.meta["candidates"][name])
     (colour,) = fusebench.load_dataset("distortions", images=("chelsea",), size=SMALL, colour=True)

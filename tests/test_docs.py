@@ -18,8 +18,10 @@ MARKDOWN_FILES = [ROOT / "README.md", *sorted((ROOT / "docs").glob("*.md"))]
 SCANNED_SUFFIXES = {".py", ".md", ".toml", ".txt", ".rst", ".cfg"}
 
 # "SPEC" as a word (not MARKDOWN_SPECIAL), the spec's file name, and paths leaving the repository
-EXTERNAL_CITATIONS = re.compile(r"\bSPEC\b|SPEC\.md|\.\./shared\b|(?<![\w/.])shared/data\b"
-                                r"|/work/")
+EXTERNAL_CITATIONS = re.compile(
+    r"\bSPEC\b|SPEC\.md|\.\./shared\b|(?<![\w/.])shared/data\b"
+    r"|/work/"
+)
 
 FENCE = re.compile(r"^\s*(```|~~~)")
 INLINE_CODE = re.compile(r"(`+)(?:(?!\1).)+?\1")
@@ -32,9 +34,13 @@ EXTERNAL_SCHEME = re.compile(r"^[a-zA-Z][a-zA-Z0-9+.-]*:")
 def scanned_files() -> list[Path]:
     files = [ROOT / "README.md"]
     for folder in ("fusebench", "docs"):
-        files += sorted(path for path in (ROOT / folder).rglob("*")
-                        if path.is_file() and path.suffix in SCANNED_SUFFIXES
-                        and "__pycache__" not in path.parts)
+        files += sorted(
+            path
+            for path in (ROOT / folder).rglob("*")
+            if path.is_file()
+            and path.suffix in SCANNED_SUFFIXES
+            and "__pycache__" not in path.parts
+        )
     return files
 
 
@@ -53,8 +59,7 @@ def github_anchor(heading: str) -> str:
     """The anchor GitHub gives a heading: markup and punctuation dropped, lower case, spaces '-'."""
     text = re.sub(r"!?\[([^\]]*)\]\([^)]*\)", r"\1", heading)  # a link keeps its text
     text = re.sub(r"<[^>]+>", "", text).strip().lower()
-    text = "".join(character for character in text
-                   if character.isalnum() or character in " -_")
+    text = "".join(character for character in text if character.isalnum() or character in " -_")
     return text.replace(" ", "-")
 
 
@@ -93,8 +98,9 @@ def test_github_anchor_rules():
 
 def test_headings_in_code_blocks_are_not_anchors(tmp_path):
     page = tmp_path / "page.md"
-    page.write_text("# Title\n\n```sh\n# a comment\n```\n\n## `qabf` (copies)\n\n## Title\n",
-                    encoding="utf-8")
+    page.write_text(
+        "# Title\n\n```sh\n# a comment\n```\n\n## `qabf` (copies)\n\n## Title\n", encoding="utf-8"
+    )
     assert anchors(page) == {"title", "qabf-copies", "title-1"}
 
 

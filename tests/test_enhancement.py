@@ -11,8 +11,8 @@ from skimage.metrics import structural_similarity
 import fusebench
 import fusebench.algorithms.enhancement  # noqa: F401  (registers the four algorithms)
 from fusebench.algorithms.enhancement import aindane, context_enhance, histeq, histmatch
-from fusebench.applications.enhancement import aindane_p, aindane_z, enhanced_visible
 from fusebench.algorithms.steerable import steerable
+from fusebench.applications.enhancement import aindane_p, aindane_z, enhanced_visible
 from fusebench.bench.suite import validate_suite
 from fusebench.errors import InputError
 
@@ -34,6 +34,7 @@ def full_range_visible(shape=(4, 4)):
 
 # --- E = 255 · V′^(1 − R′) ---------------------------------------------------------------------
 
+
 def test_cold_infrared_leaves_the_visible_image_unchanged():
     visible = full_range_visible()
     infrared = np.zeros_like(visible)
@@ -51,15 +52,15 @@ def test_hot_infrared_saturates_the_visible_image():
 
 
 def test_hand_checked_intermediate_value():
-    visible = np.array([[0.0, 255.0], [63.75, 255.0]])        # V′ = 0, 1, 0.25, 1
-    infrared = np.array([[10.0, 10.0], [15.0, 20.0]])        # R′ = 0, 0, 0.5, 1
-    expected = np.array([[0.0, 255.0], [255.0 * 0.25 ** 0.5, 255.0]])  # 127.5
+    visible = np.array([[0.0, 255.0], [63.75, 255.0]])  # V′ = 0, 1, 0.25, 1
+    infrared = np.array([[10.0, 10.0], [15.0, 20.0]])  # R′ = 0, 0, 0.5, 1
+    expected = np.array([[0.0, 255.0], [255.0 * 0.25**0.5, 255.0]])  # 127.5
     assert np.allclose(enhanced_visible(visible, infrared), expected)
 
 
 def test_enhancement_stays_in_the_visible_range_and_only_brightens():
     rng = np.random.default_rng(1)
-    visible = 1000.0 + 3000.0 * rng.random((16, 16))          # 16-bit-like data, not full range
+    visible = 1000.0 + 3000.0 * rng.random((16, 16))  # 16-bit-like data, not full range
     infrared = rng.random((16, 16))
     enhanced = enhanced_visible(visible, infrared)
     assert visible.min() <= enhanced.min() and enhanced.max() <= visible.max() + 1e-9
@@ -82,6 +83,7 @@ def test_two_source_algorithms_refuse_other_counts(algorithm):
 
 
 # --- AINDANE -----------------------------------------------------------------------------------
+
 
 def image_with_tenth_percentile(level):
     """64 × 64 image whose 10 % quantile (the L of AINDANE) is ``level``."""
@@ -134,6 +136,7 @@ def test_aindane_brightens_a_dark_image_and_survives_black_pixels():
 
 # --- histogram baselines -----------------------------------------------------------------------
 
+
 def test_histeq_is_skimage_equalisation_of_the_visible_image(irvis_pairs):
     visible, infrared = irvis_pairs[0].sources
     expected = 255.0 * exposure.equalize_hist(visible, nbins=256)
@@ -159,14 +162,16 @@ def test_histmatch_gives_the_visible_image_the_infrared_histogram(irvis_pairs):
 
 # --- context enhancement against the multiresolution fusions ----------------------------------
 
+
 def ssim_outside(image, visible, mask):
     """Mean SSIM to the visible image over the pixels whose window does not touch a target.
 
     skimage's SSIM map has one value per pixel, computed over a 7 × 7 window; the target mask is
     dilated by the window's radius so that only windows wholly in the background count.
     """
-    _, ssim_map = structural_similarity(visible, np.clip(image, 0, 255), data_range=255, full=True,
-                                        win_size=SSIM_WINDOW)
+    _, ssim_map = structural_similarity(
+        visible, np.clip(image, 0, 255), data_range=255, full=True, win_size=SSIM_WINDOW
+    )
     background = ~ndimage.binary_dilation(mask, iterations=SSIM_WINDOW // 2 + 1)
     return ssim_map[background].mean()
 
@@ -176,7 +181,9 @@ def target_contrast(image, mask, data_range):
 
     The 3-pixel gap keeps the infrared optics blur of the target's edge out of the ring.
     """
-    ring = ndimage.binary_dilation(mask, iterations=10) & ~ndimage.binary_dilation(mask, iterations=3)
+    ring = ndimage.binary_dilation(mask, iterations=10) & ~ndimage.binary_dilation(
+        mask, iterations=3
+    )
     return abs(image[mask].mean() - image[ring].mean()) / data_range
 
 
@@ -205,6 +212,7 @@ def test_context_enhance_raises_target_contrast_over_the_visible_image(irvis_pai
 
 
 # --- registration and the suite ----------------------------------------------------------------
+
 
 def test_the_four_algorithms_are_registered():
     names = {entry["name"] for entry in fusebench.list_algorithms()}

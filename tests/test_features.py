@@ -24,7 +24,9 @@ def test_same_content_is_computed_once():
 def test_parameters_and_content_are_part_of_the_key():
     cache = FeatureCache()
     image = np.arange(20.0).reshape(4, 5)
-    np.testing.assert_array_equal(cache.get("gx", gradient_x, image, scale=2.0), np.full((4, 4), 2.0))
+    np.testing.assert_array_equal(
+        cache.get("gx", gradient_x, image, scale=2.0), np.full((4, 4), 2.0)
+    )
     cache.get("gx", gradient_x, image, scale=1.0)
     cache.get("gx", gradient_x, image + 1)
     cache.get("gx", gradient_x, image.astype(np.float32))
@@ -78,7 +80,7 @@ def test_a_tuple_of_images_is_keyed_by_each_image():
     assert cache.get("sum", sum_of, (first.copy(), second.copy())) is value  # same contents
     np.testing.assert_array_equal(value, first + 1)
     cache.get("sum", sum_of, (second, first))  # the order is part of the key
-    cache.get("sum", sum_of, (first,))         # a one-tuple is not the image itself
+    cache.get("sum", sum_of, (first,))  # a one-tuple is not the image itself
     cache.get("sum", sum_of, first)
     assert cache.computed["sum"] == 4
     # each part's digest is remembered: a tuple is not stacked and hashed as a whole
@@ -90,8 +92,9 @@ def test_an_array_is_validated_once(monkeypatch):
 
     checks = []
     real_check = features.check_image
-    monkeypatch.setattr(features, "check_image",
-                        lambda image, name: checks.append(name) or real_check(image, name))
+    monkeypatch.setattr(
+        features, "check_image", lambda image, name: checks.append(name) or real_check(image, name)
+    )
     cache = FeatureCache()
     image = np.zeros((4, 5))
     assert cache.checked_image(image, "source 1") is image

@@ -36,8 +36,14 @@ def assert_sources(sample, images, *paths):
 
 
 def test_pairs_by_directory(tmp_path):
-    images = write_all(tmp_path, {f"{band}/{key}.png": grey() if band == "ir" else colour()
-                                  for band in ("ir", "vi") for key in ("0010", "0001", "0002")})
+    images = write_all(
+        tmp_path,
+        {
+            f"{band}/{key}.png": grey() if band == "ir" else colour()
+            for band in ("ir", "vi")
+            for key in ("0010", "0001", "0002")
+        },
+    )
     (tmp_path / "ir" / ".DS_Store").write_bytes(b"hidden files are not images")
     samples = folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"))
     assert [s.id for s in samples] == ["0001", "0002", "0010"]
@@ -46,13 +52,22 @@ def test_pairs_by_directory(tmp_path):
         assert sample.reference is None and sample.data_range == 255
         assert_sources(sample, images, f"ir/{sample.id}.png", f"vi/{sample.id}.png")
         assert sample.sources[1].shape == SHAPE + (3,)  # colour kept as read
-        assert sample.meta["source_files"] == (str(tmp_path / "ir" / f"{sample.id}.png"),
-                                               str(tmp_path / "vi" / f"{sample.id}.png"))
+        assert sample.meta["source_files"] == (
+            str(tmp_path / "ir" / f"{sample.id}.png"),
+            str(tmp_path / "vi" / f"{sample.id}.png"),
+        )
 
 
 def test_pairs_by_suffix_in_one_folder_with_any_extension(tmp_path):
-    images = write_all(tmp_path, {"lytro-01_A.png": grey(), "lytro-01_B.bmp": grey(),
-                                  "deep_A.png": grey(top=65535), "deep_B.png": grey(top=65535)})
+    images = write_all(
+        tmp_path,
+        {
+            "lytro-01_A.png": grey(),
+            "lytro-01_B.bmp": grey(),
+            "deep_A.png": grey(top=65535),
+            "deep_B.png": grey(top=65535),
+        },
+    )
     samples = folder(root=str(tmp_path), sources=("*_A.*", "*_B.*"), names=("near", "far"))
     assert [s.id for s in samples] == ["deep", "lytro-01"]
     assert [s.data_range for s in samples] == [65535, 255]
@@ -62,10 +77,13 @@ def test_pairs_by_suffix_in_one_folder_with_any_extension(tmp_path):
 
 
 def test_three_sources_with_reference(tmp_path):
-    images = write_all(tmp_path, {f"{role}/{key}.png": grey()
-                                  for role in ("ir", "nir", "vi", "gt") for key in ("a", "b")})
-    samples = folder(root=str(tmp_path), sources=("ir/*.png", "nir/*.png", "vi/*.png"),
-                     reference="gt/*.png")
+    images = write_all(
+        tmp_path,
+        {f"{role}/{key}.png": grey() for role in ("ir", "nir", "vi", "gt") for key in ("a", "b")},
+    )
+    samples = folder(
+        root=str(tmp_path), sources=("ir/*.png", "nir/*.png", "vi/*.png"), reference="gt/*.png"
+    )
     assert [s.id for s in samples] == ["a", "b"]
     for sample in samples:
         assert sample.source_names == ("ir", "nir", "vi")
@@ -75,10 +93,20 @@ def test_three_sources_with_reference(tmp_path):
 
 
 def test_keys_from_directories(tmp_path):
-    images = write_all(tmp_path, {"lytro_01/lytro_01_A.png": grey(), "lytro_01/lytro_01_B.png": grey(),
-                                  "day/ir/07.png": grey(), "day/vi/07.png": grey(),
-                                  "s1/near.png": grey(), "s1/far.png": grey()})
-    assert [s.id for s in folder(root=str(tmp_path), sources=("*/*_A.*", "*/*_B.*"))] == ["lytro_01"]
+    images = write_all(
+        tmp_path,
+        {
+            "lytro_01/lytro_01_A.png": grey(),
+            "lytro_01/lytro_01_B.png": grey(),
+            "day/ir/07.png": grey(),
+            "day/vi/07.png": grey(),
+            "s1/near.png": grey(),
+            "s1/far.png": grey(),
+        },
+    )
+    assert [s.id for s in folder(root=str(tmp_path), sources=("*/*_A.*", "*/*_B.*"))] == [
+        "lytro_01"
+    ]
     (sample,) = folder(root=str(tmp_path), sources=("*/ir/*.png", "*/vi/*.png"))
     assert sample.id == "day/07" and sample.source_names == ("source1", "source2")
     assert_sources(sample, images, "day/ir/07.png", "day/vi/07.png")
@@ -97,14 +125,26 @@ def test_order_and_values_are_deterministic(tmp_path):
 
 
 def test_every_problem_is_reported_in_one_error(tmp_path):
-    write_all(tmp_path, {
-        "ir/ok.png": grey(), "vi/ok.png": grey(), "gt/ok.png": grey(),
-        "ir/lonely.png": grey(), "gt/lonely.png": grey(),                       # no vi partner
-        "ir/broken.png": grey(), "gt/broken.png": grey(),                       # vi is garbage
-        "ir/wide.png": grey(), "vi/wide.png": grey((6, 9)), "gt/wide.png": grey(),
-        "ir/noref.png": grey(), "vi/noref.png": grey(),                         # no ground truth
-        "ir/deep.png": grey(top=65535), "vi/deep.png": grey(), "gt/deep.png": grey(),
-    })
+    write_all(
+        tmp_path,
+        {
+            "ir/ok.png": grey(),
+            "vi/ok.png": grey(),
+            "gt/ok.png": grey(),
+            "ir/lonely.png": grey(),
+            "gt/lonely.png": grey(),  # no vi partner
+            "ir/broken.png": grey(),
+            "gt/broken.png": grey(),  # vi is garbage
+            "ir/wide.png": grey(),
+            "vi/wide.png": grey((6, 9)),
+            "gt/wide.png": grey(),
+            "ir/noref.png": grey(),
+            "vi/noref.png": grey(),  # no ground truth
+            "ir/deep.png": grey(top=65535),
+            "vi/deep.png": grey(),
+            "gt/deep.png": grey(),
+        },
+    )
     (tmp_path / "vi" / "broken.png").write_bytes(b"not a png at all")
     with pytest.raises(InputError) as info:
         folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), reference="gt/*.png")
@@ -127,19 +167,29 @@ def test_folder_level_problems(tmp_path):
         folder(root=str(tmp_path / "nowhere"), sources=("ir/*.png", "vi/*.png"))
     with pytest.raises(InputError) as info:
         folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.*", "tv/*.png"))
-    assert str(info.value) == (f"folder {tmp_path}: 2 problems: ambiguous: a has vi/a.bmp, vi/a.png "
-                               "for vi/*.*; tv/*.png matches no file")
+    assert str(info.value) == (
+        f"folder {tmp_path}: 2 problems: ambiguous: a has vi/a.bmp, vi/a.png "
+        "for vi/*.*; tv/*.png matches no file"
+    )
 
 
-@pytest.mark.parametrize("params, message", [
-    ({"sources": ("a/*.png", "b/*.png")}, "root is required"),
-    ({"root": ".", "sources": ("a/*.png",)}, "two or more"),
-    ({"root": ".", "sources": ("a/*.png", "b/*.png"), "names": ("x",)}, "1 names for 2"),
-    ({"root": ".", "sources": ("a/x.png", "b/x.*")},
-     "pattern 'a/x.png': needs a \\*.*pattern 'b/x.\\*': needs a \\*"),
-    ({"root": ".", "sources": ("a/*_*.png", "*x*/*.png")}, "more than one.*directory '\\*x\\*'"),
-    ({"root": ".", "sources": ("**/*.png", "/b/*.png")}, "\\*\\*.*relative to root"),
-])
+@pytest.mark.parametrize(
+    "params, message",
+    [
+        ({"sources": ("a/*.png", "b/*.png")}, "root is required"),
+        ({"root": ".", "sources": ("a/*.png",)}, "two or more"),
+        ({"root": ".", "sources": ("a/*.png", "b/*.png"), "names": ("x",)}, "1 names for 2"),
+        (
+            {"root": ".", "sources": ("a/x.png", "b/x.*")},
+            "pattern 'a/x.png': needs a \\*.*pattern 'b/x.\\*': needs a \\*",
+        ),
+        (
+            {"root": ".", "sources": ("a/*_*.png", "*x*/*.png")},
+            "more than one.*directory '\\*x\\*'",
+        ),
+        ({"root": ".", "sources": ("**/*.png", "/b/*.png")}, "\\*\\*.*relative to root"),
+    ],
+)
 def test_bad_parameters(params, message):
     with pytest.raises(ParameterError, match=message):
         folder(**params)
@@ -147,7 +197,9 @@ def test_bad_parameters(params, message):
 
 def test_loads_through_the_public_api(tmp_path):
     images = write_all(tmp_path, {"ir/1.png": grey(), "vi/1.png": colour()})
-    (sample,) = fusebench.load_dataset("folder", root=str(tmp_path), sources=("ir/*.png", "vi/*.png"))
+    (sample,) = fusebench.load_dataset(
+        "folder", root=str(tmp_path), sources=("ir/*.png", "vi/*.png")
+    )
     assert_sources(sample, images, "ir/1.png", "vi/1.png")
     # as the CLI and suite files pass it: one comma-separated string
     (again,) = fusebench.load_dataset("folder", root=str(tmp_path), sources="ir/*.png, vi/*.png")
@@ -159,14 +211,16 @@ def test_loads_through_the_public_api(tmp_path):
 
 @pytest.mark.slow
 def test_reads_vifb_and_mfifb(shared_data):
-    vifb = fusebench.load_dataset("folder", root=str(shared_data / "VIFB"),
-                                  sources=("IR/*.jpg", "VI/*.jpg"))
+    vifb = fusebench.load_dataset(
+        "folder", root=str(shared_data / "VIFB"), sources=("IR/*.jpg", "VI/*.jpg")
+    )
     names = sorted(path.stem for path in (shared_data / "VIFB" / "IR").glob("*.jpg"))
     assert [s.id for s in vifb] == names and len(names) == 21
     assert all(s.source_names == ("IR", "VI") and s.data_range == 255 for s in vifb)
     assert any(s.sources[1].ndim == 3 for s in vifb)  # visible is colour
-    mfifb = fusebench.load_dataset("folder", root=str(shared_data / "MFIFB"),
-                                   sources=("*/*_A.*", "*/*_B.*"))
+    mfifb = fusebench.load_dataset(
+        "folder", root=str(shared_data / "MFIFB"), sources=("*/*_A.*", "*/*_B.*")
+    )
     folders = sorted(path.name for path in (shared_data / "MFIFB").iterdir() if path.is_dir())
     assert [s.id for s in mfifb] == folders
     assert {"lytro_01", "temple"} <= set(folders)  # JPEG and BMP pairs
@@ -178,8 +232,17 @@ def test_reads_vifb_and_mfifb(shared_data):
 def test_masks_become_the_target_mask(tmp_path):
     truth = np.zeros(SHAPE)
     truth[2:4, 3:6] = 255
-    write_all(tmp_path, {"ir/a.png": grey(), "vi/a.png": grey(), "mask/a.png": truth,
-                         "ir/b.png": grey(), "vi/b.png": grey(), "mask/b.png": truth[::-1]})
+    write_all(
+        tmp_path,
+        {
+            "ir/a.png": grey(),
+            "vi/a.png": grey(),
+            "mask/a.png": truth,
+            "ir/b.png": grey(),
+            "vi/b.png": grey(),
+            "mask/b.png": truth[::-1],
+        },
+    )
     # a 16-bit mask with 8-bit sources is fine: only its size must agree
     write_image(tmp_path / "mask16" / "a.png", truth * 257, 65535)
     write_image(tmp_path / "mask16" / "b.png", truth[::-1] * 257, 65535)
@@ -191,15 +254,24 @@ def test_masks_become_the_target_mask(tmp_path):
         assert first.data_range == 255 and first.reference is None
     # the target metrics apply to such samples
     (sample, _) = folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), mask="mask/*.png")
-    value = fusebench.score("target_contrast", sample.sources[0], target_mask=sample.target_mask,
-                            inner=0, outer=1)
+    value = fusebench.score(
+        "target_contrast", sample.sources[0], target_mask=sample.target_mask, inner=0, outer=1
+    )
     assert 0 <= value <= 1
 
 
 def test_mask_problems_are_reported_together(tmp_path):
     truth = np.full(SHAPE, 255.0)
-    write_all(tmp_path, {"ir/a.png": grey(), "vi/a.png": grey(), "mask/a.png": truth[:, :5],
-                         "ir/b.png": grey(), "vi/b.png": grey()})
+    write_all(
+        tmp_path,
+        {
+            "ir/a.png": grey(),
+            "vi/a.png": grey(),
+            "mask/a.png": truth[:, :5],
+            "ir/b.png": grey(),
+            "vi/b.png": grey(),
+        },
+    )
     with pytest.raises(InputError) as error:
         folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), mask="mask/*.png")
     message = str(error.value)

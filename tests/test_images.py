@@ -27,7 +27,9 @@ def test_8bit_round_trip_is_exact(tmp_path, suffix, colour):
 def test_16bit_round_trip_is_exact(tmp_path, suffix, colour):
     shape = (5, 6, 3) if colour else (5, 6)
     image = rng.integers(0, 65536, shape).astype(float)
-    back, data_range = fusebench.read_image(fusebench.write_image(tmp_path / f"a{suffix}", image, 65535))
+    back, data_range = fusebench.read_image(
+        fusebench.write_image(tmp_path / f"a{suffix}", image, 65535)
+    )
     assert data_range == 65535
     np.testing.assert_array_equal(back, image)
 
@@ -47,18 +49,24 @@ def test_jpeg_reads_as_8bit(tmp_path):
 
 def test_grey_stored_as_rgb_reads_as_grey(tmp_path):
     grey = rng.integers(0, 256, (6, 6)).astype(float)
-    back, _ = fusebench.read_image(fusebench.write_image(tmp_path / "ir.png", np.dstack([grey] * 3), 255))
+    back, _ = fusebench.read_image(
+        fusebench.write_image(tmp_path / "ir.png", np.dstack([grey] * 3), 255)
+    )
     assert back.shape == (6, 6)
     np.testing.assert_array_equal(back, grey)
 
 
 def test_write_clips_and_rounds(tmp_path):
-    back, _ = fusebench.read_image(fusebench.write_image(tmp_path / "c.png", np.array([[-3.0, 1.4], [1.6, 300.0]]), 255))
+    back, _ = fusebench.read_image(
+        fusebench.write_image(tmp_path / "c.png", np.array([[-3.0, 1.4], [1.6, 300.0]]), 255)
+    )
     np.testing.assert_array_equal(back, [[0, 1], [2, 255]])
 
 
 def test_truncated_file_is_a_read_error(tmp_path):
-    path = fusebench.write_image(tmp_path / "t.png", rng.integers(0, 256, (64, 64)).astype(float), 255)
+    path = fusebench.write_image(
+        tmp_path / "t.png", rng.integers(0, 256, (64, 64)).astype(float), 255
+    )
     path.write_bytes(path.read_bytes()[:100])
     with pytest.raises(ImageReadError, match="t.png"):
         fusebench.read_image(path)
@@ -81,7 +89,6 @@ def test_float_tiff_with_nan_names_the_file(tmp_path):
     tifffile.imwrite(tmp_path / "nan.tif", np.array([[0.5, np.nan]], dtype=np.float32))
     with pytest.raises(InputError, match="nan.tif.*NaN"):
         fusebench.read_image(tmp_path / "nan.tif")
-
 
 
 def test_unsupported_dtype_is_refused(tmp_path):

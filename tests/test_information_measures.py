@@ -13,6 +13,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from published import mefb_table
 
 import fusebench
 import fusebench.metrics.information_measures
@@ -21,10 +22,9 @@ from fusebench.errors import InputError, ParameterError
 from fusebench.metrics.features import FeatureCache
 from fusebench.metrics.information_measures import liu_normalise, matlab_round
 
-from published import mefb_table
-
-ORACLE = json.loads((Path(__file__).parent / "data" / "information_measures_oracle.json")
-                    .read_text())
+ORACLE = json.loads(
+    (Path(__file__).parent / "data" / "information_measures_oracle.json").read_text()
+)
 SHAPE = (37, 45)
 
 
@@ -72,6 +72,7 @@ def score(metric, fused, sources, **kwargs):
 
 # --- shared pieces -------------------------------------------------------------------------------
 
+
 def test_matlab_round_takes_halves_away_from_zero():
     assert matlab_round(np.array([0.5, 1.5, 2.5, 2.4999, -0.5])).tolist() == [1, 2, 3, 2, -1]
 
@@ -88,6 +89,7 @@ def test_liu_normalise_stretches_rounds_and_fails_like_the_toolbox_on_constants(
 
 # --- agreement with the reference copies ---------------------------------------------------------
 
+
 @pytest.mark.parametrize("variant", ["liu2012", "mefb"])
 @pytest.mark.parametrize("metric", ["nmi", "te", "qncie"])
 def test_copies_agree_with_their_matlab_code(metric, variant):
@@ -101,9 +103,14 @@ def test_copies_agree_with_their_matlab_code(metric, variant):
 @pytest.mark.parametrize("metric", ["nmi", "te", "qncie"])
 def test_liu2012_agrees_with_the_toolbox_on_a_real_pair(metric, shared_data):
     vifb = shared_data / "VIFB-checkout"
-    images = [fusebench.read_image(path, keep_channels=True)[0]
-              for path in (vifb / "input" / "IR" / "fight.jpg", vifb / "input" / "VI" / "fight.jpg",
-                           vifb / "output" / "fused_images" / "fight_ADF.jpg")]
+    images = [
+        fusebench.read_image(path, keep_channels=True)[0]
+        for path in (
+            vifb / "input" / "IR" / "fight.jpg",
+            vifb / "input" / "VI" / "fight.jpg",
+            vifb / "output" / "fused_images" / "fight_ADF.jpg",
+        )
+    ]
     a, b, f = (matlab_grey(image) for image in images)
     expected = ORACLE["liu2012"]["vifb-fight-ADF-grey"][metric]
     assert score(f"{metric}:liu2012", f, [a, b]) == pytest.approx(expected, rel=1e-12)
@@ -113,11 +120,13 @@ def mefb_sample(subset: Path, pairs: tuple[str, ...], methods: tuple[str, ...]):
     """(pair, method, sources, fused) of MEFB-subset, read as MATLAB's imread does."""
     for folder in sorted(subset.glob("input/*")):
         source_a = next(folder.glob("*_A.*"))
-        pair = source_a.name[:-len("_A" + source_a.suffix)]
+        pair = source_a.name[: -len("_A" + source_a.suffix)]
         if pair not in pairs:
             continue
-        sources = [fusebench.read_image(path, keep_channels=True)[0]
-                   for path in (source_a, source_a.with_name(f"{pair}_B{source_a.suffix}"))]
+        sources = [
+            fusebench.read_image(path, keep_channels=True)[0]
+            for path in (source_a, source_a.with_name(f"{pair}_B{source_a.suffix}"))
+        ]
         for method in methods:
             fused_path = next((subset / "output" / "fused_images").glob(f"{pair}_{method}.*"))
             yield pair, method, sources, fusebench.read_image(fused_path, keep_channels=True)[0]
@@ -134,8 +143,9 @@ def test_mefb_variants_reproduce_the_published_table(shared_data):
     subset = shared_data / "MEFB-subset"
     _, table = mefb_table(subset)
     checked = 0
-    for pair, method, sources, fused in mefb_sample(subset, ("Chair", "Garage", "Igloo"),
-                                                    ("DEM", "GFF", "MEFNet", "U2Fusion")):
+    for pair, method, sources, fused in mefb_sample(
+        subset, ("Chair", "Garage", "Igloo"), ("DEM", "GFF", "MEFNet", "U2Fusion")
+    ):
         features = FeatureCache()
         for metric, name in (("nmi:mefb", "NMI"), ("te:mefb", "TE"), ("qncie:mefb", "Qncie")):
             value = score(metric, fused, sources, features=features)
@@ -179,10 +189,12 @@ def test_te_invariants_and_the_transposed_marginals_of_liu():
     with pytest.raises(ParameterError):
         score("te", f, [a, b], q=1.0)
     # Liu's marginals differ from the definition's unless the histograms are symmetric
-    assert score("te:liu2012", a, [a, a]) == pytest.approx(score("te", liu_normalise(a),
-                                                                 [liu_normalise(a)] * 2))
+    assert score("te:liu2012", a, [a, a]) == pytest.approx(
+        score("te", liu_normalise(a), [liu_normalise(a)] * 2)
+    )
     assert score("te:liu2012", f, [a, b]) != pytest.approx(
-        score("te", liu_normalise(f), [liu_normalise(a), liu_normalise(b)]), rel=1e-3)
+        score("te", liu_normalise(f), [liu_normalise(a), liu_normalise(b)]), rel=1e-3
+    )
 
 
 def test_qncie_invariants():
@@ -207,6 +219,7 @@ def test_mefb_wrapper_scores_the_first_channel_against_grey_sources():
 
 # --- fmi -----------------------------------------------------------------------------------------
 
+
 def test_matlab_sobel_edges_marks_one_column_of_a_step():
     step = np.zeros((6, 16))
     step[:, 8:] = 255.0
@@ -227,8 +240,9 @@ def test_fmi_mefb_reproduces_the_published_table(shared_data):
     subset = shared_data / "MEFB-subset"
     _, table = mefb_table(subset)
     checked = 0
-    for pair, method, sources, fused in mefb_sample(subset, ("Chair", "Igloo"),
-                                                    ("GFF", "MEF-GAN", "U2Fusion")):
+    for pair, method, sources, fused in mefb_sample(
+        subset, ("Chair", "Igloo"), ("GFF", "MEF-GAN", "U2Fusion")
+    ):
         value = score("fmi:mefb", fused, sources)
         assert rounds_to(value, table[pair, method, "FMI"]), (pair, method, value)
         checked += 1
@@ -270,29 +284,43 @@ def _direct_window_fmi(source, fused):
     centred_f = fused - (_sequential_sum(fused) / length)[:, None]
     covariance = _sequential_sum(centred_s * centred_f)
     with np.errstate(invalid="ignore", divide="ignore"):
-        c = np.where(covariance == 0, 0.0, covariance / np.sqrt(
-            _sequential_sum(centred_s * centred_s) * _sequential_sum(centred_f * centred_f)))
-    spreads = [np.sqrt(np.maximum(pdf @ positions ** 2 - (pdf @ positions) ** 2, 0.0))
-               for pdf in (source, fused)]
+        c = np.where(
+            covariance == 0,
+            0.0,
+            covariance
+            / np.sqrt(
+                _sequential_sum(centred_s * centred_s) * _sequential_sum(centred_f * centred_f)
+            ),
+        )
+    spreads = [
+        np.sqrt(np.maximum(pdf @ positions**2 - (pdf @ positions) ** 2, 0.0))
+        for pdf in (source, fused)
+    ]
     source_cdf = np.cumsum(source, axis=1)[:, None, :]
     fused_cdf = np.cumsum(fused, axis=1)[:, :, None]
-    bound = np.where((c >= 0)[:, None, None], np.minimum(fused_cdf, source_cdf),
-                     np.maximum(fused_cdf + source_cdf - 1.0, 0.0))
+    bound = np.where(
+        (c >= 0)[:, None, None],
+        np.minimum(fused_cdf, source_cdf),
+        np.maximum(fused_cdf + source_cdf - 1.0, 0.0),
+    )
     with np.errstate(invalid="ignore", divide="ignore"):
-        bound_correlation = ((bound - fused_cdf * source_cdf).sum(axis=(1, 2))
-                             / (spreads[0] * spreads[1]))
-        weight = np.where((c == 0) | (spreads[0] == 0) | (spreads[1] == 0), 0.0,
-                          c / bound_correlation)
+        bound_correlation = (bound - fused_cdf * source_cdf).sum(axis=(1, 2)) / (
+            spreads[0] * spreads[1]
+        )
+        weight = np.where(
+            (c == 0) | (spreads[0] == 0) | (spreads[1] == 0), 0.0, c / bound_correlation
+        )
     mass = np.diff(np.diff(np.pad(bound, ((0, 0), (1, 0), (1, 0))), axis=1), axis=2)
-    joint = (weight[:, None, None] * mass
-             + (1 - weight)[:, None, None] * fused[:, :, None] * source[:, None, :])
+    joint = (
+        weight[:, None, None] * mass
+        + (1 - weight)[:, None, None] * fused[:, :, None] * source[:, None, :]
+    )
     joint_entropy = _entropy_terms(joint).sum(axis=(1, 2))
     source_entropy = _entropy_terms(source).sum(axis=1)
     fused_entropy = _entropy_terms(fused).sum(axis=1)
     information = source_entropy + fused_entropy - joint_entropy
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(information == 0, 0.0,
-                        2 * information / (source_entropy + fused_entropy))
+        return np.where(information == 0, 0.0, 2 * information / (source_entropy + fused_entropy))
 
 
 def _direct_fmi(fused, sources, feature, window=3):
@@ -305,8 +333,9 @@ def _direct_fmi(fused, sources, feature, window=3):
         source_rows = im._window_rows(im.fmi_feature(source, feature), window)
         unequal = np.any(source_rows != fused_rows, axis=1)
         values = np.ones(len(unequal))
-        values[unequal] = _direct_window_fmi(im._window_pdfs(source_rows[unequal]),
-                                             im._window_pdfs(fused_rows[unequal]))
+        values[unequal] = _direct_window_fmi(
+            im._window_pdfs(source_rows[unequal]), im._window_pdfs(fused_rows[unequal])
+        )
         total += values
     return float(np.mean(total / len(sources)))
 
@@ -326,8 +355,9 @@ def test_fmi_fast_path_equals_the_direct_computation(feature):
         f[14:, :4] = a[14:, :4]
         for fused in (f, rng.integers(0, 256, (19, 23)).astype(float)):
             expected = _direct_fmi(fused, [a, b], feature)
-            assert score("fmi", fused, [a, b], feature=feature) == pytest.approx(expected,
-                                                                               rel=1e-12)
+            assert score("fmi", fused, [a, b], feature=feature) == pytest.approx(
+                expected, rel=1e-12
+            )
     # the edge table over every pair of binary 3 × 3 patterns, against the direct values
     if feature == "edge":
         from fusebench.metrics import information_measures as im

@@ -62,8 +62,11 @@ def test_mefb_subset_with_its_fused_images(shared_data):
     subset = shared_data / "MEFB-subset"
     samples = fusebench.load_dataset("mefb", root=str(subset))
     assert len(samples) == 11 and "Garage" in {s.id for s in samples}
-    found = find_results([s.id for s in samples], parse_pattern("{root}/output/fused_images/{id}_{method}.*"),
-                         root=str(subset))
+    found = find_results(
+        [s.id for s in samples],
+        parse_pattern("{root}/output/fused_images/{id}_{method}.*"),
+        root=str(subset),
+    )
     assert len(found.labels) == 21 and not found.missing and not found.stray
     assert {"DSIFT_EF", "SPD_MEF", "MEF-GAN"} <= set(found.labels)
     by_id = {s.id: s for s in samples}

@@ -4,17 +4,18 @@ import importlib
 
 import pytest
 
-MOVED = [("fusebench.registration", "fusebench.applications.registration", "warp"),
-         ("fusebench.registration", "fusebench.applications.registration", "register"),
-         ("fusebench.algorithms.cwd", "fusebench.applications.cwd", "fcm_memberships"),
-         ("fusebench.algorithms.cwd", "fusebench.applications.cwd", "optimal_partition"),
-         ("fusebench.algorithms.enhancement", "fusebench.applications.enhancement", "aindane_z"),
-         ("fusebench.algorithms.enhancement", "fusebench.applications.enhancement",
-          "enhanced_visible"),
-         ("fusebench.reports.robustness", "fusebench.studies.robustness", "misregister"),
-         ("fusebench.reports.robustness", "fusebench.studies.robustness", "default_margin"),
-         ("fusebench.reports.validation", "fusebench.studies.subjective", "validate_metrics"),
-         ("fusebench.reports", "fusebench.studies.subjective", "Validation")]
+MOVED = [
+    ("fusebench.registration", "fusebench.applications.registration", "warp"),
+    ("fusebench.registration", "fusebench.applications.registration", "register"),
+    ("fusebench.algorithms.cwd", "fusebench.applications.cwd", "fcm_memberships"),
+    ("fusebench.algorithms.cwd", "fusebench.applications.cwd", "optimal_partition"),
+    ("fusebench.algorithms.enhancement", "fusebench.applications.enhancement", "aindane_z"),
+    ("fusebench.algorithms.enhancement", "fusebench.applications.enhancement", "enhanced_visible"),
+    ("fusebench.reports.robustness", "fusebench.studies.robustness", "misregister"),
+    ("fusebench.reports.robustness", "fusebench.studies.robustness", "default_margin"),
+    ("fusebench.reports.validation", "fusebench.studies.subjective", "validate_metrics"),
+    ("fusebench.reports", "fusebench.studies.subjective", "Validation"),
+]
 
 
 @pytest.mark.parametrize(("old", "new", "name"), MOVED)
@@ -38,8 +39,16 @@ def test_validate_metrics_is_the_subjective_study_under_its_old_name(tmp_path):
     from fusebench.studies.subjective import validate_metrics
 
     params = {"images": ("camera",), "size": 32, "types": ("gaussian_blur",)}
-    with pytest.warns(DeprecationWarning, match="now fusebench.studies.subjective.subjective_study"):
-        study = validate_metrics("graded_distortions", ["rmse"], params=params,
-                                 run_dir=tmp_path / "run", workers=1, n_bootstrap=0,
-                                 progress=False)
+    with pytest.warns(
+        DeprecationWarning, match="now fusebench.studies.subjective.subjective_study"
+    ):
+        study = validate_metrics(
+            "graded_distortions",
+            ["rmse"],
+            params=params,
+            run_dir=tmp_path / "run",
+            workers=1,
+            n_bootstrap=0,
+            progress=False,
+        )
     assert study.samples == 5 and list(study.evaluations) == ["rmse"]

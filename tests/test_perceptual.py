@@ -9,14 +9,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from perceptual_inputs import case_images
+from published import MEFB_TABLE_METHODS, mefb_table, vifb_values
 
 import fusebench
 from fusebench.metrics.features import FeatureCache
 from fusebench.metrics.mef_ssim import _downsample
-from fusebench.metrics.perceptual import (_block_sums, _freqspace, liu_normalise,
-                                          matlab_rgb2gray_uint8, matlab_round)
-from published import MEFB_TABLE_METHODS, mefb_table, vifb_values
-from perceptual_inputs import case_images
+from fusebench.metrics.perceptual import (
+    _block_sums,
+    _freqspace,
+    liu_normalise,
+    matlab_rgb2gray_uint8,
+    matlab_round,
+)
 
 ORACLES = json.loads((Path(__file__).parent / "data" / "perceptual_oracles.json").read_text())
 VIFB_PAIR = "fight"
@@ -30,6 +35,7 @@ def significant(value: float, digits: int = 5) -> float:
 
 
 # --- MATLAB helpers ------------------------------------------------------------------------------
+
 
 def test_matlab_round_takes_halves_away_from_zero():
     values = np.array([0.5, 1.5, 2.5, -0.5, -2.5, 0.49999999999999994, 2.4])
@@ -79,6 +85,7 @@ def test_rgb2gray_uint8_rounds_matlab_weights():
 
 # --- hand-checkable properties -------------------------------------------------------------------
 
+
 @pytest.fixture
 def pair():
     a, b, f = case_images(2, 70, 53, 1)
@@ -100,7 +107,8 @@ def test_qcb_qcv_ignore_affine_grey_changes(pair):
     a, b, f = pair
     for name in ("qcb", "qcv"):
         assert fusebench.score(name, 2 * f + 3, sources=[a, b]) == fusebench.score(
-            name, f, sources=[a, b])
+            name, f, sources=[a, b]
+        )
 
 
 def test_worse_fusion_scores_worse(pair):
@@ -109,14 +117,18 @@ def test_worse_fusion_scores_worse(pair):
     assert fusebench.score("qcb", noisy, sources=[a, b]) < fusebench.score("qcb", f, sources=[a, b])
     assert fusebench.score("qcv", noisy, sources=[a, b]) > fusebench.score("qcv", f, sources=[a, b])
     for name in ("vif", "vif:cddfuse", "mef_ssim"):
-        assert (fusebench.score(name, noisy, sources=[a, b])
-                < fusebench.score(name, f, sources=[a, b])), name
+        assert fusebench.score(name, noisy, sources=[a, b]) < fusebench.score(
+            name, f, sources=[a, b]
+        ), name
 
 
 def test_variants_registered_with_inherited_contract():
-    expected = {"qcb": {"default", "liu2012", "vifb", "mefb"},
-                "qcv": {"default", "liu2012", "vifb", "mefb"},
-                "vif": {"default", "mefb", "cddfuse"}, "mef_ssim": {"default", "mefb"}}
+    expected = {
+        "qcb": {"default", "liu2012", "vifb", "mefb"},
+        "qcv": {"default", "liu2012", "vifb", "mefb"},
+        "vif": {"default", "mefb", "cddfuse"},
+        "mef_ssim": {"default", "mefb"},
+    }
     plugins = {}
     for plugin in fusebench.registry.METRICS:
         plugins.setdefault(plugin.name, {})[plugin.variant] = plugin
@@ -141,6 +153,7 @@ def test_sources_features_computed_once(pair):
 
 
 # --- oracles: the reference code's own numbers ---------------------------------------------------
+
 
 @pytest.mark.parametrize("case", ORACLES["cases"], ids=lambda c: f"seed{c['seed']}")
 def test_reference_code_values(case):
@@ -169,8 +182,9 @@ def test_vifb_published_values(shared_data, name, vifb_name):
         if pair != VIFB_PAIR or not fused_path.exists():
             continue
         fused, sources = _vifb_images(root, pair, method)
-        got = fusebench.score(f"{name}:vifb", fused, sources=sources, colour="per-channel",
-                              features=cache)
+        got = fusebench.score(
+            f"{name}:vifb", fused, sources=sources, colour="per-channel", features=cache
+        )
         total += 1
         agree += significant(got) == value
     # SwinFusion's and YDTR's files were re-saved after VIFB scored them
@@ -178,8 +192,9 @@ def test_vifb_published_values(shared_data, name, vifb_name):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("name,mefb_name", [("qcb", "Qcb"), ("qcv", "Qcv"), ("vif", "VIF"),
-                                            ("mef_ssim", "MEF_SSIM")])
+@pytest.mark.parametrize(
+    "name,mefb_name", [("qcb", "Qcb"), ("qcv", "Qcv"), ("vif", "VIF"), ("mef_ssim", "MEF_SSIM")]
+)
 def test_mefb_published_table(shared_data, name, mefb_name):
     root = shared_data / "MEFB-subset"
     _, table = mefb_table(root)
@@ -191,8 +206,7 @@ def test_mefb_published_table(shared_data, name, mefb_name):
         cache = FeatureCache()
         for method in MEFB_TABLE_METHODS[::3]:
             fused_path = next((root / "output" / "fused_images").glob(f"{pair}_{method}.*"))
-            got = fusebench.score(f"{name}:mefb", read(fused_path), sources=sources,
-                                  features=cache)
+            got = fusebench.score(f"{name}:mefb", read(fused_path), sources=sources, features=cache)
             assert significant(got) == table[pair, method, mefb_name], (pair, method)
             checked += 1
     assert checked == 2 * len(MEFB_TABLE_METHODS[::3])
@@ -215,6 +229,7 @@ def test_mefb_vif_near_saturated_windows(shared_data):
 
 
 # --- speed ---------------------------------------------------------------------------------------
+
 
 @pytest.mark.slow
 @pytest.mark.parametrize("name", ["qcb", "qcv", "vif", "vif:cddfuse", "mef_ssim"])

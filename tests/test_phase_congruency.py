@@ -18,15 +18,26 @@ from pathlib import Path
 import numpy as np
 import pytest
 from skimage import data
+from structure_cases import synthetic_case
 
 import fusebench
 from fusebench.errors import InputError, ParameterError, UnknownNameError
 from fusebench.metrics.features import FeatureCache
-from fusebench.metrics.phase_congruency import (_FILTER_PARAMS, EPSILON, LOWPASS_GRIDS, PRESETS,
-                                                _BankKey, _HalfPlaneGrid, _angular_distance,
-                                                _cached_bank, _mod_period, _rayleigh_mode,
-                                                frequency_grid, lowpass_filter, phase_congruency)
-from structure_cases import synthetic_case
+from fusebench.metrics.phase_congruency import (
+    _FILTER_PARAMS,
+    EPSILON,
+    LOWPASS_GRIDS,
+    PRESETS,
+    _angular_distance,
+    _BankKey,
+    _cached_bank,
+    _HalfPlaneGrid,
+    _mod_period,
+    _rayleigh_mode,
+    frequency_grid,
+    lowpass_filter,
+    phase_congruency,
+)
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")  # phasepack warns that pyfftw is missing
@@ -79,8 +90,9 @@ def test_kovesi2010_matches_phasepack(image_name, request):
 
 
 def test_kovesi2010_parameters_reach_the_computation(camera):
-    params = dict(nscale=3, norient=4, minWaveLength=4, mult=2.0, sigmaOnf=0.65, k=3.0,
-                  cutOff=0.4, g=8.0)
+    params = dict(
+        nscale=3, norient=4, minWaveLength=4, mult=2.0, sigmaOnf=0.65, k=3.0, cutOff=0.4, g=8.0
+    )
     _, pc_orient, maximum, minimum, _ = phasepack_reference(camera, **params)
     result = phase_congruency(camera, "kovesi2010", **params)
     np.testing.assert_allclose(result.pc_orient, pc_orient, rtol=0, atol=TOLERANCE)
@@ -118,8 +130,17 @@ def toolbox_lowpass(rows, cols):
     return np.fft.fftshift(1 / (1 + (np.sqrt(grid_x**2 + grid_y**2) / 0.45) ** (2 * 15)))
 
 
-def spec_filters(shape, preset="liu2007", nscale=4, norient=6, minWaveLength=3, mult=2.1,
-                 sigmaOnf=0.55, dThetaOnSigma=1.2, lowpass_grid="filters"):
+def spec_filters(
+    shape,
+    preset="liu2007",
+    nscale=4,
+    norient=6,
+    minWaveLength=3,
+    mult=2.1,
+    sigmaOnf=0.55,
+    dThetaOnSigma=1.2,
+    lowpass_grid="filters",
+):
     """Steps 1–2 of docs/metrics.md: the full-plane filters F_so, as filters[o][s] (with the toolbox's
     low-pass for ``lowpass_grid="toolbox"``)."""
     rows, cols = shape
@@ -134,56 +155,84 @@ def spec_filters(shape, preset="liu2007", nscale=4, norient=6, minWaveLength=3, 
     radial = []
     for s in range(nscale):
         f0 = 1 / (minWaveLength * mult**s)
-        filter_s = np.exp(-np.log(radius / f0) ** 2 / (2 * np.log(sigmaOnf) ** 2)) * lowpass
+        filter_s = np.exp(-(np.log(radius / f0) ** 2) / (2 * np.log(sigmaOnf) ** 2)) * lowpass
         filter_s[0, 0] = 0
         radial.append(filter_s)
     filters = []
     for o in range(norient):
         phi = o * math.pi / norient
-        dtheta = np.abs(np.arctan2(np.sin(theta) * np.cos(phi) - np.cos(theta) * np.sin(phi),
-                                   np.cos(theta) * np.cos(phi) + np.sin(theta) * np.sin(phi)))
+        dtheta = np.abs(
+            np.arctan2(
+                np.sin(theta) * np.cos(phi) - np.cos(theta) * np.sin(phi),
+                np.cos(theta) * np.cos(phi) + np.sin(theta) * np.sin(phi),
+            )
+        )
         if preset == "liu2007":
-            spread = np.exp(-dtheta**2 / (2 * ((math.pi / norient) / dThetaOnSigma) ** 2))
+            spread = np.exp(-(dtheta**2) / (2 * ((math.pi / norient) / dThetaOnSigma) ** 2))
         else:  # phasecong3's raised cosine
             spread = (np.cos(np.clip(dtheta * norient / 2, 0, math.pi)) + 1) / 2
         filters.append([r * spread for r in radial])
     return filters
 
 
-def spec_liu2007(image, nscale=4, norient=6, minWaveLength=3, mult=2.1, sigmaOnf=0.55,
-                 dThetaOnSigma=1.2, k=2.0, cutOff=0.5, g=10.0, lowpass_grid="filters"):
+def spec_liu2007(
+    image,
+    nscale=4,
+    norient=6,
+    minWaveLength=3,
+    mult=2.1,
+    sigmaOnf=0.55,
+    dThetaOnSigma=1.2,
+    k=2.0,
+    cutOff=0.5,
+    g=10.0,
+    lowpass_grid="filters",
+):
     """``liu2007`` of docs/metrics.md, step by step, with full-plane complex transforms."""
     rows, cols = image.shape
     spectrum = np.fft.fft2(image)
     pc_orient, total_energy, total_amplitude = [], 0, 0
-    bank = spec_filters(image.shape, "liu2007", nscale, norient, minWaveLength, mult, sigmaOnf,
-                        dThetaOnSigma, lowpass_grid)
+    bank = spec_filters(
+        image.shape,
+        "liu2007",
+        nscale,
+        norient,
+        minWaveLength,
+        mult,
+        sigmaOnf,
+        dThetaOnSigma,
+        lowpass_grid,
+    )
     for filters in bank:
         responses = [np.fft.ifft2(spectrum * f) for f in filters]
         amplitudes = [np.abs(eo) for eo in responses]
-        sum_amplitude = sum(amplitudes)                                                # step 3
+        sum_amplitude = sum(amplitudes)  # step 3
         sum_even = sum(eo.real for eo in responses)
         sum_odd = sum(eo.imag for eo in responses)
         norm = np.sqrt(sum_even**2 + sum_odd**2) + EPSILON
         phase_even, phase_odd = sum_even / norm, sum_odd / norm
-        energy = sum(eo.real * phase_even + eo.imag * phase_odd
-                     - np.abs(eo.real * phase_odd - eo.imag * phase_even) for eo in responses)
-        mean_noise = -np.median(amplitudes[0] ** 2) / math.log(0.5)                    # step 4
+        energy = sum(
+            eo.real * phase_even
+            + eo.imag * phase_odd
+            - np.abs(eo.real * phase_odd - eo.imag * phase_even)
+            for eo in responses
+        )
+        mean_noise = -np.median(amplitudes[0] ** 2) / math.log(0.5)  # step 4
         power = mean_noise / np.sum(filters[0] ** 2)
         spatial = [np.real(np.fft.ifft2(f)) * math.sqrt(rows * cols) for f in filters]
-        noise2 = (2 * power * sum(np.sum(f**2) for f in spatial)
-                  + 4 * power * sum(np.sum(spatial[i] * spatial[j])
-                                    for i in range(nscale) for j in range(i + 1, nscale)))
+        noise2 = 2 * power * sum(np.sum(f**2) for f in spatial) + 4 * power * sum(
+            np.sum(spatial[i] * spatial[j]) for i in range(nscale) for j in range(i + 1, nscale)
+        )
         tau = math.sqrt(noise2 / 2)
         threshold = (tau * math.sqrt(math.pi / 2) + k * math.sqrt((2 - math.pi / 2) * tau**2)) / 1.7
-        width = sum_amplitude / (np.maximum.reduce(amplitudes) + EPSILON) / nscale     # step 5
+        width = sum_amplitude / (np.maximum.reduce(amplitudes) + EPSILON) / nscale  # step 5
         weight = 1 / (1 + np.exp((cutOff - width) * g))
-        weighted = weight * np.maximum(energy - threshold, 0)                          # step 6
+        weighted = weight * np.maximum(energy - threshold, 0)  # step 6
         pc_orient.append(weighted / sum_amplitude)
         total_energy = total_energy + weighted
         total_amplitude = total_amplitude + sum_amplitude
     pc = total_energy / (total_amplitude + EPSILON)
-    angles = np.arange(norient) * math.pi / norient                                    # step 7
+    angles = np.arange(norient) * math.pi / norient  # step 7
     s_xx = sum((p * math.cos(a)) ** 2 for p, a in zip(pc_orient, angles))
     s_yy = sum((p * math.sin(a)) ** 2 for p, a in zip(pc_orient, angles))
     s_xy = sum((p * math.cos(a)) * (p * math.sin(a)) for p, a in zip(pc_orient, angles))
@@ -195,7 +244,7 @@ def spec_liu2007(image, nscale=4, norient=6, minWaveLength=3, mult=2.1, sigmaOnf
 @pytest.mark.parametrize("lowpass_grid", LOWPASS_GRIDS)
 @pytest.mark.parametrize("shape", [(48, 64), (37, 29), (30, 41)])
 def test_liu2007_follows_the_spec(camera, shape, lowpass_grid):
-    image = camera[:shape[0], :shape[1]]
+    image = camera[: shape[0], : shape[1]]
     pc, pc_orient, maximum, minimum = spec_liu2007(image, lowpass_grid=lowpass_grid)
     result = phase_congruency(image, lowpass_grid=lowpass_grid)
     assert result.preset == "liu2007" and result.lowpass_grid == lowpass_grid
@@ -207,8 +256,17 @@ def test_liu2007_follows_the_spec(camera, shape, lowpass_grid):
 
 def test_liu2007_parameters_reach_the_computation(camera):
     image = camera[:40, :52]
-    params = dict(nscale=3, norient=4, minWaveLength=4, mult=1.8, sigmaOnf=0.6,
-                  dThetaOnSigma=1.5, k=3.0, cutOff=0.3, g=6.0)
+    params = dict(
+        nscale=3,
+        norient=4,
+        minWaveLength=4,
+        mult=1.8,
+        sigmaOnf=0.6,
+        dThetaOnSigma=1.5,
+        k=3.0,
+        cutOff=0.3,
+        g=6.0,
+    )
     pc, pc_orient, maximum, _ = spec_liu2007(image, **params)
     result = phase_congruency(image, "liu2007", **params)
     np.testing.assert_allclose(result.pc, pc, rtol=0, atol=TOLERANCE)
@@ -217,9 +275,11 @@ def test_liu2007_parameters_reach_the_computation(camera):
     assert result.params == {**PRESETS["liu2007"].defaults, **params}
 
 
-@pytest.mark.parametrize("case", json.loads(
-    (Path(__file__).parent / "data" / "qp_octave.json").read_text())["cases"],
-    ids=lambda case: f"{case['kind']}-{case['seed']}-{case['shape']}")
+@pytest.mark.parametrize(
+    "case",
+    json.loads((Path(__file__).parent / "data" / "qp_octave.json").read_text())["cases"],
+    ids=lambda case: f"{case['kind']}-{case['seed']}-{case['shape']}",
+)
 def test_toolbox_lowpass_grid_gives_myphasecong3_maps(case):
     """Octave running Liu's myphasecong3.m: the sums of its maps agree to ≤ 1e-13 relative."""
     _, _, fused = synthetic_case(case["kind"], case["seed"], tuple(case["shape"]))
@@ -246,7 +306,7 @@ def test_liu2007_orientation_is_the_principal_axis_of_the_moments(camera):
 def test_frequency_grid_of_a_4_by_5_image():
     x, y = frequency_grid(4, 5)
     np.testing.assert_array_equal(x, [0, 0.25, 0.5, -0.5, -0.25])  # odd: (−2…2)/4, shifted
-    np.testing.assert_array_equal(y, [0, 0.25, -0.5, -0.25])       # even: (−2…1)/4, shifted
+    np.testing.assert_array_equal(y, [0, 0.25, -0.5, -0.25])  # even: (−2…1)/4, shifted
 
 
 def test_lowpass_grids_of_a_4_by_5_image():
@@ -266,8 +326,7 @@ def test_lowpass_grids_of_a_4_by_5_image():
 @pytest.mark.parametrize("lowpass_grid", LOWPASS_GRIDS)
 @pytest.mark.parametrize("preset", list(PRESETS))
 @pytest.mark.parametrize("shape", [(4, 5), (16, 16), (9, 12), (13, 11)])
-def test_half_plane_filters_are_the_symmetric_and_antisymmetric_parts(preset, shape,
-                                                                      lowpass_grid):
+def test_half_plane_filters_are_the_symmetric_and_antisymmetric_parts(preset, shape, lowpass_grid):
     """The module keeps F_e = (F(k) + F(−k))/2 and F_o = (F(k) − F(−k))/2 on the half plane,
     also where the toolbox's low-pass is not symmetric (odd sizes)."""
     params = PRESETS[preset].resolve({})
@@ -280,53 +339,80 @@ def test_half_plane_filters_are_the_symmetric_and_antisymmetric_parts(preset, sh
     for index, filters in enumerate(bank):
         kept = grid.orientation(index, materialise=True)
         for scale, full in enumerate(filters):
-            np.testing.assert_allclose(kept.even[scale], ((full + full[negated]) / 2)[:, half],
-                                       rtol=0, atol=1e-12)
-            np.testing.assert_allclose(kept.odd[scale], ((full - full[negated]) / 2)[:, half],
-                                       rtol=0, atol=1e-12)
+            np.testing.assert_allclose(
+                kept.even[scale], ((full + full[negated]) / 2)[:, half], rtol=0, atol=1e-12
+            )
+            np.testing.assert_allclose(
+                kept.odd[scale], ((full - full[negated]) / 2)[:, half], rtol=0, atol=1e-12
+            )
             assert kept.even[scale][0, 0] == 0 and kept.odd[scale][0, 0] == 0  # zero frequency
 
 
 def test_radial_filter_at_a_hand_computed_frequency():
     params = PRESETS["liu2007"].resolve({})
-    key = _BankKey((64, 64), "liu2007", tuple((name, params[name]) for name in _FILTER_PARAMS),
-                   "filters")
+    key = _BankKey(
+        (64, 64), "liu2007", tuple((name, params[name]) for name in _FILTER_PARAMS), "filters"
+    )
     grid = _HalfPlaneGrid(key)
     radial = grid.radial[0]  # scale 1: f0 = 1/3
     # along the positive x axis column j holds frequency j/64; the filter peaks next to 1/3
     assert int(np.argmax(radial[0])) == round(64 / 3)
     assert radial[0, 16] == pytest.approx(
-        math.exp(-math.log(0.25 * 3) ** 2 / (2 * math.log(0.55) ** 2)), rel=1e-12)
+        math.exp(-(math.log(0.25 * 3) ** 2) / (2 * math.log(0.55) ** 2)), rel=1e-12
+    )
     assert grid.lowpass[0][0, 16] == pytest.approx(1 / (1 + (0.25 / 0.45) ** 30), rel=1e-12)
 
 
 def test_angular_distance_equals_the_spec_atan2_form():
-    theta = np.concatenate([np.random.default_rng(5).uniform(-math.pi, math.pi, 10_000),
-                            [-math.pi, math.pi, 0.0, -math.pi / 2, math.pi / 2]])
+    theta = np.concatenate(
+        [
+            np.random.default_rng(5).uniform(-math.pi, math.pi, 10_000),
+            [-math.pi, math.pi, 0.0, -math.pi / 2, math.pi / 2],
+        ]
+    )
     for phi in np.arange(6) * math.pi / 6:
-        spec = np.abs(np.arctan2(np.sin(theta) * math.cos(phi) - np.cos(theta) * math.sin(phi),
-                                 np.cos(theta) * math.cos(phi) + np.sin(theta) * math.sin(phi)))
+        spec = np.abs(
+            np.arctan2(
+                np.sin(theta) * math.cos(phi) - np.cos(theta) * math.sin(phi),
+                np.cos(theta) * math.cos(phi) + np.sin(theta) * math.sin(phi),
+            )
+        )
         np.testing.assert_allclose(_angular_distance(theta, phi), spec, rtol=0, atol=1e-12)
 
 
 def test_mod_period_is_np_mod_bit_for_bit():
     for period in (math.pi, 180.0):
-        angles = np.concatenate([
-            np.random.default_rng(6).uniform(-period, period, 10_000),
-            [period, -period, 0.0, -0.0, -1e-300, -5e-324, np.nextafter(period, 0),
-             np.nextafter(-period, 0)]])
+        angles = np.concatenate(
+            [
+                np.random.default_rng(6).uniform(-period, period, 10_000),
+                [
+                    period,
+                    -period,
+                    0.0,
+                    -0.0,
+                    -1e-300,
+                    -5e-324,
+                    np.nextafter(period, 0),
+                    np.nextafter(-period, 0),
+                ],
+            ]
+        )
         expected = np.mod(angles, period)
-        reduced = _mod_period(angles.copy(), period, np.empty(angles.shape, dtype=bool),
-                              scratch=np.empty_like(angles))
+        reduced = _mod_period(
+            angles.copy(), period, np.empty(angles.shape, dtype=bool), scratch=np.empty_like(angles)
+        )
         np.testing.assert_array_equal(reduced.view(np.int64), expected.view(np.int64))
 
 
 @pytest.mark.parametrize("preset", list(PRESETS))
 def test_cached_bank_holds_the_filters_of_each_orientation(preset):
     params = PRESETS[preset].resolve({})
-    key = _BankKey((24, 30), preset,
-                   tuple((name, params[name]) for name in _FILTER_PARAMS if name in params),
-                   "filters")
+    key = _BankKey(
+        (24, 30),
+        preset,
+        tuple((name, params[name]) for name in _FILTER_PARAMS if name in params),
+        "filters",
+    )
     _cached_bank.cache_clear()
     grid = _HalfPlaneGrid(key)
     for index, cached in enumerate(_cached_bank(key)):
@@ -474,11 +560,23 @@ def test_unknown_names_list_the_valid_ones(camera):
         phase_congruency(camera, lowpass_grid="kovesi")
 
 
-@pytest.mark.parametrize("params", [
-    {"nscale": 0}, {"nscale": 2.5}, {"norient": 0}, {"sigmaOnf": 1.0}, {"mult": 1.0},
-    {"minWaveLength": 1}, {"cutOff": 1.5}, {"k": -1}, {"noiseMethod": -3}, {"g": float("nan")},
-    {"k": "2"}, {"dThetaOnSigma": 0},
-])
+@pytest.mark.parametrize(
+    "params",
+    [
+        {"nscale": 0},
+        {"nscale": 2.5},
+        {"norient": 0},
+        {"sigmaOnf": 1.0},
+        {"mult": 1.0},
+        {"minWaveLength": 1},
+        {"cutOff": 1.5},
+        {"k": -1},
+        {"noiseMethod": -3},
+        {"g": float("nan")},
+        {"k": "2"},
+        {"dThetaOnSigma": 0},
+    ],
+)
 def test_invalid_parameter_values(camera, params):
     with pytest.raises(ParameterError):
         phase_congruency(camera[:16, :16], **params)
@@ -490,10 +588,17 @@ def test_kovesi2010_needs_two_scales(camera):
     assert np.all(np.isfinite(phase_congruency(camera[:32, :32], nscale=1).pc))
 
 
-@pytest.mark.parametrize("image", [
-    np.full((8, 8), np.nan), np.array([[0.0, np.inf], [1.0, 2.0]]), np.zeros((8, 8, 3)),
-    np.zeros(8), np.zeros((1, 8)), np.zeros((8, 8), dtype=complex),
-])
+@pytest.mark.parametrize(
+    "image",
+    [
+        np.full((8, 8), np.nan),
+        np.array([[0.0, np.inf], [1.0, 2.0]]),
+        np.zeros((8, 8, 3)),
+        np.zeros(8),
+        np.zeros((1, 8)),
+        np.zeros((8, 8), dtype=complex),
+    ],
+)
 def test_bad_images_are_refused(image):
     with pytest.raises(InputError):
         phase_congruency(image)

@@ -19,22 +19,36 @@ def plugin_env(tmp_path_factory):
     """An environment in which the example plugin package is installed (into a private folder)."""
     target = tmp_path_factory.mktemp("site")
     subprocess.run(
-        [sys.executable, "-m", "pip", "install", "--quiet", "--no-deps", "--no-build-isolation",
-         "--target", str(target), str(EXAMPLE)],
-        check=True, capture_output=True, text=True,
+        [
+            sys.executable,
+            "-m",
+            "pip",
+            "install",
+            "--quiet",
+            "--no-deps",
+            "--no-build-isolation",
+            "--target",
+            str(target),
+            str(EXAMPLE),
+        ],
+        check=True,
+        capture_output=True,
+        text=True,
     )
     return {**os.environ, "PYTHONPATH": str(target)}
 
 
 def run_python(code, env):
-    done = subprocess.run([sys.executable, "-c", textwrap.dedent(code)], env=env,
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-c", textwrap.dedent(code)], env=env, capture_output=True, text=True
+    )
     assert done.returncode == 0, done.stderr
     return done.stdout
 
 
 def test_plugins_are_discovered_and_run(plugin_env):
-    out = run_python("""
+    out = run_python(
+        """
         import json, numpy as np, fusebench
         sample = fusebench.load_dataset("squares", count=1, size=32)[0]
         fused = fusebench.fuse(sample.sources, "local_variance", window=3)
@@ -44,7 +58,9 @@ def test_plugins_are_discovered_and_run(plugin_env):
             "sf_fused": fusebench.score("spatial_frequency", fused, sources=sample.sources),
             "sf_blurred": fusebench.score("spatial_frequency", sample.sources[0], sources=sample.sources),
         }))
-    """, plugin_env)
+    """,
+        plugin_env,
+    )
     result = json.loads(out)
     assert "local_variance" in result["algorithms"] and "laplacian" in result["algorithms"]
     # selecting the sharper source per pixel recovers the sharp squares better than either source
@@ -53,19 +69,26 @@ def test_plugins_are_discovered_and_run(plugin_env):
 
 
 def test_plugin_parameters_are_validated(plugin_env):
-    out = run_python("""
+    out = run_python(
+        """
         import numpy as np, fusebench
         try:
             fusebench.fuse([np.zeros((8, 8))] * 2, "local_variance", size=3)
         except fusebench.UnknownNameError as exc:
             print(exc)
-    """, plugin_env)
+    """,
+        plugin_env,
+    )
     assert "unknown parameter(s) size; valid: window" in out
 
 
 def test_plugins_appear_in_the_cli_listing(plugin_env):
-    done = subprocess.run([sys.executable, "-m", "fusebench", "list", "metrics"], env=plugin_env,
-                          capture_output=True, text=True)
+    done = subprocess.run(
+        [sys.executable, "-m", "fusebench", "list", "metrics"],
+        env=plugin_env,
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 0, done.stderr
     assert "spatial_frequency" in done.stdout
 
@@ -74,12 +97,22 @@ def test_a_broken_plugin_warns_and_the_rest_still_works(tmp_path):
     dist = tmp_path / "broken_plugin-0.1.dist-info"
     dist.mkdir()
     (dist / "METADATA").write_text("Metadata-Version: 2.1\nName: broken-plugin\nVersion: 0.1\n")
-    (dist / "entry_points.txt").write_text("[fusebench.algorithms]\nbroken = no_such_module_xyz:thing\n")
+    (dist / "entry_points.txt").write_text(
+        "[fusebench.algorithms]\nbroken = no_such_module_xyz:thing\n"
+    )
     env = {**os.environ, "PYTHONPATH": str(tmp_path)}
     done = subprocess.run(
-        [sys.executable, "-W", "always", "-c",
-         "import fusebench; print(len(fusebench.list_algorithms()))"],
-        env=env, capture_output=True, text=True)
+        [
+            sys.executable,
+            "-W",
+            "always",
+            "-c",
+            "import fusebench; print(len(fusebench.list_algorithms()))",
+        ],
+        env=env,
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 0, done.stderr
     assert "cannot load algorithm plugin 'broken'" in done.stderr
     assert int(done.stdout) >= 10
@@ -87,10 +120,11 @@ def test_a_broken_plugin_warns_and_the_rest_still_works(tmp_path):
 
 def test_a_suite_can_name_plugins(plugin_env, tmp_path):
     suite = tmp_path / "plugins.toml"
-    suite.write_text(textwrap.dedent(f"""
+    suite.write_text(
+        textwrap.dedent(f"""
         [suite]
         name = "plugins"
-        run_dir = "{(tmp_path / 'run').as_posix()}"
+        run_dir = "{(tmp_path / "run").as_posix()}"
         metrics = ["ssim", "spatial_frequency"]
 
         [[datasets]]
@@ -103,9 +137,14 @@ def test_a_suite_can_name_plugins(plugin_env, tmp_path):
 
         [[algorithms]]
         name = "average"
-    """))
-    done = subprocess.run([sys.executable, "-m", "fusebench", "run", str(suite), "--quiet"],
-                          env=plugin_env, capture_output=True, text=True)
+    """)
+    )
+    done = subprocess.run(
+        [sys.executable, "-m", "fusebench", "run", str(suite), "--quiet"],
+        env=plugin_env,
+        capture_output=True,
+        text=True,
+    )
     assert done.returncode == 0, done.stderr
     import pandas as pd
 

@@ -1,13 +1,11 @@
 """The published-table suites end to end, on one pair of each benchmark's checkout (a mini checkout
 of links), against the benchmark's own values."""
 
-import math
 import os
 from pathlib import Path
 
 import pandas as pd
 import pytest
-
 from published import mefb_table, vifb_values
 
 pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
@@ -31,20 +29,34 @@ def five_digits(value: float) -> float:
 
 def test_vifb_published_suite_on_one_pair(shared_data, tmp_path, cli):
     checkout = shared_data / "VIFB-checkout"
-    fused = sorted(p.relative_to(checkout).as_posix()
-                   for p in (checkout / "output/fused_images").glob("manWalking_*.jpg"))
-    root = mini_checkout(checkout, tmp_path / "VIFB", ["input/VI/manWalking.jpg",
-                                                        "input/IR/manWalking.jpg"], fused)
-    code, out, err = cli("run", SUITES / "vifb-published.toml", "--root", root, "--run-dir",
-                         tmp_path / "run", "-j", "2", "-q")
+    fused = sorted(
+        p.relative_to(checkout).as_posix()
+        for p in (checkout / "output/fused_images").glob("manWalking_*.jpg")
+    )
+    root = mini_checkout(
+        checkout, tmp_path / "VIFB", ["input/VI/manWalking.jpg", "input/IR/manWalking.jpg"], fused
+    )
+    code, out, err = cli(
+        "run",
+        SUITES / "vifb-published.toml",
+        "--root",
+        root,
+        "--run-dir",
+        tmp_path / "run",
+        "-j",
+        "2",
+        "-q",
+    )
     assert code == 0, err
     results = pd.read_csv(tmp_path / "run/results.csv")
     assert results["metric_label"].nunique() == 13 and results["algorithm"].nunique() == 25
     for label, rows in results.groupby("metric_label"):
         published = vifb_values(checkout, label)
         kept = rows[~rows["algorithm"].isin(RESAVED)]
-        equal = [five_digits(row.value) == published["manWalking", row.algorithm]
-                 for row in kept.itertuples()]
+        equal = [
+            five_digits(row.value) == published["manWalking", row.algorithm]
+            for row in kept.itertuples()
+        ]
         assert all(equal), (label, kept[[not e for e in equal]])
 
 
@@ -60,16 +72,29 @@ def mefb_chair(shared_data, tmp_path_factory):
 
     subset = shared_data / "MEFB-subset"
     folder = tmp_path_factory.mktemp("mefb")
-    fused = sorted(p.relative_to(subset).as_posix()
-                   for p in (subset / "output/fused_images").glob("Chair_*"))
+    fused = sorted(
+        p.relative_to(subset).as_posix() for p in (subset / "output/fused_images").glob("Chair_*")
+    )
     root = mini_checkout(subset, folder / "MEFB", ["input/Chair"], fused)
-    code = cli.main(["run", str(SUITES / "mefb-published.toml"), "--root", str(root),
-                     "--run-dir", str(folder / "run"), "-j", "2", "-q"])
+    code = cli.main(
+        [
+            "run",
+            str(SUITES / "mefb-published.toml"),
+            "--root",
+            str(root),
+            "--run-dir",
+            str(folder / "run"),
+            "-j",
+            "2",
+            "-q",
+        ]
+    )
     assert code == 0
     results = pd.read_csv(folder / "run/results.csv")
     _, table = mefb_table(subset)
-    results["published"] = [table["Chair", row.algorithm, row.metric_label]
-                            for row in results.itertuples()]
+    results["published"] = [
+        table["Chair", row.algorithm, row.metric_label] for row in results.itertuples()
+    ]
     results["relative"] = abs(results["value"] - results["published"]) / abs(results["published"])
     return results
 
@@ -81,8 +106,9 @@ def test_mefb_published_suite_on_one_pair(mefb_chair):
     assert (exact["relative"] <= 5e-5).all(), exact[exact["relative"] > 5e-5]
 
 
-@pytest.mark.xfail(strict=True, reason="Qc: MATLAB round-off in flat saturated windows (up to "
-                                       "0.8 %)")
+@pytest.mark.xfail(
+    strict=True, reason="Qc: MATLAB round-off in flat saturated windows (up to 0.8 %)"
+)
 def test_mefb_known_gaps_on_one_pair(mefb_chair):
     gaps = mefb_chair[mefb_chair["metric_label"].isin(MEFB_KNOWN_GAPS)]
     assert (gaps["relative"] <= 1e-3).all()

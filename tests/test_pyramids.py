@@ -28,7 +28,7 @@ def bar_pair(size=128, thickness=4, background=20.0, bar=220.0):
     """A horizontal bar (A) and the same bar vertical (B), spanning the middle three quarters."""
     horizontal = np.full((size, size), background)
     start = (size - thickness) // 2
-    horizontal[start:start + thickness, size // 8:size - size // 8] = bar
+    horizontal[start : start + thickness, size // 8 : size - size // 8] = bar
     return horizontal, horizontal.T.copy()
 
 
@@ -37,6 +37,7 @@ def psnr(image, reference, peak=255.0):
 
 
 # --- REDUCE / EXPAND, checked by hand with the 1-D filter w = [1 4 6 4 1]/16 -------------------
+
 
 def test_reduce_of_an_impulse_is_the_sampled_filter():
     image = np.zeros((8, 8))
@@ -84,6 +85,7 @@ def test_odd_sizes_are_extended_by_one_mirrored_row_and_column():
 
 # --- Reconstruction ---------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("levels", [1, 2, 3, 4])
 def test_laplacian_round_trip_is_exact_on_odd_non_square_sizes(levels):
     image = np.random.default_rng(levels).random((37, 53)) * 255
@@ -109,8 +111,9 @@ def test_gradient_details_sum_to_the_filter_subtract_laplacian():
     image = smooth_texture((40, 56), sigma=1.5)
     fused = fusebench.fuse([image, image], "gradient", levels=1)
     taps = pyramids.LOWPASS_TAPS
-    blurred = ndimage.convolve1d(ndimage.convolve1d(image, taps, axis=1, mode="mirror"),
-                                 taps, axis=0, mode="mirror")
+    blurred = ndimage.convolve1d(
+        ndimage.convolve1d(image, taps, axis=1, mode="mirror"), taps, axis=0, mode="mirror"
+    )
     expected = expand(reduce(image)) + image - blurred
     away_from_corners = np.ones(image.shape, bool)
     for rows in (slice(0, 2), slice(-2, None)):
@@ -129,7 +132,7 @@ def test_gradient_reproduces_a_constant_image_except_in_corner_squares(levels):
     # else is exact.
     margin = 3 * 2**levels
     rows, cols = np.indices(image.shape)
-    near_corner = ((np.minimum(rows, 127 - rows) < margin) & (np.minimum(cols, 95 - cols) < margin))
+    near_corner = (np.minimum(rows, 127 - rows) < margin) & (np.minimum(cols, 95 - cols) < margin)
     np.testing.assert_allclose(fused[~near_corner], 100.0, atol=1e-10)
     assert np.abs(fused[near_corner] - 100.0).max() > 1.0
 
@@ -171,8 +174,8 @@ def test_bars_pair_keeps_both_bars(algorithm):
     # bar cores: both bars, away from their crossing and their ends
     start = (size - thickness) // 2
     core = np.zeros((size, size), bool)
-    core[start:start + thickness, size // 8 + 8:start - 8] = True
-    core[start:start + thickness, start + thickness + 8:size - size // 8 - 8] = True
+    core[start : start + thickness, size // 8 + 8 : start - 8] = True
+    core[start : start + thickness, start + thickness + 8 : size - size // 8 - 8] = True
     core |= core.T
     contrast = bar - background
     deviation = np.abs(fused - ideal)[core] / contrast
@@ -193,15 +196,17 @@ def test_three_sources_keep_each_source_feature(algorithm):
     sources = []
     for row, col in positions:
         image = np.full((size, size), background)
-        image[row:row + 12, col:col + 12] = bright
+        image[row : row + 12, col : col + 12] = bright
         sources.append(image)
     fused = fusebench.fuse(sources, algorithm)
     assert fused.shape == (size, size)
     averaged = background + (bright - background) / 3  # what a plain mean would give
     for row, col in positions:
-        assert fused[row + 3:row + 9, col + 3:col + 9].min() > averaged + 40
+        assert fused[row + 3 : row + 9, col + 3 : col + 9].min() > averaged + 40
     if algorithm in INVERTIBLE:
-        np.testing.assert_allclose(fusebench.fuse([sources[0]] * 3, algorithm), sources[0], atol=1e-10)
+        np.testing.assert_allclose(
+            fusebench.fuse([sources[0]] * 3, algorithm), sources[0], atol=1e-10
+        )
 
 
 def test_rolp_variants_select_differently_on_a_dark_detail():
@@ -214,7 +219,9 @@ def test_rolp_variants_select_differently_on_a_dark_detail():
     # the square; Toet's max |R − 1| keeps it.
     assert rockinger[30:34, 30:34].min() > 190.0
     assert np.abs(toet[30:34, 30:34] - 50.0).max() < 3.0
-    np.testing.assert_array_equal(rockinger, fusebench.fuse([with_dark_square, flat], "rolp:rockinger"))
+    np.testing.assert_array_equal(
+        rockinger, fusebench.fuse([with_dark_square, flat], "rolp:rockinger")
+    )
 
 
 @pytest.mark.parametrize("algorithm", ALGORITHMS)
@@ -261,6 +268,7 @@ def test_colour_and_grey_sources_fuse_through_the_api():
 
 # --- Errors -------------------------------------------------------------------------------------
 
+
 def test_bad_parameters_give_clear_errors():
     image = np.zeros((64, 64))
     with pytest.raises(ParameterError, match="rule='sharpest' is not one of 'max-abs'"):
@@ -289,8 +297,12 @@ def test_direct_calls_validate_too():
 
 def test_registered_parameters_and_variants():
     listed = {(a["name"], a["variant"]): a for a in fusebench.list_algorithms()}
-    for key in [("laplacian", "default"), ("gradient", "default"), ("rolp", "rockinger"),
-                ("rolp", "toet")]:
+    for key in [
+        ("laplacian", "default"),
+        ("gradient", "default"),
+        ("rolp", "rockinger"),
+        ("rolp", "toet"),
+    ]:
         assert listed[key]["params"] == {"levels": 4, "rule": "max-abs", "base_rule": "mean"}
     assert ALGORITHM_REGISTRY.default_variant("rolp") == "rockinger"
 

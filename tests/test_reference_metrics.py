@@ -13,8 +13,15 @@ from skimage.metrics import structural_similarity
 import fusebench
 from fusebench.errors import InputError, UnknownNameError
 from fusebench.metrics.error import corr, nlse, psnr, rmse
-from fusebench.metrics.information import (bin_indices, de, entropy, histogram, joint_histogram,
-                                           mi, mutual_information)
+from fusebench.metrics.information import (
+    bin_indices,
+    de,
+    entropy,
+    histogram,
+    joint_histogram,
+    mi,
+    mutual_information,
+)
 from fusebench.metrics.structural import ssim, ssim_map, window_statistics
 
 SYMMETRIC = {"rmse": rmse, "corr": corr}
@@ -53,8 +60,9 @@ def test_error_metrics_by_hand():
     assert rmse(F_2X2, R_2X2) == pytest.approx(math.sqrt(5 / 4), rel=1e-15)
     assert nlse(F_2X2, R_2X2) == pytest.approx(math.sqrt(5 / 14), rel=1e-15)
     assert psnr(F_2X2, R_2X2, 255.0) == pytest.approx(10 * math.log10(255**2 / (5 / 4)), rel=1e-15)
-    assert psnr(F_2X2, R_2X2, 65535.0) == pytest.approx(10 * math.log10(65535**2 / (5 / 4)),
-                                                        rel=1e-15)
+    assert psnr(F_2X2, R_2X2, 65535.0) == pytest.approx(
+        10 * math.log10(65535**2 / (5 / 4)), rel=1e-15
+    )
     assert corr(F_2X2, R_2X2) == pytest.approx(2 * 20 / (14 + 31), rel=1e-15)
 
 
@@ -120,15 +128,17 @@ def test_entropy_units_and_flat_histogram():
 
 
 def test_mutual_information_matches_histogram2d(camera, distorted):
-    counts, _, _ = np.histogram2d(camera.ravel(), distorted.ravel(), bins=256,
-                                  range=[[0, 255], [0, 255]])
+    counts, _, _ = np.histogram2d(
+        camera.ravel(), distorted.ravel(), bins=256, range=[[0, 255], [0, 255]]
+    )
     p = counts / counts.sum()
     p_row, p_col = p.sum(axis=1), p.sum(axis=0)
     nonzero = p > 0
     expected_bits = np.sum(p[nonzero] * np.log2(p[nonzero] / np.outer(p_row, p_col)[nonzero]))
     assert mi(distorted, camera, 255.0) == pytest.approx(expected_bits, rel=1e-12)
     assert mutual_information(camera, distorted, 255.0, base=math.e) == pytest.approx(
-        expected_bits * math.log(2), rel=1e-12)
+        expected_bits * math.log(2), rel=1e-12
+    )
 
 
 # --- degenerate inputs ---------------------------------------------------------------------------
@@ -146,8 +156,9 @@ def test_guards_for_zero_and_constant_images():
     assert mi(ones * 5, ones * 2, 255.0) == 0.0
     assert mi(np.arange(144.0).reshape(12, 12), ones, 255.0) == 0.0
     assert ssim(zeros, zeros, 255.0) == 1.0
-    values = ([f(ones, zeros) for f in (rmse, corr)]
-              + [f(ones, zeros, 255.0) for f in (psnr, de, mi, ssim)])
+    values = [f(ones, zeros) for f in (rmse, corr)] + [
+        f(ones, zeros, 255.0) for f in (psnr, de, mi, ssim)
+    ]
     assert not any(math.isnan(v) for v in values)
 
 
@@ -182,11 +193,13 @@ def test_metrics_of_an_image_with_itself(camera):
 
 def test_symmetric_metrics(camera, distorted):
     for name, metric in SYMMETRIC.items():
-        assert metric(camera, distorted) == pytest.approx(metric(distorted, camera),
-                                                          rel=1e-12), name
+        assert metric(camera, distorted) == pytest.approx(metric(distorted, camera), rel=1e-12), (
+            name
+        )
     for name, metric in SYMMETRIC_RANGED.items():
-        assert metric(camera, distorted, 255.0) == pytest.approx(metric(distorted, camera, 255.0),
-                                                                 rel=1e-12), name
+        assert metric(camera, distorted, 255.0) == pytest.approx(
+            metric(distorted, camera, 255.0), rel=1e-12
+        ), name
 
 
 def test_bounds_on_random_pairs():
@@ -217,10 +230,14 @@ def test_monotone_under_growing_blur(camera):
 
 def assert_monotone(reference: np.ndarray, series: list[np.ndarray]) -> None:
     """Errors grow and similarities shrink along a series of increasingly distorted images."""
-    growing = {"rmse": [rmse(f, reference) for f in series],
-               "nlse": [nlse(f, reference) for f in series]}
-    shrinking = {name: [metric(f, reference, 255.0) for f in series]
-                 for name, metric in (("psnr", psnr), ("mi", mi), ("ssim", ssim))}
+    growing = {
+        "rmse": [rmse(f, reference) for f in series],
+        "nlse": [nlse(f, reference) for f in series],
+    }
+    shrinking = {
+        name: [metric(f, reference, 255.0) for f in series]
+        for name, metric in (("psnr", psnr), ("mi", mi), ("ssim", ssim))
+    }
     shrinking["corr"] = [corr(f, reference) for f in series]
     for name, values in growing.items():
         assert np.all(np.diff(values) > 0), (name, values)
@@ -238,8 +255,14 @@ def test_de_grows_with_coarser_quantisation(camera):
 
 
 def test_ssim_matches_scikit_image(camera, distorted):
-    expected = structural_similarity(camera, distorted, gaussian_weights=True, sigma=1.5,
-                                     use_sample_covariance=False, data_range=255)
+    expected = structural_similarity(
+        camera,
+        distorted,
+        gaussian_weights=True,
+        sigma=1.5,
+        use_sample_covariance=False,
+        data_range=255,
+    )
     assert ssim(distorted, camera, 255.0) == pytest.approx(expected, abs=1e-9)
 
 
@@ -265,9 +288,11 @@ def test_ssim_matches_a_direct_transcription_of_ssim_index_m(camera, distorted):
     sigma2_sq = filter2(img2 * img2) - mu2 * mu2
     sigma12 = filter2(img1 * img2) - mu1 * mu2
     expected_map = ((2 * mu1 * mu2 + c1) * (2 * sigma12 + c2)) / (
-        (mu1 * mu1 + mu2 * mu2 + c1) * (sigma1_sq + sigma2_sq + c2))
-    np.testing.assert_allclose(ssim_map(window_statistics(img1, img2), 255.0), expected_map,
-                               rtol=0, atol=1e-12)
+        (mu1 * mu1 + mu2 * mu2 + c1) * (sigma1_sq + sigma2_sq + c2)
+    )
+    np.testing.assert_allclose(
+        ssim_map(window_statistics(img1, img2), 255.0), expected_map, rtol=0, atol=1e-12
+    )
     assert ssim(img2, img1, 255.0) == pytest.approx(expected_map.mean(), abs=1e-12)
 
 
@@ -292,7 +317,8 @@ def test_data_range_sets_the_constants_and_16bit_rescaling_is_invariant(camera, 
     assert ssim(distorted * 257, camera * 257, 65535.0) == pytest.approx(value_8bit, abs=1e-12)
     for metric in (psnr, mi, de):
         assert metric(distorted * 257, camera * 257, 65535.0) == pytest.approx(
-            metric(distorted, camera, 255.0), rel=1e-12), metric.__name__
+            metric(distorted, camera, 255.0), rel=1e-12
+        ), metric.__name__
     # The same 8-bit data declared 16-bit get 257² times larger constants: a different score.
     assert ssim(distorted, camera, 65535.0) > value_8bit + 0.1
 
@@ -311,12 +337,14 @@ def test_colour_images_are_scored_on_luminance():
     for name in ("rmse", "nlse", "psnr", "corr", "de", "mi", "ssim"):
         direct = fusebench.score(name, luma(fused), reference=luma(reference))
         assert fusebench.score(name, fused, reference=reference) == pytest.approx(
-            direct, rel=1e-12), name
+            direct, rel=1e-12
+        ), name
 
 
 def test_score_passes_the_data_range(camera, distorted):
     assert fusebench.score("psnr", distorted, reference=camera, data_range=65535) == pytest.approx(
-        psnr(distorted, camera, 65535.0))
+        psnr(distorted, camera, 65535.0)
+    )
     assert fusebench.score("psnr", camera, reference=camera) == math.inf
 
 
@@ -334,8 +362,15 @@ def test_unknown_metric_lists_valid_names(camera):
 
 def test_metadata():
     listed = {m["name"]: m for m in fusebench.list_metrics()}
-    directions = {"rmse": "lower", "nlse": "lower", "de": "lower",
-                  "psnr": "higher", "corr": "higher", "mi": "higher", "ssim": "higher"}
+    directions = {
+        "rmse": "lower",
+        "nlse": "lower",
+        "de": "lower",
+        "psnr": "higher",
+        "corr": "higher",
+        "mi": "higher",
+        "ssim": "higher",
+    }
     for name, direction in directions.items():
         meta = listed[name]
         assert meta["kind"] == "reference" and meta["direction"] == direction, name

@@ -22,13 +22,13 @@ TRUTH = (1.1, 4.0, -3.0)
 TRANSFORM = re.compile(r"^transform \(EO -> IR\): scale=(\S+) dx=(\S+) dy=(\S+)$", re.M)
 
 
-
 @pytest.fixture(scope="module")
 def folders(tmp_path_factory):
     """(ir_dir, eo_dir) of the generated sequence, written as 8-bit PNG."""
     root = tmp_path_factory.mktemp("frames")
-    ir, eo, truth = video_sequence(frames=FRAMES, size=SIZE, scale=TRUTH[0], dx=TRUTH[1],
-                                   dy=TRUTH[2], seed=1)
+    ir, eo, truth = video_sequence(
+        frames=FRAMES, size=SIZE, scale=TRUTH[0], dx=TRUTH[1], dy=TRUTH[2], seed=1
+    )
     assert truth == TRUTH
     for name, frames in (("ir", ir), ("eo", eo)):
         for index, frame in enumerate(frames):
@@ -45,8 +45,17 @@ def registered(folders, tmp_path_factory):
     capture.setattr(sys, "stdout", stdout)
     capture.setattr(sys, "stderr", stderr)
     try:
-        code = main(["register", str(folders[0]), str(folders[1]), "-o", str(out),
-                         "--truth", ",".join(map(str, TRUTH))])
+        code = main(
+            [
+                "register",
+                str(folders[0]),
+                str(folders[1]),
+                "-o",
+                str(out),
+                "--truth",
+                ",".join(map(str, TRUTH)),
+            ]
+        )
     finally:
         capture.undo()
     return code, stdout.getvalue(), stderr.getvalue(), out
@@ -60,15 +69,23 @@ def test_register_prints_the_transform_close_to_the_truth(registered):
     assert abs(dx - TRUTH[1]) < 1.0 and abs(dy - TRUTH[2]) < 1.0
     assert "least squares (head-tops), before refinement: scale=" in out
     assert re.search(r"^mutual information: \d+\.\d+ bits$", out, re.M)
-    assert re.search(r"^per-frame estimates \(\d+ of 7 frame pairs\): scale median \S+ IQR \S+, "
-                     r"dx median \S+ IQR \S+, dy median \S+ IQR \S+$", out, re.M)
+    assert re.search(
+        r"^per-frame estimates \(\d+ of 7 frame pairs\): scale median \S+ IQR \S+, "
+        r"dx median \S+ IQR \S+, dy median \S+ IQR \S+$",
+        out,
+        re.M,
+    )
 
 
 def test_register_reports_the_errors_against_the_truth(registered):
     _, out, _, directory = registered
     scale, dx, dy = map(float, TRANSFORM.search(out).groups())
-    found = re.search(r"^error of the estimate against --truth: scale (\S+) %, dx (\S+) px, "
-                      r"dy (\S+) px$", out, re.M)
+    found = re.search(
+        r"^error of the estimate against --truth: scale (\S+) %, dx (\S+) px, "
+        r"dy (\S+) px$",
+        out,
+        re.M,
+    )
     assert float(found[1]) == pytest.approx(100 * (scale / TRUTH[0] - 1), abs=1e-3)
     assert float(found[2]) == pytest.approx(dx - TRUTH[1], abs=2e-3)
     assert float(found[3]) == pytest.approx(dy - TRUTH[2], abs=2e-3)
@@ -126,8 +143,15 @@ def test_register_with_initial_starts_from_it(cli, folders):
 
 
 def test_patterns_select_the_frames(cli, folders):
-    code, out, err = cli("register", *folders, "--pattern-ir", "frame0[0-5].png",
-                              "--pattern-eo", "frame0[0-5].png", "--no-refine")
+    code, out, err = cli(
+        "register",
+        *folders,
+        "--pattern-ir",
+        "frame0[0-5].png",
+        "--pattern-eo",
+        "frame0[0-5].png",
+        "--no-refine",
+    )
     assert code == 0 and err == "", err
     assert out.startswith("registered 6 frame pairs")
 
@@ -163,4 +187,6 @@ def test_initial_parsing_errors_exit_2(cli, folders, value):
 
 def test_missing_folder_exits_2(cli, folders, tmp_path):
     code, _, err = cli("register", folders[0], tmp_path / "nowhere")
-    assert code == 2 and err.startswith("fusebench: error: EO folder") and len(err.splitlines()) == 1
+    assert (
+        code == 2 and err.startswith("fusebench: error: EO folder") and len(err.splitlines()) == 1
+    )

@@ -6,23 +6,22 @@ import numpy as np
 import pytest
 
 import fusebench
-from fusebench.bench import ResultStore, load_suite, run_info, run_suite
-from fusebench.bench import align
+from fusebench.applications import registration
+from fusebench.applications.registration import Registration, warp
+from fusebench.bench import ResultStore, align, load_suite, run_info, run_suite
 from fusebench.bench.align import align_sample
 from fusebench.bench.suite import SuiteValidationError
 from fusebench.datasets.bundled import bundled_image
 from fusebench.datasets.sample import Sample
 from fusebench.errors import FuseBenchError
 from fusebench.images import read_image, write_image
-from fusebench.applications import registration
-from fusebench.applications.registration import Registration, warp
 
 TRUTH = (1.02, 3.0, -2.0)  # x_first = 1.02·x_second + 3, y_first = 1.02·y_second − 2
 
 
 def misregistered_pair(size=128):
     """A scene and a second view of it: the first view = TRUTH applied to the second."""
-    scene = bundled_image("camera")[96:96 + size, 160:160 + size]
+    scene = bundled_image("camera")[96 : 96 + size, 160 : 160 + size]
     scale, dx, dy = TRUTH
     # the second view, sampled where the first view's pixels come from (the inverse transform)
     second = warp(scene, 1 / scale, -dx / scale, -dy / scale, scene.shape)
@@ -35,8 +34,14 @@ def aligned():
     first, second = misregistered_pair()
     mask = np.zeros(first.shape, bool)
     mask[50:60, 40:70] = True
-    sample = Sample("pair", [first, second], reference=first.copy(), data_range=255.0,
-                    source_names=("visible", "infrared"), meta={"target_mask": mask})
+    sample = Sample(
+        "pair",
+        [first, second],
+        reference=first.copy(),
+        data_range=255.0,
+        source_names=("visible", "infrared"),
+        meta={"target_mask": mask},
+    )
     return sample, *align_sample(sample)
 
 
@@ -69,8 +74,8 @@ def test_the_sample_is_cropped_to_the_common_view(aligned):
 
 def test_common_view_of_a_non_rectangular_coverage():
     covered = np.ones((20, 30), bool)
-    covered[0, :5] = False       # a clipped corner: the top row loses the fewest covered pixels
-    covered[:, 29] = False       # an uncovered column
+    covered[0, :5] = False  # a clipped corner: the top row loses the fewest covered pixels
+    covered[:, 29] = False  # an uncovered column
     top, bottom, left, right = align._common_view(covered)
     assert covered[top:bottom, left:right].all()
     assert (top, bottom, left, right) == (1, 20, 0, 29)
@@ -129,22 +134,34 @@ def test_a_registering_suite_fuses_the_aligned_sources(tmp_path):
     assert (row.dataset, row.sample, row.source) == ("folder", "scene", "b")
     assert row.scale == pytest.approx(TRUTH[0], rel=0.01)
     top, bottom, left, right = row.crop
-    fused, _ = read_image(tmp_path / "registered" / "fused" / "folder" / "scene" / "laplacian(levels=3).png")
+    fused, _ = read_image(
+        tmp_path / "registered" / "fused" / "folder" / "scene" / "laplacian(levels=3).png"
+    )
     assert fused.shape == (bottom - top, right - left)
     # scores equal those of the aligned sample scored directly
-    sample = next(iter(fusebench.load_dataset("folder", root=str(tmp_path / "data"),
-                                              sources=("a/*.png", "b/*.png"))))
+    sample = next(
+        iter(
+            fusebench.load_dataset(
+                "folder", root=str(tmp_path / "data"), sources=("a/*.png", "b/*.png")
+            )
+        )
+    )
     sample, _ = align_sample(sample)
-    direct = fusebench.score("qabf", np.clip(np.round(fusebench.fuse(sample.sources, "laplacian",
-                                                                     levels=3)), 0, 255),
-                             sources=sample.sources)
+    direct = fusebench.score(
+        "qabf",
+        np.clip(np.round(fusebench.fuse(sample.sources, "laplacian", levels=3)), 0, 255),
+        sources=sample.sources,
+    )
     value = registered.results.set_index("metric").loc["qabf", "value"]
     assert value == pytest.approx(direct, rel=1e-12)
     # fusing aligned sources gives a better-scored image than fusing misaligned ones
     assert value > plain.results.set_index("metric").loc["qabf", "value"]
     assert "registered sources" in run_info(tmp_path / "registered")
-    assert re.search(r"folder scene b: scale 1\.0[12]\d*, dx \+[23]\.\d+, dy -[12]\.\d+, "
-                     r"rows 0–128, columns [34]–128", run_info(tmp_path / "registered"))
+    assert re.search(
+        r"folder scene b: scale 1\.0[12]\d*, dx \+[23]\.\d+, dy -[12]\.\d+, "
+        r"rows 0–128, columns [34]–128",
+        run_info(tmp_path / "registered"),
+    )
     # a second run computes nothing
     again = run(tmp_path, True, "registered")
     assert again.tasks_computed == 0

@@ -6,11 +6,11 @@ from scipy import ndimage
 from skimage import io
 
 from fusebench import load_dataset
+from fusebench.applications.registration import align_pair, changed_region, head_top, register, warp
 from fusebench.datasets.bundled import bundled_image
 from fusebench.datasets.video import video, video_sequence
 from fusebench.errors import InputError
 from fusebench.metrics.information import mutual_information
-from fusebench.applications.registration import align_pair, changed_region, head_top, register, warp
 
 pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
 
@@ -50,14 +50,15 @@ def test_warped_frames_align(registered):
         aligned = abs(np.corrcoef(ir_frame[inside], warped[inside])[0, 1])
         raw = abs(np.corrcoef(ir_frame.ravel(), eo_frame.ravel())[0, 1])
         assert aligned > raw + 0.1
-        assert (mutual_information(ir_frame[inside], warped[inside], 255.0)
-                > mutual_information(ir_frame[inside], eo_frame[inside], 255.0))
+        assert mutual_information(ir_frame[inside], warped[inside], 255.0) > mutual_information(
+            ir_frame[inside], eo_frame[inside], 255.0
+        )
 
 
 def test_warp_identity_and_shift():
     image = np.arange(64.0).reshape(8, 8)
     assert np.allclose(warp(image, 1.0, 0.0, 0.0, (8, 8)), image)
-    shifted = warp(image, 1.0, 2.0, 1.0, (8, 8))        # x_IR = x_EO + 2, y_IR = y_EO + 1
+    shifted = warp(image, 1.0, 2.0, 1.0, (8, 8))  # x_IR = x_EO + 2, y_IR = y_EO + 1
     assert np.allclose(shifted[1:, 2:], image[:-1, :-2])
     assert np.isnan(shifted[0]).all() and np.isnan(shifted[:, :2]).all()
 
@@ -70,12 +71,15 @@ def test_video_dataset_samples():
     assert samples[0].sources[0].shape == (64, 64)
 
 
-@pytest.mark.parametrize("ir, eo, message", [
-    ([np.zeros((8, 8))] * 3, [np.zeros((8, 8))] * 2, "3 IR frames but 2 EO"),
-    ([np.zeros((8, 8))], [np.zeros((8, 8))], "at least 2 frames"),
-    ([np.zeros((8, 8, 3))] * 2, [np.zeros((8, 8))] * 2, "not 2-D"),
-    ([np.zeros((8, 8)), np.zeros((9, 8))], [np.zeros((8, 8))] * 2, "has shape"),
-])
+@pytest.mark.parametrize(
+    "ir, eo, message",
+    [
+        ([np.zeros((8, 8))] * 3, [np.zeros((8, 8))] * 2, "3 IR frames but 2 EO"),
+        ([np.zeros((8, 8))], [np.zeros((8, 8))], "at least 2 frames"),
+        ([np.zeros((8, 8, 3))] * 2, [np.zeros((8, 8))] * 2, "not 2-D"),
+        ([np.zeros((8, 8)), np.zeros((9, 8))], [np.zeros((8, 8))] * 2, "has shape"),
+    ],
+)
 def test_bad_inputs(ir, eo, message):
     with pytest.raises(InputError, match=message):
         register(ir, eo)
@@ -99,7 +103,7 @@ def test_smoothed_change_mask_ignores_noise():
     frames = []
     for left in (20, 24):
         frame = np.full((64, 64), 100.0)
-        frame[30:50, left:left + 8] = 160.0
+        frame[30:50, left : left + 8] = 160.0
         frames.append(frame + 6.0 * rng.standard_normal(frame.shape))
     # noise of 6 grey levels puts SSIM below 0.6 over most of a flat frame
     assert changed_region(*frames, 255.0).mean() > 0.5
@@ -121,21 +125,26 @@ def _two_band_pair(truth, moving_shape=(128, 128), size=128, margin=24, seed=0):
     """
     scale, dx, dy = truth
     rng = np.random.default_rng(seed)
-    scene = bundled_image("camera")[96 - margin:96 + size + margin,
-                                    160 - margin:160 + size + margin].astype(np.float64)
+    scene = bundled_image("camera")[
+        96 - margin : 96 + size + margin, 160 - margin : 160 + size + margin
+    ].astype(np.float64)
     shading = ndimage.gaussian_filter(rng.standard_normal(scene.shape), size / 8)
-    other = np.clip(230.0 - 0.6 * scene + 400.0 * shading
-                    + 3.0 * rng.standard_normal(scene.shape), 0.0, 255.0)
+    other = np.clip(
+        230.0 - 0.6 * scene + 400.0 * shading + 3.0 * rng.standard_normal(scene.shape), 0.0, 255.0
+    )
     fixed = scene[margin:-margin, margin:-margin] + 2.0 * rng.standard_normal((size, size))
     moving = warp(other, 1 / scale, -(dx + margin) / scale, -(dy + margin) / scale, moving_shape)
     return fixed, moving
 
 
-@pytest.mark.parametrize("truth, moving_shape", [
-    ((1.02, 3.0, -2.0), (128, 128)),
-    ((0.97, -6.0, 5.0), (136, 120)),
-    ((1.05, 8.0, -7.0), (128, 128)),
-])
+@pytest.mark.parametrize(
+    "truth, moving_shape",
+    [
+        ((1.02, 3.0, -2.0), (128, 128)),
+        ((0.97, -6.0, 5.0), (136, 120)),
+        ((1.05, 8.0, -7.0), (128, 128)),
+    ],
+)
 def test_align_pair_recovers_known_transform(truth, moving_shape):
     fixed, moving = _two_band_pair(truth, moving_shape)
     result = align_pair(fixed, moving)
@@ -161,12 +170,15 @@ def test_align_pair_keeps_identity():
     assert np.abs(moved).max() < 0.5
 
 
-@pytest.mark.parametrize("fixed, moving, message", [
-    (np.full((16, 16), np.nan), np.zeros((16, 16)), "fixed holds NaN"),
-    (np.zeros((16, 16)), np.zeros(16), "moving is 1-D"),
-    (np.zeros((16, 16, 3)), np.zeros((16, 16)), "fixed is 3-D"),
-    ("image", np.zeros((16, 16)), "fixed must be a 2-D array"),
-])
+@pytest.mark.parametrize(
+    "fixed, moving, message",
+    [
+        (np.full((16, 16), np.nan), np.zeros((16, 16)), "fixed holds NaN"),
+        (np.zeros((16, 16)), np.zeros(16), "moving is 1-D"),
+        (np.zeros((16, 16, 3)), np.zeros((16, 16)), "fixed is 3-D"),
+        ("image", np.zeros((16, 16)), "fixed must be a 2-D array"),
+    ],
+)
 def test_align_pair_bad_inputs(fixed, moving, message):
     with pytest.raises(InputError, match=message):
         align_pair(fixed, moving)
@@ -175,7 +187,7 @@ def test_align_pair_bad_inputs(fixed, moving, message):
 def test_align_pair_on_mostly_flat_images():
     # the median gradient is 0 on such images; the measure's softening must not divide by it
     fixed, moving = np.zeros((96, 96)), np.full((96, 96), 255.0)
-    fixed[30:60, 40:70], moving[32:62, 37:67] = 200.0, 55.0     # x_fixed = x_moving + 3, y − 2
+    fixed[30:60, 40:70], moving[32:62, 37:67] = 200.0, 55.0  # x_fixed = x_moving + 3, y − 2
     fixed[65:80, 20:35], moving[67:82, 17:32] = 120.0, 135.0
     result = align_pair(fixed, moving)
     # measured: scale 1.009, the centre moved by (3.06, −2.14) px (measure="mi": 1.031); with no
@@ -213,8 +225,10 @@ def _fel(shared_data, sequence, first=1, count=None):
     end = None if count is None else first + count
     thermal = sorted((root / "thermal").glob("*i.bmp"))[first:end]
     ir = [io.imread(path).astype(np.float64) for path in thermal]
-    visual = [io.imread(root / "visual" / (path.stem[:-1] + "v.bmp")).astype(np.float64)
-              for path in thermal]
+    visual = [
+        io.imread(root / "visual" / (path.stem[:-1] + "v.bmp")).astype(np.float64)
+        for path in thermal
+    ]
     return ir, visual
 
 
@@ -223,9 +237,13 @@ def _misregistered(ir, visual, truth, margin=20):
     scale, dx, dy = truth
     shape = (ir[0].shape[0] - 2 * margin, ir[0].shape[1] - 2 * margin)
     # EO(x) = visual(k·x + Δ + margin), i.e. the inverse map written as a warp
-    return ([frame[margin:-margin, margin:-margin] for frame in ir],
-            [warp(frame, 1 / scale, -(dx + margin) / scale, -(dy + margin) / scale, shape)
-             for frame in visual])
+    return (
+        [frame[margin:-margin, margin:-margin] for frame in ir],
+        [
+            warp(frame, 1 / scale, -(dx + margin) / scale, -(dy + margin) / scale, shape)
+            for frame in visual
+        ],
+    )
 
 
 def _person_boxes(frames):
@@ -248,21 +266,27 @@ def test_tno_change_mask_finds_the_ir_person_only_when_smoothed(shared_data):
     boxes = _person_boxes(ir)
 
     def on_person(frames, **options):
-        heads = [head_top(changed_region(a, b, 255.0, **options))
-                 for a, b in zip(frames, frames[1:])]
+        heads = [
+            head_top(changed_region(a, b, 255.0, **options)) for a, b in zip(frames, frames[1:])
+        ]
         found = []
         for (top0, bottom0, left0, right0), (top1, bottom1, left1, right1), head in zip(
-                boxes, boxes[1:], heads):
-            found.append(head if head is not None
-                         and min(left0, left1) - 5 <= head[0] <= max(right0, right1) + 5
-                         and min(top0, top1) - 5 <= head[1] <= max(bottom0, bottom1) else None)
+            boxes, boxes[1:], heads
+        ):
+            found.append(
+                head
+                if head is not None
+                and min(left0, left1) - 5 <= head[0] <= max(right0, right1) + 5
+                and min(top0, top1) - 5 <= head[1] <= max(bottom0, bottom1)
+                else None
+            )
         return found
 
     # The default mask (SSIM < 0.6 on raw frames) flags sensor noise all over: measured 1 of 21
     assert sum(head is not None for head in on_person(ir)) <= 3
     robust = {"smoothing": 1.0, "largest": True}
     ir_heads, visual_heads = on_person(ir, **robust), on_person(visual, **robust)
-    assert sum(head is not None for head in ir_heads) >= 18          # measured 20 of 21
+    assert sum(head is not None for head in ir_heads) >= 18  # measured 20 of 21
     # where the visual head-top is on the person too (15 of 21) it is 5–32 px lower: the
     # intensified camera hardly shows the head
     lower = [v[1] - i[1] for i, v in zip(ir_heads, visual_heads) if i and v]
@@ -277,9 +301,12 @@ def test_tno_pairs_are_themselves_misregistered(shared_data):
     assert abs(result.scale - 1) < 0.015 and result.dx < -3.0
 
 
-@pytest.mark.xfail(strict=True, raises=(InputError, AssertionError),
-                   reason="FEL visual frames hardly show the head: the head-tops do not "
-                          "correspond (least squares scale < 0 on Duine)")
+@pytest.mark.xfail(
+    strict=True,
+    raises=(InputError, AssertionError),
+    reason="FEL visual frames hardly show the head: the head-tops do not "
+    "correspond (least squares scale < 0 on Duine)",
+)
 def test_tno_register_recovers_known_transform(shared_data):
     truth = (1.05, 3.0, -2.0)
     ir, eo = _misregistered(*_fel(shared_data, "Duine_sequence"), truth)
@@ -288,13 +315,17 @@ def test_tno_register_recovers_known_transform(shared_data):
     assert abs(result.dx - truth[1]) < 1.0 and abs(result.dy - truth[2]) < 1.0
 
 
-@pytest.mark.xfail(strict=True, raises=AssertionError,
-                   reason="the FEL pair is itself misregistered by about (−5, −1.5) px "
-                          "(measured error +1.0 %, −5.7 px, −1.9 px)")
+@pytest.mark.xfail(
+    strict=True,
+    raises=AssertionError,
+    reason="the FEL pair is itself misregistered by about (−5, −1.5) px "
+    "(measured error +1.0 %, −5.7 px, −1.9 px)",
+)
 def test_tno_align_pair_recovers_known_transform(shared_data):
     truth = (1.02, 3.0, -2.0)
-    (ir,), (eo,) = _misregistered(*_fel(shared_data, "Nato_camp_sequence", first=10, count=1),
-                                  truth)
+    (ir,), (eo,) = _misregistered(
+        *_fel(shared_data, "Nato_camp_sequence", first=10, count=1), truth
+    )
     result = align_pair(ir, eo)
     assert abs(result.scale / truth[0] - 1) < 0.01
     assert abs(result.dx - truth[1]) < 1.0 and abs(result.dy - truth[2]) < 1.0
@@ -307,10 +338,12 @@ def _error_on_top_of_the_pairs_own(ir, visual, truth, **options):
     identity (the head-tops do not correspond on FEL). The error is against T ∘ T0, i.e.
     x_IR = k0·(k·x + Δ) + Δ0 in the cropped frames' coordinates: (relative scale error, dx, dy).
     """
-    own = register(*_misregistered(ir, visual, (1.0, 0.0, 0.0)), initial=(1.0, 0.0, 0.0),
-                   levels=3, **options)
-    found = register(*_misregistered(ir, visual, truth), initial=(1.0, 0.0, 0.0), levels=3,
-                     **options)
+    own = register(
+        *_misregistered(ir, visual, (1.0, 0.0, 0.0)), initial=(1.0, 0.0, 0.0), levels=3, **options
+    )
+    found = register(
+        *_misregistered(ir, visual, truth), initial=(1.0, 0.0, 0.0), levels=3, **options
+    )
     expected = (own.scale * truth[0], own.scale * truth[1] + own.dx, own.scale * truth[2] + own.dy)
     return own, (found.scale / expected[0] - 1, found.dx - expected[1], found.dy - expected[2])
 
@@ -338,8 +371,9 @@ def test_tno_duine_is_recovered_with_the_gradient_measure(shared_data):
     0.42 px, 0.06 px; Nato (3 frames) and Tree (18 frames) within 0.10 % and 0.20 px too.
     """
     ir, visual = _fel(shared_data, "Duine_sequence", count=2)
-    own, (scale, dx, dy) = _error_on_top_of_the_pairs_own(ir, visual, (1.05, 3.0, -2.0),
-                                                          measure="gradient")
+    own, (scale, dx, dy) = _error_on_top_of_the_pairs_own(
+        ir, visual, (1.05, 3.0, -2.0), measure="gradient"
+    )
     assert abs(scale) < 0.01 and abs(dx) < 1.0 and abs(dy) < 1.0
     assert abs(own.scale - 1) < 0.02 and abs(own.dx) < 5.0 and abs(own.dy) < 5.0
 
@@ -356,16 +390,23 @@ def test_tno_thesis_night_vision_pairs_stay_nearly_registered(shared_data):
     """
     if not shared_data.joinpath(*FEL).is_dir():
         pytest.skip("TNO FEL images not present")
-    samples = list(load_dataset("tno", root=shared_data / "TNO", systems=("FEL",),
-                                sequences=("Duine", "Tree"), frames=(7404, 4906, 4917)))
-    assert [sample.id for sample in samples] == ["FEL/Duine/7404", "FEL/Tree/4906",
-                                                 "FEL/Tree/4917"]
+    samples = list(
+        load_dataset(
+            "tno",
+            root=shared_data / "TNO",
+            systems=("FEL",),
+            sequences=("Duine", "Tree"),
+            frames=(7404, 4906, 4917),
+        )
+    )
+    assert [sample.id for sample in samples] == ["FEL/Duine/7404", "FEL/Tree/4906", "FEL/Tree/4917"]
     for sample in samples:
         visual, thermal = sample.sources
         result = align_pair(visual, thermal, data_range=sample.data_range)
         rows, columns = visual.shape
-        corners = np.array([[0.0, 0.0], [columns - 1, 0.0], [0.0, rows - 1],
-                            [columns - 1, rows - 1]])
+        corners = np.array(
+            [[0.0, 0.0], [columns - 1, 0.0], [0.0, rows - 1], [columns - 1, rows - 1]]
+        )
         moved = result.scale * corners + [result.dx, result.dy] - corners
         assert abs(result.scale - 1) < 0.015, sample.id
         assert np.hypot(*moved.T).max() < 10.0, sample.id

@@ -7,7 +7,13 @@ import pytest
 
 import fusebench
 from fusebench.bench import load_suite, run_suite
-from fusebench.reports import build_report, render_json, render_latex, render_markdown, sample_images
+from fusebench.reports import (
+    build_report,
+    render_json,
+    render_latex,
+    render_markdown,
+    sample_images,
+)
 from fusebench.reports.cwd_tables import cwd_tables
 from fusebench.reports.html import render_html
 

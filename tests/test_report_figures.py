@@ -8,35 +8,52 @@ from PIL import Image
 
 from fusebench.errors import InputError, ParameterError
 from fusebench.reports import figures
-from fusebench.reports.figures import (agreement_heatmap, bar_chart, cd_diagram, cd_groups,
-                                       image_grid, surface_views)
+from fusebench.reports.figures import (
+    agreement_heatmap,
+    bar_chart,
+    cd_diagram,
+    cd_groups,
+    image_grid,
+    surface_views,
+)
 
 # "$\frac{$" fails to parse as mathtext, so rendering it proves the text is taken literally
 NASTY = ["$x$", "$\\frac{$", "<script>", "Düne/α"]
 
-MEAN = pd.DataFrame({"A": [1.0, np.nan, 3.0], "B": [2.0, np.inf, -1.0], "C": [0.5, 1.0, -np.inf]},
-                    index=["q", "m2", "m3"])
+MEAN = pd.DataFrame(
+    {"A": [1.0, np.nan, 3.0], "B": [2.0, np.inf, -1.0], "C": [0.5, 1.0, -np.inf]},
+    index=["q", "m2", "m3"],
+)
 STD = pd.DataFrame(0.1, index=MEAN.index, columns=MEAN.columns)
 RANKS = pd.Series({"A": 1.0, "B": 1.5, "C": 3.0, "D": 3.2})
-TAU = pd.DataFrame([[1.0, 0.5, np.nan], [0.5, 1.0, -0.8], [np.nan, -0.8, 1.0]],
-                   index=list("abc"), columns=list("abc"))
+TAU = pd.DataFrame(
+    [[1.0, 0.5, np.nan], [0.5, 1.0, -0.8], [np.nan, -0.8, 1.0]],
+    index=list("abc"),
+    columns=list("abc"),
+)
 GRADIENT = np.tile(np.linspace(0, 255, 16), (12, 1))
 RGB = np.dstack([GRADIENT, GRADIENT[:, ::-1], GRADIENT])
 
 # the drawings use the labels above, so writing them proves user text is taken literally
 TITLE = " ".join(NASTY)
 DRAWINGS = {
-    "bar_chart": lambda stem: bar_chart(MEAN.set_axis(NASTY[1:], axis=1),
-                                        STD.set_axis(NASTY[1:], axis=1), stem, title=TITLE,
-                                        directions={"q": "higher", "m3": "lower"}),
+    "bar_chart": lambda stem: bar_chart(
+        MEAN.set_axis(NASTY[1:], axis=1),
+        STD.set_axis(NASTY[1:], axis=1),
+        stem,
+        title=TITLE,
+        directions={"q": "higher", "m3": "lower"},
+    ),
     "cd_diagram": lambda stem: cd_diagram(RANKS.set_axis(NASTY), 1.0, stem, title=TITLE),
-    "agreement_heatmap": lambda stem: agreement_heatmap(TAU.set_axis(NASTY[:3], axis=0)
-                                                        .set_axis(NASTY[:3], axis=1),
-                                                        stem, title=TITLE),
-    "image_grid": lambda stem: image_grid([(NASTY[0], GRADIENT), (NASTY[1], RGB),
-                                           (NASTY[3], GRADIENT)], stem, title=TITLE),
-    "surface_views": lambda stem: surface_views([(NASTY[1], GRADIENT[::2, ::2])], stem,
-                                                title=TITLE),
+    "agreement_heatmap": lambda stem: agreement_heatmap(
+        TAU.set_axis(NASTY[:3], axis=0).set_axis(NASTY[:3], axis=1), stem, title=TITLE
+    ),
+    "image_grid": lambda stem: image_grid(
+        [(NASTY[0], GRADIENT), (NASTY[1], RGB), (NASTY[3], GRADIENT)], stem, title=TITLE
+    ),
+    "surface_views": lambda stem: surface_views(
+        [(NASTY[1], GRADIENT[::2, ::2])], stem, title=TITLE
+    ),
 }
 
 
@@ -48,8 +65,10 @@ def test_each_figure_writes_png_and_pdf_reproducibly_whatever_the_labels(tmp_pat
     second = DRAWINGS[name](tmp_path / "b" / name)
 
     png, pdf = first
-    assert first == [tmp_path / "a" / "nested" / f"{name}.v2.png",
-                     tmp_path / "a" / "nested" / f"{name}.v2.pdf"]
+    assert first == [
+        tmp_path / "a" / "nested" / f"{name}.v2.png",
+        tmp_path / "a" / "nested" / f"{name}.v2.pdf",
+    ]
     with Image.open(png) as image:
         assert image.format == "PNG"
         assert 200 <= image.width <= 6000 and 150 <= image.height <= 6000
@@ -58,16 +77,19 @@ def test_each_figure_writes_png_and_pdf_reproducibly_whatever_the_labels(tmp_pat
     assert pdf.read_bytes() == second[1].read_bytes()
 
 
-@pytest.mark.parametrize("cd, expected", [
-    (1.0, [("A", "B"), ("C", "D")]),
-    # A–C spans 2.0 < 2.1 but A–D spans 2.2: two overlapping maximal runs
-    (2.1, [("A", "B", "C"), ("B", "C", "D")]),
-    # A–D spans 2.2 < 2.5: everything is one group, and its sub-runs are not maximal
-    (2.5, [("A", "B", "C", "D")]),
-    # B–C differs by exactly 1.5, which is not *less* than the CD
-    (1.5, [("A", "B"), ("C", "D")]),
-    (0.1, []),
-])
+@pytest.mark.parametrize(
+    "cd, expected",
+    [
+        (1.0, [("A", "B"), ("C", "D")]),
+        # A–C spans 2.0 < 2.1 but A–D spans 2.2: two overlapping maximal runs
+        (2.1, [("A", "B", "C"), ("B", "C", "D")]),
+        # A–D spans 2.2 < 2.5: everything is one group, and its sub-runs are not maximal
+        (2.5, [("A", "B", "C", "D")]),
+        # B–C differs by exactly 1.5, which is not *less* than the CD
+        (1.5, [("A", "B"), ("C", "D")]),
+        (0.1, []),
+    ],
+)
 def test_cd_groups_are_the_maximal_runs_closer_than_cd(cd, expected):
     assert cd_groups(RANKS, cd) == expected
 
@@ -132,8 +154,9 @@ def test_bar_chart_refuses_inconsistent_input(tmp_path):
 def test_image_grid_uses_one_fixed_grey_scale():
     black, dim, white = np.zeros((8, 8)), np.full((8, 8), 40.0), np.full((8, 8), 255.0)
     orange = np.dstack([np.full((8, 8), 510.0), np.full((8, 8), 127.5), np.zeros((8, 8))])
-    fig = figures._image_grid_figure([("black", black), ("dim", dim), ("white", white),
-                                      ("orange", orange)], 255, "", 4)
+    fig = figures._image_grid_figure(
+        [("black", black), ("dim", dim), ("white", white), ("orange", orange)], 255, "", 4
+    )
     grey_images = [ax.images[0] for ax in fig.axes[:3]]
     assert all((im.norm.vmin, im.norm.vmax) == (0, 255) for im in grey_images)
 

@@ -14,8 +14,8 @@ import pytest
 from fusebench.cli import main
 from fusebench.images import write_image
 from fusebench.reports import html as html_report
-from fusebench.reports.html import render_html
 from fusebench.reports import report as report_module
+from fusebench.reports.html import render_html
 from fusebench.reports.report import build_report
 
 pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
@@ -82,6 +82,7 @@ EVIL_SAMPLE = "a\"b'<script>alert(1)</script>Ü"
 
 # --- runs and pages ------------------------------------------------------------------------------
 
+
 def run_cli(suite: Path, run_dir: Path) -> int:
     return main(["run", str(suite), "--run-dir", str(run_dir), "--quiet", "--workers", "1"])
 
@@ -104,15 +105,24 @@ def escape_page(tmp_path_factory):
     rng = np.random.default_rng(3)
     for directory, stem in ((EVIL_DIRECTORY, EVIL_FILE_STEM), ("plain", "x")):
         for role in "AB":
-            write_image(folder / "data" / directory / f"{stem}_{role}.png",
-                        rng.integers(0, 256, (16, 16)).astype(float), 255)
+            write_image(
+                folder / "data" / directory / f"{stem}_{role}.png",
+                rng.integers(0, 256, (16, 16)).astype(float),
+                255,
+            )
     suite_dir = folder / "x<script>alert(4)<"
     suite_dir.mkdir()
     suite = suite_dir / "script>.toml"  # the suite file: .../x<script>alert(4)</script>.toml
     # JSON strings are TOML basic strings (quotes escaped, non-ASCII kept)
-    values = {key: json.dumps(str(value), ensure_ascii=False) for key, value in
-              {"plugins": PLUGINS, "root": folder / "data", "dataset": EVIL_DATASET,
-               "algorithm": EVIL_ALGORITHM}.items()}
+    values = {
+        key: json.dumps(str(value), ensure_ascii=False)
+        for key, value in {
+            "plugins": PLUGINS,
+            "root": folder / "data",
+            "dataset": EVIL_DATASET,
+            "algorithm": EVIL_ALGORITHM,
+        }.items()
+    }
     suite.write_text(ESCAPE_SUITE.format(**values), encoding="utf-8")
     assert run_cli(suite, folder / "run") == 1  # t_runner_broken fails every score
     report = build_report(folder / "run")  # imports the suite's plugins (their metrics' metadata)
@@ -136,10 +146,13 @@ class Node:
         found = []
         for child in self.children:
             wanted_class = attrs.get("class_")
-            matches = ((tag is None or child.tag == tag)
-                       and all(child.attrs.get(k) == v for k, v in attrs.items() if k != "class_")
-                       and (wanted_class is None
-                            or wanted_class in (child.attrs.get("class") or "").split()))
+            matches = (
+                (tag is None or child.tag == tag)
+                and all(child.attrs.get(k) == v for k, v in attrs.items() if k != "class_")
+                and (
+                    wanted_class is None or wanted_class in (child.attrs.get("class") or "").split()
+                )
+            )
             if matches:
                 found.append(child)
             found += child.find(tag, **attrs)
@@ -181,8 +194,11 @@ def parse(path: Path) -> Node:
 
 
 def sections(document: Node) -> dict[str, Node]:
-    return {node.attrs["data-dataset"]: node for node in document.find("section")
-            if "data-dataset" in node.attrs}
+    return {
+        node.attrs["data-dataset"]: node
+        for node in document.find("section")
+        if "data-dataset" in node.attrs
+    }
 
 
 def body_rows(table: Node) -> list[Node]:
@@ -198,6 +214,7 @@ def plural(count: int) -> str:
 
 
 # --- static checks ---------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("page", ["main_page", "escape_page"])
 def test_the_page_is_self_contained_utf8(page, request):
@@ -215,7 +232,7 @@ def test_the_page_is_self_contained_utf8(page, request):
     for image in images:
         prefix = "data:image/png;base64,"
         assert image.attrs["src"].startswith(prefix)
-        assert base64.b64decode(image.attrs["src"][len(prefix):]).startswith(b"\x89PNG\r\n\x1a\n")
+        assert base64.b64decode(image.attrs["src"][len(prefix) :]).startswith(b"\x89PNG\r\n\x1a\n")
 
 
 def test_provenance_and_failure_counts(main_page):
@@ -228,8 +245,13 @@ def test_provenance_and_failure_counts(main_page):
     assert rows["status"] == "finished" and rows["started"] == run["started_at"]
     assert rows["finished"] == run["finished_at"]
     details = report.provenance
-    for key, name in (("python", "Python"), ("platform", "platform"), ("host", "host"),
-                      ("cpus", "CPUs"), ("fusebench", "fusebench")):
+    for key, name in (
+        ("python", "Python"),
+        ("platform", "platform"),
+        ("host", "host"),
+        ("cpus", "CPUs"),
+        ("fusebench", "fusebench"),
+    ):
         assert rows[name] == str(details[key])
     assert rows["scheduler"] == "local" and rows["workers"] == "1"
     assert rows["numpy"] == np.__version__ and "scipy" in rows
@@ -258,8 +280,10 @@ def test_means_tables_are_the_report_tables_with_traceable_cells(main_page):
                 assert float(cell.attrs["data-value"]) == value  # full precision
                 assert float(cell.text) == pytest.approx(value, rel=1e-3)
                 assert bool(cell.find("strong")) == table.best.loc[metric, algorithm]
-                assert cell.attrs["title"] == (f"run {run_id} · {dataset.dataset} · mean of "
-                                               f"{plural(table.samples)} · {algorithm} · {metric}")
+                assert cell.attrs["title"] == (
+                    f"run {run_id} · {dataset.dataset} · mean of "
+                    f"{plural(table.samples)} · {algorithm} · {metric}"
+                )
                 assert cell.attrs["data-run"] == str(run_id)
                 assert cell.attrs["data-dataset"] == dataset.dataset
                 assert cell.attrs["data-samples"] == str(table.samples)
@@ -280,12 +304,15 @@ def test_summary_tables_and_figures_of_each_dataset(main_page):
         cell = body_rows(mean_std)[0].find("td")[0]
         assert "±" in cell.text or summary.samples == 1  # one sample: no deviation
         assert float(cell.attrs["data-value"]) == summary.mean.iloc[0, 0]
-        for css, frame, total in (("ranks", summary.ranks, summary.mean_ranks),
-                                  ("wins", summary.wins, summary.total_wins)):
+        for css, frame, total in (
+            ("ranks", summary.ranks, summary.mean_ranks),
+            ("wins", summary.wins, summary.total_wins),
+        ):
             [table] = section.find("table", class_=css)
             assert header_texts(table) == ["metric", *algorithms]
-            assert [[float(c.attrs["data-value"]) for c in row.find("td")]
-                    for row in body_rows(table)] == frame.astype(float).to_numpy().tolist()
+            assert [
+                [float(c.attrs["data-value"]) for c in row.find("td")] for row in body_rows(table)
+            ] == frame.astype(float).to_numpy().tolist()
             totals = table.find("tfoot")[0].find("td")
             assert [float(c.attrs["data-value"]) for c in totals] == total.astype(float).tolist()
         [friedman] = section.find("table", class_="friedman")
@@ -299,16 +326,21 @@ def test_summary_tables_and_figures_of_each_dataset(main_page):
         assert float(p.attrs["data-value"]) == test.p_value
         assert cd.attrs["data-quantity"] == "Friedman critical difference"
         [spread] = section.find("table", class_="spread")
-        assert [float(row.find("td")[0].attrs["data-value"]) for row in body_rows(spread)] \
-            == pytest.approx(summary.spread.tolist(), nan_ok=True)
+        assert [
+            float(row.find("td")[0].attrs["data-value"]) for row in body_rows(spread)
+        ] == pytest.approx(summary.spread.tolist(), nan_ok=True)
         [agreement] = section.find("table", class_="agreement")
-        assert header_texts(agreement) == ["metric", *metrics] and len(body_rows(agreement)) == len(metrics)
+        assert header_texts(agreement) == ["metric", *metrics] and len(body_rows(agreement)) == len(
+            metrics
+        )
         # figures: bars, CD diagram (Friedman computed), agreement, one grid per sample
         captions = [figure.find("figcaption")[0].text for figure in section.find("figure")]
         assert len(captions) == 3 + len(dataset.samples)
         assert captions[1].startswith("critical-difference diagram")
-        assert all(caption.endswith(f"{dataset.dataset} / {sample}")
-                   for caption, (sample, _) in zip(captions[3:], dataset.samples))
+        assert all(
+            caption.endswith(f"{dataset.dataset} / {sample}")
+            for caption, (sample, _) in zip(captions[3:], dataset.samples)
+        )
         # per-sample tables, folded away
         [details] = section.find("details")
         samples = details.find("table", class_="sample")
@@ -323,7 +355,7 @@ def test_all_text_from_the_run_is_escaped(escape_page):
     report, path = escape_page
     text = path.read_text(encoding="utf-8")
     assert report.datasets[0].samples[0][0] == EVIL_SAMPLE  # the sample id came from the files
-    assert "<script>alert" not in text and "</script>\"" not in text
+    assert "<script>alert" not in text and '</script>"' not in text
     assert text.count("<script") == 1 and text.count("</script>") == 1  # the sorting script only
     for raw in (EVIL_DATASET, EVIL_ALGORITHM, EVIL_SAMPLE, "alert(4)</script>.toml"):
         assert html_report.escape(raw) in text, raw
@@ -343,11 +375,24 @@ def test_failed_scores_are_listed_and_shown_as_missing(escape_page):
     failures = document.find("section", id="failures")[0]
     assert f"{len(report.failures)} failed and 0 pending" in failures.text
     [table] = failures.find("table")
-    assert header_texts(table) == ["dataset", "sample", "algorithm", "metric:variant", "status", "error"]
+    assert header_texts(table) == [
+        "dataset",
+        "sample",
+        "algorithm",
+        "metric:variant",
+        "status",
+        "error",
+    ]
     rows = body_rows(table)
     assert len(rows) == len(report.failures) == 6
     first = [cell.text for cell in rows[0].find("td")]
-    assert first[:5] == [EVIL_DATASET, EVIL_SAMPLE, EVIL_ALGORITHM, "t_runner_broken:default", "failed"]
+    assert first[:5] == [
+        EVIL_DATASET,
+        EVIL_SAMPLE,
+        EVIL_ALGORITHM,
+        "t_runner_broken:default",
+        "failed",
+    ]
     assert "ValueError: metric exploded" in first[5]
     for section in sections(document).values():
         [means] = section.find("table", class_="means")
@@ -373,11 +418,14 @@ def test_image_grids_are_limited_and_say_so(escape_page):
     section = sections(parse(path))[EVIL_DATASET]
     assert len(report.datasets[0].samples) == 2
     assert "Image grids of the first 1 of 2 samples only." in section.text
-    grids = [f for f in section.find("figure") if "sources and fused" in f.find("figcaption")[0].text]
+    grids = [
+        f for f in section.find("figure") if "sources and fused" in f.find("figcaption")[0].text
+    ]
     assert len(grids) == 1
 
 
 # --- in a browser -------------------------------------------------------------------------------------
+
 
 def ensure_chromium() -> str | None:
     """None when Chromium and its driver are installed (apt-get if root), else why not."""
@@ -389,8 +437,13 @@ def ensure_chromium() -> str | None:
     # the package lists may be missing or stale: update once, then try again
     for command in (install, ["apt-get", "update"], install):
         try:
-            done = subprocess.run(command, capture_output=True, text=True, timeout=APT_TIMEOUT,
-                                  env={**os.environ, "DEBIAN_FRONTEND": "noninteractive"})
+            done = subprocess.run(
+                command,
+                capture_output=True,
+                text=True,
+                timeout=APT_TIMEOUT,
+                env={**os.environ, "DEBIAN_FRONTEND": "noninteractive"},
+            )
         except subprocess.TimeoutExpired:
             return f"{' '.join(command)} took more than {APT_TIMEOUT} s"
         if command is install and done.returncode == 0:
@@ -427,9 +480,11 @@ def open_page(driver, path: Path) -> None:
 def column_values(table, column: int) -> list[str]:
     from selenium.webdriver.common.by import By
 
-    return [row.find_elements(By.CSS_SELECTOR, "th, td")[column].get_attribute("data-value")
-            or row.find_elements(By.CSS_SELECTOR, "th, td")[column].text
-            for row in table.find_elements(By.CSS_SELECTOR, "tbody tr")]
+    return [
+        row.find_elements(By.CSS_SELECTOR, "th, td")[column].get_attribute("data-value")
+        or row.find_elements(By.CSS_SELECTOR, "th, td")[column].text
+        for row in table.find_elements(By.CSS_SELECTOR, "tbody tr")
+    ]
 
 
 def assert_no_severe_log(driver) -> None:
@@ -443,8 +498,9 @@ def test_the_page_in_headless_chromium(browser, main_page):
     report, path = main_page
     open_page(browser, path)
     found = browser.find_elements(By.CSS_SELECTOR, "section[data-dataset]")
-    assert [section.get_attribute("data-dataset") for section in found] == \
-        [dataset.dataset for dataset in report.datasets]
+    assert [section.get_attribute("data-dataset") for section in found] == [
+        dataset.dataset for dataset in report.datasets
+    ]
     for section, dataset in zip(found, report.datasets):
         rows = section.find_elements(By.CSS_SELECTOR, "table.means tbody tr")
         assert len(rows) == len(dataset.table.means.index)
@@ -452,7 +508,8 @@ def test_the_page_in_headless_chromium(browser, main_page):
         assert len(section.find_elements(By.CSS_SELECTOR, "table.sample")) == len(dataset.samples)
         assert len(section.find_elements(By.TAG_NAME, "table")) == 7 + len(dataset.samples)
     widths = browser.execute_script(
-        "return Array.from(document.images).map(function (i) { return i.complete ? i.naturalWidth : 0; });")
+        "return Array.from(document.images).map(function (i) { return i.complete ? i.naturalWidth : 0; });"
+    )
     assert len(widths) == sum(3 + len(dataset.samples) for dataset in report.datasets)
     assert all(width > 0 for width in widths), widths
 
@@ -497,6 +554,7 @@ def test_escaped_page_in_chromium_runs_no_injected_script_and_sorts_nan_last(bro
     assert ascending == finite + ["NaN"] and descending == finite[::-1] + ["NaN"]
     assert "Infinity" in finite
     widths = browser.execute_script(
-        "return Array.from(document.images).map(function (i) { return i.naturalWidth; });")
+        "return Array.from(document.images).map(function (i) { return i.naturalWidth; });"
+    )
     assert widths and all(width > 0 for width in widths)
     assert_no_severe_log(browser)

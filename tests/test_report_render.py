@@ -12,8 +12,14 @@ import pytest
 
 from fusebench.bench import load_results
 from fusebench.cli import main
-from fusebench.reports import (build_report, render_csv, render_json, render_latex,
-                               render_markdown, summary_frame)
+from fusebench.reports import (
+    build_report,
+    render_csv,
+    render_json,
+    render_latex,
+    render_markdown,
+    summary_frame,
+)
 
 pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
 
@@ -55,14 +61,18 @@ def run_dir(tmp_path_factory):
     folder = tmp_path_factory.mktemp("report")
     suite = folder / "suite.toml"
     suite.write_text(SUITE)
-    assert main(["run", str(suite), "--run-dir", str(folder / "run"), "--quiet", "--workers", "1"]) == 1
+    assert (
+        main(["run", str(suite), "--run-dir", str(folder / "run"), "--quiet", "--workers", "1"])
+        == 1
+    )
     return folder / "run"
 
 
 def store_means(run_dir):
     results = load_results(run_dir)
     return results.groupby(["dataset", "metric", "algorithm"])["value"].agg(
-        lambda values: values.mean(skipna=False))
+        lambda values: values.mean(skipna=False)
+    )
 
 
 def markdown_tables(text):
@@ -73,8 +83,13 @@ def markdown_tables(text):
         if heading:
             dataset, in_table = heading[1].replace("\\", ""), True
             tables[dataset] = {}
-        elif dataset and in_table and line.startswith("| ") and not line.startswith("| metric") \
-                and not line.startswith("| ---"):
+        elif (
+            dataset
+            and in_table
+            and line.startswith("| ")
+            and not line.startswith("| metric")
+            and not line.startswith("| ---")
+        ):
             cells = [c.strip() for c in line.strip("|").split("|")]
             tables[dataset][cells[0].replace("\\", "")] = cells[2:]
         elif dataset and in_table and tables[dataset] and not line.startswith("|"):
@@ -89,8 +104,9 @@ def test_markdown_tables_hold_the_store_values_exactly(run_dir):
     tables = markdown_tables(text)
     assert set(tables) == {"bars", "multifocus"}
     for dataset, rows in tables.items():
-        algorithms = list(report.datasets[[d.dataset for d in report.datasets].index(dataset)]
-                          .table.means.columns)
+        algorithms = list(
+            report.datasets[[d.dataset for d in report.datasets].index(dataset)].table.means.columns
+        )
         assert algorithms == ["average", "laplacian(levels=2)", "maximum", "t_runner_fault"]
         for metric in ("rmse", "ssim", "psnr", "qabf"):
             cells = [cell.strip("*") for cell in rows[metric]]
@@ -150,13 +166,20 @@ def test_latex_is_a_booktabs_table_per_dataset(run_dir):
     assert re.search(r"rmse & lower & [^\n]*\\textbf\{", text)
     if shutil.which("pdflatex") is None:
         pytest.skip("no pdflatex: the string checks above stand in for a compile")
-    document = ("\\documentclass{article}\\usepackage{booktabs}\\usepackage[utf8]{inputenc}"
-                "\\begin{document}\n" + text + "\\end{document}\n")
+    document = (
+        "\\documentclass{article}\\usepackage{booktabs}\\usepackage[utf8]{inputenc}"
+        "\\begin{document}\n" + text + "\\end{document}\n"
+    )
     folder = run_dir.parent / "latex"
     folder.mkdir(exist_ok=True)
     (folder / "report.tex").write_text(document)
-    done = subprocess.run(["pdflatex", "-interaction=nonstopmode", "report.tex"], cwd=folder,
-                          capture_output=True, text=True, timeout=120)
+    done = subprocess.run(
+        ["pdflatex", "-interaction=nonstopmode", "report.tex"],
+        cwd=folder,
+        capture_output=True,
+        text=True,
+        timeout=120,
+    )
     assert done.returncode == 0, done.stdout[-2000:]
 
 
@@ -193,9 +216,12 @@ def test_surface_views_are_drawn_for_toy_samples_when_asked(run_dir, tmp_path):
     from fusebench.reports.report import dataset_figures
 
     report = build_report(run_dir, surfaces=True)
-    drawn = [paths for index, dataset in enumerate(report.datasets)
-             for kind, caption, paths in dataset_figures(report, index, dataset, tmp_path, pdf=False)
-             if caption.startswith("surface views")]
+    drawn = [
+        paths
+        for index, dataset in enumerate(report.datasets)
+        for kind, caption, paths in dataset_figures(report, index, dataset, tmp_path, pdf=False)
+        if caption.startswith("surface views")
+    ]
     assert len(drawn) == 1 + 2  # bars (32 px) and both multifocus samples (64 px)
     assert all(paths[0].is_file() for paths in drawn)
 

@@ -15,22 +15,47 @@ from fusebench.reports.tables import build_tables
 def results_frame(rows):
     """A results table from (sample, algorithm, metric, value) tuples of one dataset."""
     frame = pd.DataFrame(rows, columns=["sample", "algorithm", "metric", "value"])
-    return frame.assign(dataset="d", params="{}", variant="default", status="ok", error=None,
-                        seconds=0.0, origin="fused", metric_label="")[list(RESULT_COLUMNS)]
+    return frame.assign(
+        dataset="d",
+        params="{}",
+        variant="default",
+        status="ok",
+        error=None,
+        seconds=0.0,
+        origin="fused",
+        metric_label="",
+    )[list(RESULT_COLUMNS)]
 
 
 def grid(metric, values):
     """Rows of one metric from {sample: (A, B, C)}."""
-    return [(sample, algorithm, metric, value) for sample, row in values.items()
-            for algorithm, value in zip("ABC", row)]
+    return [
+        (sample, algorithm, metric, value)
+        for sample, row in values.items()
+        for algorithm, value in zip("ABC", row)
+    ]
 
 
 # rmse is lower-is-better, ssim higher-is-better; ties in s4 rmse (A = B) and s3 ssim (A = C)
 RESULTS = results_frame(
-    grid("rmse", {"s1": (1.0, 2.0, 3.0), "s2": (2.0, 1.0, 3.0), "s3": (1.0, 3.0, 2.0),
-                  "s4": (2.0, 2.0, 4.0)})
-    + grid("ssim", {"s1": (0.9, 0.8, 0.7), "s2": (0.8, 0.9, 0.6), "s3": (0.9, 0.6, 0.9),
-                    "s4": (0.7, 0.8, 0.5)})
+    grid(
+        "rmse",
+        {
+            "s1": (1.0, 2.0, 3.0),
+            "s2": (2.0, 1.0, 3.0),
+            "s3": (1.0, 3.0, 2.0),
+            "s4": (2.0, 2.0, 4.0),
+        },
+    )
+    + grid(
+        "ssim",
+        {
+            "s1": (0.9, 0.8, 0.7),
+            "s2": (0.8, 0.9, 0.6),
+            "s3": (0.9, 0.6, 0.9),
+            "s4": (0.7, 0.8, 0.5),
+        },
+    )
 )
 # ranks (1 = best):  rmse  s1 A1 B2 C3 | s2 A2 B1 C3 | s3 A1 B3 C2   | s4 A1.5 B1.5 C3
 #                    ssim  s1 A1 B2 C3 | s2 A2 B1 C3 | s3 A1.5 B3 C1.5 | s4 A2 B1 C3
@@ -39,11 +64,16 @@ RESULTS = results_frame(
 def test_means_and_sample_std_by_hand():
     summary = summarise(RESULTS)
     assert (summary.dataset, summary.samples) == ("d", 4)
-    assert list(summary.mean.index) == ["rmse", "ssim"] and list(summary.mean.columns) == ["A", "B", "C"]
+    assert list(summary.mean.index) == ["rmse", "ssim"] and list(summary.mean.columns) == [
+        "A",
+        "B",
+        "C",
+    ]
     assert summary.mean.loc["rmse"].tolist() == [1.5, 2.0, 3.0]
     assert summary.mean.loc["ssim"].tolist() == pytest.approx([0.825, 0.775, 0.675])
-    assert summary.std.loc["rmse"].tolist() == pytest.approx([math.sqrt(1 / 3), math.sqrt(2 / 3),
-                                                              math.sqrt(2 / 3)])
+    assert summary.std.loc["rmse"].tolist() == pytest.approx(
+        [math.sqrt(1 / 3), math.sqrt(2 / 3), math.sqrt(2 / 3)]
+    )
     # ssim A: deviations .075 -.025 .075 -.125 from .825
     assert summary.std.loc["ssim", "A"] == pytest.approx(math.sqrt(0.0275 / 3))
 
@@ -72,7 +102,9 @@ def test_friedman_over_sample_metric_blocks_by_hand():
     assert (friedman.blocks, friedman.treatments, friedman.alpha) == (8, 3, 0.05)
     assert friedman.statistic == pytest.approx(97 / 15)
     assert friedman.p_value == pytest.approx(math.exp(-97 / 30))  # chi-square, 2 dof: exp(-x/2)
-    assert friedman.critical_difference == pytest.approx(2.343 * math.sqrt(3 * 4 / (6 * 8)), abs=1e-3)
+    assert friedman.critical_difference == pytest.approx(
+        2.343 * math.sqrt(3 * 4 / (6 * 8)), abs=1e-3
+    )
 
 
 def test_friedman_per_metric_by_hand():
@@ -122,7 +154,9 @@ def test_a_pending_value_counts_as_missing():
 
 def test_infinite_values_are_extreme_not_missing():
     # identical images give PSNR inf, the best value of a higher-is-better metric
-    frame = results_frame(grid("psnr", {"s1": (math.inf, 30.0, 30.0), "s2": (20.0, math.inf, 25.0)}))
+    frame = results_frame(
+        grid("psnr", {"s1": (math.inf, 30.0, 30.0), "s2": (20.0, math.inf, 25.0)})
+    )
     summary = summarise(frame)
     assert summary.mean.loc["psnr"].tolist() == [math.inf, math.inf, 27.5]
     assert np.isnan(summary.std.loc["psnr", "A"])
@@ -134,10 +168,12 @@ def test_infinite_values_are_extreme_not_missing():
 
 
 def test_agreement_is_kendall_tau_on_direction_adjusted_means():
-    frame = results_frame(grid("rmse", {"s1": (1.0, 2.0, 3.0)})     # lower: A > B > C
-                          + grid("ssim", {"s1": (0.9, 0.8, 0.7)})   # higher: A > B > C
-                          + grid("psnr", {"s1": (10.0, 20.0, 30.0)})  # higher: C > B > A
-                          + grid("corr", {"s1": (0.5, 0.5, 0.5)}))  # constant: no order
+    frame = results_frame(
+        grid("rmse", {"s1": (1.0, 2.0, 3.0)})  # lower: A > B > C
+        + grid("ssim", {"s1": (0.9, 0.8, 0.7)})  # higher: A > B > C
+        + grid("psnr", {"s1": (10.0, 20.0, 30.0)})  # higher: C > B > A
+        + grid("corr", {"s1": (0.5, 0.5, 0.5)})
+    )  # constant: no order
     agreement = summarise(frame).agreement
     assert list(agreement.index) == list(agreement.columns) == ["rmse", "ssim", "psnr", "corr"]
     assert agreement.loc["rmse", "ssim"] == pytest.approx(1.0)
@@ -148,7 +184,9 @@ def test_agreement_is_kendall_tau_on_direction_adjusted_means():
 
 
 def test_agreement_with_a_tie_is_tau_b():
-    frame = results_frame(grid("rmse", {"s1": (1.0, 1.0, 2.0)}) + grid("ssim", {"s1": (0.9, 0.8, 0.7)}))
+    frame = results_frame(
+        grid("rmse", {"s1": (1.0, 1.0, 2.0)}) + grid("ssim", {"s1": (0.9, 0.8, 0.7)})
+    )
     # pairs AB tied in rmse, AC and BC concordant: tau-b = 2 / sqrt(2 * 3)
     assert summarise(frame).agreement.loc["rmse", "ssim"] == pytest.approx(2 / math.sqrt(6))
 
@@ -208,20 +246,26 @@ def test_friedman_of_all_ties_is_undefined():
 
 
 # Demšar (2006), table 5: q_alpha of the Nemenyi test for k = 2..10
-DEMSAR_Q = {0.05: [1.960, 2.343, 2.569, 2.728, 2.850, 2.949, 3.031, 3.102, 3.164],
-            0.10: [1.645, 2.052, 2.291, 2.459, 2.589, 2.693, 2.780, 2.855, 2.920]}
+DEMSAR_Q = {
+    0.05: [1.960, 2.343, 2.569, 2.728, 2.850, 2.949, 3.031, 3.102, 3.164],
+    0.10: [1.645, 2.052, 2.291, 2.459, 2.589, 2.693, 2.780, 2.855, 2.920],
+}
 
 
 @pytest.mark.parametrize("alpha", sorted(DEMSAR_Q))
 def test_nemenyi_q_matches_demsar_table(alpha):
     for k, q in zip(range(2, 11), DEMSAR_Q[alpha]):
         blocks = 10
-        q_alpha = nemenyi_critical_difference(k, blocks, alpha) / math.sqrt(k * (k + 1) / (6 * blocks))
+        q_alpha = nemenyi_critical_difference(k, blocks, alpha) / math.sqrt(
+            k * (k + 1) / (6 * blocks)
+        )
         assert q_alpha == pytest.approx(q, abs=1e-3)
 
 
 def test_nemenyi_critical_difference_example():
-    assert nemenyi_critical_difference(4, 14) == pytest.approx(2.569 * math.sqrt(4 * 5 / (6 * 14)), abs=1e-4)
+    assert nemenyi_critical_difference(4, 14) == pytest.approx(
+        2.569 * math.sqrt(4 * 5 / (6 * 14)), abs=1e-4
+    )
     assert nemenyi_critical_difference(4, 14) == pytest.approx(1.2535, abs=1e-3)
     with pytest.raises(ValueError):
         nemenyi_critical_difference(1, 14)

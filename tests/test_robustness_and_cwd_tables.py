@@ -10,8 +10,13 @@ from fusebench.bench import ResultStore
 from fusebench.reports.cwd_tables import cwd_tables
 from fusebench.reports.render import detection_markdown
 from fusebench.reports.robustness import mean_study, misregistration_figure, relative_drops
-from fusebench.studies.robustness import (condition_id, condition_of, default_margin, misregister,
-                                          misregistration_study)
+from fusebench.studies.robustness import (
+    condition_id,
+    condition_of,
+    default_margin,
+    misregister,
+    misregistration_study,
+)
 
 ALGORITHMS = ["average", ("laplacian", {"levels": 3})]
 METRICS = ["qabf", "ssim"]
@@ -31,14 +36,29 @@ def run_dir(tmp_path_factory):
 @pytest.fixture(scope="module")
 def study(sample, run_dir):
     assert sample.id == PAIR and sample.reference is not None
-    return misregistration_study("multifocus", ALGORITHMS, METRICS, params={"size": 64},
-                                 samples=[PAIR], run_dir=run_dir, workers=1, progress=False)
+    return misregistration_study(
+        "multifocus",
+        ALGORITHMS,
+        METRICS,
+        params={"size": 64},
+        samples=[PAIR],
+        run_dir=run_dir,
+        workers=1,
+        progress=False,
+    )
 
 
 @pytest.mark.slow
 def test_study_shape(study):
-    assert list(study.columns) == ["dataset", "sample", "shift", "scale", "algorithm", "metric",
-                                   "value"]
+    assert list(study.columns) == [
+        "dataset",
+        "sample",
+        "shift",
+        "scale",
+        "algorithm",
+        "metric",
+        "value",
+    ]
     assert len(study) == 5 * 4 * 2 * 2
     assert set(study["sample"]) == {PAIR} and set(study["dataset"]) == {"multifocus"}
     assert set(study["algorithm"]) == {"average", "laplacian(levels=3)"}
@@ -51,9 +71,19 @@ def test_the_study_is_a_run_in_the_store_and_resumes(study, run_dir):
         stored = store.results()
     assert len(stored) == len(study) and (stored["status"] == "ok").all()
     assert condition_of(stored["sample"].iloc[0]) == (PAIR, 0.0, 0.0)
-    assert json.loads((run_dir / "suite.json").read_text())["datasets"][0]["name"] == "misregistered"
-    again = misregistration_study("multifocus", ALGORITHMS, METRICS, params={"size": 64},
-                                  samples=[PAIR], run_dir=run_dir, workers=1, progress=False)
+    assert (
+        json.loads((run_dir / "suite.json").read_text())["datasets"][0]["name"] == "misregistered"
+    )
+    again = misregistration_study(
+        "multifocus",
+        ALGORITHMS,
+        METRICS,
+        params={"size": 64},
+        samples=[PAIR],
+        run_dir=run_dir,
+        workers=1,
+        progress=False,
+    )
     assert again.attrs["tasks_computed"] == 0 and study.attrs["tasks_computed"] == 40
     pd.testing.assert_frame_equal(again, study)
 
@@ -62,13 +92,19 @@ def test_zero_misregistration_equals_direct(sample, study):
     margin = default_margin(sample.sources[0].shape, (0, 1, 2, 3, 4), (0.0, 0.01, 0.02, 0.03))
     crop = (slice(margin, -margin),) * 2
     zero = study[(study["shift"] == 0) & (study["scale"] == 0)]
-    for name, params, label in [("average", {}, "average"),
-                                ("laplacian", {"levels": 3}, "laplacian(levels=3)")]:
+    for name, params, label in [
+        ("average", {}, "average"),
+        ("laplacian", {"levels": 3}, "laplacian(levels=3)"),
+    ]:
         fused = fusebench.fuse(sample.sources, name, **params)[crop]
         for metric in METRICS:
-            expected = fusebench.score(metric, fused, sources=[s[crop] for s in sample.sources],
-                                       reference=sample.reference[crop],
-                                       data_range=sample.data_range)
+            expected = fusebench.score(
+                metric,
+                fused,
+                sources=[s[crop] for s in sample.sources],
+                reference=sample.reference[crop],
+                data_range=sample.data_range,
+            )
             got = zero[(zero["algorithm"] == label) & (zero["metric"] == metric)]["value"]
             assert got.item() == pytest.approx(expected, abs=1e-12)
 
@@ -79,18 +115,33 @@ def test_a_misregistered_value_equals_fusing_the_moved_source(sample, study):
     moved = [sample.sources[0], misregister(sample.sources[1], 2, 0.01)]
     fused = fusebench.fuse(moved, "average")[crop]
     expected = fusebench.score("qabf", fused, sources=[s[crop] for s in sample.sources])
-    got = study[(study["shift"] == 2) & (study["scale"] == 0.01) & (study["algorithm"] == "average")
-                & (study["metric"] == "qabf")]["value"]
+    got = study[
+        (study["shift"] == 2)
+        & (study["scale"] == 0.01)
+        & (study["algorithm"] == "average")
+        & (study["metric"] == "qabf")
+    ]["value"]
     assert got.item() == pytest.approx(expected, abs=1e-12)
 
 
 def test_zero_misregistration_without_margin(sample, tmp_path):
-    frame = misregistration_study("multifocus", ["average"], ["qabf"], params={"size": 64},
-                                  samples=[PAIR], shifts=(0,), scales=(0.0,), margin=0,
-                                  run_dir=tmp_path / "run", workers=1, progress=False)
+    frame = misregistration_study(
+        "multifocus",
+        ["average"],
+        ["qabf"],
+        params={"size": 64},
+        samples=[PAIR],
+        shifts=(0,),
+        scales=(0.0,),
+        margin=0,
+        run_dir=tmp_path / "run",
+        workers=1,
+        progress=False,
+    )
     fused = fusebench.fuse(sample.sources, "average")
     assert frame["value"].item() == pytest.approx(
-        fusebench.score("qabf", fused, sources=sample.sources), abs=1e-12)
+        fusebench.score("qabf", fused, sources=sample.sources), abs=1e-12
+    )
 
 
 def test_qabf_decreases_with_shift(study):
@@ -118,44 +169,76 @@ def test_condition_ids_read_back():
 
 
 def test_study_records_its_margin(sample, study):
-    assert study.attrs["margins"] == {PAIR: default_margin(sample.sources[0].shape,
-                                                           (0, 1, 2, 3, 4),
-                                                           (0.0, 0.01, 0.02, 0.03))}
+    assert study.attrs["margins"] == {
+        PAIR: default_margin(sample.sources[0].shape, (0, 1, 2, 3, 4), (0.0, 0.01, 0.02, 0.03))
+    }
 
 
-@pytest.mark.parametrize(("arguments", "message"), [
-    ({"shifts": ()}, "shifts is empty"),
-    ({"scales": (0.0, 0.0)}, "given more than once"),
-    ({"samples": ["nope"]}, "has no sample 'nope'"),
-    ({"margin": 40}, "does not fit"),
-])
+@pytest.mark.parametrize(
+    ("arguments", "message"),
+    [
+        ({"shifts": ()}, "shifts is empty"),
+        ({"scales": (0.0, 0.0)}, "given more than once"),
+        ({"samples": ["nope"]}, "has no sample 'nope'"),
+        ({"margin": 40}, "does not fit"),
+    ],
+)
 def test_study_errors_are_one_line(tmp_path, arguments, message):
     with pytest.raises(fusebench.errors.FuseBenchError, match=message):
-        misregistration_study("multifocus", ["average"], ["qabf"], params={"size": 64},
-                              run_dir=tmp_path / "run", workers=1, progress=False,
-                              **{"samples": [PAIR], **arguments})
+        misregistration_study(
+            "multifocus",
+            ["average"],
+            ["qabf"],
+            params={"size": 64},
+            run_dir=tmp_path / "run",
+            workers=1,
+            progress=False,
+            **{"samples": [PAIR], **arguments},
+        )
 
 
 def test_reference_metrics_need_references(tmp_path):
     with pytest.raises(fusebench.errors.InputError, match="has no reference"):
-        misregistration_study("irvis", ["average"], ["ssim"], params={"size": 64},
-                              run_dir=tmp_path / "run", workers=1, progress=False)
+        misregistration_study(
+            "irvis",
+            ["average"],
+            ["ssim"],
+            params={"size": 64},
+            run_dir=tmp_path / "run",
+            workers=1,
+            progress=False,
+        )
 
 
 def test_mean_study_averages_samples_and_relates_to_registered(study):
     other = study.assign(value=study["value"] * 0.5 + 0.1)
     mean = mean_study(pd.concat([study, other.assign(sample="b")]))
-    assert list(mean.columns) == ["shift", "scale", "algorithm", "metric", "value",
-                                  "relative_change"]
+    assert list(mean.columns) == [
+        "shift",
+        "scale",
+        "algorithm",
+        "metric",
+        "value",
+        "relative_change",
+    ]
     conditions = ["shift", "scale", "algorithm", "metric"]
     assert mean[conditions].equals(study[conditions])
     assert np.allclose(mean["value"], (study["value"] + other["value"]) / 2, rtol=0, atol=1e-15)
-    row = mean[(mean["shift"] == 4) & (mean["scale"] == 0) & (mean["algorithm"] == "average")
-               & (mean["metric"] == "ssim")]
-    registered = mean[(mean["shift"] == 0) & (mean["scale"] == 0) & (mean["algorithm"] == "average")
-                      & (mean["metric"] == "ssim")]["value"].item()
+    row = mean[
+        (mean["shift"] == 4)
+        & (mean["scale"] == 0)
+        & (mean["algorithm"] == "average")
+        & (mean["metric"] == "ssim")
+    ]
+    registered = mean[
+        (mean["shift"] == 0)
+        & (mean["scale"] == 0)
+        & (mean["algorithm"] == "average")
+        & (mean["metric"] == "ssim")
+    ]["value"].item()
     assert row["relative_change"].item() == pytest.approx(
-        (row["value"].item() - registered) / abs(registered), abs=1e-15)
+        (row["value"].item() - registered) / abs(registered), abs=1e-15
+    )
     assert (mean[(mean["shift"] == 0) & (mean["scale"] == 0)]["relative_change"] == 0).all()
 
 
@@ -205,10 +288,13 @@ def test_cwd_tables_shapes_and_ranges(tables):
 
 def test_cwd_k8_fcm_row_matches_by_hand(cwd_samples, tables):
     sweep, schemes = tables
-    scores = [accuracy_reliability(s.meta["weapon_mask"],
-                                   detect_weapon(s.sources[0], s.sources[1], clusters=8,
-                                                 clustering="fcm").mask)
-              for s in cwd_samples]
+    scores = [
+        accuracy_reliability(
+            s.meta["weapon_mask"],
+            detect_weapon(s.sources[0], s.sources[1], clusters=8, clustering="fcm").mask,
+        )
+        for s in cwd_samples
+    ]
     expected = np.mean(scores, axis=0)
     assert np.allclose(sweep.loc[8].to_numpy(), expected, atol=1e-12)
     assert np.allclose(schemes.loc["fcm"].to_numpy(), expected, atol=1e-12)

@@ -18,9 +18,19 @@ DATASET, SIZE = "multifocus", 48  # 4 samples with a reference
 ALGORITHMS = ["average", "laplacian"]
 METRICS = ["ssim", "qabf"]
 SHIFTS, SCALES = [0, 1, 2], [0, 2]  # scales in percent, as on the command line
-STUDY = [DATASET, "-p", f"size={SIZE}", "-a", *ALGORITHMS, "-m", *METRICS,
-         "--shifts", *map(str, SHIFTS), "--scales", *map(str, SCALES)]
-
+STUDY = [
+    DATASET,
+    "-p",
+    f"size={SIZE}",
+    "-a",
+    *ALGORITHMS,
+    "-m",
+    *METRICS,
+    "--shifts",
+    *map(str, SHIFTS),
+    "--scales",
+    *map(str, SCALES),
+]
 
 
 @pytest.fixture(scope="module")
@@ -68,8 +78,15 @@ def test_a_second_run_reads_the_stored_scores(studied, cli):
 
 
 def test_csv_holds_every_value(values, samples):
-    assert list(values.columns) == ["dataset", "sample", "shift", "scale", "algorithm", "metric",
-                                    "value"]
+    assert list(values.columns) == [
+        "dataset",
+        "sample",
+        "shift",
+        "scale",
+        "algorithm",
+        "metric",
+        "value",
+    ]
     conditions = len(SHIFTS) * len(SCALES)
     assert len(values) == len(samples) * conditions * len(ALGORITHMS) * len(METRICS)
     keys = ["sample", "shift", "scale", "algorithm", "metric"]
@@ -87,12 +104,18 @@ def test_registered_values_equal_a_direct_score(values, samples):
         for algorithm in ALGORITHMS:
             fused = fusebench.fuse(sample.sources, algorithm)[crop]
             for metric in METRICS:
-                expected = fusebench.score(metric, fused, sources=[s[crop] for s in sample.sources],
-                                           reference=sample.reference[crop],
-                                           data_range=sample.data_range)
-                got = registered[(registered["sample"] == sample.id)
-                                 & (registered["algorithm"] == algorithm)
-                                 & (registered["metric"] == metric)]["value"]
+                expected = fusebench.score(
+                    metric,
+                    fused,
+                    sources=[s[crop] for s in sample.sources],
+                    reference=sample.reference[crop],
+                    data_range=sample.data_range,
+                )
+                got = registered[
+                    (registered["sample"] == sample.id)
+                    & (registered["algorithm"] == algorithm)
+                    & (registered["metric"] == metric)
+                ]["value"]
                 assert got.item() == pytest.approx(expected, abs=1e-12)
 
 
@@ -106,8 +129,13 @@ def test_every_value_matches_fusing_the_misregistered_sources(values, samples):
     for row in mine.itertuples():
         moved = [sample.sources[0], misregister(sample.sources[1], row.shift, row.scale)]
         fused = fusebench.fuse(moved, row.algorithm)[crop]
-        expected = fusebench.score(row.metric, fused, sources=registered,
-                                   reference=sample.reference[crop], data_range=sample.data_range)
+        expected = fusebench.score(
+            row.metric,
+            fused,
+            sources=registered,
+            reference=sample.reference[crop],
+            data_range=sample.data_range,
+        )
         assert row.value == pytest.approx(expected, rel=0, abs=1e-12)  # CSV round trip
 
 
@@ -130,13 +158,35 @@ def test_markdown_has_means_and_relative_drops(studied, values):
     assert "| shift 2 px | scale change 2 % |" in text
 
 
-@pytest.mark.parametrize("form, name", [("csv", "robustness_summary.csv"),
-                                        ("json", "robustness.json"), ("latex", "robustness.tex")])
+@pytest.mark.parametrize(
+    "form, name",
+    [("csv", "robustness_summary.csv"), ("json", "robustness.json"), ("latex", "robustness.tex")],
+)
 def test_other_formats(cli, tmp_path, samples, form, name):
     sample = samples[0].id
-    code, out, err = cli("robustness", DATASET, "-p", f"size={SIZE}", "--samples",
-                              sample, "-a", "average", "-m", "ssim", "--shifts", "0", "1",
-                              "--scales", "0", "3", "-f", form, "-o", tmp_path, "--quiet")
+    code, out, err = cli(
+        "robustness",
+        DATASET,
+        "-p",
+        f"size={SIZE}",
+        "--samples",
+        sample,
+        "-a",
+        "average",
+        "-m",
+        "ssim",
+        "--shifts",
+        "0",
+        "1",
+        "--scales",
+        "0",
+        "3",
+        "-f",
+        form,
+        "-o",
+        tmp_path,
+        "--quiet",
+    )
     assert code == 0 and err == "", err
     assert (tmp_path / name).is_file() and (tmp_path / "robustness.png").is_file()
     values = pd.read_csv(tmp_path / "robustness.csv")
@@ -161,29 +211,62 @@ def test_help_explains_the_study(cli):
     code, out, _ = cli("robustness", "--help")
     text = " ".join(out.split())
     assert code == 0
-    for phrase in ("second source", "registered sources", "reference", "margin",
-                   "default 0 1 2 3 4", "default 0 1 2 3", "in percent"):
+    for phrase in (
+        "second source",
+        "registered sources",
+        "reference",
+        "margin",
+        "default 0 1 2 3 4",
+        "default 0 1 2 3",
+        "in percent",
+    ):
         assert phrase in text
 
 
-@pytest.mark.parametrize("argv, message", [
-    (["nosuch", "-a", "average", "-m", "ssim"], "unknown dataset 'nosuch'"),
-    (["bars", "-p", "size=32", "-a", "nosuch", "-m", "ssim"], "unknown algorithm 'nosuch'"),
-    (["bars", "-p", "size=32", "-a", "average", "-m", "nosuch"], "unknown metric 'nosuch'"),
-    ([DATASET, "-p", "size=32", "--samples", "camera/halves", "nope", "-a", "average", "-m", "ssim"],
-     "has no sample 'nope'; its 4 sample id(s): camera/halves"),
-    (["bars", "-a", "average", "-m", "ssim", "--shifts", "0", "-1"],
-     "argument --shifts: expected a non-negative number, got '-1'"),
-    (["bars", "-a", "average", "-m", "ssim", "--scales", "-2"],
-     "argument --scales: expected a non-negative number, got '-2'"),
-    (["bars", "-a", "average", "-m", "ssim", "--shifts", "0", "1", "1"],
-     "--shifts: 1.0 given more than once"),
-    (["distortions", "-p", "size=32", "-a", "average", "-m", "ssim"],
-     "has 0 source(s); the study misregisters the second source"),
-    (["irvis", "-p", "size=32", "-a", "average", "-m", "ssim"],
-     "has no reference, which the reference metric(s) ssim need"),
-    (["bars", "-a", "average", "-m", "ssim", "-f", "html"], "unknown format 'html'"),
-])
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["nosuch", "-a", "average", "-m", "ssim"], "unknown dataset 'nosuch'"),
+        (["bars", "-p", "size=32", "-a", "nosuch", "-m", "ssim"], "unknown algorithm 'nosuch'"),
+        (["bars", "-p", "size=32", "-a", "average", "-m", "nosuch"], "unknown metric 'nosuch'"),
+        (
+            [
+                DATASET,
+                "-p",
+                "size=32",
+                "--samples",
+                "camera/halves",
+                "nope",
+                "-a",
+                "average",
+                "-m",
+                "ssim",
+            ],
+            "has no sample 'nope'; its 4 sample id(s): camera/halves",
+        ),
+        (
+            ["bars", "-a", "average", "-m", "ssim", "--shifts", "0", "-1"],
+            "argument --shifts: expected a non-negative number, got '-1'",
+        ),
+        (
+            ["bars", "-a", "average", "-m", "ssim", "--scales", "-2"],
+            "argument --scales: expected a non-negative number, got '-2'",
+        ),
+        (
+            ["bars", "-a", "average", "-m", "ssim", "--shifts", "0", "1", "1"],
+            "--shifts: 1.0 given more than once",
+        ),
+        (
+            ["distortions", "-p", "size=32", "-a", "average", "-m", "ssim"],
+            "has 0 source(s); the study misregisters the second source",
+        ),
+        (
+            ["irvis", "-p", "size=32", "-a", "average", "-m", "ssim"],
+            "has no reference, which the reference metric(s) ssim need",
+        ),
+        (["bars", "-a", "average", "-m", "ssim", "-f", "html"], "unknown format 'html'"),
+    ],
+)
 def test_errors_exit_2_with_a_message(cli, tmp_path, argv, message):
     out = tmp_path / "out"
     code, _, err = cli("robustness", *argv, "-o", out)

@@ -12,7 +12,7 @@ import fusebench
 
 pytestmark = pytest.mark.slow  # subprocesses, real data or whole runs
 
-PLUGIN = '''
+PLUGIN = """
 import fusebench
 
 
@@ -21,7 +21,7 @@ import fusebench
                            summary="mean absolute gap to the first source")
 def gap(fused, sources):
     return float(abs(fused - sources[0]).mean())
-'''
+"""
 
 SUITE = """
 [suite]
@@ -44,9 +44,21 @@ levels = 2
 
 def report_elsewhere(run_dir, output_format):
     """The report rendered by a fresh process, which has imported no plugin of the run."""
-    done = subprocess.run([sys.executable, "-m", "fusebench", "report", str(run_dir), "-f",
-                           output_format, "--no-figures"], capture_output=True, text=True,
-                          timeout=300)
+    done = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "fusebench",
+            "report",
+            str(run_dir),
+            "-f",
+            output_format,
+            "--no-figures",
+        ],
+        capture_output=True,
+        text=True,
+        timeout=300,
+    )
     assert done.returncode == 0, done.stderr
     return done.stdout
 
@@ -60,8 +72,12 @@ def made_run(tmp_path_factory):
     plugin = folder / "plugin.py"
     plugin.write_text(PLUGIN.format(direction="lower", citation="2001"))
     (folder / "suite.toml").write_text(SUITE.format(plugin=plugin))
-    assert command_line.main(["run", str(folder / "suite.toml"), "--run-dir",
-                              str(folder / "run"), "-q"]) == 0
+    assert (
+        command_line.main(
+            ["run", str(folder / "suite.toml"), "--run-dir", str(folder / "run"), "-q"]
+        )
+        == 0
+    )
     return folder / "run", plugin
 
 
@@ -70,11 +86,21 @@ def test_suite_json_records_each_plugin_as_it_was(made_run):
     manifest = json.loads((run_dir / "suite.json").read_text())
     metrics = {record["label"]: record for record in manifest["metrics"]}
     assert metrics["t_manifest_gap"] == {
-        "label": "t_manifest_gap", "name": "t_manifest_gap", "variant": "default", "params": {},
-        "direction": "lower", "kind": "blind", "inputs": ["fused", "sources"],
-        "range": [0.0, "inf"], "citation": "A. Author, 2001", "colour": False,
+        "label": "t_manifest_gap",
+        "name": "t_manifest_gap",
+        "variant": "default",
+        "params": {},
+        "direction": "lower",
+        "kind": "blind",
+        "inputs": ["fused", "sources"],
+        "range": [0.0, "inf"],
+        "citation": "A. Author, 2001",
+        "colour": False,
         "summary": "mean absolute gap to the first source",
-        "module": metrics["t_manifest_gap"]["module"], "distribution": None, "version": None}
+        "module": metrics["t_manifest_gap"]["module"],
+        "distribution": None,
+        "version": None,
+    }
     assert metrics["rSFe"]["name"] == "qsf" and metrics["rSFe"]["direction"] == "zero"
     assert metrics["en"]["distribution"] == "fusebench"
     assert metrics["en"]["version"] == fusebench.__version__
@@ -86,7 +112,9 @@ def test_suite_json_records_each_plugin_as_it_was(made_run):
 
 def test_a_run_reports_the_same_after_its_plugin_changes_or_is_gone(made_run, cli):
     run_dir, plugin = made_run
-    before = {form: cli("report", run_dir, "-f", form, "--no-figures")[1] for form in ("md", "json")}
+    before = {
+        form: cli("report", run_dir, "-f", form, "--no-figures")[1] for form in ("md", "json")
+    }
     # the gap is "lower is better" in the run: the average's smaller gap is marked best
     assert "| t\\_manifest\\_gap | lower | **" in before["md"]
 
@@ -100,8 +128,10 @@ def test_a_run_reports_the_same_after_its_plugin_changes_or_is_gone(made_run, cl
 
 
 def test_a_run_recorded_before_suite_json_described_its_metrics_is_reported_from_the_registry(
-        tmp_path, cli):
-    (tmp_path / "suite.toml").write_text(textwrap.dedent("""
+    tmp_path, cli
+):
+    (tmp_path / "suite.toml").write_text(
+        textwrap.dedent("""
         [suite]
         metrics = ["en", "qsf"]
         [[datasets]]
@@ -109,7 +139,8 @@ def test_a_run_recorded_before_suite_json_described_its_metrics_is_reported_from
         size = 32
         [[algorithms]]
         name = "average"
-    """))
+    """)
+    )
     run_dir = tmp_path / "run"
     assert cli("run", tmp_path / "suite.toml", "--run-dir", run_dir, "-q")[0] == 0
     manifest = json.loads((run_dir / "suite.json").read_text())

@@ -9,8 +9,16 @@ import pandas as pd
 import pytest
 
 import fusebench
-from fusebench.bench import (RESULT_COLUMNS, ResultStore, export_results, load_results, load_suite,
-                             run_info, run_suite, safe_path_component)
+from fusebench.bench import (
+    RESULT_COLUMNS,
+    ResultStore,
+    export_results,
+    load_results,
+    load_suite,
+    run_info,
+    run_suite,
+    safe_path_component,
+)
 from fusebench.errors import FuseBenchError
 from fusebench.images import output_image, read_image
 
@@ -44,11 +52,13 @@ def run_tiny(tmp_path, text=SUITE, **options):
 def test_runner_writes_tidy_results_equal_to_direct_scores(tmp_path):
     summary = run_tiny(tmp_path)
     results = summary.results
-    on_disk = pd.read_csv(tmp_path / "run" / "results.csv", keep_default_na=False,
-                          na_values=["nan"])
+    on_disk = pd.read_csv(
+        tmp_path / "run" / "results.csv", keep_default_na=False, na_values=["nan"]
+    )
     assert tuple(on_disk.columns) == RESULT_COLUMNS
-    pd.testing.assert_frame_equal(on_disk.drop(columns="error"), results.drop(columns="error"),
-                                  check_dtype=False)
+    pd.testing.assert_frame_equal(
+        on_disk.drop(columns="error"), results.drop(columns="error"), check_dtype=False
+    )
     # 3 samples × 2 configurations × (3 metrics with a reference, 1 blind metric without)
     assert len(results) == 2 * 3 + 2 * 1 + 2 * 3
     assert set(results["status"]) == {"ok"} and summary.ok
@@ -61,40 +71,55 @@ def test_runner_writes_tidy_results_equal_to_direct_scores(tmp_path):
     sample = fusebench.load_dataset("t_runner_pairs")[0]
     fused = output_image(fusebench.fuse(sample.sources, "t_runner_blend", weight=0.8), 255)
     expected = {
-        ("t_runner_error", "plain"): fusebench.score("t_runner_error", fused, reference=sample.reference),
-        ("t_runner_error", "double"): fusebench.score("t_runner_error:double", fused,
-                                                      reference=sample.reference),
-        ("t_runner_contrast", "default"): fusebench.score("t_runner_contrast", fused,
-                                                          sources=sample.sources, power=2),
+        ("t_runner_error", "plain"): fusebench.score(
+            "t_runner_error", fused, reference=sample.reference
+        ),
+        ("t_runner_error", "double"): fusebench.score(
+            "t_runner_error:double", fused, reference=sample.reference
+        ),
+        ("t_runner_contrast", "default"): fusebench.score(
+            "t_runner_contrast", fused, sources=sample.sources, power=2
+        ),
     }
-    rows = results[(results["sample"] == "scene/0")
-                   & (results["algorithm"] == "t_runner_blend(weight=0.8)")]
-    assert {(m, v): value for m, v, value in rows[["metric", "variant", "value"]].itertuples(index=False)} \
-        == expected
+    rows = results[
+        (results["sample"] == "scene/0") & (results["algorithm"] == "t_runner_blend(weight=0.8)")
+    ]
+    assert {
+        (m, v): value
+        for m, v, value in rows[["metric", "variant", "value"]].itertuples(index=False)
+    } == expected
 
 
 def test_the_store_holds_every_result_with_its_timing(tmp_path):
     summary = run_tiny(tmp_path)
     with sqlite3.connect(tmp_path / "run" / "results.sqlite") as db:
         assert db.execute("PRAGMA journal_mode").fetchone() == ("wal",)
-        scores = db.execute("SELECT count(*), count(DISTINCT score_key), min(seconds) >= 0 "
-                            "FROM scores WHERE status = 'ok'").fetchone()
-        tasks = db.execute("SELECT count(*), sum(seconds > 0) FROM tasks WHERE run_id = ?",
-                           (summary.run_id,)).fetchone()
+        scores = db.execute(
+            "SELECT count(*), count(DISTINCT score_key), min(seconds) >= 0 "
+            "FROM scores WHERE status = 'ok'"
+        ).fetchone()
+        tasks = db.execute(
+            "SELECT count(*), sum(seconds > 0) FROM tasks WHERE run_id = ?", (summary.run_id,)
+        ).fetchone()
         fused = db.execute("SELECT path, content_hash FROM fused").fetchall()
     assert scores == (14, 14, 1) and tasks == (6, 6)
     assert len(fused) == 6
     for path, digest in fused:  # every kept image is recorded with the hash of its bytes
         import hashlib
+
         assert hashlib.sha256((tmp_path / "run" / path).read_bytes()).hexdigest() == digest
     pd.testing.assert_frame_equal(load_results(tmp_path / "run"), summary.results)
 
 
 def test_fused_images_are_written_losslessly_under_safe_paths(tmp_path):
-    run_tiny(tmp_path, SUITE.replace('name = "t_runner_pairs"', 'name = "t_runner_pairs"\nbits = 16'))
+    run_tiny(
+        tmp_path, SUITE.replace('name = "t_runner_pairs"', 'name = "t_runner_pairs"\nbits = 16')
+    )
     folder = tmp_path / "run" / "fused" / "t_runner_pairs" / "scene%2F0"
-    assert sorted(p.name for p in folder.iterdir()) == ["t_runner_blend(weight=0.8).png",
-                                                        "t_runner_blend.png"]
+    assert sorted(p.name for p in folder.iterdir()) == [
+        "t_runner_blend(weight=0.8).png",
+        "t_runner_blend.png",
+    ]
     image, data_range = read_image(folder / "t_runner_blend(weight=0.8).png")
     sample = fusebench.load_dataset("t_runner_pairs", bits=16)[0]
     fused = fusebench.fuse(sample.sources, "t_runner_blend", weight=0.8)
@@ -103,24 +128,32 @@ def test_fused_images_are_written_losslessly_under_safe_paths(tmp_path):
     manifest = json.loads((tmp_path / "run" / "suite.json").read_text())
     algorithm = manifest["algorithms"][1]
     assert {key: algorithm[key] for key in ("label", "name", "variant", "params")} == {
-        "label": "t_runner_blend(weight=0.8)", "name": "t_runner_blend", "variant": "default",
-        "params": {"weight": 0.8}}
+        "label": "t_runner_blend(weight=0.8)",
+        "name": "t_runner_blend",
+        "variant": "default",
+        "params": {"weight": 0.8},
+    }
     assert algorithm["distribution"] is None and algorithm["module"].startswith("fusebench_suite_")
 
 
 def test_keep_fused_chooses_the_images_written(tmp_path):
-    text = SUITE.replace('name = "tiny"', 'name = "tiny"\nkeep_fused = ["t_runner_blend(weight=0.8)"]')
+    text = SUITE.replace(
+        'name = "tiny"', 'name = "tiny"\nkeep_fused = ["t_runner_blend(weight=0.8)"]'
+    )
     run_tiny(tmp_path, text)
     kept = sorted(p.name for p in (tmp_path / "run" / "fused").rglob("*.png"))
     assert kept == ["t_runner_blend(weight=0.8).png"] * 3
 
 
-@pytest.mark.parametrize("text, expected", [
-    ("../a/b", "%2E.%2Fa%2Fb"),
-    ("camera/halves", "camera%2Fhalves"),
-    ("rolp:toet(levels=3)", "rolp%3Atoet(levels=3)"),
-    ("", "%"),
-])
+@pytest.mark.parametrize(
+    "text, expected",
+    [
+        ("../a/b", "%2E.%2Fa%2Fb"),
+        ("camera/halves", "camera%2Fhalves"),
+        ("rolp:toet(levels=3)", "rolp%3Atoet(levels=3)"),
+        ("", "%"),
+    ],
+)
 def test_safe_path_components(text, expected):
     assert safe_path_component(text) == expected
 
@@ -130,19 +163,23 @@ def test_output_mode_decides_what_the_metrics_see(tmp_path):
     text = SUITE.replace("weight = 0.8", "offset = 300.4")
     index = ["sample", "algorithm", "metric", "variant"]
     clipped = run_tiny(tmp_path, text).results.set_index(index)["value"]
-    raw = run_tiny(tmp_path, text.replace('name = "tiny"', 'name = "tiny"\noutput = "raw"')
-                   ).results.set_index(index)["value"]
+    raw = run_tiny(
+        tmp_path, text.replace('name = "tiny"', 'name = "tiny"\noutput = "raw"')
+    ).results.set_index(index)["value"]
     key = ("scene/0", "t_runner_blend(offset=300.4)", "t_runner_error", "plain")
     sample = fusebench.load_dataset("t_runner_pairs")[0]
     assert clipped[key] == pytest.approx(np.mean(255 - sample.reference) / 255)
-    assert raw[key] == pytest.approx(np.mean(np.abs((sample.sources[0] + sample.sources[1]) / 2 + 300.4
-                                                    - sample.reference)) / 255)
+    assert raw[key] == pytest.approx(
+        np.mean(np.abs((sample.sources[0] + sample.sources[1]) / 2 + 300.4 - sample.reference))
+        / 255
+    )
 
 
 def test_candidate_samples_are_scored_as_they_are(tmp_path):
     log = tmp_path / "calls.log"
     text = SUITE.replace("t_runner_pairs", "t_runner_candidates").replace(
-        'name = "t_runner_blend"\n', f'name = "t_runner_blend"\nlog = "{log}"\n')
+        'name = "t_runner_blend"\n', f'name = "t_runner_blend"\nlog = "{log}"\n'
+    )
     results = run_tiny(tmp_path, text).results
     assert not log.exists()  # nothing was fused
     assert list(pd.unique(results["algorithm"])) == ["shifted", "flipped"]
@@ -154,7 +191,9 @@ def test_candidate_samples_are_scored_as_they_are(tmp_path):
 
 
 def test_a_bad_candidate_is_a_failed_task_and_the_others_are_scored(tmp_path):
-    text = SUITE.replace('name = "t_runner_pairs"', 'name = "t_runner_candidates"\nshape_error = true')
+    text = SUITE.replace(
+        'name = "t_runner_pairs"', 'name = "t_runner_candidates"\nshape_error = true'
+    )
     summary = run_tiny(tmp_path, text)
     failed = summary.failures
     assert set(failed["algorithm"]) == {"shifted"} and set(failed["status"]) == {"failed"}
@@ -166,27 +205,36 @@ def test_a_bad_candidate_is_a_failed_task_and_the_others_are_scored(tmp_path):
 
 def test_a_run_without_algorithms_needs_candidate_samples(tmp_path):
     text = SUITE.split("[[algorithms]]")[0]
-    assert len(run_tiny(tmp_path, text.replace("t_runner_pairs", "t_runner_candidates")).results) == 4
-    with pytest.raises(FuseBenchError, match="sample scene/0 has no candidate images and the suite lists no"):
+    assert (
+        len(run_tiny(tmp_path, text.replace("t_runner_pairs", "t_runner_candidates")).results) == 4
+    )
+    with pytest.raises(
+        FuseBenchError, match="sample scene/0 has no candidate images and the suite lists no"
+    ):
         run_tiny(tmp_path, text)
 
 
 def test_a_dataset_listed_twice_is_computed_once(tmp_path):
     log = tmp_path / "calls.log"
-    text = SUITE.replace('name = "t_runner_blend"\n', f'name = "t_runner_blend"\nlog = "{log}"\n') + \
-        '\n[[datasets]]\nname = "t_runner_pairs"\nlabel = "again"\n'
+    text = (
+        SUITE.replace('name = "t_runner_blend"\n', f'name = "t_runner_blend"\nlog = "{log}"\n')
+        + '\n[[datasets]]\nname = "t_runner_pairs"\nlabel = "again"\n'
+    )
     summary = run_tiny(tmp_path, text)
     assert len(log.read_text().splitlines()) == 6
-    first, again = (summary.results[summary.results["dataset"] == label] for label in
-                    ("t_runner_pairs", "again"))
+    first, again = (
+        summary.results[summary.results["dataset"] == label]
+        for label in ("t_runner_pairs", "again")
+    )
     assert first["value"].tolist() == again["value"].tolist() and len(first) == 14
 
 
 def test_exports_agree_with_the_store(tmp_path):
     summary = run_tiny(tmp_path)
     run = tmp_path / "run"
-    csv = pd.read_csv(export_results(run, "csv", tmp_path / "r.csv"), keep_default_na=False,
-                      na_values=["nan"])
+    csv = pd.read_csv(
+        export_results(run, "csv", tmp_path / "r.csv"), keep_default_na=False, na_values=["nan"]
+    )
     records = json.loads(export_results(run, "json", tmp_path / "r.json").read_text())
     assert csv["value"].tolist() == summary.results["value"].tolist()
     assert [r["value"] for r in records] == summary.results["value"].tolist()  # every bit
@@ -247,12 +295,20 @@ def test_a_chunk_computes_the_sources_phase_congruency_once(monkeypatch):
         return original(image, *args, **kwargs)
 
     monkeypatch.setattr(pc_module, "phase_congruency", counting)
-    suite = parse_suite({"suite": {"metrics": ["pblind", "fblind", "pref"]},
-                         "datasets": [{"name": "multifocus", "images": ["camera"], "size": 64}],
-                         "algorithms": [{"name": "average"}, {"name": "maximum"},
-                                        {"name": "laplacian", "levels": 2}]})
-    [chunk] = pending_chunks(build_plan(suite), suite, set(), {}, "/nonexistent", workers=1,
-                             embed_samples=True)
+    suite = parse_suite(
+        {
+            "suite": {"metrics": ["pblind", "fblind", "pref"]},
+            "datasets": [{"name": "multifocus", "images": ["camera"], "size": 64}],
+            "algorithms": [
+                {"name": "average"},
+                {"name": "maximum"},
+                {"name": "laplacian", "levels": 2},
+            ],
+        }
+    )
+    [chunk] = pending_chunks(
+        build_plan(suite), suite, set(), {}, "/nonexistent", workers=1, embed_samples=True
+    )
     results = list(run_chunk(chunk))
     assert [len(r.scores) for r in results] == [3, 3, 3]
     assert all(s.status == "ok" for r in results for s in r.scores)

@@ -38,6 +38,7 @@ except ImportError:  # pragma: no cover - psutil comes with distributed
 
 # --- helpers -------------------------------------------------------------------------------------
 
+
 def write_suite(directory: Path, text: str, name: str = "suite.toml") -> Path:
     path = directory / name
     path.write_text(text)
@@ -52,8 +53,13 @@ def run(path: Path, run_dir: Path, **options):
 
 def fusebench_process(*args: str) -> subprocess.Popen:
     """``python -m fusebench ARGS`` as a subprocess of this interpreter, run from the project."""
-    return subprocess.Popen([sys.executable, "-m", "fusebench", *map(str, args)], cwd=PROJECT,
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    return subprocess.Popen(
+        [sys.executable, "-m", "fusebench", *map(str, args)],
+        cwd=PROJECT,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
 
 
 @pytest.fixture
@@ -119,8 +125,9 @@ def stray_workers() -> list:
     for child in psutil.Process().children():
         try:
             if "forkserver" in " ".join(child.cmdline()):
-                strays += [p for p in child.children(recursive=True)
-                           if p.status() != psutil.STATUS_ZOMBIE]
+                strays += [
+                    p for p in child.children(recursive=True) if p.status() != psutil.STATUS_ZOMBIE
+                ]
         except psutil.Error:
             continue
     return strays
@@ -156,7 +163,7 @@ name = "t_runner_blend"
 weight = [0.2, 0.5, 0.8]
 delay = 0.3
 """
-KILL_TASKS = 18            # 6 samples x 3 weights
+KILL_TASKS = 18  # 6 samples x 3 weights
 KILL_SCORES = 3 * 3 * 6 + 3 * 3 * 2  # even samples: 4 reference + 2 blind metrics; odd: 2 blind
 
 
@@ -244,7 +251,9 @@ def test_a_killed_run_resumes_to_the_results_of_an_uninterrupted_run(tmp_path, s
 @pytest.mark.skipif(psutil is None, reason="needs psutil to follow the worker processes")
 def test_a_worker_in_a_hung_task_does_not_outlive_a_killed_driver(tmp_path, spawn):
     log = tmp_path / "hung.log"
-    suite = write_suite(tmp_path, f"""
+    suite = write_suite(
+        tmp_path,
+        f"""
 [suite]
 plugins = ["{PLUGINS}"]
 timeout = 3
@@ -257,7 +266,8 @@ count = 1
 [[algorithms]]
 name = "t_runner_hang"
 log = "{log}"
-""")
+""",
+    )
     driver = spawn("run", suite, "--run-dir", tmp_path / "run", "--workers", "1", "--quiet")
     descendants, deadline = {}, time.monotonic() + 60
     try:
@@ -311,8 +321,12 @@ name = "t_runner_blend"
 label = "after"
 weight = 0.3
 """
-WHY = {"raise": "RuntimeError: deliberate failure", "nan": "NaN", "shape": "shape",
-       "exit": "worker process died (exit code 3)"}
+WHY = {
+    "raise": "RuntimeError: deliberate failure",
+    "nan": "NaN",
+    "shape": "shape",
+    "exit": "worker process died (exit code 3)",
+}
 
 
 def test_faulty_algorithms_and_metrics_fail_alone(tmp_path, capsys):
@@ -356,15 +370,20 @@ def test_faulty_algorithms_and_metrics_fail_alone(tmp_path, capsys):
     assert "tasks computed: 12 (0 ok, 12 failed)" in info
     assert f"({len(results) - len(failures)} ok, {len(failures)} failed, 0 pending)" in info
     for mode, why in WHY.items():
-        assert re.search(rf"scene/0 fault\(mode={mode}\) \S+: fault\(mode={mode}\): .*"
-                         + re.escape(why), info), mode
-    assert "scene/0 after t_runner_broken:default: t_runner_broken:default of after: " \
-           "ValueError: metric exploded" in info
+        assert re.search(
+            rf"scene/0 fault\(mode={mode}\) \S+: fault\(mode={mode}\): .*" + re.escape(why), info
+        ), mode
+    assert (
+        "scene/0 after t_runner_broken:default: t_runner_broken:default of after: "
+        "ValueError: metric exploded" in info
+    )
     assert not stray_workers()
 
 
 def test_a_metric_returning_nan_is_a_failed_score(tmp_path):
-    suite = write_suite(tmp_path, f"""
+    suite = write_suite(
+        tmp_path,
+        f"""
 [suite]
 plugins = ["{PLUGINS}"]
 metrics = ["t_runner_contrast", {{name = "t_runner_broken", nan = true}}]
@@ -375,7 +394,8 @@ count = 1
 
 [[algorithms]]
 name = "t_runner_blend"
-""")
+""",
+    )
     summary = run(suite, tmp_path / "run")
     results = summary.results.set_index("metric")
     assert results.loc["t_runner_contrast", "status"] == "ok"
@@ -387,9 +407,12 @@ name = "t_runner_blend"
 
 # --- 3. timeout ----------------------------------------------------------------------------------
 
+
 def test_a_task_past_the_timeout_fails_and_its_worker_is_replaced(tmp_path):
     log = tmp_path / "fusions.log"
-    suite = write_suite(tmp_path, f"""
+    suite = write_suite(
+        tmp_path,
+        f"""
 [suite]
 plugins = ["{PLUGINS}"]
 timeout = 2
@@ -414,7 +437,8 @@ name = "t_runner_blend"
 label = "last"
 weight = 0.8
 log = "{log}"
-""")
+""",
+    )
     started = time.monotonic()
     # one worker: the tasks after the hanging one can only run on its replacement
     summary = run(suite, tmp_path / "run", workers=1)
@@ -429,7 +453,9 @@ log = "{log}"
 
 
 def test_the_timeout_option_overrides_the_suite(tmp_path, capsys):
-    suite = write_suite(tmp_path, f"""
+    suite = write_suite(
+        tmp_path,
+        f"""
 [suite]
 plugins = ["{PLUGINS}"]
 metrics = ["t_runner_contrast"]
@@ -441,10 +467,22 @@ count = 1
 [[algorithms]]
 name = "t_runner_fault"
 mode = "loop"
-""")
+""",
+    )
     started = time.monotonic()
-    code = main(["run", str(suite), "--run-dir", str(tmp_path / "run"), "--workers", "1",
-                 "--timeout", "1.5", "--quiet"])
+    code = main(
+        [
+            "run",
+            str(suite),
+            "--run-dir",
+            str(tmp_path / "run"),
+            "--workers",
+            "1",
+            "--timeout",
+            "1.5",
+            "--quiet",
+        ]
+    )
     assert time.monotonic() - started < 30
     assert code == 1
     assert "t_runner_fault(mode=loop): timed out after 1.5 s" in capsys.readouterr().err
@@ -452,10 +490,13 @@ mode = "loop"
 
 # --- 4. what a second run recomputes -------------------------------------------------------------
 
-def resume_suite(log: Path, low: float = 0.3, extra_metric: str = "", keep: str = "all",
-                 seed: int = 0) -> str:
-    metrics = ", ".join(f'"{m}"' for m in ["rmse", "t_runner_error", "t_runner_contrast",
-                                           extra_metric] if m)
+
+def resume_suite(
+    log: Path, low: float = 0.3, extra_metric: str = "", keep: str = "all", seed: int = 0
+) -> str:
+    metrics = ", ".join(
+        f'"{m}"' for m in ["rmse", "t_runner_error", "t_runner_contrast", extra_metric] if m
+    )
     return f"""
 [suite]
 name = "resume"
@@ -486,6 +527,8 @@ label = "high"
 weight = 0.8
 log = "{log}"
 """
+
+
 RESUME_TASKS = (2 + 3) * 2
 
 
@@ -561,7 +604,9 @@ def test_a_changed_input_recomputes_only_its_dataset(tmp_path):
 def test_failed_tasks_and_scores_are_retried_on_the_next_run(tmp_path):
     log, run_dir = tmp_path / "fusions.log", tmp_path / "run"
     fusion_flag, metric_flag = tmp_path / "fusion-works", tmp_path / "metric-works"
-    suite = write_suite(tmp_path, f"""
+    suite = write_suite(
+        tmp_path,
+        f"""
 [suite]
 plugins = ["{PLUGINS}"]
 metrics = ["t_runner_contrast", {{name = "t_runner_flaky_metric", flag = "{metric_flag}"}}]
@@ -579,7 +624,8 @@ flag = "{fusion_flag}"
 name = "t_runner_blend"
 label = "blend"
 log = "{log}"
-""")
+""",
+    )
     first = run(suite, run_dir)
     assert first.tasks_computed == 4
     results = first.results
@@ -602,8 +648,9 @@ log = "{log}"
     fixed = run(suite, run_dir)
     assert fixed.ok and fixed.tasks_computed == 4
     assert len(log_lines(log)) == 2, "the blend images were kept: the retry reads them back"
-    assert query(run_dir, "SELECT status, count(*) FROM tasks WHERE run_id = 3 GROUP BY 1") \
-        == [("ok", 4)]
+    assert query(run_dir, "SELECT status, count(*) FROM tasks WHERE run_id = 3 GROUP BY 1") == [
+        ("ok", 4)
+    ]
     assert run(suite, run_dir).tasks_computed == 0
     assert_same_results(fixed.results, run(suite, tmp_path / "fresh").results)
 
@@ -647,8 +694,9 @@ def builtin_runs(tmp_path_factory):
     """The built-in suite run with 1 and with 2 local workers."""
     directory = tmp_path_factory.mktemp("builtin")
     suite = write_suite(directory, BUILTIN_SUITE)
-    return suite, {workers: run(suite, directory / f"workers{workers}", workers=workers)
-                   for workers in (1, 2)}
+    return suite, {
+        workers: run(suite, directory / f"workers{workers}", workers=workers) for workers in (1, 2)
+    }
 
 
 def test_one_and_two_workers_give_identical_results(builtin_runs):
@@ -672,14 +720,18 @@ def test_the_dask_scheduler_gives_the_local_results(builtin_runs, tmp_path):
         assert [(r["scheduler"], r["workers"]) for r in store.runs()] == [("dask-local", 2)]
     assert summary.ok and summary.tasks_computed == summaries[2].tasks_computed
     assert_same_results(summary.results, summaries[2].results)
-    assert sorted(p.relative_to(run_dir) for p in run_dir.rglob("*.png")) \
-        == sorted(p.relative_to(summaries[2].run_dir) for p in summaries[2].run_dir.rglob("*.png"))
+    assert sorted(p.relative_to(run_dir) for p in run_dir.rglob("*.png")) == sorted(
+        p.relative_to(summaries[2].run_dir) for p in summaries[2].run_dir.rglob("*.png")
+    )
 
 
 # --- 7. the run directory's lock -----------------------------------------------------------------
 
+
 def test_a_run_directory_in_use_is_refused(tmp_path, capsys, spawn):
-    slow = write_suite(tmp_path, f"""
+    slow = write_suite(
+        tmp_path,
+        f"""
 [suite]
 plugins = ["{PLUGINS}"]
 metrics = ["t_runner_contrast"]
@@ -691,7 +743,9 @@ count = 1
 [[algorithms]]
 name = "t_runner_blend"
 delay = 60
-""", "slow.toml")
+""",
+        "slow.toml",
+    )
     quick = write_suite(tmp_path, slow.read_text().replace("delay = 60", "delay = 0"), "quick.toml")
     run_dir = tmp_path / "run"
     holder = spawn("run", slow, "--run-dir", run_dir, "--workers", "1", "--quiet")

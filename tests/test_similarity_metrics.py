@@ -7,18 +7,23 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from benchmark_samples import mefb_mismatches, vifb_mismatches
 from evaluator_inputs import generated_triple, matlab_case, real_triple
+
 from fusebench import score
 from fusebench.errors import InputError
 from fusebench.metrics.features import FeatureCache
 
 EVALUATOR = json.loads((Path(__file__).parent / "data" / "cddfuse_evaluator.json").read_text())
 OCTAVE = json.loads((Path(__file__).parent / "data" / "vifb_octave.json").read_text())
-EVALUATOR_NAMES = {"MI": "mi_qu:cddfuse", "MSE": "mse_sources:cddfuse", "CC": "cc:cddfuse",
-                   "PSNR": "psnr_sources:cddfuse", "SCD": "scd:cddfuse",
-                   "SSIM": "ssim_sources:cddfuse"}
+EVALUATOR_NAMES = {
+    "MI": "mi_qu:cddfuse",
+    "MSE": "mse_sources:cddfuse",
+    "CC": "cc:cddfuse",
+    "PSNR": "psnr_sources:cddfuse",
+    "SCD": "scd:cddfuse",
+    "SSIM": "ssim_sources:cddfuse",
+}
 
 
 def value(metric, fused, sources, **kwargs):
@@ -32,19 +37,22 @@ def flat(level, shape=(16, 16)):
 
 # --- hand-computed values ------------------------------------------------------------------------
 
+
 def test_errors_against_the_sources():
     fused, sources = flat(0), [flat(1), flat(3)]
-    assert value("mse_sources", fused, sources) == 5.0                   # (1 + 9)/2
-    assert value("rmse_sources", fused, sources) == 2.0                  # (1 + 3)/2
-    assert value("psnr_sources", fused, sources) == pytest.approx(10 * math.log10(255 ** 2 / 5))
+    assert value("mse_sources", fused, sources) == 5.0  # (1 + 9)/2
+    assert value("rmse_sources", fused, sources) == 2.0  # (1 + 3)/2
+    assert value("psnr_sources", fused, sources) == pytest.approx(10 * math.log10(255**2 / 5))
     # VIFB's "mse" per source is √(Σ d²)/(MN): √256/256 and √(9·256)/256
     assert value("rmse_sources:vifb", fused, sources) == pytest.approx((16 + 48) / 256 / 2)
     assert value("psnr_sources:vifb", fused, sources) == pytest.approx(
-        20 * math.log10(255 / math.sqrt(0.125)))
+        20 * math.log10(255 / math.sqrt(0.125))
+    )
     assert value("psnr_sources:mefb", fused, sources) == value("psnr_sources:vifb", fused, sources)
     # the evaluator's peak is max(F), not L
     assert value("psnr_sources:cddfuse", flat(10), [flat(11), flat(13)]) == pytest.approx(
-        10 * math.log10(100 / 5), rel=1e-6)
+        10 * math.log10(100 / 5), rel=1e-6
+    )
     assert value("psnr_sources", flat(4), [flat(4), flat(4)]) == math.inf
 
 
@@ -54,8 +62,7 @@ def test_ssim_sources_is_the_mean_of_the_metric_ssim():
     fused = np.round((first + second) / 2)
     each = [score("ssim", fused, reference=s) for s in (first, second)]
     assert value("ssim_sources", fused, [first, second]) == pytest.approx(np.mean(each), rel=1e-13)
-    assert value("ssim_sources:vifb", fused, [first, second]) == pytest.approx(sum(each),
-                                                                               rel=1e-13)
+    assert value("ssim_sources:vifb", fused, [first, second]) == pytest.approx(sum(each), rel=1e-13)
     assert value("ssim_sources", first, [first, first]) == pytest.approx(1.0)
     assert value("ssim_sources:cddfuse", first, [first, first]) == pytest.approx(2.0)
 
@@ -77,7 +84,7 @@ def test_correlations():
     assert value("cc", ramp, [ramp, 2 * ramp + 1]) == pytest.approx(1.0)
     assert value("cc", ramp, [ramp, -ramp]) == pytest.approx(0.0, abs=1e-15)
     assert value("cc", ramp, [ramp, flat(3, (8, 8))]) == pytest.approx(0.5)  # constant: 0
-    assert math.isnan(value("cc:cddfuse", ramp, [ramp, flat(3, (8, 8))]))   # the evaluator: NaN
+    assert math.isnan(value("cc:cddfuse", ramp, [ramp, flat(3, (8, 8))]))  # the evaluator: NaN
 
 
 def test_scd_of_the_sum_of_the_sources_is_two():
@@ -106,7 +113,7 @@ def test_cross_entropy_by_hand():
 
 
 def test_cross_entropy_vifb_rounds_as_matlabs_uint8_rgb2gray():
-    source = np.array([[0.4, 0.5, 1.49, 2.5]])   # → 0, 1, 1, 3 (half away from zero)
+    source = np.array([[0.4, 0.5, 1.49, 2.5]])  # → 0, 1, 1, 3 (half away from zero)
     fused = np.array([[0.0, 1.0, 1.0, 3.0]])
     assert value("ce:vifb", fused, [source, source]) == 0.0
 
@@ -129,13 +136,18 @@ def test_mi_variants_bin_differently():
 
 # --- oracles ------------------------------------------------------------------------------------
 
-@pytest.mark.parametrize("case", [c for c in EVALUATOR["cases"] if "generator" in c],
-                         ids=lambda c: f"{c['generator']}-{c['seed']}")
+
+@pytest.mark.parametrize(
+    "case",
+    [c for c in EVALUATOR["cases"] if "generator" in c],
+    ids=lambda c: f"{c['generator']}-{c['seed']}",
+)
 def test_cddfuse_variants_reproduce_the_evaluator_on_generated_images(case):
     fused, first, second = generated_triple(case["generator"], case["seed"])
     for key, name in EVALUATOR_NAMES.items():
-        assert value(name, fused, [first, second]) == pytest.approx(case["values"][key],
-                                                                    rel=1e-6), key
+        assert value(name, fused, [first, second]) == pytest.approx(
+            case["values"][key], rel=1e-6
+        ), key
 
 
 def test_cddfuse_variants_reproduce_the_evaluator_on_real_pairs(shared_data):
@@ -143,7 +155,8 @@ def test_cddfuse_variants_reproduce_the_evaluator_on_real_pairs(shared_data):
         fused, visible, infrared = real_triple(shared_data, case["pair"], case["method"])
         for key, name in EVALUATOR_NAMES.items():
             assert value(name, fused, [visible, infrared]) == pytest.approx(
-                case["values"][key], rel=1e-6), key
+                case["values"][key], rel=1e-6
+            ), key
 
 
 def test_cddfuse_evaluator_departs_from_the_defaults_on_a_real_pair(shared_data):
@@ -152,15 +165,22 @@ def test_cddfuse_evaluator_departs_from_the_defaults_on_a_real_pair(shared_data)
     # peak max(F) < 255 lowers the PSNR; SSIM is summed with a 7×7 box and L = 2
     assert value("psnr_sources:cddfuse", fused, sources) < value("psnr_sources", fused, sources)
     assert value("ssim_sources:cddfuse", fused, sources) != pytest.approx(
-        2 * value("ssim_sources", fused, sources), rel=1e-2)
-    assert value("cc:cddfuse", fused, sources) == pytest.approx(value("cc", fused, sources),
-                                                                rel=1e-5)
+        2 * value("ssim_sources", fused, sources), rel=1e-2
+    )
+    assert value("cc:cddfuse", fused, sources) == pytest.approx(
+        value("cc", fused, sources), rel=1e-5
+    )
 
 
 @pytest.mark.slow
 def test_vifb_variants_reproduce_vifbs_published_values(shared_data):
-    metrics = {"ce:vifb": "Cross_entropy", "mi_qu:vifb": "Mutinf", "psnr_sources:vifb": "Psnr",
-               "rmse_sources:vifb": "Rmse", "ssim_sources:vifb": "Ssim"}
+    metrics = {
+        "ce:vifb": "Cross_entropy",
+        "mi_qu:vifb": "Mutinf",
+        "psnr_sources:vifb": "Psnr",
+        "rmse_sources:vifb": "Rmse",
+        "ssim_sources:vifb": "Ssim",
+    }
     compared, mismatches = vifb_mismatches(shared_data, ("manWalking", "walking"), metrics)
     assert compared == 2 * 23 * len(metrics)
     assert mismatches == []
@@ -175,8 +195,13 @@ def test_mefb_variants_reproduce_mefbs_table(shared_data):
     assert mismatches == []
 
 
-OCTAVE_NAMES = {"Cross_entropy": "ce:vifb", "Mutinf": "mi_qu:vifb", "Psnr": "psnr_sources:vifb",
-                     "Rmse": "rmse_sources:vifb", "Ssim": "ssim_sources:vifb"}
+OCTAVE_NAMES = {
+    "Cross_entropy": "ce:vifb",
+    "Mutinf": "mi_qu:vifb",
+    "Psnr": "psnr_sources:vifb",
+    "Rmse": "rmse_sources:vifb",
+    "Ssim": "ssim_sources:vifb",
+}
 
 
 @pytest.mark.parametrize("case", OCTAVE["cases"], ids=lambda c: f"{c['kind']}-{c['seed']}")
@@ -187,4 +212,5 @@ def test_vifb_variants_reproduce_vifbs_matlab_code_run_in_octave(case):
         # VIFB's PSNR and RMSE of a grey F with a colour source differ by ~1e-9 there
         tolerance = 1e-8 if case["kind"] == "grey-fused" and theirs in ("Psnr", "Rmse") else 1e-12
         assert score(ours, fused, sources=[visible, infrared], colour="per-channel") == (
-            pytest.approx(case["values"][theirs], rel=tolerance)), theirs
+            pytest.approx(case["values"][theirs], rel=tolerance)
+        ), theirs

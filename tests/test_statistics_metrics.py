@@ -6,9 +6,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-
 from benchmark_samples import mefb_mismatches, vifb_mismatches
 from evaluator_inputs import generated_triple, matlab_case, real_triple
+
 from fusebench import score
 from fusebench.errors import InputError
 from fusebench.registry import METRICS
@@ -23,6 +23,7 @@ def value(metric, fused, **kwargs):
 
 # --- hand-computed values ------------------------------------------------------------------------
 
+
 def test_entropy_of_two_and_four_equal_levels():
     assert value("en", [[0, 255]]) == pytest.approx(1.0, abs=1e-15)
     assert value("en", [[0, 10], [20, 30]]) == pytest.approx(2.0, abs=1e-15)
@@ -31,8 +32,8 @@ def test_entropy_of_two_and_four_equal_levels():
 
 def test_entropy_variants_bin_non_integer_values_differently():
     fused = [[0.4, 0.6], [0.4, 0.6]]
-    assert value("en", fused) == 0.0           # one bin of width 255/256
-    assert value("en:vifb", fused) == 0.0      # floor: both level 0
+    assert value("en", fused) == 0.0  # one bin of width 255/256
+    assert value("en:vifb", fused) == 0.0  # floor: both level 0
     assert value("en:cddfuse", fused) == pytest.approx(1.0)  # round: levels 0 and 1
     assert value("en:cddfuse", [[0.5, 1.5]]) == pytest.approx(1.0)  # half to even: 0 and 2
     assert value("en:vifb", [[2.5, 1.5]]) == pytest.approx(1.0)
@@ -55,9 +56,9 @@ def test_sd_is_the_population_standard_deviation():
 
 def test_spatial_frequency_normalisations():
     step = [[0, 2], [0, 2]]
-    assert value("sf", step) == pytest.approx(math.sqrt(2))   # (4 + 4)/4
+    assert value("sf", step) == pytest.approx(math.sqrt(2))  # (4 + 4)/4
     assert value("sf:mefb", step) == value("sf", step)
-    assert value("sf:cddfuse", step) == pytest.approx(2.0)    # (4 + 4)/2 differences
+    assert value("sf:cddfuse", step) == pytest.approx(2.0)  # (4 + 4)/2 differences
     assert value("sf", np.full((4, 4), 9.0)) == 0.0
 
 
@@ -117,8 +118,11 @@ def test_invariants_on_a_real_looking_image():
 EVALUATOR_NAMES = {"EN": "en:cddfuse", "SD": "sd:cddfuse", "SF": "sf:cddfuse", "AG": "ag:cddfuse"}
 
 
-@pytest.mark.parametrize("case", [c for c in EVALUATOR["cases"] if "generator" in c],
-                         ids=lambda c: f"{c['generator']}-{c['seed']}")
+@pytest.mark.parametrize(
+    "case",
+    [c for c in EVALUATOR["cases"] if "generator" in c],
+    ids=lambda c: f"{c['generator']}-{c['seed']}",
+)
 def test_cddfuse_variants_reproduce_the_evaluator_on_generated_images(case):
     fused, _, _ = generated_triple(case["generator"], case["seed"])
     for key, name in EVALUATOR_NAMES.items():
@@ -134,15 +138,20 @@ def test_cddfuse_variants_reproduce_the_evaluator_on_real_pairs(shared_data):
 
 def test_cddfuse_evaluator_departs_from_the_defaults_on_a_real_pair(shared_data):
     fused, _, _ = real_triple(shared_data, "fight", "ADF")
-    assert value("sf:cddfuse", fused) > value("sf", fused)   # fewer differences than pixels
+    assert value("sf:cddfuse", fused) > value("sf", fused)  # fewer differences than pixels
     assert value("ag:cddfuse", fused) != pytest.approx(value("ag", fused), rel=1e-3)
     assert value("en:cddfuse", fused) == pytest.approx(value("en", fused), abs=1e-12)
 
 
 @pytest.mark.slow
 def test_vifb_variants_reproduce_vifbs_published_values(shared_data):
-    metrics = {"en:vifb": "Entropy", "sd:vifb": "Variance", "sf:vifb": "Spatial_frequency",
-               "ag:vifb": "Avg_gradient", "ei:vifb": "Edge_intensity"}
+    metrics = {
+        "en:vifb": "Entropy",
+        "sd:vifb": "Variance",
+        "sf:vifb": "Spatial_frequency",
+        "ag:vifb": "Avg_gradient",
+        "ei:vifb": "Edge_intensity",
+    }
     # manWalking: grey infrared (VIFB's b1 == 1 branch); walking: both colour
     compared, mismatches = vifb_mismatches(shared_data, ("manWalking", "walking"), metrics)
     assert compared == 2 * 23 * len(metrics)
@@ -151,16 +160,26 @@ def test_vifb_variants_reproduce_vifbs_published_values(shared_data):
 
 @pytest.mark.slow
 def test_mefb_variants_reproduce_mefbs_table(shared_data):
-    metrics = {"en:mefb": "Entropy", "sd:mefb": "SD", "sf:mefb": "Spatial_frequency",
-               "ag:mefb": "Avg_gradient", "ei:mefb": "Edge_intensity"}
+    metrics = {
+        "en:mefb": "Entropy",
+        "sd:mefb": "SD",
+        "sf:mefb": "Spatial_frequency",
+        "ag:mefb": "Avg_gradient",
+        "ei:mefb": "Edge_intensity",
+    }
     pairs = {"Door": "input/Door/Door_{}.jpg", "Igloo": "input/Igloo/Igloo_{}.jpg"}
     compared, mismatches = mefb_mismatches(shared_data, pairs, metrics)
     assert compared == 2 * 21 * len(metrics)
     assert mismatches == []
 
 
-OCTAVE_NAMES = {"Avg_gradient": "ag:vifb", "Edge_intensity": "ei:vifb", "Entropy": "en:vifb",
-                     "Spatial_frequency": "sf:vifb", "Variance": "sd:vifb"}
+OCTAVE_NAMES = {
+    "Avg_gradient": "ag:vifb",
+    "Edge_intensity": "ei:vifb",
+    "Entropy": "en:vifb",
+    "Spatial_frequency": "sf:vifb",
+    "Variance": "sd:vifb",
+}
 
 
 @pytest.mark.parametrize("case", OCTAVE["cases"], ids=lambda c: f"{c['kind']}-{c['seed']}")
@@ -171,4 +190,5 @@ def test_vifb_variants_reproduce_vifbs_matlab_code_run_in_octave(case):
         # VIFB's PSNR and RMSE of a grey F with a colour source differ by ~1e-9 there
         tolerance = 1e-8 if case["kind"] == "grey-fused" and theirs in ("Psnr", "Rmse") else 1e-12
         assert score(ours, fused, sources=[visible, infrared], colour="per-channel") == (
-            pytest.approx(case["values"][theirs], rel=tolerance)), theirs
+            pytest.approx(case["values"][theirs], rel=tolerance)
+        ), theirs

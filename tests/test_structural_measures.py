@@ -10,15 +10,18 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from published import mefb_table
+from structure_cases import CASES, synthetic_case
 
 import fusebench
 from fusebench.color import matlab_grey
 from fusebench.errors import InputError
 from fusebench.metrics.features import FeatureCache
-from fusebench.metrics.structural_measures import (extended_spatial_frequency, haar_details,
-                                                    reference_spatial_frequency)
-from published import mefb_table
-from structure_cases import CASES, synthetic_case
+from fusebench.metrics.structural_measures import (
+    extended_spatial_frequency,
+    haar_details,
+    reference_spatial_frequency,
+)
 
 FIXTURE = json.loads((Path(__file__).parent / "data" / "structure_oracle.json").read_text())
 SHAPES = {(kind, seed): shape for kind, seed, shape in CASES}
@@ -27,22 +30,37 @@ SHAPES = {(kind, seed): shape for kind, seed, shape in CASES}
 def case_images(tag: str, shared: Path | None = None):
     """(A, B, F) of a fixture tag, the arrays the oracle was given."""
     if tag == "vifb-fight-ADF":
+
         def grey(path):
             image = fusebench.read_image(path, keep_channels=True)[0]
             return matlab_grey(image) if image.ndim == 3 else image
+
         root = shared / "VIFB-checkout"
-        return (grey(root / "input/IR/fight.jpg"), grey(root / "input/VI/fight.jpg"),
-                grey(root / "output/fused_images/fight_ADF.jpg"))
+        return (
+            grey(root / "input/IR/fight.jpg"),
+            grey(root / "input/VI/fight.jpg"),
+            grey(root / "output/fused_images/fight_ADF.jpg"),
+        )
     if tag == "mefb-Chair-GFF":
         root = shared / "MEFB-subset"
-        return tuple(fusebench.read_image(root / path, keep_channels=True)[0]
-                     for path in ("input/Chair/Chair_A.jpg", "input/Chair/Chair_B.jpg",
-                                  "output/fused_images/Chair_GFF.jpg"))
+        return tuple(
+            fusebench.read_image(root / path, keep_channels=True)[0]
+            for path in (
+                "input/Chair/Chair_A.jpg",
+                "input/Chair/Chair_B.jpg",
+                "output/fused_images/Chair_GFF.jpg",
+            )
+        )
     kind, seed, *view = tag.split("-")
     a, b, f = synthetic_case(kind, int(seed), SHAPES[kind, int(seed)])
-    return {"": (a, b, f), "rgb": (a, b, f), "greyfused": (a, b, f[..., 1]),
-            "greysources": (a[..., 0], b[..., 2], f), "greyfirst": (a[..., 0], b, f),
-            "greysecond": (a, b[..., 0], f)}["".join(view)]
+    return {
+        "": (a, b, f),
+        "rgb": (a, b, f),
+        "greyfused": (a, b, f[..., 1]),
+        "greysources": (a[..., 0], b[..., 2], f),
+        "greyfirst": (a[..., 0], b, f),
+        "greysecond": (a, b[..., 0], f),
+    }["".join(view)]
 
 
 def spec_of(key: str) -> str:
@@ -79,8 +97,10 @@ def test_qabf_cddfuse_matches_the_evaluator(tag, request):
     if tag.startswith("vifb"):
         root = request.getfixturevalue("shared_data") / "VIFB-checkout"
         _, pair, method = tag.split("-")
+
         def read(path):
             return np.round(matlab_grey(fusebench.read_image(root / path, keep_channels=True)[0]))
+
         a, b = read(f"input/IR/{pair}.jpg"), read(f"input/VI/{pair}.jpg")
         f = read(f"output/fused_images/{pair}_{method}.jpg")
     else:
@@ -92,6 +112,7 @@ def test_qabf_cddfuse_matches_the_evaluator(tag, request):
 
 
 # --- hand-computed cases and invariants -----------------------------------------------------------
+
 
 def test_extended_spatial_frequency_by_hand():
     image = np.array([[0.0, 2.0], [4.0, 10.0]])
@@ -117,8 +138,10 @@ def test_haar_details_match_buildwpyr():
     Signs are the pyramid's own; the metric sees only differences and squares of one band."""
     x = np.array([[1, 2, 5, 3], [7, 1, 0, 2], [4, 4, 9, 1], [0, 3, 2, 8]], dtype=float)
     (level,) = haar_details(x, levels=1)
+
     def octave_band(values):
         return np.abs(np.reshape(values, (2, 2), order="F"))
+
     assert np.array_equal(np.abs(2 * level.vertical), octave_band([5, -5, -6, 0]))
     assert np.array_equal(np.abs(2 * level.horizontal), octave_band([-5, 3, 0, -2]))
     assert np.array_equal(np.abs(2 * level.diagonal), octave_band([-7, 3, 4, 14]))
@@ -151,8 +174,10 @@ def test_two_sources_only(metric):
 def test_qc_weight_is_clipped_not_the_value():
     """Default: sim ∈ [0, 1] weighs the two indices; liu2012 sets the value itself to 0 or 1."""
     a, b, f = synthetic_case("smooth", 4, (57, 83))
-    default, liu = fusebench.score("qc", f, sources=[a, b]), fusebench.score("qc:liu2012", f,
-                                                                             sources=[a, b])
+    default, liu = (
+        fusebench.score("qc", f, sources=[a, b]),
+        fusebench.score("qc:liu2012", f, sources=[a, b]),
+    )
     assert -1 <= default <= 1 and -1 <= liu <= 1 and abs(default - liu) > 1e-3
 
 
@@ -169,18 +194,28 @@ def test_flat_windows_are_exact_in_the_toolbox_variants():
 def test_mefb_wrapper_takes_the_first_channel_for_grey_sources():
     a, b, f = synthetic_case("colour", 6, (48, 40, 3))
     sources = [a[..., 0], b[..., 0]]
-    for metric, single in [("qabf:mefb", "qabf:hong2007"), ("pblind_prime:mefb", "pblind_prime:liu2012")]:
+    for metric, single in [
+        ("qabf:mefb", "qabf:hong2007"),
+        ("pblind_prime:mefb", "pblind_prime:liu2012"),
+    ]:
         assert fusebench.score(metric, f, sources=sources) == fusebench.score(
-            single, f[..., 0], sources=sources)
+            single, f[..., 0], sources=sources
+        )
         # colour sources and fused image: fusebench's per-channel mode
         assert fusebench.score(metric, f, sources=[a, b]) == pytest.approx(
-            fusebench.score(single, f, sources=[a, b], colour="per-channel"), rel=1e-15)
+            fusebench.score(single, f, sources=[a, b], colour="per-channel"), rel=1e-15
+        )
 
 
 # --- MEFB's published table -----------------------------------------------------------------------
 
-MEFB_METRICS = {"Qabf": "qabf:mefb", "Qw": "piella_qw:mefb", "Qy": "qy:mefb", "Qc": "qc:mefb",
-                "Qp": "pblind_prime:mefb"}
+MEFB_METRICS = {
+    "Qabf": "qabf:mefb",
+    "Qw": "piella_qw:mefb",
+    "Qy": "qy:mefb",
+    "Qc": "qc:mefb",
+    "Qp": "pblind_prime:mefb",
+}
 # 5 significant digits; qc:mefb's flat windows hold MATLAB's round-off (docs/metrics.md)
 MEFB_TOLERANCE = {"Qabf": 6e-5, "Qw": 6e-5, "Qy": 6e-5, "Qc": 2e-3, "Qp": 6e-5}
 
@@ -190,12 +225,16 @@ MEFB_TOLERANCE = {"Qabf": 6e-5, "Qw": 6e-5, "Qy": 6e-5, "Qc": 2e-3, "Qp": 6e-5}
 def test_mefb_published_table(shared_data, method):
     subset = shared_data / "MEFB-subset"
     _, table = mefb_table(subset)
-    sources = [fusebench.read_image(subset / f"input/Chair/Chair_{s}.jpg", keep_channels=True)[0]
-               for s in "AB"]
-    fused = fusebench.read_image(subset / f"output/fused_images/Chair_{method}.jpg",
-                                 keep_channels=True)[0]
+    sources = [
+        fusebench.read_image(subset / f"input/Chair/Chair_{s}.jpg", keep_channels=True)[0]
+        for s in "AB"
+    ]
+    fused = fusebench.read_image(
+        subset / f"output/fused_images/Chair_{method}.jpg", keep_channels=True
+    )[0]
     cache = FeatureCache()
     for metric, spec in MEFB_METRICS.items():
         value = fusebench.score(spec, fused, sources=sources, features=cache)
-        assert value == pytest.approx(table["Chair", method, metric],
-                                      rel=MEFB_TOLERANCE[metric]), metric
+        assert value == pytest.approx(table["Chair", method, metric], rel=MEFB_TOLERANCE[metric]), (
+            metric
+        )

@@ -30,8 +30,18 @@ def live_entries():
         for number in range(1, COUNTS[kind] + 1):
             copy = (kind, number) in COPIES
             dmos = 0.0 if copy else 10.0 * t + number + 0.25
-            entries.append((kind, number, REFERENCES[(number + t) % len(REFERENCES)], float(copy), dmos,
-                            dmos + 100.0, 1.0 + number / 10, 0.5 * number + t))
+            entries.append(
+                (
+                    kind,
+                    number,
+                    REFERENCES[(number + t) % len(REFERENCES)],
+                    float(copy),
+                    dmos,
+                    dmos + 100.0,
+                    1.0 + number / 10,
+                    0.5 * number + t,
+                )
+            )
     return entries
 
 
@@ -60,11 +70,19 @@ def write_live(root, realigned=True):
     names = np.empty((1, len(entries)), dtype=object)
     names[0, :] = [entry[2] for entry in entries]
     savemat(root / "refnames_all.mat", {"refnames_all": names})
-    savemat(root / "dmos.mat", {"dmos": row([e[4] for e in entries]), "orgs": row([e[3] for e in entries])})
+    savemat(
+        root / "dmos.mat",
+        {"dmos": row([e[4] for e in entries]), "orgs": row([e[3] for e in entries])},
+    )
     if realigned:
-        savemat(root / "dmos_realigned.mat", {"dmos_new": row([e[5] for e in entries]),
-                                              "orgs": row([e[3] for e in entries]),
-                                              "dmos_std": row([e[6] for e in entries])})
+        savemat(
+            root / "dmos_realigned.mat",
+            {
+                "dmos_new": row([e[5] for e in entries]),
+                "orgs": row([e[3] for e in entries]),
+                "dmos_std": row([e[6] for e in entries]),
+            },
+        )
     return images
 
 
@@ -78,15 +96,30 @@ def test_gblur_subset_in_image_order_with_realigned_scores_and_references(live_r
     root, images = live_root
     samples = fusebench.load_dataset("live", root=str(root), subset="gblur")
     wanted = [e for e in live_entries() if e[0] == "gblur" and not e[3]]
-    assert [s.id for s in samples] == [f"gblur/img{e[1]}" for e in wanted] == [
-        "gblur/img1", "gblur/img2", "gblur/img3", "gblur/img5", "gblur/img6", "gblur/img7",
-        "gblur/img8", "gblur/img9", "gblur/img11"]
+    assert (
+        [s.id for s in samples]
+        == [f"gblur/img{e[1]}" for e in wanted]
+        == [
+            "gblur/img1",
+            "gblur/img2",
+            "gblur/img3",
+            "gblur/img5",
+            "gblur/img6",
+            "gblur/img7",
+            "gblur/img8",
+            "gblur/img9",
+            "gblur/img11",
+        ]
+    )
     position = {(e[0], e[1]): i for i, e in enumerate(live_entries())}
-    for sample, (kind, number, reference, _, dmos, realigned, std, parameter) in zip(samples, wanted):
+    for sample, (kind, number, reference, _, dmos, realigned, std, parameter) in zip(
+        samples, wanted
+    ):
         assert sample.sources == [] and sample.data_range == 255
         assert list(sample.meta["candidates"]) == ["distorted"]
-        np.testing.assert_array_equal(sample.meta["candidates"]["distorted"],
-                                      images[f"gblur/img{number}.bmp"])
+        np.testing.assert_array_equal(
+            sample.meta["candidates"]["distorted"], images[f"gblur/img{number}.bmp"]
+        )
         np.testing.assert_array_equal(sample.reference, images[f"refimgs/{reference}"])
         meta = sample.meta
         assert meta["score"] == realigned and meta["score_std"] == pytest.approx(std)
@@ -171,7 +204,10 @@ def test_structure_problems_are_reported_together(live_root):
         live(root=str(root), subset="gblur")
     message = str(caught.value)
     assert "3 problems" in message
-    assert "wn/info.txt line 3: expected '<reference> img<i>.bmp <parameter>', got 'nonsense'" in message
+    assert (
+        "wn/info.txt line 3: expected '<reference> img<i>.bmp <parameter>', got 'nonsense'"
+        in message
+    )
     assert "wn/info.txt: lists images up to img3.bmp but not img2.bmp" in message
     assert "refnames_all.mat: no such file" in message
 
@@ -181,17 +217,24 @@ def test_counts_must_agree_with_the_mat_files(live_root):
     info = root / "fastfading" / "info.txt"
     lines = [line for line in info.read_text().splitlines() if line]
     info.write_text("\n".join(line for line in lines if " img3.bmp " not in line) + "\n")
-    with pytest.raises(InputError, match=re.escape(
+    with pytest.raises(
+        InputError,
+        match=re.escape(
             "the info.txt files list 22 images (jp2k 3, jpeg 4, wn 2, gblur 11, fastfading 2) but "
-            "dmos_realigned.mat has 23 entries (ordered jp2k, jpeg, wn, gblur, fastfading)")):
+            "dmos_realigned.mat has 23 entries (ordered jp2k, jpeg, wn, gblur, fastfading)"
+        ),
+    ):
         live(root=str(root), subset="gblur")
 
 
 def test_the_vectors_must_have_one_length(live_root):
     root, _ = live_root
     savemat(root / "dmos.mat", {"dmos": np.zeros((1, 23)), "orgs": np.zeros((1, 22))})
-    with pytest.raises(InputError, match="the .mat vectors differ in length: dmos.mat dmos 23, "
-                                         "dmos.mat orgs 22, refnames_all.mat refnames_all 23"):
+    with pytest.raises(
+        InputError,
+        match="the .mat vectors differ in length: dmos.mat dmos 23, "
+        "dmos.mat orgs 22, refnames_all.mat refnames_all 23",
+    ):
         live(root=str(root), realigned=False)
 
 
@@ -199,9 +242,13 @@ def test_info_and_refnames_must_name_the_same_reference(live_root):
     root, _ = live_root
     info = root / "gblur" / "info.txt"
     info.write_text(info.read_text().replace("bikes.bmp img3.bmp", "womanhat.bmp img3.bmp"))
-    with pytest.raises(InputError, match=re.escape(
+    with pytest.raises(
+        InputError,
+        match=re.escape(
             "gblur/info.txt: img3.bmp is a version of womanhat.bmp but refnames_all entry 12 "
-            "names bikes.bmp")):
+            "names bikes.bmp"
+        ),
+    ):
         live(root=str(root), subset="gblur")
 
 
@@ -222,7 +269,10 @@ def test_live_parameters():
     with pytest.raises(InputError, match="does not exist"):
         live(root="/nonexistent/live")
     listing = {d["name"]: d for d in fusebench.list_datasets()}
-    assert listing["live"]["has_reference"] is True and listing["subjective_csv"]["has_reference"] is True
+    assert (
+        listing["live"]["has_reference"] is True
+        and listing["subjective_csv"]["has_reference"] is True
+    )
 
 
 # ----------------------------------------------------------------------------------------------- CSV
@@ -230,8 +280,10 @@ def test_live_parameters():
 
 def write_csv_set(root, text):
     rng = np.random.default_rng(5)
-    images = {name: colour(rng) for name in ("refs/a.bmp", "refs/b.png", "dist/a1.png", "dist/a2.bmp",
-                                             "dist/b1.png")}
+    images = {
+        name: colour(rng)
+        for name in ("refs/a.bmp", "refs/b.png", "dist/a1.png", "dist/a2.bmp", "dist/b1.png")
+    }
     for path, image in images.items():
         write_image(root / path, image)
     (root / "scores.csv").write_text(text)
@@ -269,7 +321,9 @@ def test_csv_rows_in_file_order_with_extra_columns(tmp_path):
 def test_csv_without_std_in_another_file(tmp_path):
     write_csv_set(tmp_path, "")
     (tmp_path / "lists").mkdir()
-    (tmp_path / "lists" / "mos.csv").write_text("score,distorted,reference\n3,dist/a1.png,refs/a.bmp\n")
+    (tmp_path / "lists" / "mos.csv").write_text(
+        "score,distorted,reference\n3,dist/a1.png,refs/a.bmp\n"
+    )
     samples = subjective_csv(root=str(tmp_path), file="lists/mos.csv")
     assert [s.id for s in samples] == ["dist/a1.png"]
     assert samples[0].meta["score"] == 3.0 and "score_std" not in samples[0].meta
@@ -279,13 +333,14 @@ def test_csv_problems_are_reported_together(tmp_path):
     write_csv_set(tmp_path, "")
     (tmp_path / "scores.csv").write_text(
         "distorted,reference,score,std,line\n"
-        "dist/a1.png,refs/a.bmp,good,1,a\n"    # non-numeric score
-        "dist/a2.bmp,refs/a.bmp,nan,1,b\n"     # NaN score
-        "dist/gone.png,refs/a.bmp,1,-2,c\n"    # missing file, negative std
-        "dist/b1.png,refs/lost.png,2,1,d\n"    # missing reference
-        "dist/a1.png,refs/b.png,3,1,e\n"       # listed twice
-        "dist/b1.png,refs/b.png\n"             # too few fields
-        ",refs/b.png,4,,f\n")                  # no path, no std
+        "dist/a1.png,refs/a.bmp,good,1,a\n"  # non-numeric score
+        "dist/a2.bmp,refs/a.bmp,nan,1,b\n"  # NaN score
+        "dist/gone.png,refs/a.bmp,1,-2,c\n"  # missing file, negative std
+        "dist/b1.png,refs/lost.png,2,1,d\n"  # missing reference
+        "dist/a1.png,refs/b.png,3,1,e\n"  # listed twice
+        "dist/b1.png,refs/b.png\n"  # too few fields
+        ",refs/b.png,4,,f\n"
+    )  # no path, no std
     with pytest.raises(InputError) as caught:
         subjective_csv(root=str(tmp_path))
     message = str(caught.value)
@@ -334,8 +389,10 @@ def test_csv_unusable_files(tmp_path):
 def test_a_suite_scores_each_distorted_image_once(tmp_path):
     images = write_csv_set(tmp_path / "data", CSV)
     suite = tmp_path / "suite.toml"
-    suite.write_text(f'[suite]\nname = "subjective"\nmetrics = ["ssim"]\n\n'
-                     f'[[datasets]]\nname = "subjective_csv"\nroot = "{tmp_path / "data"}"\n')
+    suite.write_text(
+        f'[suite]\nname = "subjective"\nmetrics = ["ssim"]\n\n'
+        f'[[datasets]]\nname = "subjective_csv"\nroot = "{tmp_path / "data"}"\n'
+    )
     summary = run_suite(load_suite(suite, run_dir=tmp_path / "run"), workers=1, progress=False)
     results = summary.results
     assert summary.ok and len(results) == 4
@@ -343,6 +400,7 @@ def test_a_suite_scores_each_distorted_image_once(tmp_path):
     assert set(results["algorithm"]) == {"distorted"} and set(results["metric"]) == {"ssim"}
     for sample in fusebench.load_dataset("subjective_csv", root=str(tmp_path / "data")):
         value = results.loc[results["sample"] == sample.id, "value"].item()
-        assert value == pytest.approx(fusebench.score("ssim", images[sample.id],
-                                                      reference=sample.reference))
+        assert value == pytest.approx(
+            fusebench.score("ssim", images[sample.id], reference=sample.reference)
+        )
     assert results.loc[results["sample"] == "refs/b.png", "value"].item() == pytest.approx(1.0)

@@ -7,9 +7,16 @@ import numpy as np
 import pytest
 from scipy import optimize, stats
 
-from fusebench.reports.subjective import (PARAMETER_NAMES, _williams, compare_correlations,
-                                          criteria_intervals, criteria_table, evaluate,
-                                          format_criteria_table, predict)
+from fusebench.reports.subjective import (
+    PARAMETER_NAMES,
+    _williams,
+    compare_correlations,
+    criteria_intervals,
+    criteria_table,
+    evaluate,
+    format_criteria_table,
+    predict,
+)
 
 # any numpy/scipy warning leaking out of the module fails the test
 pytestmark = pytest.mark.filterwarnings("error")
@@ -54,8 +61,9 @@ def test_fit_recovers_a_known_5pl_and_criteria_match_independent_computations():
     assert result["srocc"] < -0.95  # decreasing relationship keeps its sign
     assert result["outlier_ratio"] is None and result["ci"]["outlier_ratio"] is None
     assert any("no bootstrap" in note for note in result["notes"])
-    assert all(math.isnan(end) for key in ("plcc", "srocc", "krocc", "rmse")
-               for end in result["ci"][key])
+    assert all(
+        math.isnan(end) for key in ("plcc", "srocc", "krocc", "rmse") for end in result["ci"][key]
+    )
 
 
 def test_outlier_ratio_by_hand():
@@ -64,8 +72,9 @@ def test_outlier_ratio_by_hand():
     result = evaluate(x, y, score_std=[0.2, 0.6, 0.3], n_bootstrap=0)
     assert result["fit"].model == "linear" and result["fit"].params == pytest.approx((0.5, 0.5))
     assert result["outlier_ratio"] == pytest.approx(1 / 3)  # only 0.5 > 2·0.2
-    assert evaluate(x, y, score_std=[0.2, 0.4, 0.3], n_bootstrap=0)["outlier_ratio"] == \
-        pytest.approx(2 / 3)
+    assert evaluate(x, y, score_std=[0.2, 0.4, 0.3], n_bootstrap=0)[
+        "outlier_ratio"
+    ] == pytest.approx(2 / 3)
     missing = evaluate(x, y, score_std=[0.2, math.nan, 0.3], n_bootstrap=0)
     assert missing["outlier_ratio"] == pytest.approx(1 / 2) and missing["n"] == 3
     assert any("left out of the outlier ratio" in note for note in missing["notes"])
@@ -84,10 +93,14 @@ def naive_rmse(x, y, start):
         return float(np.sqrt(np.mean((y - logistic5(x, params)) ** 2)))
 
 
-@pytest.mark.parametrize("low, high, true", [
-    (0.0, 1e-3, (-90.0, 8000.0, 5e-4, 0.0, 50.0)),
-    (9000.0, 11000.0, (-90.0, 1 / 250, 1e4, 0.0, 50.0)),
-], ids=["range-1e-3", "around-1e4"])
+@pytest.mark.parametrize(
+    "low, high, true",
+    [
+        (0.0, 1e-3, (-90.0, 8000.0, 5e-4, 0.0, 50.0)),
+        (9000.0, 11000.0, (-90.0, 1 / 250, 1e4, 0.0, 50.0)),
+    ],
+    ids=["range-1e-3", "around-1e4"],
+)
 @pytest.mark.parametrize("naive", ["ones", "matlab"])
 def test_data_driven_start_succeeds_where_a_naive_start_fails(low, high, true, naive):
     x, y = draw(true, low, high, noise=2.0, seed=3)
@@ -119,19 +132,22 @@ def test_bootstrap_intervals_contain_the_estimate_and_follow_the_seed():
 
 
 def test_constant_metric_gives_nan_criteria_with_a_note():
-    result = evaluate(np.full(12, 0.4), np.arange(12.0), score_std=np.ones(12),
-                      n_bootstrap=BOOTSTRAP)
+    result = evaluate(
+        np.full(12, 0.4), np.arange(12.0), score_std=np.ones(12), n_bootstrap=BOOTSTRAP
+    )
     assert result["fit"].model == "none" and result["fit"].params == ()
     assert [a.status for a in result["fit"].attempts] == ["skipped"] * 3
-    assert all(math.isnan(result[key]) for key in ("plcc", "srocc", "krocc", "rmse",
-                                                    "outlier_ratio"))
+    assert all(
+        math.isnan(result[key]) for key in ("plcc", "srocc", "krocc", "rmse", "outlier_ratio")
+    )
     assert all(math.isnan(end) for interval in result["ci"].values() for end in interval)
     assert any("metric is constant" in note for note in result["notes"])
     assert any("bootstrap not run" in note for note in result["notes"])
 
 
-@pytest.mark.parametrize("scores", [lambda x: np.exp(x), lambda x: 2 * x + 1],
-                         ids=["exponential", "linear"])
+@pytest.mark.parametrize(
+    "scores", [lambda x: np.exp(x), lambda x: 2 * x + 1], ids=["exponential", "linear"]
+)
 def test_perfectly_monotone_data_fits(scores):
     x = np.linspace(0, 3, 20)
     y = scores(x)
@@ -251,8 +267,10 @@ def test_compare_with_a_constant_metric_is_undefined():
 @pytest.mark.slow
 def test_criteria_table_in_the_layout_of_table_b1():
     x, y = draw(TRUE, 0, 1e-3, n=80, noise=2.0)
-    results = {"good": evaluate(x, y, score_std=np.full(80, 2.0), n_bootstrap=BOOTSTRAP),
-               "flat": evaluate(np.ones(80), y, n_bootstrap=0)}
+    results = {
+        "good": evaluate(x, y, score_std=np.full(80, 2.0), n_bootstrap=BOOTSTRAP),
+        "flat": evaluate(np.ones(80), y, n_bootstrap=0),
+    }
     table = criteria_table(results)
     assert list(table.index) == ["PLCC", "SROCC", "KROCC", "RMSE", "OR"]
     assert list(table.columns) == ["good", "flat"]
@@ -264,6 +282,7 @@ def test_criteria_table_in_the_layout_of_table_b1():
     assert (low.loc["RMSE", "good"], high.loc["RMSE", "good"]) == results["good"]["ci"]["rmse"]
     text = format_criteria_table(results)
     plcc_low, plcc_high = results["good"]["ci"]["plcc"]
-    assert text.loc["PLCC", "good"] == (f"{results['good']['plcc']:.3f} "
-                                        f"[{plcc_low:.3f}, {plcc_high:.3f}]")
+    assert text.loc["PLCC", "good"] == (
+        f"{results['good']['plcc']:.3f} [{plcc_low:.3f}, {plcc_high:.3f}]"
+    )
     assert (text["flat"] == "—").all()

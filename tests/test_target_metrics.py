@@ -14,7 +14,7 @@ from fusebench.registry import METRICS
 
 def square_target(shape=(40, 40), box=(15, 25)):
     mask = np.zeros(shape, bool)
-    mask[box[0]:box[1], box[0]:box[1]] = True
+    mask[box[0] : box[1], box[0] : box[1]] = True
     return mask
 
 
@@ -39,8 +39,9 @@ def test_target_contrast_is_zero_on_a_flat_image_and_local():
     image[mask] = 100.0
     ramped = image.copy()
     ramped[:, 36:] += 100.0
-    assert (fusebench.score("target_contrast", ramped, target_mask=mask)
-            == fusebench.score("target_contrast", image, target_mask=mask))
+    assert fusebench.score("target_contrast", ramped, target_mask=mask) == fusebench.score(
+        "target_contrast", image, target_mask=mask
+    )
 
 
 def test_background_ssim_matches_skimage_away_from_targets():
@@ -48,16 +49,24 @@ def test_background_ssim_matches_skimage_away_from_targets():
     visible = rng.uniform(0, 255, (48, 48))
     fused = visible + rng.normal(0, 20, visible.shape)
     mask = square_target((48, 48), (20, 28))
-    _, full = structural_similarity(fused, visible, data_range=255, gaussian_weights=True,
-                                    sigma=1.5, use_sample_covariance=False, full=True)
+    _, full = structural_similarity(
+        fused,
+        visible,
+        data_range=255,
+        gaussian_weights=True,
+        sigma=1.5,
+        use_sample_covariance=False,
+        full=True,
+    )
     # windows of 'valid' position (i, j) are centred at (i + 5, j + 5); those within 5 px
     # (Chebyshev) of the target touch it
     centres = np.ones_like(mask)
     centres[:5], centres[-5:], centres[:, :5], centres[:, -5:] = False, False, False, False
     centres[15:33, 15:33] = False
     expected = full[centres].mean()
-    value = fusebench.score("background_ssim", fused, sources=[visible, visible * 0.5],
-                            target_mask=mask)
+    value = fusebench.score(
+        "background_ssim", fused, sources=[visible, visible * 0.5], target_mask=mask
+    )
     assert value == pytest.approx(expected, rel=1e-9)
 
 
@@ -65,18 +74,25 @@ def test_background_ssim_bounds_and_source_choice():
     rng = np.random.default_rng(4)
     visible, infrared = rng.uniform(0, 255, (2, 32, 32))
     mask = square_target((32, 32), (12, 18))
-    assert fusebench.score("background_ssim", visible, sources=[visible, infrared],
-                           target_mask=mask) == pytest.approx(1.0)
+    assert fusebench.score(
+        "background_ssim", visible, sources=[visible, infrared], target_mask=mask
+    ) == pytest.approx(1.0)
     # changing the image inside the targets only leaves the score at 1
     changed = visible.copy()
     changed[mask] = 255.0
-    assert fusebench.score("background_ssim", changed, sources=[visible, infrared],
-                           target_mask=mask) == pytest.approx(1.0)
-    assert fusebench.score("background_ssim", visible, sources=[visible, infrared],
-                           target_mask=mask, source=1) < 0.2
+    assert fusebench.score(
+        "background_ssim", changed, sources=[visible, infrared], target_mask=mask
+    ) == pytest.approx(1.0)
+    assert (
+        fusebench.score(
+            "background_ssim", visible, sources=[visible, infrared], target_mask=mask, source=1
+        )
+        < 0.2
+    )
     with pytest.raises(InputError, match="source=2"):
-        fusebench.score("background_ssim", visible, sources=[visible, infrared],
-                        target_mask=mask, source=2)
+        fusebench.score(
+            "background_ssim", visible, sources=[visible, infrared], target_mask=mask, source=2
+        )
 
 
 def test_bad_masks():
@@ -110,10 +126,18 @@ def test_context_enhancement_raises_contrast_and_keeps_the_background():
     for sample in fusebench.load_dataset("irvis", images=("camera", "motorcycle")):
         mask, visible = sample.target_mask, sample.sources[0]
         enhanced = fusebench.fuse(sample.sources, "context_enhance")
-        assert (fusebench.score("target_contrast", enhanced, target_mask=mask)
-                > 10 * fusebench.score("target_contrast", visible, target_mask=mask))
-        kept = fusebench.score("background_ssim", enhanced, sources=sample.sources, target_mask=mask)
+        assert fusebench.score(
+            "target_contrast", enhanced, target_mask=mask
+        ) > 10 * fusebench.score("target_contrast", visible, target_mask=mask)
+        kept = fusebench.score(
+            "background_ssim", enhanced, sources=sample.sources, target_mask=mask
+        )
         for name in ("laplacian", "dwt", "steerable"):
             fused = fusebench.fuse(sample.sources, name)
-            assert kept > fusebench.score("background_ssim", fused, sources=sample.sources,
-                                          target_mask=mask) + 0.02, (sample.id, name)
+            assert (
+                kept
+                > fusebench.score(
+                    "background_ssim", fused, sources=sample.sources, target_mask=mask
+                )
+                + 0.02
+            ), (sample.id, name)

@@ -23,7 +23,7 @@ def textured(shape, seed):
     rng = np.random.default_rng(seed)
     noise = ndimage.gaussian_filter(rng.normal(size=shape), 2.0)
     image = (noise - noise.min()) / (noise.max() - noise.min()) * 200 + 20
-    image[shape[0] // 4: shape[0] // 2, shape[1] // 3: 2 * shape[1] // 3] += 30
+    image[shape[0] // 4 : shape[0] // 2, shape[1] // 3 : 2 * shape[1] // 3] += 30
     return np.round(image)
 
 
@@ -41,6 +41,7 @@ def psnr(x, y, peak=255.0):
 
 
 # --- identical sources give back the source -------------------------------------------------
+
 
 @pytest.mark.parametrize("algorithm", EXACT)
 @pytest.mark.parametrize("shape", [(64, 80), (37, 53), (33, 32)])  # 32 = the 4-level minimum
@@ -89,8 +90,9 @@ def test_steerable_frequency_is_near_perfect(shape):
 
 # --- shift invariance -------------------------------------------------------------------------
 
+
 def _fuse_window(algorithm, pair, top, left, size):
-    return fusebench.fuse([s[top:top + size, left:left + size] for s in pair], algorithm)
+    return fusebench.fuse([s[top : top + size, left : left + size] for s in pair], algorithm)
 
 
 @pytest.mark.parametrize("shift", [(1, 0), (3, 5)])
@@ -103,13 +105,14 @@ def test_sidwt_is_shift_invariant_and_dwt_is_not(shift):
         reference = _fuse_window(algorithm, pair, 0, 0, size)
         moved = _fuse_window(algorithm, pair, dy, dx, size)
         # pixel (i, j) of the moved window is pixel (i + dy, j + dx) of the reference window
-        expected = reference[start + dy:stop + dy, start + dx:stop + dx]
+        expected = reference[start + dy : stop + dy, start + dx : stop + dx]
         differences[algorithm] = np.abs(moved[start:stop, start:stop] - expected).max()
     assert differences["sidwt"] < 1e-9
     assert differences["dwt"] > 1.0
 
 
 # --- sidwt follows Rockinger's fuse_sih transform ---------------------------------------------
+
 
 def _toolbox_filters(level):
     """The toolbox's zero-inserted Haar filters of ``level`` (1-based), for MATLAB-style conv."""
@@ -132,6 +135,7 @@ def _mirror_conv(x, filt, axis):
 
 def toolbox_sih(a, b, levels):
     """Independent Python statement of fuse_sih's definition: max-abs details (ties → B), mean base."""
+
     def pick(x, y):
         return np.where(np.abs(x) > np.abs(y), x, y)
 
@@ -142,8 +146,14 @@ def toolbox_sih(a, b, levels):
         for image in (a, b):
             horizontal_high = _mirror_conv(image, high, 1)
             horizontal_low = _mirror_conv(image, low, 1)
-            bands.append([_mirror_conv(horizontal_high, high, 0), _mirror_conv(horizontal_high, low, 0),
-                          _mirror_conv(horizontal_low, high, 0), _mirror_conv(horizontal_low, low, 0)])
+            bands.append(
+                [
+                    _mirror_conv(horizontal_high, high, 0),
+                    _mirror_conv(horizontal_high, low, 0),
+                    _mirror_conv(horizontal_low, high, 0),
+                    _mirror_conv(horizontal_low, low, 0),
+                ]
+            )
         details.append([pick(bands[0][i], bands[1][i]) for i in range(3)])
         a, b = bands[0][3], bands[1][3]
     approximation = (a + b) / 2
@@ -162,14 +172,19 @@ def test_sidwt_equals_rockinger_toolbox_in_the_interior(levels):
     toolbox = toolbox_sih(a, b, levels)
     ours = fusebench.fuse([a, b], "sidwt", levels=levels)
     interior = 2**levels - 1
-    np.testing.assert_allclose(ours[interior:-interior, interior:-interior],
-                               toolbox[interior:-interior, interior:-interior], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(
+        ours[interior:-interior, interior:-interior],
+        toolbox[interior:-interior, interior:-interior],
+        rtol=0,
+        atol=1e-9,
+    )
     # The toolbox mirrors each band, so it does not invert itself at the border; sidwt does.
     assert np.abs(toolbox_sih(a, a, levels) - a).max() > 1
     assert np.abs(fusebench.fuse([a, a], "sidwt", levels=levels) - a).max() < 1e-10
 
 
 # --- baselines on hand-computed cases --------------------------------------------------------
+
 
 def test_average_and_maximum_hand_computed():
     a = np.array([[0.0, 5.0], [-1.0, 6.0]])
@@ -222,6 +237,7 @@ def test_select_copies_the_chosen_source():
 
 # --- bars pair --------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("algorithm", MRA + ["maximum"])
 def test_bars_pair_keeps_both_bars(algorithm):
     a, b = bars_pair()
@@ -248,18 +264,19 @@ def test_bars_pair_linear_baselines_halve_both_bars(algorithm):
 
 # --- three sources, odd and non-square sizes --------------------------------------------------
 
+
 @pytest.mark.parametrize("algorithm", ALL)
 @pytest.mark.parametrize("shape", [(37, 53), (53, 37)])
 def test_three_sources_odd_sizes(algorithm, shape):
     rows, cols = shape
     sources = [np.full(shape, DARK) for _ in range(3)]
-    sources[0][rows // 2 - 3: rows // 2 + 3, :] = BRIGHT   # horizontal bar
-    sources[1][:, cols // 2 - 3: cols // 2 + 3] = BRIGHT   # vertical bar
-    sources[2][2:10, 2:10] = BRIGHT                        # corner square
+    sources[0][rows // 2 - 3 : rows // 2 + 3, :] = BRIGHT  # horizontal bar
+    sources[1][:, cols // 2 - 3 : cols // 2 + 3] = BRIGHT  # vertical bar
+    sources[2][2:10, 2:10] = BRIGHT  # corner square
     fused = fusebench.fuse(sources, algorithm)
     assert fused.shape == shape and np.all(np.isfinite(fused))
-    bar_h = fused[rows // 2 - 1: rows // 2 + 1, cols // 4 - 2: cols // 4 + 2].mean()
-    bar_v = fused[rows // 4 - 2: rows // 4 + 2, cols // 2 - 1: cols // 2 + 1].mean()
+    bar_h = fused[rows // 2 - 1 : rows // 2 + 1, cols // 4 - 2 : cols // 4 + 2].mean()
+    bar_v = fused[rows // 4 - 2 : rows // 4 + 2, cols // 2 - 1 : cols // 2 + 1].mean()
     square = fused[4:8, 4:8].mean()
     if algorithm == "select":
         assert bar_h == BRIGHT and bar_v == DARK and square == DARK
@@ -268,7 +285,9 @@ def test_three_sources_odd_sizes(algorithm, shape):
     elif algorithm == "pca":
         weights = pca_weights(sources)
         assert np.all(weights >= 0) and weights.sum() == pytest.approx(1)
-        np.testing.assert_allclose([bar_h, bar_v, square], DARK + weights * (BRIGHT - DARK), rtol=1e-12)
+        np.testing.assert_allclose(
+            [bar_h, bar_v, square], DARK + weights * (BRIGHT - DARK), rtol=1e-12
+        )
     else:  # every feature of every source stays brighter than the 3-source average gives
         assert min(bar_h, bar_v, square) > DARK + 0.4 * (BRIGHT - DARK)
         assert max(bar_h, bar_v) > DARK + 0.5 * (BRIGHT - DARK)
@@ -277,28 +296,38 @@ def test_three_sources_odd_sizes(algorithm, shape):
 def test_three_identical_sources_mra():
     image = textured((37, 53), 10)
     for algorithm in ("dwt", "sidwt"):
-        np.testing.assert_allclose(fusebench.fuse([image] * 3, algorithm), image, rtol=0, atol=1e-10)
+        np.testing.assert_allclose(
+            fusebench.fuse([image] * 3, algorithm), image, rtol=0, atol=1e-10
+        )
     assert psnr(fusebench.fuse([image] * 3, "steerable"), image) > 45
 
 
 # --- colour through fusebench.fuse ------------------------------------------------------------
 
+
 @pytest.mark.parametrize("algorithm", ["sidwt", "dwt", "steerable", "pca", "maximum"])
 def test_colour_and_grey_sources(algorithm):
     rng = np.random.default_rng(11)
-    colour = np.clip(np.stack([textured((40, 45), s) for s in (12, 13, 14)], axis=-1)
-                     + rng.normal(0, 5, (40, 45, 3)), 0, 255)
+    colour = np.clip(
+        np.stack([textured((40, 45), s) for s in (12, 13, 14)], axis=-1)
+        + rng.normal(0, 5, (40, 45, 3)),
+        0,
+        255,
+    )
     grey = textured((40, 45), 15)
     fused = fusebench.fuse([colour, grey], algorithm)
     assert fused.shape == (40, 45, 3)
     expected_y = fusebench.fuse([luminance(colour), grey], algorithm)
     np.testing.assert_allclose(luminance(fused), expected_y, atol=1e-9)
-    np.testing.assert_allclose(rgb_to_ycbcr(fused)[..., 1:], rgb_to_ycbcr(colour)[..., 1:], atol=1e-9)
+    np.testing.assert_allclose(
+        rgb_to_ycbcr(fused)[..., 1:], rgb_to_ycbcr(colour)[..., 1:], atol=1e-9
+    )
     grey_only = fusebench.fuse([grey, luminance(colour)], algorithm)
     assert grey_only.shape == (40, 45)
 
 
 # --- errors -----------------------------------------------------------------------------------
+
 
 @pytest.mark.parametrize("wavelet", ["db99", "nonsense", "morl"])
 def test_dwt_unknown_wavelet(wavelet):
@@ -336,6 +365,8 @@ def test_steerable_transform_is_chosen_by_variant():
     image = textured((40, 40), 1)
     with pytest.raises(ParameterError, match="fixed by the variant"):
         fusebench.fuse([image, image], "steerable:frequency", transform="spatial")
-    variants = {a["variant"]: a["params"] for a in fusebench.list_algorithms() if a["name"] == "steerable"}
+    variants = {
+        a["variant"]: a["params"] for a in fusebench.list_algorithms() if a["name"] == "steerable"
+    }
     assert list(variants) == ["spatial", "frequency"]
     assert variants["spatial"] == {"levels": 4, "rule": "max-abs", "base_rule": "mean"}

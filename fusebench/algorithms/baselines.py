@@ -111,7 +111,11 @@ def select(sources: list[np.ndarray], index: int = 0) -> np.ndarray:
     ndarray
         A copy, so the fused image never aliases an input.
     """
-    if isinstance(index, bool) or not isinstance(index, (int, np.integer)) or not 0 <= index < len(sources):
+    if (
+        isinstance(index, bool)
+        or not isinstance(index, (int, np.integer))
+        or not 0 <= index < len(sources)
+    ):
         raise ParameterError(
             f"select: index must be an integer from 0 to {len(sources) - 1} "
             f"(one of the {len(sources)} sources), got {index!r}"

@@ -10,14 +10,30 @@ from ..errors import InputError
 from ..registry import register_algorithm
 
 
-@register_algorithm("cwd", choices={"clustering": CLUSTERINGS, "pyramid": PYRAMIDS,
-                                    "combine": COMBINATIONS, "weapon": WEAPONS},
-                    citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 4; Z. Xue, "
-                             "R. S. Blum, Concealed weapon detection using color image fusion, "
-                             "Proc. Fusion 2003")
-def cwd(sources: list[np.ndarray], clusters: int = 8, m: float = 2.0,
-        threshold_membership: float = 0.1, clustering: str = "fcm", pyramid: str = "steerable",
-        levels: int = 2, combine: str = "spline", seed: int = 0, weapon: str = "hot") -> np.ndarray:
+@register_algorithm(
+    "cwd",
+    choices={
+        "clustering": CLUSTERINGS,
+        "pyramid": PYRAMIDS,
+        "combine": COMBINATIONS,
+        "weapon": WEAPONS,
+    },
+    citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 4; Z. Xue, "
+    "R. S. Blum, Concealed weapon detection using color image fusion, "
+    "Proc. Fusion 2003",
+)
+def cwd(
+    sources: list[np.ndarray],
+    clusters: int = 8,
+    m: float = 2.0,
+    threshold_membership: float = 0.1,
+    clustering: str = "fcm",
+    pyramid: str = "steerable",
+    levels: int = 2,
+    combine: str = "spline",
+    seed: int = 0,
+    weapon: str = "hot",
+) -> np.ndarray:
     """Concealed-weapon mosaic: infrared where a clustering detects the weapon, visible elsewhere.
 
     Parameters
@@ -34,10 +50,19 @@ def cwd(sources: list[np.ndarray], clusters: int = 8, m: float = 2.0,
     """
     if len(sources) != 2:
         raise InputError(f"cwd: needs exactly two sources (visible, infrared), got {len(sources)}")
-    return detect_weapon(sources[0], sources[1], clusters=clusters, m=m,
-                         threshold_membership=threshold_membership, clustering=clustering,
-                         pyramid=pyramid, levels=levels, combine=combine, seed=seed,
-                         weapon=weapon).mosaic
+    return detect_weapon(
+        sources[0],
+        sources[1],
+        clusters=clusters,
+        m=m,
+        threshold_membership=threshold_membership,
+        clustering=clustering,
+        pyramid=pyramid,
+        levels=levels,
+        combine=combine,
+        seed=seed,
+        weapon=weapon,
+    ).mosaic
 
 
 # the detection pipeline lived here before it moved to fusebench.applications.cwd

@@ -17,16 +17,23 @@ import numpy as np
 from skimage import exposure
 
 from .._moved import moved_names
-from ..applications.enhancement import (AINDANE_SCALES, EIGHT_BIT_PEAK, LIU_2007, TAO_ASARI_2005,
-                                        aindane_enhancement, context_enhancement)
+from ..applications.enhancement import (
+    AINDANE_SCALES,
+    EIGHT_BIT_PEAK,
+    LIU_2007,
+    TAO_ASARI_2005,
+    aindane_enhancement,
+    context_enhancement,
+)
 from ..errors import InputError
 from ..registry import register_algorithm
 
 
 def _visible_infrared(sources: list[np.ndarray], algorithm: str) -> tuple[np.ndarray, np.ndarray]:
     if len(sources) != 2:
-        raise InputError(f"{algorithm}: needs exactly two sources (visible, infrared), "
-                         f"got {len(sources)}")
+        raise InputError(
+            f"{algorithm}: needs exactly two sources (visible, infrared), got {len(sources)}"
+        )
     return sources[0], sources[1]
 
 
@@ -53,8 +60,9 @@ def context_enhance(sources: list[np.ndarray], levels: int = 4) -> np.ndarray:
 
 
 @register_algorithm("aindane", citation=TAO_ASARI_2005)
-def aindane(sources: list[np.ndarray], peak: float = EIGHT_BIT_PEAK,
-            scales: tuple = AINDANE_SCALES) -> np.ndarray:
+def aindane(
+    sources: list[np.ndarray], peak: float = EIGHT_BIT_PEAK, scales: tuple = AINDANE_SCALES
+) -> np.ndarray:
     """AINDANE enhancement of the visible image (uses ``sources[0]`` only).
 
     :func:`fusebench.applications.enhancement.aindane_enhancement` of ``sources[0]``.
@@ -96,8 +104,7 @@ def histeq(sources: list[np.ndarray], peak: float = EIGHT_BIT_PEAK, nbins: int =
     return peak * exposure.equalize_hist(np.asarray(sources[0], dtype=np.float64), nbins=nbins)
 
 
-@register_algorithm("histmatch",
-                    citation="histogram matching (skimage.exposure.match_histograms)")
+@register_algorithm("histmatch", citation="histogram matching (skimage.exposure.match_histograms)")
 def histmatch(sources: list[np.ndarray]) -> np.ndarray:
     """The visible image with its histogram matched to the infrared image's.
 

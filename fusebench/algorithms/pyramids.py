@@ -41,9 +41,9 @@ these algorithms are compared with:
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
-from typing import Callable, Sequence
 
 import numpy as np
 from scipy import ndimage, signal
@@ -74,7 +74,7 @@ def _centred_3x3(kernel: np.ndarray) -> np.ndarray:
     rows, cols = kernel.shape
     top, left = (3 - rows) // 2, (3 - cols) // 2
     embedded = np.zeros((3, 3))
-    embedded[top:top + rows, left:left + cols] = kernel
+    embedded[top : top + rows, left : left + cols] = kernel
     return embedded
 
 
@@ -233,12 +233,19 @@ def ratio_transform(select: str = "ratio") -> PyramidTransform:
     if select not in RATIO_SELECTIONS:
         raise ParameterError(f"rolp: select must be one of {RATIO_SELECTIONS}, got {select!r}")
     offset = RATIO_SELECTIONS.index(select)  # 0 for R, 1 for R − 1
-    return PyramidTransform(partial(_ratio_bands, offset=offset),
-                            partial(_ratio_synthesis, offset=offset))
+    return PyramidTransform(
+        partial(_ratio_bands, offset=offset), partial(_ratio_synthesis, offset=offset)
+    )
 
 
-def fuse_pyramids(sources: Sequence[np.ndarray], transform: PyramidTransform, levels: int,
-                  rule: str, base_rule: str, algorithm: str) -> np.ndarray:
+def fuse_pyramids(
+    sources: Sequence[np.ndarray],
+    transform: PyramidTransform,
+    levels: int,
+    rule: str,
+    base_rule: str,
+    algorithm: str,
+) -> np.ndarray:
     """Decompose every source, combine band by band over the sources, reconstruct.
 
     Parameters
@@ -272,24 +279,32 @@ def fuse_pyramids(sources: Sequence[np.ndarray], transform: PyramidTransform, le
 _RULE_CHOICES = {"rule": DETAIL_RULES, "base_rule": BASE_RULES}
 
 
-@register_algorithm("laplacian", choices=_RULE_CHOICES,
-                    citation="P. J. Burt, E. H. Adelson, IEEE Trans. Commun. 31(4), 1983")
+@register_algorithm(
+    "laplacian",
+    choices=_RULE_CHOICES,
+    citation="P. J. Burt, E. H. Adelson, IEEE Trans. Commun. 31(4), 1983",
+)
 def laplacian(sources, levels=4, rule="max-abs", base_rule="mean"):
     """Laplacian pyramid fusion (Burt & Adelson), w = [1 4 6 4 1]/16, exact reconstruction."""
     return fuse_pyramids(sources, LAPLACIAN, levels, rule, base_rule, "laplacian")
 
 
-@register_algorithm("gradient", choices=_RULE_CHOICES,
-                    citation="P. J. Burt, R. J. Kolczynski, Proc. ICCV 1993, pp. 173-182")
+@register_algorithm(
+    "gradient",
+    choices=_RULE_CHOICES,
+    citation="P. J. Burt, R. J. Kolczynski, Proc. ICCV 1993, pp. 173-182",
+)
 def gradient(sources, levels=4, rule="max-abs", base_rule="mean"):
     """Gradient pyramid fusion (Burt & Kolczynski): four oriented second differences per level."""
     return fuse_pyramids(sources, GRADIENT, levels, rule, base_rule, "gradient")
 
 
-@register_algorithm("rolp",
-                    variants={"rockinger": {"select": "ratio"}, "toet": {"select": "ratio-1"}},
-                    choices={**_RULE_CHOICES, "select": RATIO_SELECTIONS},
-                    citation="A. Toet, Pattern Recognit. Lett. 9(4), 1989, pp. 245-253")
+@register_algorithm(
+    "rolp",
+    variants={"rockinger": {"select": "ratio"}, "toet": {"select": "ratio-1"}},
+    choices={**_RULE_CHOICES, "select": RATIO_SELECTIONS},
+    citation="A. Toet, Pattern Recognit. Lett. 9(4), 1989, pp. 245-253",
+)
 def rolp(sources, levels=4, rule="max-abs", base_rule="mean", select="ratio"):
     """Ratio-of-low-pass pyramid fusion (Toet); the detail rule compares R or R − 1 by variant."""
     return fuse_pyramids(sources, ratio_transform(select), levels, rule, base_rule, "rolp")

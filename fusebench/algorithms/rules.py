@@ -63,11 +63,16 @@ def salience_match(coeffs: list[np.ndarray]) -> np.ndarray:
 def consistency(coeffs: list[np.ndarray]) -> np.ndarray:
     """Li's rule: max-|c| over a 3×3 window decides, then a 3×3 majority vote smooths the decision."""
     stack = np.stack(coeffs)
-    local_max = np.stack([ndimage.maximum_filter(np.abs(c), CONSISTENCY_WINDOW, mode="mirror")
-                          for c in coeffs])
+    local_max = np.stack(
+        [ndimage.maximum_filter(np.abs(c), CONSISTENCY_WINDOW, mode="mirror") for c in coeffs]
+    )
     decision = _last_argmax(local_max)
-    votes = np.stack([ndimage.uniform_filter((decision == i).astype(float), CONSISTENCY_WINDOW,
-                                             mode="mirror") for i in range(len(coeffs))])
+    votes = np.stack(
+        [
+            ndimage.uniform_filter((decision == i).astype(float), CONSISTENCY_WINDOW, mode="mirror")
+            for i in range(len(coeffs))
+        ]
+    )
     return _pick(stack, _last_argmax(np.round(votes * CONSISTENCY_WINDOW**2)))
 
 
@@ -79,7 +84,9 @@ def combine_details(coeffs: list[np.ndarray], rule: str = "max-abs") -> np.ndarr
     try:
         return _DETAIL[rule](coeffs)
     except KeyError:
-        raise ParameterError(f"unknown detail rule {rule!r}; valid: {', '.join(DETAIL_RULES)}") from None
+        raise ParameterError(
+            f"unknown detail rule {rule!r}; valid: {', '.join(DETAIL_RULES)}"
+        ) from None
 
 
 def combine_base(coeffs: list[np.ndarray], rule: str = "mean") -> np.ndarray:

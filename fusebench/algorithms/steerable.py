@@ -39,17 +39,22 @@ ORDER = 3  # 4 orientations, the sp3 filters
 TRANSFORMS = ("spatial", "frequency")
 BASE_BAND = "residual_lowpass"
 SP3_LOWPASS_SIZE = max(
-    pyrtools.pyramids.filters.parse_filter("sp3_filters", normalize=False)["lofilt"].shape)
+    pyrtools.pyramids.filters.parse_filter("sp3_filters", normalize=False)["lofilt"].shape
+)
 
 
-def pyramid_padding(shape: tuple[int, int], levels: int, transform: str) -> tuple[int, tuple, tuple]:
+def pyramid_padding(
+    shape: tuple[int, int], levels: int, transform: str
+) -> tuple[int, tuple, tuple]:
     """Margin and ``np.pad`` widths (rows, columns) that give pyrtools a size it handles."""
     margin = 2 ** (levels + 1)
     minimum = SP3_LOWPASS_SIZE * 2 ** (levels - 1) if transform == "spatial" else 2 ** (levels + 2)
     step = 2**levels
     widths = []
     for side in shape:
-        padded = -(-max(side + 2 * margin, minimum) // step) * step  # round up to a multiple of step
+        padded = (
+            -(-max(side + 2 * margin, minimum) // step) * step
+        )  # round up to a multiple of step
         widths.append((margin, padded - side - margin))
     return margin, widths[0], widths[1]
 
@@ -60,15 +65,22 @@ def steerable_pyramid(image: np.ndarray, levels: int, transform: str):
     return pyrtools.pyramids.SteerablePyramidFreq(image, height=levels, order=ORDER)
 
 
-@register_algorithm("steerable", choices={**RULE_CHOICES, "transform": TRANSFORMS},
-                    variants={"spatial": {"transform": "spatial"},
-                              "frequency": {"transform": "frequency"}},
-                    citation="E. P. Simoncelli, W. T. Freeman, The steerable pyramid: a flexible "
-                             "architecture for multi-scale derivative computation, ICIP 1995; "
-                             "Z. Liu et al., Image fusion by using steerable pyramid, Pattern "
-                             "Recognition Letters 22, 2001")
-def steerable(sources: list[np.ndarray], levels: int = 4, rule: str = "max-abs",
-              base_rule: str = "mean", transform: str = "spatial") -> np.ndarray:
+@register_algorithm(
+    "steerable",
+    choices={**RULE_CHOICES, "transform": TRANSFORMS},
+    variants={"spatial": {"transform": "spatial"}, "frequency": {"transform": "frequency"}},
+    citation="E. P. Simoncelli, W. T. Freeman, The steerable pyramid: a flexible "
+    "architecture for multi-scale derivative computation, ICIP 1995; "
+    "Z. Liu et al., Image fusion by using steerable pyramid, Pattern "
+    "Recognition Letters 22, 2001",
+)
+def steerable(
+    sources: list[np.ndarray],
+    levels: int = 4,
+    rule: str = "max-abs",
+    base_rule: str = "mean",
+    transform: str = "spatial",
+) -> np.ndarray:
     """Steerable pyramid fusion, 4 orientations (pyrtools, order 3).
 
     Parameters
@@ -91,10 +103,15 @@ def steerable(sources: list[np.ndarray], levels: int = 4, rule: str = "max-abs",
     """
     check_levels(sources[0].shape, levels, "steerable")
     margin, row_widths, column_widths = pyramid_padding(sources[0].shape, levels, transform)
-    pyramids = [steerable_pyramid(np.pad(s, (row_widths, column_widths), mode="symmetric"), levels,
-                                  transform)
-                for s in sources]
+    pyramids = [
+        steerable_pyramid(
+            np.pad(s, (row_widths, column_widths), mode="symmetric"), levels, transform
+        )
+        for s in sources
+    ]
     fused_pyramid = pyramids[0]  # reconstructs whatever coefficients it holds
-    fused_pyramid.pyr_coeffs = fuse_bands([p.pyr_coeffs for p in pyramids], BASE_BAND, rule, base_rule)
+    fused_pyramid.pyr_coeffs = fuse_bands(
+        [p.pyr_coeffs for p in pyramids], BASE_BAND, rule, base_rule
+    )
     height, width = sources[0].shape
-    return fused_pyramid.recon_pyr()[margin:margin + height, margin:margin + width]
+    return fused_pyramid.recon_pyr()[margin : margin + height, margin : margin + width]

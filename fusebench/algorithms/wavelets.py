@@ -37,7 +37,7 @@ those levels are dominated by border coefficients but are still exactly invertib
 from __future__ import annotations
 
 import warnings
-from typing import Hashable, Mapping, Sequence
+from collections.abc import Hashable, Mapping, Sequence
 
 import numpy as np
 import pywt
@@ -54,8 +54,12 @@ BASE_BAND = "base"
 WINDOW_RULE_REACH = 2
 
 
-def fuse_bands(decompositions: Sequence[Mapping[Hashable, np.ndarray]], base_key: Hashable,
-               rule: str, base_rule: str) -> dict[Hashable, np.ndarray]:
+def fuse_bands(
+    decompositions: Sequence[Mapping[Hashable, np.ndarray]],
+    base_key: Hashable,
+    rule: str,
+    base_rule: str,
+) -> dict[Hashable, np.ndarray]:
     """Combine per-source decompositions band by band.
 
     Parameters
@@ -76,7 +80,9 @@ def fuse_bands(decompositions: Sequence[Mapping[Hashable, np.ndarray]], base_key
     fused = {}
     for key in decompositions[0]:
         bands = [decomposition[key] for decomposition in decompositions]
-        fused[key] = combine_base(bands, base_rule) if key == base_key else combine_details(bands, rule)
+        fused[key] = (
+            combine_base(bands, base_rule) if key == base_key else combine_details(bands, rule)
+        )
     return fused
 
 
@@ -90,11 +96,19 @@ def _discrete_wavelet(name: str) -> pywt.Wavelet:
         ) from None
 
 
-@register_algorithm("dwt", choices=RULE_CHOICES,
-                    citation="H. Li, B. S. Manjunath, S. K. Mitra, Multisensor image fusion using "
-                             "the wavelet transform, Graphical Models and Image Processing 57(3), 1995")
-def dwt(sources: list[np.ndarray], levels: int = 4, wavelet: str = "db4", rule: str = "max-abs",
-        base_rule: str = "mean") -> np.ndarray:
+@register_algorithm(
+    "dwt",
+    choices=RULE_CHOICES,
+    citation="H. Li, B. S. Manjunath, S. K. Mitra, Multisensor image fusion using "
+    "the wavelet transform, Graphical Models and Image Processing 57(3), 1995",
+)
+def dwt(
+    sources: list[np.ndarray],
+    levels: int = 4,
+    wavelet: str = "db4",
+    rule: str = "max-abs",
+    base_rule: str = "mean",
+) -> np.ndarray:
     """Decimated wavelet transform fusion (PyWavelets wavedec2, symmetric borders).
 
     Parameters
@@ -118,8 +132,12 @@ def dwt(sources: list[np.ndarray], levels: int = 4, wavelet: str = "db4", rule: 
     check_levels(sources[0].shape, levels, "dwt")
     bank = _discrete_wavelet(wavelet)
     with warnings.catch_warnings():
-        warnings.filterwarnings("ignore", message="Level value of .* is too high", category=UserWarning)
-        decompositions = [_keyed(pywt.wavedec2(s, bank, mode="symmetric", level=levels)) for s in sources]
+        warnings.filterwarnings(
+            "ignore", message="Level value of .* is too high", category=UserWarning
+        )
+        decompositions = [
+            _keyed(pywt.wavedec2(s, bank, mode="symmetric", level=levels)) for s in sources
+        ]
     fused = fuse_bands(decompositions, BASE_BAND, rule, base_rule)
     image = pywt.waverec2(_listed(fused, levels), bank, mode="symmetric")
     height, width = sources[0].shape
@@ -137,7 +155,9 @@ def _keyed(coeffs: list) -> dict[Hashable, np.ndarray]:
 
 def _listed(keyed: Mapping[Hashable, np.ndarray], levels: int) -> list:
     """Inverse of :func:`_keyed`."""
-    return [keyed[BASE_BAND]] + [tuple(keyed[(level, o)] for o in range(3)) for level in range(levels)]
+    return [keyed[BASE_BAND]] + [
+        tuple(keyed[(level, o)] for o in range(3)) for level in range(levels)
+    ]
 
 
 def _haar_taps(level: int) -> tuple[int, int]:
@@ -196,16 +216,22 @@ def sidwt_reconstruct(bands: Mapping[Hashable, np.ndarray], levels: int) -> np.n
     approximation = bands[BASE_BAND]
     for level in range(levels, 0, -1):
         row_low = _synthesise(approximation, bands[(level, "low-high")], level, axis=0)
-        row_high = _synthesise(bands[(level, "high-low")], bands[(level, "high-high")], level, axis=0)
+        row_high = _synthesise(
+            bands[(level, "high-low")], bands[(level, "high-high")], level, axis=0
+        )
         approximation = _synthesise(row_low, row_high, level, axis=1)
     return approximation
 
 
-@register_algorithm("sidwt", choices=RULE_CHOICES,
-                    citation="O. Rockinger, Image sequence fusion using a shift-invariant wavelet "
-                             "transform, ICIP 1997; Rockinger's fusion toolbox, fuse_sih.m")
-def sidwt(sources: list[np.ndarray], levels: int = 4, rule: str = "max-abs",
-          base_rule: str = "mean") -> np.ndarray:
+@register_algorithm(
+    "sidwt",
+    choices=RULE_CHOICES,
+    citation="O. Rockinger, Image sequence fusion using a shift-invariant wavelet "
+    "transform, ICIP 1997; Rockinger's fusion toolbox, fuse_sih.m",
+)
+def sidwt(
+    sources: list[np.ndarray], levels: int = 4, rule: str = "max-abs", base_rule: str = "mean"
+) -> np.ndarray:
     """Shift-invariant (undecimated à trous) Haar wavelet fusion, as Rockinger's ``fuse_sih``.
 
     Parameters

@@ -42,8 +42,14 @@ import numpy as np
 from scipy import ndimage
 
 from ..algorithms.common import check_levels
-from ..algorithms.pyramids import (LAPLACIAN, LOWPASS_TAPS, Pyramid, decompose, extend_to_even,
-                                  reconstruct)
+from ..algorithms.pyramids import (
+    LAPLACIAN,
+    LOWPASS_TAPS,
+    Pyramid,
+    decompose,
+    extend_to_even,
+    reconstruct,
+)
 from ..algorithms.steerable import pyramid_padding, steerable_pyramid
 from ..errors import InputError, ParameterError
 
@@ -51,11 +57,11 @@ CLUSTERINGS = ("fcm", "kmeans", "gmm")
 PYRAMIDS = ("steerable", "laplacian")
 COMBINATIONS = ("spline", "binary", "select")
 WEAPONS = ("hot", "cold")
-MAX_VALUES = 65536   # distinct intensities clustered before sampling
+MAX_VALUES = 65536  # distinct intensities clustered before sampling
 MAX_ITERATIONS = 300
-TOLERANCE = 1e-6     # of R's range: stop when no centre moves further
+TOLERANCE = 1e-6  # of R's range: stop when no centre moves further
 VARIANCE_FLOOR = 1e-4  # of R's squared range: keeps a GMM component from collapsing on one value
-START_VALUES = 256   # the starting partition costs O(K·n²): finer data is binned to this many
+START_VALUES = 256  # the starting partition costs O(K·n²): finer data is binned to this many
 
 
 @dataclass(frozen=True)
@@ -112,8 +118,9 @@ def fcm_memberships(values: np.ndarray, centres: np.ndarray, m: float = 2.0) -> 
     return inverse / inverse.sum(axis=0, keepdims=True)
 
 
-def fuzzy_c_means(values: np.ndarray, initial: np.ndarray, m: float = 2.0,
-                  weights: np.ndarray | None = None) -> np.ndarray:
+def fuzzy_c_means(
+    values: np.ndarray, initial: np.ndarray, m: float = 2.0, weights: np.ndarray | None = None
+) -> np.ndarray:
     """Fit fuzzy c-means centres to 1-D data (Bezdek's alternating updates).
 
     Parameters
@@ -179,7 +186,7 @@ def optimal_partition(values: np.ndarray, weights: np.ndarray, clusters: int) ->
     labels = np.zeros(n, dtype=int)
     end = n - 1
     for group, start in zip(range(len(starts), 0, -1), reversed(starts)):
-        labels[start[end]:end + 1] = group
+        labels[start[end] : end + 1] = group
         end = start[end] - 1
     return labels
 
@@ -194,8 +201,9 @@ def _starting_partition(values, weights, clusters):
         edges = np.linspace(values[0], values[-1], START_VALUES + 1)[1:-1]
         _, bins = np.unique(np.searchsorted(edges, values), return_inverse=True)
         bin_mass = np.bincount(bins, weights)
-        labels = optimal_partition(np.bincount(bins, weights * values) / bin_mass, bin_mass,
-                                   clusters)[bins]
+        labels = optimal_partition(
+            np.bincount(bins, weights * values) / bin_mass, bin_mass, clusters
+        )[bins]
     else:
         labels = optimal_partition(values, weights, clusters)
     mass = np.bincount(labels, weights)
@@ -225,8 +233,11 @@ def _hard_memberships(values, centres):
 
 
 def _gmm_posteriors(values, means, variances, priors):
-    log_density = (np.log(priors)[:, None] - 0.5 * np.log(2 * np.pi * variances)[:, None]
-                   - (values[None, :] - means[:, None]) ** 2 / (2 * variances[:, None]))
+    log_density = (
+        np.log(priors)[:, None]
+        - 0.5 * np.log(2 * np.pi * variances)[:, None]
+        - (values[None, :] - means[:, None]) ** 2 / (2 * variances[:, None])
+    )
     log_density -= log_density.max(axis=0, keepdims=True)
     posterior = np.exp(log_density)
     return posterior / posterior.sum(axis=0, keepdims=True)
@@ -256,8 +267,9 @@ def _gmm(values, weights, means, variances, priors, evaluate):
     return means, _gmm_posteriors(evaluate, means, variances, priors)
 
 
-def cluster_intensities(image: np.ndarray, clusters: int = 8, clustering: str = "fcm",
-                        m: float = 2.0, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+def cluster_intensities(
+    image: np.ndarray, clusters: int = 8, clustering: str = "fcm", m: float = 2.0, seed: int = 0
+) -> tuple[np.ndarray, np.ndarray]:
     """Cluster an image's intensities.
 
     Parameters
@@ -324,8 +336,9 @@ def _gaussian_levels(mask: np.ndarray, levels: int) -> list[np.ndarray]:
     return pyramid + [level]
 
 
-def _combine(c_visible: np.ndarray, c_infrared: np.ndarray, weight: np.ndarray, combine: str,
-             detail: bool) -> np.ndarray:
+def _combine(
+    c_visible: np.ndarray, c_infrared: np.ndarray, weight: np.ndarray, combine: str, detail: bool
+) -> np.ndarray:
     """One band of the mosaic: the region's coefficients weighted into the visible ones.
 
     ``detail`` is False for the low-pass base, which "select" takes from the infrared image (the
@@ -339,8 +352,15 @@ def _combine(c_visible: np.ndarray, c_infrared: np.ndarray, weight: np.ndarray, 
     return weight * region + (1.0 - weight) * c_visible
 
 
-def mosaic(visible: np.ndarray, infrared: np.ndarray, mask: np.ndarray, *,
-           pyramid: str = "steerable", levels: int = 2, combine: str = "spline") -> np.ndarray:
+def mosaic(
+    visible: np.ndarray,
+    infrared: np.ndarray,
+    mask: np.ndarray,
+    *,
+    pyramid: str = "steerable",
+    levels: int = 2,
+    combine: str = "spline",
+) -> np.ndarray:
     """Multiresolution mosaic: infrared where ``mask`` is set, visible elsewhere.
 
     Parameters
@@ -370,32 +390,53 @@ def mosaic(visible: np.ndarray, infrared: np.ndarray, mask: np.ndarray, *,
     check_levels(np.shape(visible), levels, "cwd")
     weight = np.asarray(mask, dtype=np.float64)
     if pyramid == "laplacian":
-        p_visible, p_infrared = (decompose(image, levels, LAPLACIAN) for image in (visible, infrared))
+        p_visible, p_infrared = (
+            decompose(image, levels, LAPLACIAN) for image in (visible, infrared)
+        )
         g = _gaussian_levels(weight, levels)
-        bands = [[_combine(v[0], r[0], g[k], combine, detail=True)] for k, (v, r) in
-                 enumerate(zip(p_visible.bands, p_infrared.bands))]
+        bands = [
+            [_combine(v[0], r[0], g[k], combine, detail=True)]
+            for k, (v, r) in enumerate(zip(p_visible.bands, p_infrared.bands))
+        ]
         base = _combine(p_visible.base, p_infrared.base, g[levels], combine, detail=False)
         return reconstruct(Pyramid(bands, base, p_visible.shapes), LAPLACIAN)
     margin, rows, cols = pyramid_padding(np.shape(visible), levels, "spatial")
-    padded = [np.pad(np.asarray(image, dtype=np.float64), (rows, cols), mode="symmetric")
-              for image in (visible, infrared, weight)]
+    padded = [
+        np.pad(np.asarray(image, dtype=np.float64), (rows, cols), mode="symmetric")
+        for image in (visible, infrared, weight)
+    ]
     p_visible, p_infrared = (steerable_pyramid(image, levels, "spatial") for image in padded[:2])
     # Padded sides are multiples of 2^levels, so each REDUCE halves exactly and g_k matches the
     # bands of that size (the residual high-pass and level 0 share the full size).
     by_shape = {g.shape: g for g in _gaussian_levels(padded[2], levels)}
     p_visible.pyr_coeffs = {
-        key: _combine(band, p_infrared.pyr_coeffs[key], by_shape[band.shape], combine,
-                      detail=key != "residual_lowpass")
+        key: _combine(
+            band,
+            p_infrared.pyr_coeffs[key],
+            by_shape[band.shape],
+            combine,
+            detail=key != "residual_lowpass",
+        )
         for key, band in p_visible.pyr_coeffs.items()
     }
     height, width = np.shape(visible)
-    return p_visible.recon_pyr()[margin:margin + height, margin:margin + width]
+    return p_visible.recon_pyr()[margin : margin + height, margin : margin + width]
 
 
-def detect_weapon(visible: np.ndarray, infrared: np.ndarray, *, clusters: int = 8, m: float = 2.0,
-                  threshold_membership: float = 0.1, clustering: str = "fcm",
-                  pyramid: str = "steerable", levels: int = 2, combine: str = "spline",
-                  seed: int = 0, weapon: str = "hot") -> Detection:
+def detect_weapon(
+    visible: np.ndarray,
+    infrared: np.ndarray,
+    *,
+    clusters: int = 8,
+    m: float = 2.0,
+    threshold_membership: float = 0.1,
+    clustering: str = "fcm",
+    pyramid: str = "steerable",
+    levels: int = 2,
+    combine: str = "spline",
+    seed: int = 0,
+    weapon: str = "hot",
+) -> Detection:
     """Detect a concealed weapon in the infrared image and mosaic it into the visible one.
 
     Parameters
@@ -429,24 +470,32 @@ def detect_weapon(visible: np.ndarray, infrared: np.ndarray, *, clusters: int = 
     visible = np.asarray(visible, dtype=np.float64)
     infrared = np.asarray(infrared, dtype=np.float64)
     if visible.ndim != 2 or visible.shape != infrared.shape:
-        raise InputError(f"cwd: needs two grey images of one size, got {visible.shape} and "
-                         f"{infrared.shape}")
+        raise InputError(
+            f"cwd: needs two grey images of one size, got {visible.shape} and {infrared.shape}"
+        )
     if weapon not in WEAPONS:
         raise ParameterError(f"cwd: weapon must be one of {WEAPONS}, got {weapon!r}")
     centres, memberships = cluster_intensities(infrared, clusters, clustering, m, seed)
     hot = weapon == "hot"
     weapon_cluster = len(centres) - 1 if hot else 0
     members = memberships[weapon_cluster] > threshold_membership
-    if not members.any():  # a k-means cluster can end up empty; the threshold falls back to its centre
+    if (
+        not members.any()
+    ):  # a k-means cluster can end up empty; the threshold falls back to its centre
         threshold = float(centres[weapon_cluster])
     else:
         threshold = float(infrared[members].mean())
     # ≥ rather than the thesis' >: a noiseless uniform weapon sits exactly at the threshold and
     # would vanish with >; on noisy data the two differ only in the pixels equal to the threshold
     mask = infrared >= threshold if hot else infrared <= threshold
-    return Detection(mask, memberships, centres, weapon_cluster, threshold,
-                     mosaic(visible, infrared, mask, pyramid=pyramid, levels=levels,
-                            combine=combine))
+    return Detection(
+        mask,
+        memberships,
+        centres,
+        weapon_cluster,
+        threshold,
+        mosaic(visible, infrared, mask, pyramid=pyramid, levels=levels, combine=combine),
+    )
 
 
 def accuracy_reliability(truth: np.ndarray, detected: np.ndarray) -> tuple[float, float]:

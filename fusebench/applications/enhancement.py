@@ -27,10 +27,14 @@ from scipy import ndimage
 
 from ..algorithms.steerable import steerable
 
-LIU_2007 = ("Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 3 (context enhancement of "
-            "night-time surveillance imagery, the modified scheme)")
-TAO_ASARI_2005 = ("L. Tao, V. K. Asari, Adaptive and integrated neighborhood-dependent approach "
-                  "for nonlinear enhancement of color images, J. Electron. Imaging 14(4), 2005")
+LIU_2007 = (
+    "Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 3 (context enhancement of "
+    "night-time surveillance imagery, the modified scheme)"
+)
+TAO_ASARI_2005 = (
+    "L. Tao, V. K. Asari, Adaptive and integrated neighborhood-dependent approach "
+    "for nonlinear enhancement of color images, J. Electron. Imaging 14(4), 2005"
+)
 EIGHT_BIT_PEAK = 255.0
 # Tao & Asari's three surround scales c of G = K·exp(−(x² + y²)/c²), outputs averaged equally.
 AINDANE_SCALES = (5.0, 20.0, 240.0)
@@ -134,8 +138,9 @@ def aindane_p(image: np.ndarray, peak: float = EIGHT_BIT_PEAK) -> float:
     return float(np.clip((27.0 - 2.0 * sigma) / 7.0, 1.0, 3.0))
 
 
-def aindane_enhancement(image: np.ndarray, peak: float = EIGHT_BIT_PEAK,
-                        scales: tuple = AINDANE_SCALES) -> np.ndarray:
+def aindane_enhancement(
+    image: np.ndarray, peak: float = EIGHT_BIT_PEAK, scales: tuple = AINDANE_SCALES
+) -> np.ndarray:
     """AINDANE enhancement of one image.
 
     I_n = I/peak is compressed by I′_n = [I_n^(0.75z+0.25) + 0.4(1 − z)(1 − I_n) + I_n^(2−z)]/2
@@ -162,8 +167,11 @@ def aindane_enhancement(image: np.ndarray, peak: float = EIGHT_BIT_PEAK,
     image = np.asarray(image, dtype=np.float64)
     normalised = np.clip(image / peak, 0.0, 1.0)
     z = aindane_z(image, peak)
-    compressed = (normalised ** (0.75 * z + 0.25) + 0.4 * (1.0 - z) * (1.0 - normalised)
-                  + normalised ** (2.0 - z)) / 2.0
+    compressed = (
+        normalised ** (0.75 * z + 0.25)
+        + 0.4 * (1.0 - z) * (1.0 - normalised)
+        + normalised ** (2.0 - z)
+    ) / 2.0
     p = aindane_p(image, peak)
     floor = peak / EIGHT_BIT_PEAK
     denominator = np.maximum(image, floor)
@@ -171,5 +179,5 @@ def aindane_enhancement(image: np.ndarray, peak: float = EIGHT_BIT_PEAK,
     for scale in scales:
         surround = ndimage.gaussian_filter(image, scale / np.sqrt(2.0), mode="reflect")
         exponent = (np.maximum(surround, floor) / denominator) ** p
-        outputs.append(peak * compressed ** exponent)
+        outputs.append(peak * compressed**exponent)
     return np.mean(outputs, axis=0)

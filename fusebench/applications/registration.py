@@ -89,16 +89,24 @@ class Registration:
     mutual_information: float = 0.0
 
 
-def _inverse_map(scale: float, dx: float, dy: float,
-                 rotation: float) -> tuple[np.ndarray, np.ndarray]:
+def _inverse_map(
+    scale: float, dx: float, dy: float, rotation: float
+) -> tuple[np.ndarray, np.ndarray]:
     """(matrix, offset) taking an IR (row, col) to its EO (row, col): x_EO = R(−θ)(x_IR − Δ)/k."""
     cos, sin = math.cos(rotation), math.sin(rotation)
     matrix = np.array([[cos, -sin], [sin, cos]]) / scale
     return matrix, -matrix @ np.array([dy, dx])
 
 
-def warp(image: np.ndarray, scale: float, dx: float, dy: float, shape: tuple[int, int],
-         rotation: float = 0.0, order: int = 1) -> np.ndarray:
+def warp(
+    image: np.ndarray,
+    scale: float,
+    dx: float,
+    dy: float,
+    shape: tuple[int, int],
+    rotation: float = 0.0,
+    order: int = 1,
+) -> np.ndarray:
     """Resample an EO image into the IR frame geometry (see the module docstring for the map).
 
     Parameters
@@ -119,14 +127,26 @@ def warp(image: np.ndarray, scale: float, dx: float, dy: float, shape: tuple[int
     """
     # affine_transform maps each output (row, col) to an input position: the inverse transform
     matrix, offset = _inverse_map(scale, dx, dy, rotation)
-    return ndimage.affine_transform(np.asarray(image, dtype=np.float64), matrix, offset,
-                                    output_shape=tuple(shape), order=order, mode="constant",
-                                    cval=np.nan)
+    return ndimage.affine_transform(
+        np.asarray(image, dtype=np.float64),
+        matrix,
+        offset,
+        output_shape=tuple(shape),
+        order=order,
+        mode="constant",
+        cval=np.nan,
+    )
 
 
-def changed_region(previous: np.ndarray, current: np.ndarray, data_range: float,
-                   ssim_threshold: float = 0.6, opening: int = 3, smoothing: float = 0.0,
-                   largest: bool = False) -> np.ndarray:
+def changed_region(
+    previous: np.ndarray,
+    current: np.ndarray,
+    data_range: float,
+    ssim_threshold: float = 0.6,
+    opening: int = 3,
+    smoothing: float = 0.0,
+    largest: bool = False,
+) -> np.ndarray:
     """Pixels changed between two frames: SSIM below the threshold, opened, rows filled.
 
     Parameters
@@ -164,7 +184,7 @@ def changed_region(previous: np.ndarray, current: np.ndarray, data_range: float,
     filled = np.zeros_like(changed)
     for row in np.flatnonzero(changed.any(axis=1)):
         columns = np.flatnonzero(changed[row])
-        filled[row, columns[0]:columns[-1] + 1] = True
+        filled[row, columns[0] : columns[-1] + 1] = True
     return filled
 
 
@@ -188,8 +208,10 @@ def least_squares_transform(eo_points, ir_points) -> tuple[float, float, float]:
     eo = np.asarray(eo_points, dtype=np.float64).reshape(-1, 2)
     ir = np.asarray(ir_points, dtype=np.float64).reshape(-1, 2)
     if len(eo) < 2 or np.ptp(eo, axis=0).max() == 0:
-        raise InputError("registration needs head-tops at two or more distinct positions; "
-                         f"found {len(eo)} usable frame pair(s)")
+        raise InputError(
+            "registration needs head-tops at two or more distinct positions; "
+            f"found {len(eo)} usable frame pair(s)"
+        )
     count = len(eo)
     design = np.zeros((2 * count, 3))
     design[:count, 0], design[:count, 1] = eo[:, 0], 1.0
@@ -216,12 +238,15 @@ def _as_frames(frames, name: str) -> list[np.ndarray]:
         frames = list(frames)
     except TypeError:
         raise InputError(f"register: {name} must be a list of 2-D arrays") from None
-    arrays = [_as_image(frame, f"{name}[{index}]", "register")
-              for index, frame in enumerate(frames)]
+    arrays = [
+        _as_image(frame, f"{name}[{index}]", "register") for index, frame in enumerate(frames)
+    ]
     for index, array in enumerate(arrays):
         if array.shape != arrays[0].shape:
-            raise InputError(f"register: {name}[{index}] has shape {array.shape}, "
-                             f"{name}[0] has {arrays[0].shape}")
+            raise InputError(
+                f"register: {name}[{index}] has shape {array.shape}, "
+                f"{name}[0] has {arrays[0].shape}"
+            )
     return arrays
 
 
@@ -232,17 +257,27 @@ def _per_frame(ir_heads, eo_heads, transform) -> list[dict]:
         residual = None
         if ir_head is not None and eo_head is not None:
             residual = (ir_head[0] - scale * eo_head[0] - dx, ir_head[1] - scale * eo_head[1] - dy)
-        entries.append({"frame": index + 1, "ir_head": ir_head, "eo_head": eo_head,
-                        "residual": residual, "estimate": None})
+        entries.append(
+            {
+                "frame": index + 1,
+                "ir_head": ir_head,
+                "eo_head": eo_head,
+                "residual": residual,
+                "estimate": None,
+            }
+        )
     for entry, following in zip(entries, entries[1:]):
         pairs = [(e["eo_head"], e["ir_head"]) for e in (entry, following)]
         if all(None not in pair for pair in pairs) and pairs[0][0] != pairs[1][0]:
-            entry["estimate"] = least_squares_transform([p[0] for p in pairs], [p[1] for p in pairs])
+            entry["estimate"] = least_squares_transform(
+                [p[0] for p in pairs], [p[1] for p in pairs]
+            )
     return entries
 
 
-def _gradient_field(frame: np.ndarray, sigma: float,
-                    data_range: float) -> tuple[np.ndarray, np.ndarray, float]:
+def _gradient_field(
+    frame: np.ndarray, sigma: float, data_range: float
+) -> tuple[np.ndarray, np.ndarray, float]:
     """Gaussian-derivative gradient (∂/∂row, ∂/∂col) of a frame and its softening ε.
 
     ε is the median gradient magnitude, but at least L/1000: in a frame that is flat over half its
@@ -253,9 +288,19 @@ def _gradient_field(frame: np.ndarray, sigma: float,
     return rows, columns, max(float(np.median(np.hypot(rows, columns))), data_range / 1000)
 
 
-def _refine(fixed, moving, masks, start, *, rotation: bool, data_range: float, bins: int,
-            levels: int, refine: bool = True,
-            measure: str = "mi") -> tuple[tuple[float, float, float, float], float]:
+def _refine(
+    fixed,
+    moving,
+    masks,
+    start,
+    *,
+    rotation: bool,
+    data_range: float,
+    bins: int,
+    levels: int,
+    refine: bool = True,
+    measure: str = "mi",
+) -> tuple[tuple[float, float, float, float], float]:
     """Maximise the similarity of fixed frames and warped moving frames, coarse to fine.
 
     Level ``l`` runs from ``levels − 1`` down to 0 and scores the masks' pixels with ``measure``:
@@ -321,8 +366,9 @@ def _refine(fixed, moving, masks, start, *, rotation: bool, data_range: float, b
     def to_transform(params):
         scale, theta = params[0], (params[3] if len(params) > 3 else 0.0)
         cos, sin = math.cos(theta), math.sin(theta)
-        rotated = scale * np.array([cos * centre[0] - sin * centre[1],
-                                    sin * centre[0] + cos * centre[1]])
+        rotated = scale * np.array(
+            [cos * centre[0] - sin * centre[1], sin * centre[0] + cos * centre[1]]
+        )
         return (float(scale), *(float(v) for v in params[1:3] - rotated), float(theta))
 
     def objective(level, measure):
@@ -339,21 +385,30 @@ def _refine(fixed, moving, masks, start, *, rotation: bool, data_range: float, b
                 moving_level = [[ndimage.gaussian_filter(frame, stride / 2)] for frame in moving]
             else:
                 fixed_level, moving_level = fixed, [[frame] for frame in moving]
-            fixed_values = np.concatenate([frame[where]
-                                           for frame, where in zip(fixed_level, sampled)])
+            fixed_values = np.concatenate(
+                [frame[where] for frame, where in zip(fixed_level, sampled)]
+            )
             level_bins, order = max(bins // stride, 2), 1
         else:
             sigma = stride / 2
             fields = [_gradient_field(frame, sigma, data_range) for frame in fixed]
-            fixed_values = np.concatenate([np.stack([rows[where], columns[where]]) / epsilon
-                                           for (rows, columns, epsilon), where
-                                           in zip(fields, sampled)], axis=1)
+            fixed_values = np.concatenate(
+                [
+                    np.stack([rows[where], columns[where]]) / epsilon
+                    for (rows, columns, epsilon), where in zip(fields, sampled)
+                ],
+                axis=1,
+            )
             # the moving gradients, divided by their ε, as cubic-spline coefficients
             moving_level = []
             for frame in moving:
                 rows, columns, epsilon = _gradient_field(frame, sigma, data_range)
-                moving_level.append([ndimage.spline_filter(rows / epsilon),
-                                     ndimage.spline_filter(columns / epsilon)])
+                moving_level.append(
+                    [
+                        ndimage.spline_filter(rows / epsilon),
+                        ndimage.spline_filter(columns / epsilon),
+                    ]
+                )
             order = 3
 
         def similarity(params) -> float:
@@ -361,20 +416,34 @@ def _refine(fixed, moving, masks, start, *, rotation: bool, data_range: float, b
             if scale <= 0:
                 return 0.0
             matrix, offset = _inverse_map(scale, dx, dy, theta)
-            values = np.concatenate([
-                np.stack([ndimage.map_coordinates(component, matrix @ where + offset[:, None],
-                                                  order=order, mode="constant", cval=np.nan,
-                                                  prefilter=False)
-                          for component in components])
-                for components, where in zip(moving_level, points)], axis=1)
+            values = np.concatenate(
+                [
+                    np.stack(
+                        [
+                            ndimage.map_coordinates(
+                                component,
+                                matrix @ where + offset[:, None],
+                                order=order,
+                                mode="constant",
+                                cval=np.nan,
+                                prefilter=False,
+                            )
+                            for component in components
+                        ]
+                    )
+                    for components, where in zip(moving_level, points)
+                ],
+                axis=1,
+            )
             inside = np.isfinite(values).all(axis=0)
             # far from the start most of the pixel set leaves the moving view, and MI read off
             # the few pixels left is biased high: such transforms count as no information
             if not inside.any() or inside.mean() < MINIMUM_INSIDE:
                 return 0.0
             if measure == "mi":
-                return mutual_information(fixed_values[inside], values[0, inside], data_range,
-                                          level_bins)
+                return mutual_information(
+                    fixed_values[inside], values[0, inside], data_range, level_bins
+                )
             # the gradient vectors' directions are rotated with the frame
             if theta:
                 cos, sin = math.cos(theta), math.sin(theta)
@@ -382,33 +451,54 @@ def _refine(fixed, moving, masks, start, *, rotation: bool, data_range: float, b
             # with the gradients in units of their ε: (∇F·∇M)² / ((|∇F|² + ε_F²)(|∇M|² + ε_M²))
             f, m = fixed_values[:, inside], values[:, inside]
             dot = (f * m).sum(axis=0)
-            return float(np.mean(dot ** 2 / ((1.0 + (f ** 2).sum(axis=0))
-                                             * (1.0 + (m ** 2).sum(axis=0)))))
+            return float(
+                np.mean(dot**2 / ((1.0 + (f**2).sum(axis=0)) * (1.0 + (m**2).sum(axis=0))))
+            )
 
         return similarity
 
-    params = np.array([start[0], *(start[0] * centre + np.asarray(start[1:])),
-                       *((0.0,) if rotation else ())])
+    params = np.array(
+        [start[0], *(start[0] * centre + np.asarray(start[1:])), *((0.0,) if rotation else ())]
+    )
     for level in reversed(range(levels) if refine else ()):
         similarity = objective(level, measure)
-        steps = np.array(SIMPLEX_STEPS[:len(params)]) * 2 ** level
+        steps = np.array(SIMPLEX_STEPS[: len(params)]) * 2**level
         for _ in range(2):
             # a restart from the first optimum rebuilds a simplex that may have collapsed early
             simplex = np.vstack([params] + [params + np.diag(steps)[i] for i in range(len(params))])
-            result = minimize(lambda p: -similarity(p), params, method="Nelder-Mead",
-                              options={"initial_simplex": simplex, "xatol": 1e-3 * 2 ** level,
-                                       "fatol": 1e-4, "maxiter": 400})
+            result = minimize(
+                lambda p: -similarity(p),
+                params,
+                method="Nelder-Mead",
+                options={
+                    "initial_simplex": simplex,
+                    "xatol": 1e-3 * 2**level,
+                    "fatol": 1e-4,
+                    "maxiter": 400,
+                },
+            )
             # keep the current point when the search found nothing better (a flat landscape)
             if -result.fun > similarity(params):
                 params = result.x
     return to_transform(params), objective(0, "mi")(params)
 
 
-def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int = 3,
-             smoothing: float = 0.0, largest: bool = False, refine: bool = True,
-             rotation: bool = False, data_range: float = 255.0,
-             initial: tuple[float, float, float] | None = None, bins: int = HISTOGRAM_BINS,
-             levels: int = 1, measure: str = "mi") -> Registration:
+def register(
+    ir_frames,
+    eo_frames,
+    *,
+    ssim_threshold: float = 0.6,
+    opening: int = 3,
+    smoothing: float = 0.0,
+    largest: bool = False,
+    refine: bool = True,
+    rotation: bool = False,
+    data_range: float = 255.0,
+    initial: tuple[float, float, float] | None = None,
+    bins: int = HISTOGRAM_BINS,
+    levels: int = 1,
+    measure: str = "mi",
+) -> Registration:
     """Register an EO frame sequence to a synchronised IR one (docs/applications.md, thesis ch. 2).
 
     Parameters
@@ -458,18 +548,24 @@ def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int 
         raise InputError(f"register: {len(ir)} IR frames but {len(eo)} EO frames")
     if len(ir) < 2:
         raise InputError(f"register: needs at least 2 frames per modality, got {len(ir)}")
-    ir_regions = [changed_region(a, b, data_range, ssim_threshold, opening, smoothing, largest)
-                  for a, b in zip(ir, ir[1:])]
-    eo_regions = [changed_region(a, b, data_range, ssim_threshold, opening, smoothing, largest)
-                  for a, b in zip(eo, eo[1:])]
+    ir_regions = [
+        changed_region(a, b, data_range, ssim_threshold, opening, smoothing, largest)
+        for a, b in zip(ir, ir[1:])
+    ]
+    eo_regions = [
+        changed_region(a, b, data_range, ssim_threshold, opening, smoothing, largest)
+        for a, b in zip(eo, eo[1:])
+    ]
     ir_heads = [head_top(region) for region in ir_regions]
     eo_heads = [head_top(region) for region in eo_regions]
     usable = [(e, i) for e, i in zip(eo_heads, ir_heads) if e is not None and i is not None]
     if initial is None:
         least = least_squares_transform([e for e, _ in usable], [i for _, i in usable])
         if least[0] <= 0:
-            raise InputError(f"register: the IR and EO head-tops do not correspond (least "
-                             f"squares gives scale {least[0]:.3g}); pass initial=(k, dx, dy)")
+            raise InputError(
+                f"register: the IR and EO head-tops do not correspond (least "
+                f"squares gives scale {least[0]:.3g}); pass initial=(k, dx, dy)"
+            )
     else:
         least = tuple(float(v) for v in initial)
     per_frame = _per_frame(ir_heads, eo_heads, least)
@@ -483,16 +579,40 @@ def register(ir_frames, eo_frames, *, ssim_threshold: float = 0.6, opening: int 
     else:
         masks = [np.ones(ir[0].shape, bool)] * len(ir)
     (scale, dx, dy, theta), information = _refine(
-        ir, eo, masks, least, rotation=rotation, data_range=data_range, bins=bins, levels=levels,
-        refine=refine, measure=measure)
+        ir,
+        eo,
+        masks,
+        least,
+        rotation=rotation,
+        data_range=data_range,
+        bins=bins,
+        levels=levels,
+        refine=refine,
+        measure=measure,
+    )
     warped = [warp(frame, scale, dx, dy, ir[0].shape, theta) for frame in eo]
-    return Registration(scale=scale, dx=dx, dy=dy, rotation=theta, least_squares=least,
-                        per_frame=per_frame, warped=warped, mutual_information=information)
+    return Registration(
+        scale=scale,
+        dx=dx,
+        dy=dy,
+        rotation=theta,
+        least_squares=least,
+        per_frame=per_frame,
+        warped=warped,
+        mutual_information=information,
+    )
 
 
-def align_pair(fixed, moving, *, data_range: float = 255.0,
-               initial: tuple[float, float, float] = (1.0, 0.0, 0.0), rotation: bool = False,
-               bins: int = HISTOGRAM_BINS, measure: str = "gradient") -> Registration:
+def align_pair(
+    fixed,
+    moving,
+    *,
+    data_range: float = 255.0,
+    initial: tuple[float, float, float] = (1.0, 0.0, 0.0),
+    rotation: bool = False,
+    bins: int = HISTOGRAM_BINS,
+    measure: str = "gradient",
+) -> Registration:
     """Register one still image to another by maximising a similarity over the whole frame.
 
     The coarse-to-fine search of :func:`register` (:data:`PAIR_LEVELS` levels) from ``initial``;
@@ -532,23 +652,42 @@ def align_pair(fixed, moving, *, data_range: float = 255.0,
     moving_image = _as_image(moving, "moving", "align_pair")
     start = tuple(float(v) for v in initial)
     (scale, dx, dy, theta), information = _refine(
-        [fixed_image], [moving_image], [np.ones(fixed_image.shape, bool)], start,
-        rotation=rotation, data_range=data_range, bins=bins, levels=PAIR_LEVELS, measure=measure)
-    return Registration(scale=scale, dx=dx, dy=dy, rotation=theta, least_squares=start,
-                        per_frame=[], warped=[warp(moving_image, scale, dx, dy, fixed_image.shape,
-                                                   theta)],
-                        mutual_information=information)
+        [fixed_image],
+        [moving_image],
+        [np.ones(fixed_image.shape, bool)],
+        start,
+        rotation=rotation,
+        data_range=data_range,
+        bins=bins,
+        levels=PAIR_LEVELS,
+        measure=measure,
+    )
+    return Registration(
+        scale=scale,
+        dx=dx,
+        dy=dy,
+        rotation=theta,
+        least_squares=start,
+        per_frame=[],
+        warped=[warp(moving_image, scale, dx, dy, fixed_image.shape, theta)],
+        mutual_information=information,
+    )
 
 
-TRANSFORM_FORMULA = ("x_IR = scale*(cos(rotation)*x_EO - sin(rotation)*y_EO) + dx, "
-                     "y_IR = scale*(sin(rotation)*x_EO + cos(rotation)*y_EO) + dy "
-                     "(pixels, x = column, y = row, rotation in radians)")
+TRANSFORM_FORMULA = (
+    "x_IR = scale*(cos(rotation)*x_EO - sin(rotation)*y_EO) + dx, "
+    "y_IR = scale*(sin(rotation)*x_EO + cos(rotation)*y_EO) + dy "
+    "(pixels, x = column, y = row, rotation in radians)"
+)
 
 
 def transform_errors(estimate, truth) -> dict[str, float]:
     """Estimate − truth of (k, Δx, Δy): the scale in percent of the true one, shifts in pixels."""
-    return {"scale_percent": 100.0 * (estimate[0] / truth[0] - 1.0),
-            "dx": estimate[1] - truth[1], "dy": estimate[2] - truth[2]}
+    return {
+        "scale_percent": 100.0 * (estimate[0] / truth[0] - 1.0),
+        "dx": estimate[1] - truth[1],
+        "dy": estimate[2] - truth[2],
+    }
 
 
 def estimate_spread(per_frame) -> dict | None:
@@ -565,8 +704,9 @@ def estimate_spread(per_frame) -> dict | None:
         ``"count"`` (frame pairs with an estimate) and per ``"scale"``, ``"dx"`` and ``"dy"`` a
         dict of ``"median"`` and ``"iqr"``; None when no frame pair has an estimate.
     """
-    estimates = np.array([entry["estimate"] for entry in per_frame
-                          if entry["estimate"] is not None], dtype=float).reshape(-1, 3)
+    estimates = np.array(
+        [entry["estimate"] for entry in per_frame if entry["estimate"] is not None], dtype=float
+    ).reshape(-1, 3)
     if not len(estimates):
         return None
     spread: dict = {"count": int(len(estimates))}
@@ -576,10 +716,15 @@ def estimate_spread(per_frame) -> dict | None:
     return spread
 
 
-def registration_record(result: Registration, frames=(), *, data_range: float,
-                        initial: tuple[float, float, float] | None = None,
-                        truth: tuple[float, float, float] | None = None,
-                        refined: bool = True) -> dict:
+def registration_record(
+    result: Registration,
+    frames=(),
+    *,
+    data_range: float,
+    initial: tuple[float, float, float] | None = None,
+    truth: tuple[float, float, float] | None = None,
+    refined: bool = True,
+) -> dict:
     """A registration as a JSON-ready record (``fusebench register`` writes it as transform.json).
 
     Parameters
@@ -607,16 +752,25 @@ def registration_record(result: Registration, frames=(), *, data_range: float,
         ``"data_range"``, ``"per_frame_spread"`` (:func:`estimate_spread`), ``"frames"`` and
         ``"per_frame"`` (:attr:`Registration.per_frame`).
     """
+
     def named(transform):
         return None if transform is None else dict(zip(("scale", "dx", "dy"), transform))
 
     least = result.least_squares
-    errors = None if truth is None else {
-        "estimate": transform_errors((result.scale, result.dx, result.dy), truth),
-        "least_squares": transform_errors(least, truth)}
+    errors = (
+        None
+        if truth is None
+        else {
+            "estimate": transform_errors((result.scale, result.dx, result.dy), truth),
+            "least_squares": transform_errors(least, truth),
+        }
+    )
     return {
         "transform": TRANSFORM_FORMULA,
-        "scale": result.scale, "dx": result.dx, "dy": result.dy, "rotation": result.rotation,
+        "scale": result.scale,
+        "dx": result.dx,
+        "dy": result.dy,
+        "rotation": result.rotation,
         "least_squares": named(least),
         "initial": named(initial),
         "refined": refined,
@@ -625,8 +779,11 @@ def registration_record(result: Registration, frames=(), *, data_range: float,
         "mutual_information": result.mutual_information,
         "data_range": data_range,
         "per_frame_spread": estimate_spread(result.per_frame),
-        "frames": [{"ir": str(ir), "eo": str(eo), "warped": str(warped)}
-                   for ir, eo, warped in frames],
-        "per_frame": [{key: entry[key] for key in ("frame", "ir_head", "eo_head", "residual",
-                                                    "estimate")} for entry in result.per_frame],
+        "frames": [
+            {"ir": str(ir), "eo": str(eo), "warped": str(warped)} for ir, eo, warped in frames
+        ],
+        "per_frame": [
+            {key: entry[key] for key in ("frame", "ir_head", "eo_head", "residual", "estimate")}
+            for entry in result.per_frame
+        ],
     }

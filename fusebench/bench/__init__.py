@@ -6,6 +6,19 @@ from .runner import RunSummary, run_suite, write_results
 from .store import RESULT_COLUMNS, ResultStore
 from .suite import PluginConfig, Suite, load_suite, parse_suite
 
-__all__ = ["EXPORT_FORMATS", "RESULT_COLUMNS", "PluginConfig", "ResultStore", "RunSummary", "Suite",
-           "export_results", "load_results", "load_suite", "parse_suite", "run_info", "run_suite",
-           "safe_path_component", "write_results"]
+__all__ = [
+    "EXPORT_FORMATS",
+    "RESULT_COLUMNS",
+    "PluginConfig",
+    "ResultStore",
+    "RunSummary",
+    "Suite",
+    "export_results",
+    "load_results",
+    "load_suite",
+    "parse_suite",
+    "run_info",
+    "run_suite",
+    "safe_path_component",
+    "write_results",
+]

@@ -14,10 +14,10 @@ from dataclasses import replace
 
 import numpy as np
 
+from ..applications import registration
 from ..color import is_colour, luminance
 from ..datasets.sample import Sample
 from ..errors import FuseBenchError
-from ..applications import registration
 
 # A crop that keeps less than this fraction of a side means the registration went astray
 # (sources of one scene misregistered by more than a tenth of the frame are not a fusion input).
@@ -54,19 +54,24 @@ def align_sample(sample: Sample) -> tuple[Sample, list[dict]]:
     for name, source in zip(sample.source_names[1:], sample.sources[1:]):
         found = registration.align_pair(fixed, luminance(source), data_range=sample.data_range)
         transform = (found.scale, found.dx, found.dy)
-        channels = ([source[..., c] for c in range(source.shape[2])] if is_colour(source)
-                    else [source])
+        channels = (
+            [source[..., c] for c in range(source.shape[2])] if is_colour(source) else [source]
+        )
         warped = [registration.warp(channel, *transform, shape) for channel in channels]
         covered &= np.isfinite(warped[0])
         aligned.append(np.stack(warped, axis=-1) if is_colour(source) else warped[0])
         transforms.append({"source": name, "scale": found.scale, "dx": found.dx, "dy": found.dy})
     top, bottom, left, right = _common_view(covered)
     if min((bottom - top) / shape[0], (right - left) / shape[1]) < MINIMUM_KEPT:
-        found = "; ".join(f"{t['source']}: scale {t['scale']:.4f}, dx {t['dx']:.2f}, "
-                          f"dy {t['dy']:.2f}" for t in transforms)
-        raise FuseBenchError(f"registration of sample {sample.id} leaves only rows {top}–{bottom} "
-                             f"and columns {left}–{right} of {shape[0]} × {shape[1]} in common "
-                             f"({found}); the sources do not look like views of one scene")
+        found = "; ".join(
+            f"{t['source']}: scale {t['scale']:.4f}, dx {t['dx']:.2f}, dy {t['dy']:.2f}"
+            for t in transforms
+        )
+        raise FuseBenchError(
+            f"registration of sample {sample.id} leaves only rows {top}–{bottom} "
+            f"and columns {left}–{right} of {shape[0]} × {shape[1]} in common "
+            f"({found}); the sources do not look like views of one scene"
+        )
     for transform in transforms:
         transform["crop"] = (top, bottom, left, right)
     window = (slice(top, bottom), slice(left, right))
@@ -74,9 +79,12 @@ def align_sample(sample: Sample) -> tuple[Sample, list[dict]]:
     meta = {**sample.meta, "registration": transforms}
     if target is not None:
         meta["target_mask"] = np.asarray(target)[window]
-    return replace(sample, sources=[image[window] for image in aligned],
-                   reference=None if sample.reference is None else sample.reference[window],
-                   meta=meta), transforms
+    return replace(
+        sample,
+        sources=[image[window] for image in aligned],
+        reference=None if sample.reference is None else sample.reference[window],
+        meta=meta,
+    ), transforms
 
 
 def _common_view(covered: np.ndarray) -> tuple[int, int, int, int]:
@@ -90,8 +98,12 @@ def _common_view(covered: np.ndarray) -> tuple[int, int, int, int]:
         return 0, 0, 0, 0
     top, bottom, left, right = rows[0], rows[-1] + 1, columns[0], columns[-1] + 1
     while top < bottom and left < right and not covered[top:bottom, left:right].all():
-        edges = {"top": covered[top, left:right], "bottom": covered[bottom - 1, left:right],
-                 "left": covered[top:bottom, left], "right": covered[top:bottom, right - 1]}
+        edges = {
+            "top": covered[top, left:right],
+            "bottom": covered[bottom - 1, left:right],
+            "left": covered[top:bottom, left],
+            "right": covered[top:bottom, right - 1],
+        }
         worst = min(edges, key=lambda edge: edges[edge].mean())
         top += worst == "top"
         bottom -= worst == "bottom"

@@ -30,7 +30,9 @@ def export_results(run_dir: str | Path, format: str, path: str | Path) -> Path:
     in CSV and ``Infinity`` in JSON, as Python's ``json`` writes and reads it.
     """
     if format not in EXPORT_FORMATS:
-        raise FuseBenchError(f"unknown export format {format!r}; valid: {', '.join(EXPORT_FORMATS)}")
+        raise FuseBenchError(
+            f"unknown export format {format!r}; valid: {', '.join(EXPORT_FORMATS)}"
+        )
     results = load_results(run_dir)
     path = Path(path)
     if format == "csv":
@@ -42,7 +44,9 @@ def export_results(run_dir: str | Path, format: str, path: str | Path) -> Path:
     try:
         import pyarrow  # noqa: F401
     except ImportError:
-        raise FuseBenchError("Parquet export needs pyarrow: pip install 'fusebench[parquet]'") from None
+        raise FuseBenchError(
+            "Parquet export needs pyarrow: pip install 'fusebench[parquet]'"
+        ) from None
     temporary = path.with_name(f".tmp-{path.name}")
     try:
         results.to_parquet(temporary, index=False)
@@ -62,8 +66,11 @@ def run_info(run_dir: str | Path) -> str:
         for run in runs:
             details = json.loads(run["provenance"] or "{}")
             summary = store.task_summary(run["run_id"])
-            versions = ", ".join(f"{name} {version}" for name, version
-                                 in details.get("dependencies", {}).items() if version)
+            versions = ", ".join(
+                f"{name} {version}"
+                for name, version in details.get("dependencies", {}).items()
+                if version
+            )
             scores = summary["scores"]
             tasks = summary["tasks"]
             lines += [
@@ -82,28 +89,38 @@ def run_info(run_dir: str | Path) -> str:
                 f"  scores of the suite: {sum(scores.values())} ({scores.get('ok', 0)} ok, "
                 f"{scores.get('failed', 0)} failed, {scores.get('pending', 0)} pending)",
             ]
-            lines += [f"    slow: {dataset} {sample} {algorithm}: {seconds:.2f} s"
-                      for dataset, sample, algorithm, seconds in summary["slowest"]]
+            lines += [
+                f"    slow: {dataset} {sample} {algorithm}: {seconds:.2f} s"
+                for dataset, sample, algorithm, seconds in summary["slowest"]
+            ]
             if details.get("colour"):
                 lines.append(f"  colour: {details['colour']}")
             for found in details.get("results", []):
                 complete = sum(count == total for count, total in found["coverage"].values())
-                lines.append(f"  {found['where']}: {found['path']}, {len(found['coverage'])} "
-                             f"method(s) ({complete} on every sample), {len(found['sha256'])} "
-                             f"file(s), {len(found['stray'])} stray")
+                lines.append(
+                    f"  {found['where']}: {found['path']}, {len(found['coverage'])} "
+                    f"method(s) ({complete} on every sample), {len(found['sha256'])} "
+                    f"file(s), {len(found['stray'])} stray"
+                )
             lines += [f"    problem: {problem}" for problem in details.get("result_problems", [])]
         registrations = store.registrations()
         if not registrations.empty:
             lines += ["", "registered sources (x_first = scale·x_source + dx; rows/columns kept):"]
-            lines += [f"  {row.dataset} {row.sample} {row.source}: scale {row.scale:.4f}, "
-                      f"dx {row.dx:+.2f}, dy {row.dy:+.2f}, rows {row.crop[0]}–{row.crop[1]}, "
-                      f"columns {row.crop[2]}–{row.crop[3]}" for row in registrations.itertuples()]
+            lines += [
+                f"  {row.dataset} {row.sample} {row.source}: scale {row.scale:.4f}, "
+                f"dx {row.dx:+.2f}, dy {row.dy:+.2f}, rows {row.crop[0]}–{row.crop[1]}, "
+                f"columns {row.crop[2]}–{row.crop[3]}"
+                for row in registrations.itertuples()
+            ]
         failures = store.results()
         failures = failures[failures["status"] == "failed"]
         if not failures.empty:
             lines += ["", f"failed scores of the latest run ({len(failures)}):"]
-            lines += [f"  {row.dataset} {row.sample} {row.algorithm} {row.metric}:{row.variant}: "
-                      f"{row.error}" for row in failures.head(20).itertuples()]
+            lines += [
+                f"  {row.dataset} {row.sample} {row.algorithm} {row.metric}:{row.variant}: "
+                f"{row.error}"
+                for row in failures.head(20).itertuples()
+            ]
             if len(failures) > 20:
                 lines.append(f"  … and {len(failures) - 20} more (fusebench export)")
     return "\n".join(lines)

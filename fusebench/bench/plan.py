@@ -23,8 +23,9 @@ from __future__ import annotations
 
 import hashlib
 import json
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any, Sequence
+from typing import Any
 from urllib.parse import quote
 
 import numpy as np
@@ -37,7 +38,7 @@ from ..errors import FuseBenchError
 from ..images import is_integer_range
 from ..metrics.features import image_digest
 from ..registry import METRICS
-from .suite import PluginConfig, ResultsConfig, Suite
+from .suite import PluginConfig, Suite
 
 SAFE_CHARACTERS = "-_.,=+()[]@"
 # where a scored image comes from: a fusebench algorithm, the dataset's own candidate images, or
@@ -159,15 +160,17 @@ def content_key(*parts: Any) -> str:
 
 def sample_digest(sample: Sample) -> str:
     """Hash of what a sample's results depend on: its images, target mask, data range, and the
-    images fused in their place and the crop where a study gives them (not its id)."""
+    images fused in their place and the crop where a study gives them (not its id).
+    """
     images = [image_digest(source) for source in sample.sources]
     reference = image_digest(sample.reference) if sample.reference is not None else None
     parts = ["sample", sample.data_range, images, reference]
     if sample.target_mask is not None:  # appended only when present: other samples keep their keys
         parts.append(image_digest(np.asarray(sample.target_mask, dtype=np.float64)))
     if "fusion_sources" in sample.meta or sample.crop:  # likewise
-        parts.append(["fusion", [image_digest(image) for image in sample.fusion_sources],
-                      sample.crop])
+        parts.append(
+            ["fusion", [image_digest(image) for image in sample.fusion_sources], sample.crop]
+        )
     return content_key(*parts)
 
 
@@ -196,31 +199,50 @@ def build_plan(suite: Suite) -> Plan:
             content = content_key("registered", digest) if suite.register else digest
             applicable = [config for config, plugin in metrics if is_applicable(plugin, sample)]
             tasks = []
-            for task in _fusions(sample, content, suite, external.get((dataset.label, sample.id), {})):
+            for task in _fusions(
+                sample, content, suite, external.get((dataset.label, sample.id), {})
+            ):
                 jobs = tuple(ScoreJob(score_key(task.key, suite, m), m) for m in applicable)
-                image_path = (_image_path(dataset.label, sample, task.label)
-                              if task.origin != EXTERNAL and suite.keeps(task.label) else None)
+                image_path = (
+                    _image_path(dataset.label, sample, task.label)
+                    if task.origin != EXTERNAL and suite.keeps(task.label)
+                    else None
+                )
                 tasks.append(replace(task, scores=jobs, image_path=image_path))
-                plan.rows.extend(PlannedScore(len(plan.rows), job.key, task.key, dataset.label,
-                                              sample.id, task.label, task.params_json,
-                                              job.metric.name, job.metric.variant,
-                                              job.metric.params_json, task.origin,
-                                              job.metric.label)
-                                 for job in jobs)
+                plan.rows.extend(
+                    PlannedScore(
+                        len(plan.rows),
+                        job.key,
+                        task.key,
+                        dataset.label,
+                        sample.id,
+                        task.label,
+                        task.params_json,
+                        job.metric.name,
+                        job.metric.variant,
+                        job.metric.params_json,
+                        task.origin,
+                        job.metric.label,
+                    )
+                    for job in jobs
+                )
             plan.samples.append((dataset, sample, digest, tasks))
     return plan
 
 
 def score_key(fusion_key: str, suite: Suite, metric: PluginConfig) -> str:
     """The key of one score (module docstring); the default colour mode adds nothing, so that
-    runs from before colour modes keep their keys."""
+    runs from before colour modes keep their keys.
+    """
     colour = () if suite.colour == "luminance" else (suite.colour,)
-    return content_key("score", fusion_key, suite.output, *colour, metric.name, metric.variant,
-                       metric.params_json)
+    return content_key(
+        "score", fusion_key, suite.output, *colour, metric.name, metric.variant, metric.params_json
+    )
 
 
-def _find_results(suite: Suite, loaded: list[tuple[PluginConfig, list[Sample]]],
-                  plan: Plan) -> dict[tuple[str, str], dict[str, tuple[str, str]]]:
+def _find_results(
+    suite: Suite, loaded: list[tuple[PluginConfig, list[Sample]]], plan: Plan
+) -> dict[tuple[str, str], dict[str, tuple[str, str]]]:
     """(dataset label, sample id) → result label → (file, SHA-256), for every ``[[results]]``.
 
     A pattern is matched once per folder it resolves to (once, unless it uses ``{root}``)
@@ -235,14 +257,18 @@ def _find_results(suite: Suite, loaded: list[tuple[PluginConfig, list[Sample]]],
             if config.serves(dataset.label):
                 root = dataset.params.get("root") if config.pattern.uses_root else None
                 groups.setdefault(str(config.pattern.resolve(config.base, root)), []).append(
-                    (dataset, samples))
+                    (dataset, samples)
+                )
         labels: set[str] = set()
         for path, served in groups.items():
             ids = [sample.id for _, samples in served for sample in samples]
             root = served[0][0].params.get("root") if config.pattern.uses_root else None
             result = find_results(ids, config.pattern, base=config.base, root=root)
-            hashes = {str(file): file_hash(file) for files in result.files.values()
-                      for file in files.values()}
+            hashes = {
+                str(file): file_hash(file)
+                for files in result.files.values()
+                for file in files.values()
+            }
             where = f"results #{number} ({config.pattern.text})"
             plan.problems += [f"{where}: {problem}" for problem in result.problems()]
             plan.results.append(_describe(result, served, where, hashes))
@@ -251,54 +277,107 @@ def _find_results(suite: Suite, loaded: list[tuple[PluginConfig, list[Sample]]],
                 for sample in samples:
                     for label, file in result.files.get(sample.id, {}).items():
                         found.setdefault((dataset.label, sample.id), {})[label] = (
-                            str(file), hashes[str(file)])
+                            str(file),
+                            hashes[str(file)],
+                        )
                         problem = probe_result(file, sample)  # its task fails with the reason
                         if problem is not None:
                             plan.problems.append(f"{where}: {label}: {problem}")
         clashes = sorted(labels & taken)
         if clashes:
-            raise FuseBenchError(f"results #{number} ({config.pattern.text}): label(s) "
-                                 f"{', '.join(clashes)} also name another column of the suite")
+            raise FuseBenchError(
+                f"results #{number} ({config.pattern.text}): label(s) "
+                f"{', '.join(clashes)} also name another column of the suite"
+            )
         taken |= labels
     return found
 
 
 def _describe(result: ResultsFound, served, where: str, hashes: dict[str, str]) -> dict[str, Any]:
     """What a pattern found, for the run's provenance: coverage, stray files, every file's
-    SHA-256."""
+    SHA-256.
+    """
     total = sum(len(samples) for _, samples in served)
-    return {"pattern": result.pattern.text, "where": where, "path": str(result.path),
-            "datasets": [dataset.label for dataset, _ in served],
-            "coverage": {label: [count, total] for label, count, _ in result.coverage(total)},
-            "stray": [str(path) for path in result.stray], "sha256": hashes}
+    return {
+        "pattern": result.pattern.text,
+        "where": where,
+        "path": str(result.path),
+        "datasets": [dataset.label for dataset, _ in served],
+        "coverage": {label: [count, total] for label, count, _ in result.coverage(total)},
+        "stray": [str(path) for path in result.stray],
+        "sha256": hashes,
+    }
 
 
-def _fusions(sample: Sample, digest: str, suite: Suite,
-             results: dict[str, tuple[str, str]]) -> list[Task]:
+def _fusions(
+    sample: Sample, digest: str, suite: Suite, results: dict[str, tuple[str, str]]
+) -> list[Task]:
     """The tasks of a sample, without their scores: its candidates or the suite's algorithms,
-    then its result files."""
+    then its result files.
+    """
     candidates = sample.meta.get("candidates")
     if candidates is not None:
-        tasks = [Task(content_key("candidate", __version__, digest, label,
-                                  image_digest(np.asarray(image, dtype=np.float64))),
-                      label, None, "{}", (), None)
-                 for label, image in candidates.items()]
+        tasks = [
+            Task(
+                content_key(
+                    "candidate",
+                    __version__,
+                    digest,
+                    label,
+                    image_digest(np.asarray(image, dtype=np.float64)),
+                ),
+                label,
+                None,
+                "{}",
+                (),
+                None,
+            )
+            for label, image in candidates.items()
+        ]
     else:
         if not suite.algorithms and not suite.results:
-            raise FuseBenchError(f"{suite.source}: sample {sample.id} has no candidate images and "
-                                 f"the suite lists no [[algorithms]]")
-        tasks = [Task(content_key("fusion", __version__, digest, config.name, config.variant,
-                                  config.params_json), config.label, config, config.params_json,
-                      (), None)
-                 for config in suite.algorithms]
-    tasks += [Task(content_key("result", __version__, digest, file_digest), label, None, "{}", (),
-                   None, result_file=path, result_hash=file_digest)
-              for label, (path, file_digest) in results.items()]
+            raise FuseBenchError(
+                f"{suite.source}: sample {sample.id} has no candidate images and "
+                f"the suite lists no [[algorithms]]"
+            )
+        tasks = [
+            Task(
+                content_key(
+                    "fusion", __version__, digest, config.name, config.variant, config.params_json
+                ),
+                config.label,
+                config,
+                config.params_json,
+                (),
+                None,
+            )
+            for config in suite.algorithms
+        ]
+    tasks += [
+        Task(
+            content_key("result", __version__, digest, file_digest),
+            label,
+            None,
+            "{}",
+            (),
+            None,
+            result_file=path,
+            result_hash=file_digest,
+        )
+        for label, (path, file_digest) in results.items()
+    ]
     return tasks
 
 
-def pending_chunks(plan: Plan, suite: Suite, done: set[str], stored: dict[str, str],
-                   run_dir: str, workers: int, embed_samples: bool) -> list[Chunk]:
+def pending_chunks(
+    plan: Plan,
+    suite: Suite,
+    done: set[str],
+    stored: dict[str, str],
+    run_dir: str,
+    workers: int,
+    embed_samples: bool,
+) -> list[Chunk]:
     """The chunks of work left: tasks with scores not in ``done``, grouped by sample.
 
     Parameters
@@ -325,8 +404,11 @@ def pending_chunks(plan: Plan, suite: Suite, done: set[str], stored: dict[str, s
             if not jobs or task.key in seen:
                 continue
             seen.add(task.key)
-            stored_hash = (stored.get(task.key) if reusable and task.origin != EXTERNAL
-                           and is_integer_range(sample.data_range) else None)
+            stored_hash = (
+                stored.get(task.key)
+                if reusable and task.origin != EXTERNAL and is_integer_range(sample.data_range)
+                else None
+            )
             left.append(replace(task, scores=jobs, stored_hash=stored_hash))
         if left:
             per_sample.append((dataset, sample, digest, left))
@@ -336,9 +418,20 @@ def pending_chunks(plan: Plan, suite: Suite, done: set[str], stored: dict[str, s
     chunks = []
     for dataset, sample, digest, tasks in per_sample:
         for part in _split(tasks, parts):
-            chunks.append(Chunk(dataset, sample.id, digest, suite.output, run_dir, tuple(part),
-                                suite.plugins, sample if embed_samples else None,
-                                suite.register, suite.colour))
+            chunks.append(
+                Chunk(
+                    dataset,
+                    sample.id,
+                    digest,
+                    suite.output,
+                    run_dir,
+                    tuple(part),
+                    suite.plugins,
+                    sample if embed_samples else None,
+                    suite.register,
+                    suite.colour,
+                )
+            )
     return chunks
 
 

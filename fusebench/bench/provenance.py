@@ -11,12 +11,23 @@ from importlib import metadata
 from .. import __version__
 
 # distributions whose versions can change results or speed
-DEPENDENCIES = ("numpy", "scipy", "scikit-image", "PyWavelets", "pyrtools", "pandas", "Pillow",
-                "pypng", "tifffile", "imageio", "distributed")
+DEPENDENCIES = (
+    "numpy",
+    "scipy",
+    "scikit-image",
+    "PyWavelets",
+    "pyrtools",
+    "pandas",
+    "Pillow",
+    "pypng",
+    "tifffile",
+    "imageio",
+    "distributed",
+)
 
 
 def provenance() -> dict:
-    """fusebench and dependency versions, Python, platform, host and CPU count."""
+    """Fusebench and dependency versions, Python, platform, host and CPU count."""
     versions = {}
     for name in DEPENDENCIES:
         try:
@@ -30,6 +41,8 @@ def provenance() -> dict:
         "platform": platform.platform(),
         "machine": platform.machine(),
         "host": socket.gethostname(),
-        "cpus": len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count(),
+        "cpus": len(os.sched_getaffinity(0))
+        if hasattr(os, "sched_getaffinity")
+        else os.cpu_count(),
         "command": sys.argv,
     }

@@ -91,9 +91,16 @@ def default_workers() -> int:
     return os.cpu_count() or 1
 
 
-def run_suite(suite: Suite, *, run_dir: str | Path | None = None, workers: int | None = None,
-              scheduler: str = "local", address: str | None = None,
-              timeout: float | None = None, progress: bool = True) -> RunSummary:
+def run_suite(
+    suite: Suite,
+    *,
+    run_dir: str | Path | None = None,
+    workers: int | None = None,
+    scheduler: str = "local",
+    address: str | None = None,
+    timeout: float | None = None,
+    progress: bool = True,
+) -> RunSummary:
     """Run a benchmark suite into a run directory, skipping what the directory already holds.
 
     Every sample of every dataset is fused with every algorithm configuration (or, for samples
@@ -144,20 +151,41 @@ def run_suite(suite: Suite, *, run_dir: str | Path | None = None, workers: int |
         plan = build_plan(suite)
         done = store.done_scores(row.score_key for row in plan.rows)
         stored = {key: digest for key, (_, digest) in store.kept_images().items()}
-        chunks = pending_chunks(plan, suite, done, stored, str(run_dir.resolve()), workers,
-                                embed_samples=executor.name == "local")
+        chunks = pending_chunks(
+            plan,
+            suite,
+            done,
+            stored,
+            str(run_dir.resolve()),
+            workers,
+            embed_samples=executor.name == "local",
+        )
         tasks = {task.key: task for chunk in chunks for task in chunk.tasks}
         colour_notes = _colour_notes(plan.samples, suite.colour)
         if progress:
             for problem in plan.problems:
                 print(f"fusebench: {problem}", file=sys.stderr, flush=True)
-        record_of_run = {**provenance(), "colour": suite.colour, "results": plan.results,
-                         "result_problems": plan.problems}
-        run_id = store.begin_run(suite.name, suite.source, suite.content_hash, _suite_text(suite),
-                                 __version__, executor.name, workers, record_of_run, plan.rows)
+        record_of_run = {
+            **provenance(),
+            "colour": suite.colour,
+            "results": plan.results,
+            "result_problems": plan.problems,
+        }
+        run_id = store.begin_run(
+            suite.name,
+            suite.source,
+            suite.content_hash,
+            _suite_text(suite),
+            __version__,
+            executor.name,
+            workers,
+            record_of_run,
+            plan.rows,
+        )
         status = "failed"
         try:
             with _Progress(len(tasks), progress) as bar:
+
                 def record(result: TaskResult) -> None:
                     task = tasks[result.key]
                     kept = None
@@ -181,8 +209,16 @@ def run_suite(suite: Suite, *, run_dir: str | Path | None = None, workers: int |
     _write_manifest(suite, run_dir, colour_notes, plan.results)
     write_results(results, run_dir / "results.csv")
     total = len({task.key for *_, sample_tasks in plan.samples for task in sample_tasks})
-    return RunSummary(run_dir, run_id, results, total, len(tasks),
-                      time.perf_counter() - started, colour_notes, plan.problems)
+    return RunSummary(
+        run_dir,
+        run_id,
+        results,
+        total,
+        len(tasks),
+        time.perf_counter() - started,
+        colour_notes,
+        plan.problems,
+    )
 
 
 def _colour_notes(samples, colour: str) -> dict[str, str]:
@@ -195,8 +231,11 @@ def _colour_notes(samples, colour: str) -> dict[str, str]:
             found[colour_note(sample.sources)] = None
         if any(is_colour(source) for source in sample.sources) or EXTERNAL in origins:
             found[scoring_note(colour)] = None
-    return {label: "; ".join(note for note in found if note) for label, found in notes.items()
-            if any(found)}
+    return {
+        label: "; ".join(note for note in found if note)
+        for label, found in notes.items()
+        if any(found)
+    }
 
 
 def _suite_text(suite: Suite) -> str:
@@ -213,7 +252,7 @@ class _RunLock:
         self.path = run_dir / LOCK_NAME
         self.handle = None
 
-    def __enter__(self) -> "_RunLock":
+    def __enter__(self) -> _RunLock:
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self.handle = open(self.path, "a+")
         try:
@@ -245,7 +284,7 @@ class _Progress:
             tqdm.monitor_interval = 0
             self.bar = tqdm(total=total, unit="task", file=sys.stderr, dynamic_ncols=True)
 
-    def __enter__(self) -> "_Progress":
+    def __enter__(self) -> _Progress:
         return self
 
     def update(self, task: Task, result: TaskResult) -> None:
@@ -254,34 +293,45 @@ class _Progress:
         if self.bar is not None:
             self.bar.set_postfix_str(f"failed {self.failed} · {task.label}", refresh=False)
             self.bar.update()
-        elif self.enabled and (time.monotonic() - self.last_log >= LOG_EVERY_SECONDS
-                               or self.done == self.total):
+        elif self.enabled and (
+            time.monotonic() - self.last_log >= LOG_EVERY_SECONDS or self.done == self.total
+        ):
             self.last_log = time.monotonic()
             elapsed = self.last_log - self.start
             eta = elapsed / self.done * (self.total - self.done)
-            print(f"fusebench: {self.done}/{self.total} tasks, {self.failed} failed, "
-                  f"{self.total - self.done} left, ETA {eta:.0f} s", file=sys.stderr, flush=True)
+            print(
+                f"fusebench: {self.done}/{self.total} tasks, {self.failed} failed, "
+                f"{self.total - self.done} left, ETA {eta:.0f} s",
+                file=sys.stderr,
+                flush=True,
+            )
 
     def __exit__(self, *exc: Any) -> None:
         if self.bar is not None:
             self.bar.close()
 
 
-def _write_manifest(suite: Suite, run_dir: Path, colour_notes: dict[str, str],
-                    results: list[dict[str, Any]]) -> None:
+def _write_manifest(
+    suite: Suite, run_dir: Path, colour_notes: dict[str, str], results: list[dict[str, Any]]
+) -> None:
     """suite.json: what each label stands for (labels may be chosen freely) and, for every
     configuration, what its plugin was when the run was made (a metric's direction, kind, range,
     citation and summary; each plugin's module, distribution and version), so that reports
     render the run as it was, without the registry; the colour mode and notes, and what the
-    ``[[results]]`` patterns found."""
+    ``[[results]]`` patterns found.
+    """
     manifest = {
-        "suite": suite.name, "source": suite.source, "output": suite.output,
+        "suite": suite.name,
+        "source": suite.source,
+        "output": suite.output,
         "plugins": list(suite.plugins),
         "fusebench": __version__,
         "datasets": [describe_config(c, DATASETS) for c in suite.datasets],
         "algorithms": [describe_config(c, ALGORITHMS) for c in suite.algorithms],
         "metrics": [describe_config(c, METRICS) for c in suite.metrics],
-        "colour": suite.colour, "colour_notes": colour_notes, "results": results,
+        "colour": suite.colour,
+        "colour_notes": colour_notes,
+        "results": results,
     }
     text = json.dumps(manifest, indent=2, default=str) + "\n"
     write_bytes(run_dir / "suite.json", text.encode())
@@ -290,17 +340,25 @@ def _write_manifest(suite: Suite, run_dir: Path, colour_notes: dict[str, str],
 def describe_config(config: PluginConfig, registry: Registry) -> dict[str, Any]:
     """A configuration as suite.json records it: label, name, variant, parameters, the plugin's
     metadata (metrics: :class:`~fusebench.registry.MetricInfo` as a mapping; others: their
-    citation) and :func:`~fusebench.registry.provider`."""
+    citation) and :func:`~fusebench.registry.provider`.
+    """
     plugin = registry.get(config.name, config.variant)
     if plugin.info is not None:
         about = asdict(plugin.info)
         # strict JSON has no Infinity: unbounded ends are written "inf" / "-inf"
-        about["range"] = [bound if math.isfinite(bound) else str(bound)
-                          for bound in map(float, plugin.info.range)]
+        about["range"] = [
+            bound if math.isfinite(bound) else str(bound) for bound in map(float, plugin.info.range)
+        ]
     else:
         about = {"citation": plugin.meta.get("citation", "")}
-    return {"label": config.label, "name": config.name, "variant": config.variant,
-            "params": dict(config.params), **about, **provider(plugin)}
+    return {
+        "label": config.label,
+        "name": config.name,
+        "variant": config.variant,
+        "params": dict(config.params),
+        **about,
+        **provider(plugin),
+    }
 
 
 def write_results(results: pd.DataFrame, path: str | Path) -> Path:

@@ -18,9 +18,9 @@ import sys
 import threading
 import time
 from collections import deque
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from multiprocessing.connection import wait
-from typing import Callable, Sequence
 
 from ..errors import FuseBenchError
 from .plan import Chunk
@@ -68,8 +68,8 @@ class _Worker:
         self.process.start()
         child.close()
         self.chunk: Chunk | None = None
-        self.left: list = []          # tasks of the chunk without a result yet; the first runs
-        self.deadline = 0.0           # when the running task times out
+        self.left: list = []  # tasks of the chunk without a result yet; the first runs
+        self.deadline = 0.0  # when the running task times out
 
     def assign(self, chunk: Chunk) -> None:
         self.chunk, self.left = chunk, list(chunk.tasks)
@@ -117,8 +117,9 @@ class LocalScheduler:
                             result = worker.connection.recv()
                         except (EOFError, OSError):
                             worker.process.join(STOP_GRACE_SECONDS)  # for its exit code
-                            reason = (f"the worker process died (exit code "
-                                      f"{worker.process.exitcode})")
+                            reason = (
+                                f"the worker process died (exit code {worker.process.exitcode})"
+                            )
                         else:
                             worker.left.pop(0)
                             worker.deadline = time.monotonic() + self.timeout
@@ -141,8 +142,9 @@ class LocalScheduler:
             worker.assign(queue.popleft())
             worker.deadline = time.monotonic() + self.timeout
 
-    def _replace(self, worker: _Worker, reason: str, queue: deque, on_result: ResultCallback,
-                 context) -> _Worker:
+    def _replace(
+        self, worker: _Worker, reason: str, queue: deque, on_result: ResultCallback, context
+    ) -> _Worker:
         """Fail the worker's current task, requeue the rest of its chunk, start a new worker.
 
         The current task is the first without a result (its clock started with the previous
@@ -188,34 +190,40 @@ class DaskScheduler:
         try:
             import distributed  # noqa: F401
         except ImportError:
-            raise FuseBenchError("the dask schedulers need dask.distributed: "
-                                 "pip install 'fusebench[dask]'") from None
+            raise FuseBenchError(
+                "the dask schedulers need dask.distributed: pip install 'fusebench[dask]'"
+            ) from None
         self.address, self.workers = address, workers
         self.name = "dask" if address else "dask-local"
-
 
     def run(self, chunks: Sequence[Chunk], on_result: ResultCallback) -> None:
         from distributed import Client, LocalCluster, as_completed
 
         cluster = None
         if self.address is None:
-            cluster = LocalCluster(n_workers=self.workers, threads_per_worker=1, processes=True,
-                                   dashboard_address=None)
+            cluster = LocalCluster(
+                n_workers=self.workers, threads_per_worker=1, processes=True, dashboard_address=None
+            )
         try:
             with Client(cluster if cluster is not None else self.address) as client:
-                futures = {client.submit(execute_chunk, chunk, pure=False): chunk
-                           for chunk in chunks}
+                futures = {
+                    client.submit(execute_chunk, chunk, pure=False): chunk for chunk in chunks
+                }
                 for future in as_completed(futures):
                     chunk = futures[future]
                     try:
                         results = future.result()
                     except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker
-                        results = [failed_task(t, f"{t.label}: dask: {type(exc).__name__}: {exc}")
-                                   for t in chunk.tasks]
+                        results = [
+                            failed_task(t, f"{t.label}: dask: {type(exc).__name__}: {exc}")
+                            for t in chunk.tasks
+                        ]
                     for result in results:
                         on_result(result)
         except OSError as exc:
-            raise FuseBenchError(f"cannot reach the dask scheduler at {self.address}: {exc}") from None
+            raise FuseBenchError(
+                f"cannot reach the dask scheduler at {self.address}: {exc}"
+            ) from None
         finally:
             if cluster is not None:
                 cluster.close()
@@ -229,11 +237,14 @@ def make_scheduler(kind: str, workers: int, timeout: float, address: str | None)
         return LocalScheduler(workers, timeout)
     if kind == "dask-local":
         if address:
-            raise FuseBenchError("--address is for --scheduler dask; dask-local starts its own cluster")
+            raise FuseBenchError(
+                "--address is for --scheduler dask; dask-local starts its own cluster"
+            )
         return DaskScheduler(None, workers)
     if kind == "dask":
         if not address:
-            raise FuseBenchError("--scheduler dask needs --address tcp://HOST:PORT of a running "
-                                 "dask scheduler")
+            raise FuseBenchError(
+                "--scheduler dask needs --address tcp://HOST:PORT of a running dask scheduler"
+            )
         return DaskScheduler(address, workers)
     raise FuseBenchError(f"unknown scheduler {kind!r}; valid: {', '.join(SCHEDULERS)}")

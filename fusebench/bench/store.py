@@ -24,9 +24,10 @@ from __future__ import annotations
 import json
 import sqlite3
 import time
+from collections.abc import Iterable, Sequence
 from datetime import datetime, timezone
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 import pandas as pd
 
@@ -36,8 +37,20 @@ from .work import OK, TaskResult
 
 STORE_NAME = "results.sqlite"
 SCHEMA_VERSION = 1
-RESULT_COLUMNS = ("dataset", "sample", "algorithm", "params", "metric", "variant", "value",
-                  "status", "error", "seconds", "origin", "metric_label")
+RESULT_COLUMNS = (
+    "dataset",
+    "sample",
+    "algorithm",
+    "params",
+    "metric",
+    "variant",
+    "value",
+    "status",
+    "error",
+    "seconds",
+    "origin",
+    "metric_label",
+)
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS meta (key TEXT PRIMARY KEY, value TEXT NOT NULL);
@@ -96,8 +109,10 @@ class ResultStore:
             if version is None:
                 self.db.execute("INSERT INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
             elif int(version[0]) != SCHEMA_VERSION:
-                raise FuseBenchError(f"{self.path}: store schema {version[0]}, this fusebench "
-                                     f"reads {SCHEMA_VERSION}; use a new run directory")
+                raise FuseBenchError(
+                    f"{self.path}: store schema {version[0]}, this fusebench "
+                    f"reads {SCHEMA_VERSION}; use a new run directory"
+                )
         except sqlite3.DatabaseError as exc:
             raise FuseBenchError(f"{self.path}: not a readable fusebench store ({exc})") from None
         # the labels recorded with each score (for people reading the database), from begin_run
@@ -105,7 +120,8 @@ class ResultStore:
 
     def _add_missing_columns(self) -> None:
         """Columns added since schema 1 (stores of earlier runs lack them; NULL reads as the
-        old meaning)."""
+        old meaning).
+        """
         columns = {row[1] for row in self.db.execute("PRAGMA table_info(planned)")}
         for column in ("origin", "metric_label"):
             if column not in columns:
@@ -114,7 +130,7 @@ class ResultStore:
     def close(self) -> None:
         self.db.close()
 
-    def __enter__(self) -> "ResultStore":
+    def __enter__(self) -> ResultStore:
         return self
 
     def __exit__(self, *exc: Any) -> None:
@@ -130,8 +146,9 @@ class ResultStore:
 
     def kept_images(self) -> dict[str, tuple[str, str]]:
         """Fusion key → (relative path, SHA-256) of every kept fused image."""
-        rows = self.db.execute("SELECT fusion_key, path, content_hash FROM fused "
-                               "WHERE path IS NOT NULL")
+        rows = self.db.execute(
+            "SELECT fusion_key, path, content_hash FROM fused WHERE path IS NOT NULL"
+        )
         return {key: (path, digest) for key, path, digest in rows}
 
     def latest_run(self) -> int | None:
@@ -140,25 +157,60 @@ class ResultStore:
 
     # --- writing -------------------------------------------------------------------------------
 
-    def begin_run(self, suite_name: str, suite_source: str, suite_hash: str, suite_text: str,
-                  version: str, scheduler: str, workers: int, provenance: dict[str, Any],
-                  planned: Sequence[PlannedScore]) -> int:
+    def begin_run(
+        self,
+        suite_name: str,
+        suite_source: str,
+        suite_hash: str,
+        suite_text: str,
+        version: str,
+        scheduler: str,
+        workers: int,
+        provenance: dict[str, Any],
+        planned: Sequence[PlannedScore],
+    ) -> int:
         """Record a new run and its planned scores; returns the run id."""
         with self._transaction():
             cursor = self.db.execute(
                 "INSERT INTO runs (started_at, status, suite_name, suite_source, suite_hash, "
                 "suite_text, fusebench_version, scheduler, workers, provenance) "
                 "VALUES (?, 'running', ?, ?, ?, ?, ?, ?, ?, ?)",
-                (now_iso(), suite_name, suite_source, suite_hash, suite_text, version, scheduler,
-                 workers, json.dumps(provenance, sort_keys=True)))
+                (
+                    now_iso(),
+                    suite_name,
+                    suite_source,
+                    suite_hash,
+                    suite_text,
+                    version,
+                    scheduler,
+                    workers,
+                    json.dumps(provenance, sort_keys=True),
+                ),
+            )
             run_id = cursor.lastrowid
             self.db.executemany(
                 "INSERT INTO planned (run_id, position, score_key, fusion_key, dataset, sample, "
                 "algorithm, params, metric, variant, metric_params, origin, metric_label) "
                 "VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
-                [(run_id, p.position, p.score_key, p.fusion_key, p.dataset, p.sample, p.algorithm,
-                  p.params, p.metric, p.variant, p.metric_params, p.origin, p.metric_label)
-                 for p in planned])
+                [
+                    (
+                        run_id,
+                        p.position,
+                        p.score_key,
+                        p.fusion_key,
+                        p.dataset,
+                        p.sample,
+                        p.algorithm,
+                        p.params,
+                        p.metric,
+                        p.variant,
+                        p.metric_params,
+                        p.origin,
+                        p.metric_label,
+                    )
+                    for p in planned
+                ],
+            )
         self._labels = {p.score_key: p for p in planned}
         return run_id
 
@@ -171,27 +223,72 @@ class ResultStore:
         with self._transaction():
             if result.error is None and not result.reused:
                 path, digest = kept or (None, None)
-                self.db.execute("INSERT OR REPLACE INTO fused VALUES (?, ?, ?, ?, ?)",
-                                (result.key, path, digest, result.fusion_seconds, run_id))
+                self.db.execute(
+                    "INSERT OR REPLACE INTO fused VALUES (?, ?, ?, ?, ?)",
+                    (result.key, path, digest, result.fusion_seconds, run_id),
+                )
             rows = []
             for item in result.scores:
                 label = self._labels.get(item.key)
-                names = ((label.dataset, label.sample, label.algorithm, label.metric,
-                          label.variant, label.metric_params) if label else (None,) * 6)
-                rows.append((item.key, result.key, *names, item.value, item.seconds, item.status,
-                             item.error, run_id, recorded))
-            self.db.executemany("INSERT OR REPLACE INTO scores VALUES "
-                                "(?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)", rows)
-            self.db.execute("INSERT OR REPLACE INTO tasks VALUES (?, ?, ?, ?, ?, ?, ?)",
-                            (run_id, result.key, "failed" if result.failed else OK,
-                             result.started, result.seconds, result.fusion_seconds, result.error))
+                names = (
+                    (
+                        label.dataset,
+                        label.sample,
+                        label.algorithm,
+                        label.metric,
+                        label.variant,
+                        label.metric_params,
+                    )
+                    if label
+                    else (None,) * 6
+                )
+                rows.append(
+                    (
+                        item.key,
+                        result.key,
+                        *names,
+                        item.value,
+                        item.seconds,
+                        item.status,
+                        item.error,
+                        run_id,
+                        recorded,
+                    )
+                )
+            self.db.executemany(
+                "INSERT OR REPLACE INTO scores VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",
+                rows,
+            )
+            self.db.execute(
+                "INSERT OR REPLACE INTO tasks VALUES (?, ?, ?, ?, ?, ?, ?)",
+                (
+                    run_id,
+                    result.key,
+                    "failed" if result.failed else OK,
+                    result.started,
+                    result.seconds,
+                    result.fusion_seconds,
+                    result.error,
+                ),
+            )
             label = self._labels.get(result.scores[0].key) if result.scores else None
             if result.registration and label is not None:
                 self.db.executemany(
                     "INSERT OR REPLACE INTO registrations VALUES (?, ?, ?, ?, ?, ?, ?, ?)",
-                    [(label.dataset, label.sample, found["source"], found["scale"], found["dx"],
-                      found["dy"], json.dumps(found["crop"]), run_id)
-                     for found in result.registration])
+                    [
+                        (
+                            label.dataset,
+                            label.sample,
+                            found["source"],
+                            found["scale"],
+                            found["dx"],
+                            found["dy"],
+                            json.dumps(found["crop"]),
+                            run_id,
+                        )
+                        for found in result.registration
+                    ],
+                )
 
     def mark_abandoned_runs(self) -> None:
         """Runs still marked running were killed (the caller holds the directory's lock)."""
@@ -200,8 +297,10 @@ class ResultStore:
 
     def finish_run(self, run_id: int, status: str) -> None:
         with self._transaction():
-            self.db.execute("UPDATE runs SET finished_at = ?, status = ? WHERE run_id = ?",
-                            (now_iso(), status, run_id))
+            self.db.execute(
+                "UPDATE runs SET finished_at = ?, status = ? WHERE run_id = ?",
+                (now_iso(), status, run_id),
+            )
 
     def _transaction(self):
         return _Transaction(self.db)
@@ -220,7 +319,9 @@ class ResultStore:
             "coalesce(s.status, 'pending'), s.error, s.seconds, coalesce(p.origin, ''), "
             "coalesce(p.metric_label, '') FROM planned p "
             "LEFT JOIN scores s ON s.score_key = p.score_key WHERE p.run_id = ? "
-            "ORDER BY p.position", (run_id,)).fetchall()
+            "ORDER BY p.position",
+            (run_id,),
+        ).fetchall()
         table = pd.DataFrame(rows, columns=list(RESULT_COLUMNS))
         return table.astype({"value": float, "seconds": float})
 
@@ -242,20 +343,35 @@ class ResultStore:
 
     def task_summary(self, run_id: int) -> dict[str, Any]:
         """Counts and timings of a run's computed tasks, and its planned scores by status."""
-        counts = dict(self.db.execute("SELECT status, count(*) FROM tasks WHERE run_id = ? "
-                                      "GROUP BY status", (run_id,)).fetchall())
-        seconds = self.db.execute("SELECT sum(seconds), max(seconds) FROM tasks WHERE run_id = ?",
-                                  (run_id,)).fetchone()
-        scores = dict(self.db.execute(
-            "SELECT coalesce(s.status, 'pending'), count(*) FROM planned p LEFT JOIN scores s "
-            "ON s.score_key = p.score_key WHERE p.run_id = ? GROUP BY 1", (run_id,)).fetchall())
+        counts = dict(
+            self.db.execute(
+                "SELECT status, count(*) FROM tasks WHERE run_id = ? GROUP BY status", (run_id,)
+            ).fetchall()
+        )
+        seconds = self.db.execute(
+            "SELECT sum(seconds), max(seconds) FROM tasks WHERE run_id = ?", (run_id,)
+        ).fetchone()
+        scores = dict(
+            self.db.execute(
+                "SELECT coalesce(s.status, 'pending'), count(*) FROM planned p LEFT JOIN scores s "
+                "ON s.score_key = p.score_key WHERE p.run_id = ? GROUP BY 1",
+                (run_id,),
+            ).fetchall()
+        )
         slowest = self.db.execute(
             "SELECT p.dataset, p.sample, p.algorithm, t.seconds FROM tasks t JOIN "
             "(SELECT DISTINCT run_id, fusion_key, dataset, sample, algorithm FROM planned) p "
             "ON p.run_id = t.run_id AND p.fusion_key = t.fusion_key WHERE t.run_id = ? "
-            "ORDER BY t.seconds DESC LIMIT 5", (run_id,)).fetchall()
-        return {"tasks": counts, "task_seconds_total": seconds[0] or 0.0,
-                "task_seconds_max": seconds[1] or 0.0, "scores": scores, "slowest": slowest}
+            "ORDER BY t.seconds DESC LIMIT 5",
+            (run_id,),
+        ).fetchall()
+        return {
+            "tasks": counts,
+            "task_seconds_total": seconds[0] or 0.0,
+            "task_seconds_max": seconds[1] or 0.0,
+            "scores": scores,
+            "slowest": slowest,
+        }
 
 
 class _Transaction:

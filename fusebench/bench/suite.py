@@ -74,9 +74,10 @@ import math
 import os
 import re
 import sys
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 from ..color import COLOUR_MODES
 from ..datasets.results import ResultsPattern, parse_pattern, split_static
@@ -89,9 +90,18 @@ else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
 OUTPUT_MODES = ("image", "raw")
-SUITE_KEYS = ("name", "run_dir", "output", "keep_fused", "timeout", "plugins", "register", "colour",
-              "metrics")
-RENAMED_KEYS = {"output_mode": "output_mode was renamed output (\"image\" or \"raw\")"}
+SUITE_KEYS = (
+    "name",
+    "run_dir",
+    "output",
+    "keep_fused",
+    "timeout",
+    "plugins",
+    "register",
+    "colour",
+    "metrics",
+)
+RENAMED_KEYS = {"output_mode": 'output_mode was renamed output ("image" or "raw")'}
 TOP_LEVEL_KEYS = ("suite", "datasets", "algorithms", "results", "metrics")
 RESULTS_KEYS = ("pattern", "label", "datasets")
 DEFAULT_TIMEOUT = 900.0
@@ -250,8 +260,9 @@ class SuiteValidationError(SuiteError):
         super().__init__(f"{source}: {count} problem{'' if count == 1 else 's'}: {listed}")
 
 
-def load_suite(path: str | Path, run_dir: str | Path | None = None,
-               root: str | Path | None = None) -> Suite:
+def load_suite(
+    path: str | Path, run_dir: str | Path | None = None, root: str | Path | None = None
+) -> Suite:
     """Read and validate a suite file.
 
     Parameters
@@ -278,8 +289,9 @@ def load_suite(path: str | Path, run_dir: str | Path | None = None,
     return suite
 
 
-def validate_suite(path: str | Path, run_dir: str | Path | None = None,
-                   root: str | Path | None = None) -> list[SuiteProblem]:
+def validate_suite(
+    path: str | Path, run_dir: str | Path | None = None, root: str | Path | None = None
+) -> list[SuiteProblem]:
     """The problems of a suite file, as :func:`load_suite` finds them.
 
     Parameters
@@ -295,9 +307,14 @@ def validate_suite(path: str | Path, run_dir: str | Path | None = None,
     return _load(Path(path), run_dir, root)[1]
 
 
-def parse_suite(document: Mapping[str, Any], source: str = "<suite>", default_name: str = "suite",
-                run_dir: str | Path | None = None, root: str | Path | None = None,
-                text: str | None = None) -> Suite:
+def parse_suite(
+    document: Mapping[str, Any],
+    source: str = "<suite>",
+    default_name: str = "suite",
+    run_dir: str | Path | None = None,
+    root: str | Path | None = None,
+    text: str | None = None,
+) -> Suite:
     """Validate a parsed suite document (the dict a TOML file gives).
 
     Parameters
@@ -326,7 +343,8 @@ def parse_suite(document: Mapping[str, Any], source: str = "<suite>", default_na
     """
     content = json.dumps(document, sort_keys=True, default=str).encode()
     suite, problems = _Parser(document, text, run_dir, root).parse(
-        source, default_name, hashlib.sha256(content).hexdigest())
+        source, default_name, hashlib.sha256(content).hexdigest()
+    )
     if problems:
         raise SuiteValidationError(source, problems)
     return suite
@@ -349,8 +367,9 @@ def _load(path: Path, run_dir, root) -> tuple[Suite | None, list[SuiteProblem]]:
             return None, [SuiteProblem(None, f"invalid TOML ({exc})")]
         message = TOML_POSITION.sub(f" (column {position[2]})", str(exc))
         return None, [SuiteProblem(int(position[1]), f"invalid TOML: {message}")]
-    return _Parser(document, text, run_dir, root).parse(str(path), path.stem,
-                                                        hashlib.sha256(data).hexdigest())
+    return _Parser(document, text, run_dir, root).parse(
+        str(path), path.stem, hashlib.sha256(data).hexdigest()
+    )
 
 
 class _Parser:
@@ -367,13 +386,16 @@ class _Parser:
     def problem(self, line: int | None, message: str) -> None:
         self.problems.append(SuiteProblem(line, message))
 
-    def parse(self, source: str, default_name: str,
-              content_hash: str) -> tuple[Suite | None, list[SuiteProblem]]:
+    def parse(
+        self, source: str, default_name: str, content_hash: str
+    ) -> tuple[Suite | None, list[SuiteProblem]]:
         document, lines = self.document, self.lines
         for key in document:
             if key not in TOP_LEVEL_KEYS:
-                self.problem(lines.table_line(key) or lines.key_line(key, -1),
-                             f"unknown key {key} at the top level; valid: {', '.join(TOP_LEVEL_KEYS)}")
+                self.problem(
+                    lines.table_line(key) or lines.key_line(key, -1),
+                    f"unknown key {key} at the top level; valid: {', '.join(TOP_LEVEL_KEYS)}",
+                )
         suite_header = lines.table_header("suite")
         settings = document.get("suite", {})
         if not isinstance(settings, Mapping):
@@ -385,36 +407,56 @@ class _Parser:
 
         for key in settings:
             if key not in SUITE_KEYS:
-                self.problem(setting_line(key), RENAMED_KEYS.get(key) or
-                             f"unknown key {key} in [suite]; valid: {', '.join(SUITE_KEYS)}")
+                self.problem(
+                    setting_line(key),
+                    RENAMED_KEYS.get(key)
+                    or f"unknown key {key} in [suite]; valid: {', '.join(SUITE_KEYS)}",
+                )
         name = settings.get("name", default_name)
         if not isinstance(name, str) or not PLAIN_NAME.fullmatch(name):
-            self.problem(setting_line("name"), "[suite] name must be a plain name "
-                                               f"(letters, digits, '.', '_', '-'), got {name!r}")
+            self.problem(
+                setting_line("name"),
+                f"[suite] name must be a plain name (letters, digits, '.', '_', '-'), got {name!r}",
+            )
             name = default_name
         output = settings.get("output", "image")
         if output not in OUTPUT_MODES:
-            self.problem(setting_line("output"),
-                         "[suite] output is now \"image\" or \"raw\" (what the metrics see), "
-                         f"got {output!r}; the run directory is run_dir")
+            self.problem(
+                setting_line("output"),
+                '[suite] output is now "image" or "raw" (what the metrics see), '
+                f"got {output!r}; the run directory is run_dir",
+            )
         run_dir = settings.get("run_dir", f"runs/{name}")
         if not isinstance(run_dir, str) or not run_dir:
-            self.problem(setting_line("run_dir"),
-                         f"[suite] run_dir must be a directory path, got {run_dir!r}")
+            self.problem(
+                setting_line("run_dir"),
+                f"[suite] run_dir must be a directory path, got {run_dir!r}",
+            )
         timeout = settings.get("timeout", DEFAULT_TIMEOUT)
-        if (isinstance(timeout, bool) or not isinstance(timeout, (int, float))
-                or not math.isfinite(timeout) or timeout <= 0):
-            self.problem(setting_line("timeout"),
-                         f"[suite] timeout must be a positive number of seconds, got {timeout!r}")
+        if (
+            isinstance(timeout, bool)
+            or not isinstance(timeout, (int, float))
+            or not math.isfinite(timeout)
+            or timeout <= 0
+        ):
+            self.problem(
+                setting_line("timeout"),
+                f"[suite] timeout must be a positive number of seconds, got {timeout!r}",
+            )
         register = settings.get("register", False)
         if not isinstance(register, bool):
-            self.problem(setting_line("register"),
-                         f"[suite] register must be true or false, got {register!r}")
+            self.problem(
+                setting_line("register"),
+                f"[suite] register must be true or false, got {register!r}",
+            )
 
         colour = settings.get("colour", "luminance")
         if colour not in COLOUR_MODES:
-            self.problem(setting_line("colour"), f"[suite] colour must be one of "
-                                                 f"{', '.join(map(repr, COLOUR_MODES))}, got {colour!r}")
+            self.problem(
+                setting_line("colour"),
+                f"[suite] colour must be one of "
+                f"{', '.join(map(repr, COLOUR_MODES))}, got {colour!r}",
+            )
 
         plugins = self.plugins(settings.get("plugins", []), source, setting_line("plugins"))
         # the cross-checks (--root, keep_fused) only speak when their section is otherwise valid
@@ -425,49 +467,78 @@ class _Parser:
         before = len(self.problems)
         algorithms = self.section(document.get("algorithms", []), ALGORITHMS)
         keep = settings.get("keep_fused", "all")
-        keep_fused = self.keep_fused(keep, algorithms, setting_line("keep_fused"),
-                                     checked=len(self.problems) == before)
+        keep_fused = self.keep_fused(
+            keep, algorithms, setting_line("keep_fused"), checked=len(self.problems) == before
+        )
         if "metrics" in settings:
             if "metrics" in document:
-                self.problem(setting_line("metrics"),
-                             "metrics are listed both at the top level and in [suite]; keep one list")
+                self.problem(
+                    setting_line("metrics"),
+                    "metrics are listed both at the top level and in [suite]; keep one list",
+                )
             metrics = self.section(settings["metrics"], METRICS, header=suite_header, tables=False)
         else:
             metrics = self.section(document.get("metrics", []), METRICS)
-        results = self.results(document.get("results", []), datasets, algorithms,
-                               _suite_folder(source))
+        results = self.results(
+            document.get("results", []), datasets, algorithms, _suite_folder(source)
+        )
         if results and register:
-            self.problem(setting_line("register"), "[suite] register = true aligns and crops the "
-                                                   "sources, which [[results]] images were not made "
-                                                   "from; register their sources apart")
+            self.problem(
+                setting_line("register"),
+                "[suite] register = true aligns and crops the "
+                "sources, which [[results]] images were not made "
+                "from; register their sources apart",
+            )
         if not document.get("datasets"):
             self.problem(None, "no [[datasets]] listed")
         if not settings.get("metrics", document.get("metrics")):
-            self.problem(None, "no metrics listed (e.g. metrics = [\"rmse\", \"ssim\"] in [suite])")
+            self.problem(None, 'no metrics listed (e.g. metrics = ["rmse", "ssim"] in [suite])')
         if self.problems:
             return None, sorted(self.problems, key=lambda p: (p.line is None, p.line or 0))
-        return Suite(name, Path(self.run_dir if self.run_dir is not None else run_dir), output, keep_fused,
-                     keep == "all", float(timeout), datasets, algorithms, metrics, source, content_hash,
-                     plugins, register, results, colour), []
+        return Suite(
+            name,
+            Path(self.run_dir if self.run_dir is not None else run_dir),
+            output,
+            keep_fused,
+            keep == "all",
+            float(timeout),
+            datasets,
+            algorithms,
+            metrics,
+            source,
+            content_hash,
+            plugins,
+            register,
+            results,
+            colour,
+        ), []
 
     def plugins(self, value: Any, source: str, line: int | None) -> tuple[str, ...]:
         """Import the suite's plugin modules (files relative to the suite file) before its names
-        are checked."""
+        are checked.
+        """
         if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
-            self.problem(line, f"[suite] plugins must be a list of module names or .py files, "
-                               f"got {value!r}")
+            self.problem(
+                line, f"[suite] plugins must be a list of module names or .py files, got {value!r}"
+            )
             return ()
         base = _suite_folder(source)
-        plugins = tuple(str((base / spec).resolve()) if spec.endswith(".py") else spec
-                        for spec in value)
+        plugins = tuple(
+            str((base / spec).resolve()) if spec.endswith(".py") else spec for spec in value
+        )
         try:
             import_plugins(plugins)
         except FuseBenchError as exc:
             self.problem(line, str(exc))
         return plugins
 
-    def results(self, entries: Any, datasets: tuple[PluginConfig, ...],
-                algorithms: tuple[PluginConfig, ...], base: Path) -> tuple[ResultsConfig, ...]:
+    def results(
+        self,
+        entries: Any,
+        datasets: tuple[PluginConfig, ...],
+        algorithms: tuple[PluginConfig, ...],
+        base: Path,
+    ) -> tuple[ResultsConfig, ...]:
         """Validate the ``[[results]]`` tables: pattern, label, dataset labels, folders."""
         if not isinstance(entries, list):
             self.problem(self.lines.key_line("results", -1), "results must be [[results]] tables")
@@ -482,13 +553,15 @@ class _Parser:
                 return (self.lines.key_line(key, header) if header is not None else None) or line
 
             if not isinstance(entry, Mapping):
-                self.problem(line, f"{where}: expected a table with pattern = \"...\"")
+                self.problem(line, f'{where}: expected a table with pattern = "..."')
                 continue
             before = len(self.problems)
             for key in entry:
                 if key not in RESULTS_KEYS:
-                    self.problem(key_line(key), f"{where}: unknown key {key}; valid: "
-                                                f"{', '.join(RESULTS_KEYS)}")
+                    self.problem(
+                        key_line(key),
+                        f"{where}: unknown key {key}; valid: {', '.join(RESULTS_KEYS)}",
+                    )
             try:
                 pattern = parse_pattern(entry.get("pattern"), entry.get("label"))
             except FuseBenchError as exc:
@@ -496,25 +569,35 @@ class _Parser:
                 continue
             served = entry.get("datasets", [])
             if not isinstance(served, list) or not all(isinstance(d, str) for d in served):
-                self.problem(key_line("datasets"), f"{where}: datasets must be a list of dataset "
-                                                   f"labels, got {served!r}")
+                self.problem(
+                    key_line("datasets"),
+                    f"{where}: datasets must be a list of dataset labels, got {served!r}",
+                )
                 continue
             unknown = [label for label in served if label not in by_label]
             if unknown:
-                self.problem(key_line("datasets"),
-                             f"{where}: unknown dataset label(s) {', '.join(map(repr, unknown))}; "
-                             f"labels: {', '.join(by_label) or 'none'}")
+                self.problem(
+                    key_line("datasets"),
+                    f"{where}: unknown dataset label(s) {', '.join(map(repr, unknown))}; "
+                    f"labels: {', '.join(by_label) or 'none'}",
+                )
                 continue
             if pattern.label is not None:
                 if pattern.label in labels:
-                    self.problem(key_line("label"), f"{where}: label {pattern.label!r} is already "
-                                                    "an algorithm's or another result's label")
+                    self.problem(
+                        key_line("label"),
+                        f"{where}: label {pattern.label!r} is already "
+                        "an algorithm's or another result's label",
+                    )
                 labels.add(pattern.label)
             for dataset in [by_label[label] for label in served] or list(datasets):
                 root = dataset.params.get("root")
                 if pattern.uses_root and not root:
-                    self.problem(key_line("pattern"), f"{where}: {{root}} needs a root folder, and "
-                                                      f"dataset {dataset.label} has none")
+                    self.problem(
+                        key_line("pattern"),
+                        f"{where}: {{root}} needs a root folder, and "
+                        f"dataset {dataset.label} has none",
+                    )
                     continue
                 folder = split_static(pattern.resolve(base, root))[0]
                 if not folder.is_dir():
@@ -525,8 +608,9 @@ class _Parser:
                 configs.append(ResultsConfig(pattern, tuple(served), base))
         return tuple(configs)
 
-    def keep_fused(self, value: Any, algorithms: tuple[PluginConfig, ...], line: int | None,
-                   checked: bool) -> frozenset[str]:
+    def keep_fused(
+        self, value: Any, algorithms: tuple[PluginConfig, ...], line: int | None, checked: bool
+    ) -> frozenset[str]:
         """Resolve ``keep_fused`` to labels; unknown labels are a problem when ``checked``."""
         labels = [config.label for config in algorithms]
         if value == "all":
@@ -534,25 +618,34 @@ class _Parser:
         if value == "none":
             return frozenset()
         if not isinstance(value, list) or not all(isinstance(label, str) for label in value):
-            self.problem(line, "[suite] keep_fused must be \"all\", \"none\" or a list of algorithm labels, "
-                               f"got {value!r}")
+            self.problem(
+                line,
+                '[suite] keep_fused must be "all", "none" or a list of algorithm labels, '
+                f"got {value!r}",
+            )
             return frozenset()
         unknown = [label for label in value if label not in labels]
         if unknown and checked:
-            self.problem(line, f"[suite] keep_fused names unknown algorithm label(s) "
-                               f"{', '.join(map(repr, unknown))}; labels: {', '.join(labels) or 'none'}")
+            self.problem(
+                line,
+                f"[suite] keep_fused names unknown algorithm label(s) "
+                f"{', '.join(map(repr, unknown))}; labels: {', '.join(labels) or 'none'}",
+            )
         return frozenset(value)
 
-    def section(self, entries: Any, registry: Registry, header: int = -1,
-                tables: bool = True) -> tuple[PluginConfig, ...]:
+    def section(
+        self, entries: Any, registry: Registry, header: int = -1, tables: bool = True
+    ) -> tuple[PluginConfig, ...]:
         """Validate the entries of one section; labels (metrics: name and variant) must be unique.
 
         ``header`` and ``tables`` say where the entries are written (see :meth:`_Lines.places`).
         """
         section = f"{registry.kind}s"
         if not isinstance(entries, list):
-            self.problem(self.lines.key_line(section, header),
-                         f"{section} must be a list (use [[{section}]] tables)")
+            self.problem(
+                self.lines.key_line(section, header),
+                f"{section} must be a list (use [[{section}]] tables)",
+            )
             return ()
         places = self.lines.places(section, entries, header, tables)
         configs, seen, repeated = [], set(), set()
@@ -562,15 +655,19 @@ class _Parser:
             for config in self.entry(entry, registry, where, line, entry_header):
                 if config.label in seen and config.label not in repeated:
                     repeated.add(config.label)
-                    hint = ("list each metric variant once" if registry is METRICS
-                            else "give the entries distinct labels (label = \"...\")")
+                    hint = (
+                        "list each metric variant once"
+                        if registry is METRICS
+                        else 'give the entries distinct labels (label = "...")'
+                    )
                     self.problem(line, f"{where}: {config.label!r} listed more than once; {hint}")
                 seen.add(config.label)
                 configs.append(config)
         return tuple(configs)
 
-    def entry(self, entry: Any, registry: Registry, where: str, line: int | None,
-              header: int | None) -> list[PluginConfig]:
+    def entry(
+        self, entry: Any, registry: Registry, where: str, line: int | None, header: int | None
+    ) -> list[PluginConfig]:
         """The configurations of one entry (several for a parameter grid); none after a problem."""
 
         def key_line(key: str) -> int | None:
@@ -583,19 +680,23 @@ class _Parser:
             return []
         name, variant, label = (entry.get(key) for key in ENTRY_KEYS)
         if not isinstance(name, str) or not name:
-            self.problem(line, f"{where}: missing name = \"...\"")
+            self.problem(line, f'{where}: missing name = "..."')
             return []
         if variant is not None and not isinstance(variant, str):
             self.problem(key_line("variant"), f"{where}: variant must be a string, got {variant!r}")
             return []
         before = len(self.problems)
         if label is not None and (not isinstance(label, str) or not label.strip()):
-            self.problem(key_line("label"), f"{where}: label must be a non-empty string, got {label!r}")
+            self.problem(
+                key_line("label"), f"{where}: label must be a non-empty string, got {label!r}"
+            )
         given = {k: v for k, v in entry.items() if k not in ENTRY_KEYS}
         if "metrics" in given and registry is not METRICS:
             # TOML puts a `metrics = [...]` line written after a table header into that table.
-            self.problem(key_line("metrics"),
-                         f"{where}: metrics belong in [suite] (or at the top level, before the first table)")
+            self.problem(
+                key_line("metrics"),
+                f"{where}: metrics belong in [suite] (or at the top level, before the first table)",
+            )
             del given["metrics"]
         try:
             plugin = registry.get(name, variant)
@@ -612,11 +713,16 @@ class _Parser:
         for key, value in given.items():
             if _is_grid(plugin, key, value):
                 if registry is not ALGORITHMS:
-                    self.problem(key_line(key), f"{where}: {key}: parameter grids (arrays of values) "
-                                                f"are only for [[algorithms]]")
+                    self.problem(
+                        key_line(key),
+                        f"{where}: {key}: parameter grids (arrays of values) "
+                        f"are only for [[algorithms]]",
+                    )
                     continue
                 if not value:
-                    self.problem(key_line(key), f"{where}: {key} = [] is an empty grid (no value to try)")
+                    self.problem(
+                        key_line(key), f"{where}: {key} = [] is an empty grid (no value to try)"
+                    )
                     continue
                 grids[key] = tries = [_from_toml(v) for v in value]
             else:
@@ -628,7 +734,9 @@ class _Parser:
                 except FuseBenchError as exc:
                     # the entry is named already; drop the plugin prefix the registry adds
                     message = str(exc).removeprefix(f"{plugin.kind} {plugin.key}: ")
-                    self.problem(root_line if key == "root" else key_line(key), f"{where}: {message}")
+                    self.problem(
+                        root_line if key == "root" else key_line(key), f"{where}: {message}"
+                    )
         if len(self.problems) > before:
             return []
 
@@ -642,8 +750,12 @@ class _Parser:
             if label is None:
                 # several configurations of one algorithm are the norm (levels, rules), so their
                 # parameters go into the label; a dataset or metric is named by itself
-                text = _default_label(plugin.name, plugin.variant, registry.default_variant(plugin.name),
-                                      params if registry is ALGORITHMS else {})
+                text = _default_label(
+                    plugin.name,
+                    plugin.variant,
+                    registry.default_variant(plugin.name),
+                    params if registry is ALGORITHMS else {},
+                )
             else:
                 text = config_label(label, {k: bound[k] for k in grids})
             configs.append(PluginConfig(text, plugin.name, plugin.variant, params))
@@ -653,7 +765,7 @@ class _Parser:
 
     def check_root(self, root: Any, where: str, line: int | None) -> None:
         if not str(root):
-            self.problem(line, f"{where}: no root folder given (root = \"...\" or --root)")
+            self.problem(line, f'{where}: no root folder given (root = "..." or --root)')
         elif not Path(root).expanduser().exists():
             self.problem(line, f"{where}: root folder {str(root)!r} does not exist")
         elif not Path(root).expanduser().is_dir():
@@ -748,13 +860,20 @@ class _Lines:
                     continue
                 key = KEY.match(line)
                 if key:
-                    self.keys.append((number, next(k for k in key.groups() if k is not None),
-                                      len(self.headers) - 1))
+                    self.keys.append(
+                        (
+                            number,
+                            next(k for k in key.groups() if k is not None),
+                            len(self.headers) - 1,
+                        )
+                    )
             depth = max(0, depth + code.count("[") - code.count("]"))
 
     def table_header(self, name: str) -> int:
         """Index of the ``[name]`` header (-1, the top level, when absent)."""
-        return next((i for i, (_, n, array) in enumerate(self.headers) if n == name and not array), -1)
+        return next(
+            (i for i, (_, n, array) in enumerate(self.headers) if n == name and not array), -1
+        )
 
     def table_line(self, name: str) -> int | None:
         """Line of the first ``[name]`` or ``[[name]]`` header."""
@@ -764,15 +883,18 @@ class _Lines:
         """Line of ``key =`` under header number ``header`` (-1: before the first header)."""
         return next((line for line, k, h in self.keys if k == key and h == header), None)
 
-    def places(self, section: str, entries: Any, header: int,
-               tables: bool = True) -> list[tuple[int | None, int | None]]:
+    def places(
+        self, section: str, entries: Any, header: int, tables: bool = True
+    ) -> list[tuple[int | None, int | None]]:
         """Where each entry of a section is: (line, index of its header or None), for every entry.
 
         Entries are ``[[section]]`` tables (when ``tables``) or the items of an array
         ``section = [...]`` under ``header``, found by their quoted names in order.
         """
         if tables:
-            positions = [i for i, (_, n, array) in enumerate(self.headers) if n == section and array]
+            positions = [
+                i for i, (_, n, array) in enumerate(self.headers) if n == section and array
+            ]
             if len(positions) == len(entries):
                 return [(self.headers[i][0], i) for i in positions]
         start = self.key_line(section, header)
@@ -781,8 +903,15 @@ class _Lines:
         places, cursor = [], self.starts[start - 1]
         for entry in entries:
             name = _entry_name(entry)
-            found = [offset for offset in (self.text.find(q + name + q, cursor) for q in "\"'")
-                     if offset >= 0] if name else []
+            found = (
+                [
+                    offset
+                    for offset in (self.text.find(q + name + q, cursor) for q in "\"'")
+                    if offset >= 0
+                ]
+                if name
+                else []
+            )
             if found:
                 cursor = min(found) + 1
                 places.append((bisect.bisect_right(self.starts, cursor - 1), None))

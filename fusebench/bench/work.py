@@ -11,9 +11,9 @@ import hashlib
 import math
 import os
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterator
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -72,8 +72,11 @@ class TaskResult:
 
 def failed_task(task: Task, reason: str) -> TaskResult:
     """A task that produced nothing: every score failed with ``reason``."""
-    return TaskResult(task.key, [ScoreResult(job.key, None, 0.0, FAILED, reason)
-                                 for job in task.scores], error=reason)
+    return TaskResult(
+        task.key,
+        [ScoreResult(job.key, None, 0.0, FAILED, reason) for job in task.scores],
+        error=reason,
+    )
 
 
 def run_chunk(chunk: Chunk) -> Iterator[TaskResult]:
@@ -122,7 +125,8 @@ def execute_chunk(chunk: Chunk) -> list[TaskResult]:
 
 def run_task(task: Task, sample: Sample, chunk: Chunk, features: FeatureCache) -> TaskResult:
     """Fuse (or read back, or take the candidate or result file), encode if kept, and compute
-    each score."""
+    each score.
+    """
     started = time.time()
     clock = time.perf_counter()
     try:
@@ -130,27 +134,48 @@ def run_task(task: Task, sample: Sample, chunk: Chunk, features: FeatureCache) -
         view = output_image(image, sample.data_range, chunk.output)
         encoded = None
         if task.image_path is not None and not reused:
-            encoded = encode_image(image, sample.data_range, Path(task.image_path).suffix,
-                                   name=task.image_path)
+            encoded = encode_image(
+                image, sample.data_range, Path(task.image_path).suffix, name=task.image_path
+            )
     except Exception as exc:  # noqa: BLE001
         result = failed_task(task, f"{task.label}: {describe(exc)}")
         result.fusion_seconds = time.perf_counter() - clock
         return result
-    result = TaskResult(task.key, [], time.perf_counter() - clock, encoded,
-                        hashlib.sha256(encoded).hexdigest() if encoded is not None else None,
-                        reused, started=started)
+    result = TaskResult(
+        task.key,
+        [],
+        time.perf_counter() - clock,
+        encoded,
+        hashlib.sha256(encoded).hexdigest() if encoded is not None else None,
+        reused,
+        started=started,
+    )
     for job in task.scores:
         clock = time.perf_counter()
         try:
-            value = score(job.metric.key, view, sources=sample.sources or None,
-                          reference=sample.reference, target_mask=sample.target_mask,
-                          data_range=sample.data_range, colour=chunk.colour,
-                          features=features, **job.metric.params)
+            value = score(
+                job.metric.key,
+                view,
+                sources=sample.sources or None,
+                reference=sample.reference,
+                target_mask=sample.target_mask,
+                data_range=sample.data_range,
+                colour=chunk.colour,
+                features=features,
+                **job.metric.params,
+            )
             if math.isnan(value):
                 raise FuseBenchError("the metric returned NaN")
         except Exception as exc:  # noqa: BLE001
-            result.scores.append(ScoreResult(job.key, None, time.perf_counter() - clock, FAILED,
-                                             f"{job.metric.key} of {task.label}: {describe(exc)}"))
+            result.scores.append(
+                ScoreResult(
+                    job.key,
+                    None,
+                    time.perf_counter() - clock,
+                    FAILED,
+                    f"{job.metric.key} of {task.label}: {describe(exc)}",
+                )
+            )
         else:
             result.scores.append(ScoreResult(job.key, value, time.perf_counter() - clock, OK))
     return result
@@ -190,8 +215,10 @@ def _load_sample(chunk: Chunk) -> Sample:
     if sample is None:
         raise FuseBenchError(f"the worker's copy of the dataset has no sample {chunk.sample_id}")
     if sample_digest(sample) != chunk.sample_digest:
-        raise FuseBenchError("the worker's copy of the sample differs from the driver's (datasets "
-                             "must be the same files on every worker)")
+        raise FuseBenchError(
+            "the worker's copy of the sample differs from the driver's (datasets "
+            "must be the same files on every worker)"
+        )
     return sample
 
 

@@ -36,8 +36,21 @@ from . import (
 from .common import EXIT_BROKEN_PIPE, EXIT_INTERRUPTED, EXIT_USER_ERROR, find_default_suite
 
 # in the order 'fusebench --help' lists them
-COMMANDS = (run, validate, evaluate, export, report, subjective, register, robustness, datasets,
-            info, listing, fuse, score)
+COMMANDS = (
+    run,
+    validate,
+    evaluate,
+    export,
+    report,
+    subjective,
+    register,
+    robustness,
+    datasets,
+    info,
+    listing,
+    fuse,
+    score,
+)
 
 __all__ = ["COMMANDS", "build_parser", "find_default_suite", "main"]
 
@@ -72,7 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="fusebench",
         description="Benchmark harness for pixel-level image fusion: fusion algorithms, objective "
-                    "metrics with and without a reference, generated datasets and reports.",
+        "metrics with and without a reference, generated datasets and reports.",
         epilog="Run 'fusebench COMMAND --help' for the options of a command.",
     )
     parser.add_argument("--version", action="version", version=f"fusebench {fusebench.__version__}")

@@ -25,8 +25,14 @@ DEFAULT_SUITE = Path("suites") / "quickstart.toml"
 REPORT_FORMATS = ("md", "latex", "csv", "json", "html")
 
 
-def add_command(commands, name: str, handler: Callable[[argparse.Namespace], int], summary: str,
-                description: str, epilog: str = "") -> argparse.ArgumentParser:
+def add_command(
+    commands,
+    name: str,
+    handler: Callable[[argparse.Namespace], int],
+    summary: str,
+    description: str,
+    epilog: str = "",
+) -> argparse.ArgumentParser:
     """Add the sub-parser of command ``name``, which runs ``handler(args)``.
 
     Parameters
@@ -50,9 +56,13 @@ def add_command(commands, name: str, handler: Callable[[argparse.Namespace], int
         The command's parser, to add its options to.
     """
     # the raw formatter keeps the examples' lines; the description is wrapped here instead
-    command = commands.add_parser(name, help=summary, description=textwrap.fill(description, 78),
-                                  epilog=epilog,
-                                  formatter_class=argparse.RawDescriptionHelpFormatter)
+    command = commands.add_parser(
+        name,
+        help=summary,
+        description=textwrap.fill(description, 78),
+        epilog=epilog,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     command.set_defaults(command=handler)
     return command
 
@@ -96,10 +106,16 @@ def number(kind: type = int, *, allow_zero: bool = False, finite: bool = False):
 
 def add_param_option(parser: argparse.ArgumentParser, kind: str) -> None:
     """The repeatable ``-p/--param KEY=VALUE`` option, for parameters of a ``kind`` plugin."""
-    parser.add_argument("-p", "--param", action="append", default=[], type=key_value,
-                        metavar="KEY=VALUE",
-                        help=f"{kind} parameter, repeatable (values are converted to the type of "
-                             f"the default; see 'fusebench list')")
+    parser.add_argument(
+        "-p",
+        "--param",
+        action="append",
+        default=[],
+        type=key_value,
+        metavar="KEY=VALUE",
+        help=f"{kind} parameter, repeatable (values are converted to the type of "
+        f"the default; see 'fusebench list')",
+    )
 
 
 def key_value(text: str) -> tuple[str, str]:
@@ -133,8 +149,9 @@ def dataset_params(args: argparse.Namespace) -> dict[str, str]:
 def check_report_format(format: str, output: Path | None) -> None:
     """Reject an unknown report format, and html without a file to write."""
     if format not in REPORT_FORMATS:
-        raise ParameterError(f"unknown report format {format!r}; "
-                             f"valid: {', '.join(REPORT_FORMATS)}")
+        raise ParameterError(
+            f"unknown report format {format!r}; valid: {', '.join(REPORT_FORMATS)}"
+        )
     if format == "html" and output is None:
         raise ParameterError("--format html needs -o FILE (it writes one file with its images)")
 
@@ -161,8 +178,9 @@ def write_output(text: str, path: Path | None) -> Path | None:
     return write_bytes(path, text.encode())
 
 
-def read_images(paths: Sequence[Path], keep_channels: bool = False
-                ) -> tuple[list[np.ndarray], float]:
+def read_images(
+    paths: Sequence[Path], keep_channels: bool = False
+) -> tuple[list[np.ndarray], float]:
     """Read image files that must share one data range (bit depth); see :func:`read_image`."""
     images, ranges = zip(*(read_image(path, keep_channels=keep_channels) for path in paths))
     if len(set(ranges)) > 1:
@@ -173,10 +191,14 @@ def read_images(paths: Sequence[Path], keep_channels: bool = False
 
 def find_default_suite(cwd: Path | None = None) -> Path:
     """``suites/quickstart.toml`` of the current directory, else of the source checkout's."""
-    candidates = [(cwd or Path.cwd()) / DEFAULT_SUITE,
-                  Path(fusebench.__file__).resolve().parents[1] / DEFAULT_SUITE]
+    candidates = [
+        (cwd or Path.cwd()) / DEFAULT_SUITE,
+        Path(fusebench.__file__).resolve().parents[1] / DEFAULT_SUITE,
+    ]
     for candidate in candidates:
         if candidate.is_file():
             return candidate
-    raise SuiteError(f"no SUITE given and no {DEFAULT_SUITE} found (looked in "
-                     f"{' and '.join(str(c.parent) for c in candidates)}); pass a suite file")
+    raise SuiteError(
+        f"no SUITE given and no {DEFAULT_SUITE} found (looked in "
+        f"{' and '.join(str(c.parent) for c in candidates)}); pass a suite file"
+    )

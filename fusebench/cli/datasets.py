@@ -11,11 +11,15 @@ from .common import add_command, add_param_option, dataset_params
 def add_parser(commands) -> None:
     """Add the ``datasets`` command and its ``info`` to the sub-parsers ``commands``."""
     datasets = commands.add_parser(
-        "datasets", help="inspect datasets on disk",
-        description="Inspect a dataset before running a suite on it.")
+        "datasets",
+        help="inspect datasets on disk",
+        description="Inspect a dataset before running a suite on it.",
+    )
     datasets_commands = datasets.add_subparsers(title="commands", metavar="COMMAND", required=True)
     parser = add_command(
-        datasets_commands, "info", run,
+        datasets_commands,
+        "info",
+        run,
         "counts, sizes, modalities and problems of a dataset",
         "Load a dataset (generated, or read from its root folder) and print its number of samples, "
         "source roles, colour and grey counts, image sizes, data ranges and references, or every "
@@ -24,8 +28,9 @@ def add_parser(commands) -> None:
         "  fusebench datasets info folder --root data -p sources=ir/*.png,vi/*.png",
     )
     parser.add_argument("name", metavar="NAME", help="dataset (see 'fusebench list datasets')")
-    parser.add_argument("--root", type=Path, metavar="PATH",
-                        help="data folder, for datasets that read one")
+    parser.add_argument(
+        "--root", type=Path, metavar="PATH", help="data folder, for datasets that read one"
+    )
     add_param_option(parser, "dataset")
 
 

@@ -14,7 +14,9 @@ from .run import print_run
 def add_parser(commands) -> None:
     """Add the ``evaluate`` command to the ``fusebench`` sub-parsers ``commands``."""
     parser = add_command(
-        commands, "evaluate", run,
+        commands,
+        "evaluate",
+        run,
         "score ready-made fused images (published results, your network's outputs) without a suite",
         "Score result images that fusebench did not make against a dataset's samples: each "
         "--results pattern names a file per sample ({id}: the sample id; {method}: the column "
@@ -30,29 +32,63 @@ def add_parser(commands) -> None:
         "  fusebench evaluate folder -p 'sources=ir/*.png,vis/*.png' --root pairs \\\n"
         "      --results MyNet='out/{id}.png' -m qabf piella_q",
     )
-    parser.add_argument("dataset", metavar="DATASET[:VARIANT]",
-                        help="dataset whose samples the results belong to (see 'fusebench list "
-                             "datasets')")
-    parser.add_argument("--root", type=Path, metavar="PATH",
-                        help="the dataset's folder (its root parameter)")
+    parser.add_argument(
+        "dataset",
+        metavar="DATASET[:VARIANT]",
+        help="dataset whose samples the results belong to (see 'fusebench list datasets')",
+    )
+    parser.add_argument(
+        "--root", type=Path, metavar="PATH", help="the dataset's folder (its root parameter)"
+    )
     add_param_option(parser, "dataset")
-    parser.add_argument("--results", "-r", action="append", required=True, type=_results_option,
-                        metavar="[LABEL=]PATTERN",
-                        help="result files, repeatable: a pattern with {id} and {method}, or "
-                             "LABEL=PATTERN for one method's files")
-    parser.add_argument("--metrics", "-m", nargs="+", required=True, metavar="METRIC",
-                        help="metrics, NAME[:VARIANT] (see 'fusebench list metrics')")
-    parser.add_argument("--colour", default="luminance", metavar="luminance|per-channel",
-                        help="score colour images on their luminance (default) or per RGB "
-                             "channel, averaged (VIFB's and MEFB's MATLAB code)")
-    parser.add_argument("--run-dir", type=Path, metavar="DIR",
-                        help="run directory (default runs/evaluate-<dataset>)")
-    parser.add_argument("--format", "-f", default=None, metavar="md|latex|csv|json|html",
-                        help="also write a report in this format (default md with -o)")
-    parser.add_argument("--output", "-o", type=Path, metavar="FILE",
-                        help="report file (see 'fusebench report')")
-    parser.add_argument("--workers", "-j", type=number(int), metavar="N",
-                        help="worker processes (default: the number of CPUs)")
+    parser.add_argument(
+        "--results",
+        "-r",
+        action="append",
+        required=True,
+        type=_results_option,
+        metavar="[LABEL=]PATTERN",
+        help="result files, repeatable: a pattern with {id} and {method}, or "
+        "LABEL=PATTERN for one method's files",
+    )
+    parser.add_argument(
+        "--metrics",
+        "-m",
+        nargs="+",
+        required=True,
+        metavar="METRIC",
+        help="metrics, NAME[:VARIANT] (see 'fusebench list metrics')",
+    )
+    parser.add_argument(
+        "--colour",
+        default="luminance",
+        metavar="luminance|per-channel",
+        help="score colour images on their luminance (default) or per RGB "
+        "channel, averaged (VIFB's and MEFB's MATLAB code)",
+    )
+    parser.add_argument(
+        "--run-dir",
+        type=Path,
+        metavar="DIR",
+        help="run directory (default runs/evaluate-<dataset>)",
+    )
+    parser.add_argument(
+        "--format",
+        "-f",
+        default=None,
+        metavar="md|latex|csv|json|html",
+        help="also write a report in this format (default md with -o)",
+    )
+    parser.add_argument(
+        "--output", "-o", type=Path, metavar="FILE", help="report file (see 'fusebench report')"
+    )
+    parser.add_argument(
+        "--workers",
+        "-j",
+        type=number(int),
+        metavar="N",
+        help="worker processes (default: the number of CPUs)",
+    )
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress output")
 
 
@@ -65,12 +101,22 @@ def run(args: argparse.Namespace) -> int:
         check_report_format(format, args.output)
     name = "evaluate-" + _plain_name(args.dataset)
     dataset = {"name": args.dataset, **params(args.param)}
-    results = [{"pattern": pattern} if label is None else {"label": label, "pattern": pattern}
-               for label, pattern in args.results]
-    document = {"suite": {"name": name, "colour": args.colour, "metrics": args.metrics},
-                "datasets": [dataset], "results": results}
-    suite = parse_suite(document, source="fusebench evaluate", default_name=name,
-                        run_dir=args.run_dir or Path("runs", name), root=args.root)
+    results = [
+        {"pattern": pattern} if label is None else {"label": label, "pattern": pattern}
+        for label, pattern in args.results
+    ]
+    document = {
+        "suite": {"name": name, "colour": args.colour, "metrics": args.metrics},
+        "datasets": [dataset],
+        "results": results,
+    }
+    suite = parse_suite(
+        document,
+        source="fusebench evaluate",
+        default_name=name,
+        run_dir=args.run_dir or Path("runs", name),
+        root=args.root,
+    )
     summary = run_suite(suite, workers=args.workers, progress=not args.quiet)
     code = print_run(suite, summary)
     if format is not None:

@@ -11,7 +11,9 @@ from .common import add_command
 def add_parser(commands) -> None:
     """Add the ``export`` command to the ``fusebench`` sub-parsers ``commands``."""
     parser = add_command(
-        commands, "export", run,
+        commands,
+        "export",
+        run,
         "export a run's results as CSV, JSON or Parquet",
         "Write the latest run's results in a run directory: one row per score with dataset, "
         "sample, algorithm, params, metric, variant, value, status (ok, failed, pending), error "
@@ -19,10 +21,16 @@ def add_parser(commands) -> None:
         "example:\n  fusebench export runs/quickstart --format parquet -o quickstart.parquet",
     )
     parser.add_argument("run_dir", type=Path, metavar="DIR", help="run directory")
-    parser.add_argument("--format", "-f", default="csv", metavar="csv|json|parquet",
-                        help="file format (default csv; parquet needs pyarrow)")
-    parser.add_argument("--output", "-o", type=Path, metavar="FILE", required=True,
-                        help="file to write")
+    parser.add_argument(
+        "--format",
+        "-f",
+        default="csv",
+        metavar="csv|json|parquet",
+        help="file format (default csv; parquet needs pyarrow)",
+    )
+    parser.add_argument(
+        "--output", "-o", type=Path, metavar="FILE", required=True, help="file to write"
+    )
 
 
 def run(args: argparse.Namespace) -> int:

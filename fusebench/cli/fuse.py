@@ -13,20 +13,34 @@ from .common import add_command, add_param_option, params, read_images
 def add_parser(commands) -> None:
     """Add the ``fuse`` command to the ``fusebench`` sub-parsers ``commands``."""
     parser = add_command(
-        commands, "fuse", run,
+        commands,
+        "fuse",
+        run,
         "fuse image files",
         "Fuse two or more co-registered source images (PNG, BMP, JPEG, TIFF; one size and bit "
         "depth) and write the result, clipped and rounded to the sources' bit depth.",
         "example:\n"
         "  fusebench fuse visible.png infrared.png -a laplacian --param levels=4 -o fused.png",
     )
-    parser.add_argument("sources", nargs="+", type=Path, metavar="SOURCE",
-                        help="source images (at least two)")
-    parser.add_argument("-a", "--algorithm", required=True, metavar="NAME[:VARIANT]",
-                        help="fusion algorithm (see 'fusebench list algorithms')")
+    parser.add_argument(
+        "sources", nargs="+", type=Path, metavar="SOURCE", help="source images (at least two)"
+    )
+    parser.add_argument(
+        "-a",
+        "--algorithm",
+        required=True,
+        metavar="NAME[:VARIANT]",
+        help="fusion algorithm (see 'fusebench list algorithms')",
+    )
     add_param_option(parser, "algorithm")
-    parser.add_argument("-o", "--output", required=True, type=Path, metavar="OUT",
-                        help="output image; the suffix selects the format (.png is lossless)")
+    parser.add_argument(
+        "-o",
+        "--output",
+        required=True,
+        type=Path,
+        metavar="OUT",
+        help="output image; the suffix selects the format (.png is lossless)",
+    )
 
 
 def run(args: argparse.Namespace) -> int:

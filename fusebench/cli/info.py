@@ -11,7 +11,9 @@ from .common import add_command
 def add_parser(commands) -> None:
     """Add the ``info`` command to the ``fusebench`` sub-parsers ``commands``."""
     parser = add_command(
-        commands, "info", run,
+        commands,
+        "info",
+        run,
         "show how a run directory's runs were made",
         "Print each run's times, status, suite hash, fusebench and dependency versions, platform, "
         "scheduler, task counts and timings, and the failed scores of the latest run.",

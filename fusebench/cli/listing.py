@@ -25,17 +25,27 @@ REGISTRIES = {"algorithms": ALGORITHMS, "metrics": METRICS, "datasets": DATASETS
 def add_parser(commands) -> None:
     """Add the ``list`` command to the ``fusebench`` sub-parsers ``commands``."""
     parser = add_command(
-        commands, "list", run,
+        commands,
+        "list",
+        run,
         "list algorithms, metrics and datasets",
         "List the registered plugins (built-in and third-party) with their variants, parameters "
         "and defaults; metrics with direction (which is better), kind (reference or blind) and "
         "range. A plugin is addressed as NAME or NAME:VARIANT.",
     )
-    parser.add_argument("kind", nargs="?", choices=sorted(REGISTRIES), metavar="KIND",
-                        help="algorithms, metrics or datasets (default: all three)")
-    parser.add_argument("--citations", action="store_true",
-                        help="print the references instead: each work once, numbered, with the "
-                             "plugins (NAME:VARIANT) that cite it")
+    parser.add_argument(
+        "kind",
+        nargs="?",
+        choices=sorted(REGISTRIES),
+        metavar="KIND",
+        help="algorithms, metrics or datasets (default: all three)",
+    )
+    parser.add_argument(
+        "--citations",
+        action="store_true",
+        help="print the references instead: each work once, numbered, with the "
+        "plugins (NAME:VARIANT) that cite it",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -86,16 +96,23 @@ def _details(plugin: Plugin) -> list[str]:
     if plugin.info is not None:
         info = plugin.info
         low, high = info.range
-        details.append(f"{DIRECTION_PHRASES[info.direction]}; {info.kind}; range "
-                       f"[{low:g}, {high:g}]" + ("; colour as is" if info.colour else ""))
+        details.append(
+            f"{DIRECTION_PHRASES[info.direction]}; {info.kind}; range "
+            f"[{low:g}, {high:g}]" + ("; colour as is" if info.colour else "")
+        )
         if info.citation:
             details.append(f"ref: {info.citation}")
     if plugin.kind == "dataset":
         details.append("with reference" if meta["has_reference"] else "no reference")
-    params = [f"{name}={_cli_value(default)}"
-              + (f" {{{'|'.join(map(_cli_value, plugin.choices[name]))}}}"
-                 if name in plugin.choices else "")
-              for name, default in plugin.params.items()]
+    params = [
+        f"{name}={_cli_value(default)}"
+        + (
+            f" {{{'|'.join(map(_cli_value, plugin.choices[name]))}}}"
+            if name in plugin.choices
+            else ""
+        )
+        for name, default in plugin.params.items()
+    ]
     if params:
         details.append("params: " + ", ".join(params))
     return details

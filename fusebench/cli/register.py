@@ -20,7 +20,9 @@ FIGURE_STEM = "registration"
 def add_parser(commands) -> None:
     """Add the ``register`` command to the ``fusebench`` sub-parsers ``commands``."""
     parser = add_command(
-        commands, "register", run,
+        commands,
+        "register",
+        run,
         "register visible (EO) frames to infrared (IR) frames",
         "Register a sequence of EO frames to a synchronised sequence of IR frames of a moving "
         "person (thesis ch. 2): the head-tops found in the frame differences give a least-squares "
@@ -38,27 +40,45 @@ def add_parser(commands) -> None:
         "  fusebench register ir eo --initial 1.1,4,-3 --rotation   # scene without a person",
     )
     parser.add_argument("ir_dir", type=Path, metavar="IR_DIR", help="folder of IR frames")
-    parser.add_argument("eo_dir", type=Path, metavar="EO_DIR",
-                        help="folder of visible (EO) frames")
-    parser.add_argument("--pattern-ir", metavar="GLOB",
-                        help="IR frame files, a glob within IR_DIR (default: every "
-                             "supported image file)")
-    parser.add_argument("--pattern-eo", metavar="GLOB",
-                        help="EO frame files, a glob within EO_DIR (default: every "
-                             "supported image file)")
-    parser.add_argument("--initial", type=_transform_triple, metavar="K,DX,DY",
-                        help="start the refinement from this transform instead of the "
-                             "head-top least squares (MI over whole frames)")
-    parser.add_argument("--no-refine", action="store_true",
-                        help="keep the least-squares (or --initial) estimate")
-    parser.add_argument("--rotation", action="store_true",
-                        help="also estimate a rotation in the refinement")
-    parser.add_argument("--truth", type=_transform_triple, metavar="K,DX,DY",
-                        help="the known transform (generated or deliberately "
-                             "misregistered frames): print and record the errors of "
-                             "the estimate and of the least squares")
-    parser.add_argument("--output", "-o", type=Path, metavar="OUT_DIR",
-                        help="write warped/, transform.json and registration.png/.pdf here")
+    parser.add_argument("eo_dir", type=Path, metavar="EO_DIR", help="folder of visible (EO) frames")
+    parser.add_argument(
+        "--pattern-ir",
+        metavar="GLOB",
+        help="IR frame files, a glob within IR_DIR (default: every supported image file)",
+    )
+    parser.add_argument(
+        "--pattern-eo",
+        metavar="GLOB",
+        help="EO frame files, a glob within EO_DIR (default: every supported image file)",
+    )
+    parser.add_argument(
+        "--initial",
+        type=_transform_triple,
+        metavar="K,DX,DY",
+        help="start the refinement from this transform instead of the "
+        "head-top least squares (MI over whole frames)",
+    )
+    parser.add_argument(
+        "--no-refine", action="store_true", help="keep the least-squares (or --initial) estimate"
+    )
+    parser.add_argument(
+        "--rotation", action="store_true", help="also estimate a rotation in the refinement"
+    )
+    parser.add_argument(
+        "--truth",
+        type=_transform_triple,
+        metavar="K,DX,DY",
+        help="the known transform (generated or deliberately "
+        "misregistered frames): print and record the errors of "
+        "the estimate and of the least squares",
+    )
+    parser.add_argument(
+        "--output",
+        "-o",
+        type=Path,
+        metavar="OUT_DIR",
+        help="write warped/, transform.json and registration.png/.pdf here",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -68,23 +88,42 @@ def run(args: argparse.Namespace) -> int:
     ir_paths = _frame_files(args.ir_dir, args.pattern_ir, "IR")
     eo_paths = _frame_files(args.eo_dir, args.pattern_eo, "EO")
     if len(ir_paths) != len(eo_paths):
-        raise InputError(f"{len(ir_paths)} IR frame(s) in {args.ir_dir} but {len(eo_paths)} EO "
-                         f"frame(s) in {args.eo_dir}; the frames are paired by sorted name, so "
-                         f"the counts must match")
+        raise InputError(
+            f"{len(ir_paths)} IR frame(s) in {args.ir_dir} but {len(eo_paths)} EO "
+            f"frame(s) in {args.eo_dir}; the frames are paired by sorted name, so "
+            f"the counts must match"
+        )
     if len(ir_paths) < 2:
         raise InputError(f"registration needs at least 2 frame pairs, found {len(ir_paths)}")
     ir_frames, eo_frames, data_range = _read_frames(ir_paths, eo_paths)
     warped_names = [path.stem + ".png" for path in eo_paths]
     if args.output is not None and len(set(warped_names)) < len(warped_names):
-        raise InputError(f"EO frames in {args.eo_dir} share a file name stem; their warped PNGs "
-                         f"would overwrite each other")
-    result = register(ir_frames, eo_frames, refine=not args.no_refine, rotation=args.rotation,
-                      data_range=data_range, initial=args.initial)
+        raise InputError(
+            f"EO frames in {args.eo_dir} share a file name stem; their warped PNGs "
+            f"would overwrite each other"
+        )
+    result = register(
+        ir_frames,
+        eo_frames,
+        refine=not args.no_refine,
+        rotation=args.rotation,
+        data_range=data_range,
+        initial=args.initial,
+    )
     warped_dir = None if args.output is None else args.output / "warped"
-    frames = [] if warped_dir is None else [
-        (ir, eo, warped_dir / name) for ir, eo, name in zip(ir_paths, eo_paths, warped_names)]
-    record = registration_record(result, frames, data_range=data_range, initial=args.initial,
-                                 truth=args.truth, refined=not args.no_refine)
+    frames = (
+        []
+        if warped_dir is None
+        else [(ir, eo, warped_dir / name) for ir, eo, name in zip(ir_paths, eo_paths, warped_names)]
+    )
+    record = registration_record(
+        result,
+        frames,
+        data_range=data_range,
+        initial=args.initial,
+        truth=args.truth,
+        refined=not args.no_refine,
+    )
     _print_registration(record, args, len(ir_paths))
     if args.output is None:
         return 0
@@ -97,40 +136,56 @@ def run(args: argparse.Namespace) -> int:
     for (_, _, path), frame in zip(frames, result.warped):
         write_image(path, np.nan_to_num(frame, nan=0.0) * (out_range / data_range), out_range)
     json_path = write_output(json.dumps(record, indent=2) + "\n", args.output / "transform.json")
-    figures = registration_figure(result, args.output / FIGURE_STEM,
-                                  title=f"EO -> IR registration ({len(ir_paths)} frames)")
-    print(f"wrote {warped_dir} ({len(warped_names)} frames), {json_path}, "
-          + ", ".join(map(str, figures)))
+    figures = registration_figure(
+        result, args.output / FIGURE_STEM, title=f"EO -> IR registration ({len(ir_paths)} frames)"
+    )
+    print(
+        f"wrote {warped_dir} ({len(warped_names)} frames), {json_path}, "
+        + ", ".join(map(str, figures))
+    )
     return 0
 
 
 def _print_registration(record: dict, args: argparse.Namespace, pairs: int) -> None:
     """The transform, its start, the MI, the errors against --truth and the per-frame spread."""
     print(f"registered {pairs} frame pairs (IR {args.ir_dir}, EO {args.eo_dir})")
-    print(f"transform (EO -> IR): scale={record['scale']:.5f} dx={record['dx']:.3f} "
-          f"dy={record['dy']:.3f}"
-          + (f" rotation={math.degrees(record['rotation']):.3f}deg" if args.rotation else ""))
+    print(
+        f"transform (EO -> IR): scale={record['scale']:.5f} dx={record['dx']:.3f} "
+        f"dy={record['dy']:.3f}"
+        + (f" rotation={math.degrees(record['rotation']):.3f}deg" if args.rotation else "")
+    )
     if args.rotation:
-        print("  x_IR = scale*(cos r*x_EO - sin r*y_EO) + dx, y_IR = scale*(sin r*x_EO + "
-              "cos r*y_EO) + dy")
+        print(
+            "  x_IR = scale*(cos r*x_EO - sin r*y_EO) + dx, y_IR = scale*(sin r*x_EO + "
+            "cos r*y_EO) + dy"
+        )
     else:
         print("  x_IR = scale*x_EO + dx, y_IR = scale*y_EO + dy")
     start = "start (--initial)" if args.initial is not None else "least squares (head-tops)"
     least = record["least_squares"]
-    print(f"{start}, before refinement: scale={least['scale']:.5f} dx={least['dx']:.3f} "
-          f"dy={least['dy']:.3f}" + ("" if record["refined"] else " (not refined: --no-refine)"))
+    print(
+        f"{start}, before refinement: scale={least['scale']:.5f} dx={least['dx']:.3f} "
+        f"dy={least['dy']:.3f}" + ("" if record["refined"] else " (not refined: --no-refine)")
+    )
     print(f"mutual information: {record['mutual_information']:.4f} bits")
     for name, error in (record["errors"] or {}).items():
-        print(f"error of the {name.replace('_', ' ')} against --truth: scale "
-              f"{error['scale_percent']:+.3f} %, dx {error['dx']:+.3f} px, "
-              f"dy {error['dy']:+.3f} px")
+        print(
+            f"error of the {name.replace('_', ' ')} against --truth: scale "
+            f"{error['scale_percent']:+.3f} %, dx {error['dx']:+.3f} px, "
+            f"dy {error['dy']:+.3f} px"
+        )
     spread = record["per_frame_spread"]
     if spread is None:
         print("per-frame estimates: none (no two consecutive frame pairs with head-tops)")
     else:
-        print(f"per-frame estimates ({spread['count']} of {len(record['per_frame'])} frame pairs): "
-              + ", ".join(f"{name} median {values['median']:.4g} IQR {values['iqr']:.4g}"
-                          for name, values in spread.items() if name != "count"))
+        print(
+            f"per-frame estimates ({spread['count']} of {len(record['per_frame'])} frame pairs): "
+            + ", ".join(
+                f"{name} median {values['median']:.4g} IQR {values['iqr']:.4g}"
+                for name, values in spread.items()
+                if name != "count"
+            )
+        )
 
 
 def _transform_triple(text: str) -> tuple[float, float, float]:
@@ -153,16 +208,19 @@ def _frame_files(folder: Path, pattern: str | None, modality: str) -> list[Path]
         files = [path for path in folder.iterdir() if path.suffix.lower() in SUPPORTED_SUFFIXES]
     else:
         files = list(folder.glob(pattern))
-    files = sorted((path for path in files if path.is_file()),
-                   key=lambda path: path.relative_to(folder).as_posix())
+    files = sorted(
+        (path for path in files if path.is_file()),
+        key=lambda path: path.relative_to(folder).as_posix(),
+    )
     if not files:
         what = f"matching {pattern!r}" if pattern is not None else "with a supported image suffix"
         raise InputError(f"{modality} folder {folder}: no frame file {what}")
     return files
 
 
-def _read_frames(ir_paths: Sequence[Path], eo_paths: Sequence[Path]
-                 ) -> tuple[list[np.ndarray], list[np.ndarray], float]:
+def _read_frames(
+    ir_paths: Sequence[Path], eo_paths: Sequence[Path]
+) -> tuple[list[np.ndarray], list[np.ndarray], float]:
     """Grey frames of both folders (colour: the channel mean) and their one data range."""
     frames, ranges, problems = [], [], []
     for path in [*ir_paths, *eo_paths]:
@@ -175,17 +233,23 @@ def _read_frames(ir_paths: Sequence[Path], eo_paths: Sequence[Path]
         ranges.append(data_range)
     if problems:
         shown = "; ".join(problems[:FAILURES_SHOWN])
-        more = (f"; … and {len(problems) - FAILURES_SHOWN} more"
-                if len(problems) > FAILURES_SHOWN else "")
+        more = (
+            f"; … and {len(problems) - FAILURES_SHOWN} more"
+            if len(problems) > FAILURES_SHOWN
+            else ""
+        )
         raise ImageReadError(f"{len(problems)} unreadable frame file(s): {shown}{more}")
     if len(set(ranges)) > 1:
         depths = sorted({f"{value:g}" for value in ranges})
-        raise InputError(f"frames differ in data range ({', '.join(depths)}); convert them to one "
-                         f"bit depth")
-    for paths, images in ((ir_paths, frames[:len(ir_paths)]), (eo_paths, frames[len(ir_paths):])):
+        raise InputError(
+            f"frames differ in data range ({', '.join(depths)}); convert them to one bit depth"
+        )
+    for paths, images in ((ir_paths, frames[: len(ir_paths)]), (eo_paths, frames[len(ir_paths) :])):
         for path, image in zip(paths, images):
             if image.shape != images[0].shape:
-                raise InputError(f"{path} is {image.shape[1]}x{image.shape[0]} but {paths[0]} is "
-                                 f"{images[0].shape[1]}x{images[0].shape[0]}; the frames of one "
-                                 f"folder must share a size")
-    return frames[:len(ir_paths)], frames[len(ir_paths):], ranges[0]
+                raise InputError(
+                    f"{path} is {image.shape[1]}x{image.shape[0]} but {paths[0]} is "
+                    f"{images[0].shape[1]}x{images[0].shape[0]}; the frames of one "
+                    f"folder must share a size"
+                )
+    return frames[: len(ir_paths)], frames[len(ir_paths) :], ranges[0]

@@ -11,7 +11,9 @@ from .common import add_command, check_report_format, number, write_output
 def add_parser(commands) -> None:
     """Add the ``report`` command to the ``fusebench`` sub-parsers ``commands``."""
     parser = add_command(
-        commands, "report", run,
+        commands,
+        "report",
+        run,
         "write a report of a run: tables, rankings, significance, figures",
         "Report the latest run of a run directory (finished or partial): per dataset and per "
         "sample the thesis' table (rows metrics, columns algorithms, best per row in bold by the "
@@ -27,19 +29,39 @@ def add_parser(commands) -> None:
         "  fusebench report runs/quickstart --format latex -o tables.tex   # booktabs tables",
     )
     parser.add_argument("run_dir", type=Path, metavar="DIR", help="run directory")
-    parser.add_argument("--format", "-f", default="md", metavar="md|latex|csv|json|html",
-                        help="md (default), latex (booktabs), csv (summary rows), json "
-                             "(everything, full precision) or html (self-contained; needs -o)")
-    parser.add_argument("--output", "-o", type=Path, metavar="PATH",
-                        help="file to write (default: standard output, except for html)")
-    parser.add_argument("--digits", default="4", metavar="N|full",
-                        help="significant digits in md, latex and html tables (default 4), or "
-                             "'full' for every digit")
-    parser.add_argument("--no-figures", action="store_true",
-                        help="Markdown: do not write figures next to the output file")
-    parser.add_argument("--surfaces", action="store_true",
-                        help="add 3-D surface views of the images of toy samples (at most 64 "
-                             "pixels a side), as the thesis' fig. 3.3")
+    parser.add_argument(
+        "--format",
+        "-f",
+        default="md",
+        metavar="md|latex|csv|json|html",
+        help="md (default), latex (booktabs), csv (summary rows), json "
+        "(everything, full precision) or html (self-contained; needs -o)",
+    )
+    parser.add_argument(
+        "--output",
+        "-o",
+        type=Path,
+        metavar="PATH",
+        help="file to write (default: standard output, except for html)",
+    )
+    parser.add_argument(
+        "--digits",
+        default="4",
+        metavar="N|full",
+        help="significant digits in md, latex and html tables (default 4), or "
+        "'full' for every digit",
+    )
+    parser.add_argument(
+        "--no-figures",
+        action="store_true",
+        help="Markdown: do not write figures next to the output file",
+    )
+    parser.add_argument(
+        "--surfaces",
+        action="store_true",
+        help="add 3-D surface views of the images of toy samples (at most 64 "
+        "pixels a side), as the thesis' fig. 3.3",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -47,13 +69,25 @@ def run(args: argparse.Namespace) -> int:
     check_report_format(args.format, args.output)
     # converted here rather than by argparse, so that a bad value is one error line
     digits = None if args.digits == "full" else number(int)(args.digits, option="--digits")
-    write_report(args.run_dir, args.format, args.output, digits, figures=not args.no_figures,
-                 surfaces=args.surfaces)
+    write_report(
+        args.run_dir,
+        args.format,
+        args.output,
+        digits,
+        figures=not args.no_figures,
+        surfaces=args.surfaces,
+    )
     return 0
 
 
-def write_report(run_dir: Path, format: str, output: Path | None, digits: int | None,
-                 figures: bool = True, surfaces: bool = False) -> None:
+def write_report(
+    run_dir: Path,
+    format: str,
+    output: Path | None,
+    digits: int | None,
+    figures: bool = True,
+    surfaces: bool = False,
+) -> None:
     """Write a run's report in one format to ``output``, or to standard output (not html).
 
     Parameters
@@ -85,13 +119,18 @@ def write_report(run_dir: Path, format: str, output: Path | None, digits: int | 
         print(f"wrote {render_html(report, output, digits=digits)}")
         return
     if format == "md":
-        folder = (output.with_name(output.stem + "_figures") if output is not None and figures
-                  else None)
-        text = render_markdown(report, digits, figures_dir=folder,
-                               link_base=output.parent if output else None)
+        folder = (
+            output.with_name(output.stem + "_figures") if output is not None and figures else None
+        )
+        text = render_markdown(
+            report, digits, figures_dir=folder, link_base=output.parent if output else None
+        )
     else:
-        text = {"latex": lambda: render_latex(report, digits), "csv": lambda: render_csv(report),
-                "json": lambda: render_json(report)}[format]()
+        text = {
+            "latex": lambda: render_latex(report, digits),
+            "csv": lambda: render_csv(report),
+            "json": lambda: render_json(report),
+        }[format]()
     written = write_output(text, output)
     if written is not None:
         print(f"wrote {written}")

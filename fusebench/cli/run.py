@@ -19,7 +19,9 @@ from .common import (
 def add_parser(commands) -> None:
     """Add the ``run`` command to the ``fusebench`` sub-parsers ``commands``."""
     parser = add_command(
-        commands, "run", run,
+        commands,
+        "run",
+        run,
         "run a benchmark suite (resumable) and print its tables",
         "Fuse every sample of the suite's datasets with every algorithm configuration, score every "
         "applicable metric and print per dataset a table (rows metrics, columns algorithms, best "
@@ -34,27 +36,59 @@ def add_parser(commands) -> None:
         "  fusebench run suites/thesis-night-vision.toml --root ~/data/TNO\n"
         "  fusebench run my-suite.toml --scheduler dask --address tcp://10.0.0.5:8786",
     )
-    parser.add_argument("suite", nargs="?", type=Path, metavar="SUITE",
-                        help=f"suite file (TOML); default: {DEFAULT_SUITE} in the current "
-                             "directory, else the one of the fusebench source checkout")
-    parser.add_argument("--run-dir", "-o", type=Path, metavar="DIR",
-                        help="run directory, instead of the suite's run_dir (default runs/<name>)")
-    parser.add_argument("--workers", "-j", type=number(int), metavar="N",
-                        help="worker processes (default: the number of CPUs)")
+    parser.add_argument(
+        "suite",
+        nargs="?",
+        type=Path,
+        metavar="SUITE",
+        help=f"suite file (TOML); default: {DEFAULT_SUITE} in the current "
+        "directory, else the one of the fusebench source checkout",
+    )
+    parser.add_argument(
+        "--run-dir",
+        "-o",
+        type=Path,
+        metavar="DIR",
+        help="run directory, instead of the suite's run_dir (default runs/<name>)",
+    )
+    parser.add_argument(
+        "--workers",
+        "-j",
+        type=number(int),
+        metavar="N",
+        help="worker processes (default: the number of CPUs)",
+    )
     # the values are checked where they are defined (bench.schedulers, bench.export), which
     # imports pandas: not worth it for 'fusebench fuse'
-    parser.add_argument("--scheduler", default="local", metavar="local|dask-local|dask",
-                        help="local process pool (default), a new dask LocalCluster "
-                             "(dask-local), or a running dask cluster (dask, with --address)")
-    parser.add_argument("--address", metavar="ADDR",
-                        help="dask scheduler address, e.g. tcp://HOST:8786")
-    parser.add_argument("--root", type=Path, metavar="PATH",
-                        help="data folder for every dataset of the suite that reads one (its root)")
-    parser.add_argument("--timeout", type=number(float), metavar="SECONDS",
-                        help="seconds one task (one sample, one algorithm, its scores) may take; "
-                             "default: the suite's timeout (900)")
-    parser.add_argument("--quiet", "-q", action="store_true",
-                        help="no progress output (for CI logs); the tables are still printed")
+    parser.add_argument(
+        "--scheduler",
+        default="local",
+        metavar="local|dask-local|dask",
+        help="local process pool (default), a new dask LocalCluster "
+        "(dask-local), or a running dask cluster (dask, with --address)",
+    )
+    parser.add_argument(
+        "--address", metavar="ADDR", help="dask scheduler address, e.g. tcp://HOST:8786"
+    )
+    parser.add_argument(
+        "--root",
+        type=Path,
+        metavar="PATH",
+        help="data folder for every dataset of the suite that reads one (its root)",
+    )
+    parser.add_argument(
+        "--timeout",
+        type=number(float),
+        metavar="SECONDS",
+        help="seconds one task (one sample, one algorithm, its scores) may take; "
+        "default: the suite's timeout (900)",
+    )
+    parser.add_argument(
+        "--quiet",
+        "-q",
+        action="store_true",
+        help="no progress output (for CI logs); the tables are still printed",
+    )
 
 
 def run(args: argparse.Namespace) -> int:
@@ -63,8 +97,14 @@ def run(args: argparse.Namespace) -> int:
     from ..bench import load_suite, run_suite
 
     suite = load_suite(args.suite or find_default_suite(), run_dir=args.run_dir, root=args.root)
-    summary = run_suite(suite, workers=args.workers, scheduler=args.scheduler,
-                        address=args.address, timeout=args.timeout, progress=not args.quiet)
+    summary = run_suite(
+        suite,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        address=args.address,
+        timeout=args.timeout,
+        progress=not args.quiet,
+    )
     return print_run(suite, summary)
 
 
@@ -90,13 +130,19 @@ def print_run(suite, summary) -> int:
         print(render_text(table), end="\n\n")
     for dataset in suite.datasets:
         if dataset.label not in set(summary.results["dataset"]):
-            print(f"{dataset.label}: nothing scored (no metric of the suite applies: reference "
-                  f"metrics need a ground truth, blind metrics the sources)", end="\n\n")
+            print(
+                f"{dataset.label}: nothing scored (no metric of the suite applies: reference "
+                f"metrics need a ground truth, blind metrics the sources)",
+                end="\n\n",
+            )
     reused = summary.tasks_total - summary.tasks_computed
-    print(f"{summary.tasks_computed} task(s) computed, {reused} already in the run directory, "
-          f"{summary.seconds:.1f} s")
-    print(f"results: {summary.run_dir / 'results.csv'} "
-          f"(store: {summary.run_dir / 'results.sqlite'})")
+    print(
+        f"{summary.tasks_computed} task(s) computed, {reused} already in the run directory, "
+        f"{summary.seconds:.1f} s"
+    )
+    print(
+        f"results: {summary.run_dir / 'results.csv'} (store: {summary.run_dir / 'results.sqlite'})"
+    )
     if summary.problems:
         print(f"\n{len(summary.problems)} problem(s) with result files:", file=sys.stderr)
         for problem in summary.problems:
@@ -106,9 +152,13 @@ def print_run(suite, summary) -> int:
         return 0
     print(f"\n{len(failures)} score(s) failed:", file=sys.stderr)
     for row in failures.head(FAILURES_SHOWN).itertuples():
-        print(f"  {row.dataset} {row.sample} {row.algorithm} {row.metric}:{row.variant}: "
-              f"{row.error}", file=sys.stderr)
+        print(
+            f"  {row.dataset} {row.sample} {row.algorithm} {row.metric}:{row.variant}: {row.error}",
+            file=sys.stderr,
+        )
     if len(failures) > FAILURES_SHOWN:
-        print(f"  … and {len(failures) - FAILURES_SHOWN} more "
-              f"('fusebench info {summary.run_dir}')", file=sys.stderr)
+        print(
+            f"  … and {len(failures) - FAILURES_SHOWN} more ('fusebench info {summary.run_dir}')",
+            file=sys.stderr,
+        )
     return EXIT_TASKS_FAILED

@@ -20,7 +20,9 @@ from .common import (
 def add_parser(commands) -> None:
     """Add the ``subjective`` command to the ``fusebench`` sub-parsers ``commands``."""
     parser = add_command(
-        commands, "subjective", run,
+        commands,
+        "subjective",
+        run,
         "validate metrics against subjective scores (table B.1, fitted curves, scatter plots)",
         "Score every image of a dataset with subjective scores (live, subjective_csv, or the "
         "synthetic graded_distortions) with reference metrics, fit each metric to the scores with "
@@ -36,29 +38,67 @@ def add_parser(commands) -> None:
         "  fusebench subjective subjective_csv --root ~/data/mine --metrics ssim --format html "
         "-o mine.html",
     )
-    parser.add_argument("dataset", metavar="DATASET",
-                        help="dataset with subjective scores (meta['score']), NAME[:VARIANT]")
-    parser.add_argument("--metrics", "-m", nargs="+", required=True, metavar="METRIC",
-                        help="reference metrics NAME[:VARIANT] (see 'fusebench list metrics')")
-    parser.add_argument("--root", type=Path, metavar="PATH",
-                        help="data folder of the dataset (its root parameter)")
+    parser.add_argument(
+        "dataset",
+        metavar="DATASET",
+        help="dataset with subjective scores (meta['score']), NAME[:VARIANT]",
+    )
+    parser.add_argument(
+        "--metrics",
+        "-m",
+        nargs="+",
+        required=True,
+        metavar="METRIC",
+        help="reference metrics NAME[:VARIANT] (see 'fusebench list metrics')",
+    )
+    parser.add_argument(
+        "--root", type=Path, metavar="PATH", help="data folder of the dataset (its root parameter)"
+    )
     add_param_option(parser, "dataset")
-    parser.add_argument("--run-dir", type=Path, metavar="DIR",
-                        help="run directory (default runs/subjective-DATASET)")
-    parser.add_argument("--workers", "-j", type=number(int), metavar="N",
-                        help="worker processes (default: the number of CPUs)")
-    parser.add_argument("--format", "-f", default="md", metavar="md|latex|csv|json|html",
-                        help="md (default), latex (booktabs), csv (one row per metric and "
-                             "criterion), json (everything, with the paired data) or html "
-                             "(self-contained; needs -o)")
-    parser.add_argument("--output", "-o", type=Path, metavar="PATH",
-                        help="file to write (default: standard output, except for html); "
-                             "Markdown writes its scatter plots to <stem>_figures/")
-    parser.add_argument("--seed", type=number(int, allow_zero=True), default=0, metavar="N",
-                        help="seed of the bootstrap (default 0)")
-    parser.add_argument("--bootstrap", type=number(int, allow_zero=True), default=1000,
-                        metavar="N",
-                        help="bootstrap resamples per metric (default 1000; 0: no intervals)")
+    parser.add_argument(
+        "--run-dir",
+        type=Path,
+        metavar="DIR",
+        help="run directory (default runs/subjective-DATASET)",
+    )
+    parser.add_argument(
+        "--workers",
+        "-j",
+        type=number(int),
+        metavar="N",
+        help="worker processes (default: the number of CPUs)",
+    )
+    parser.add_argument(
+        "--format",
+        "-f",
+        default="md",
+        metavar="md|latex|csv|json|html",
+        help="md (default), latex (booktabs), csv (one row per metric and "
+        "criterion), json (everything, with the paired data) or html "
+        "(self-contained; needs -o)",
+    )
+    parser.add_argument(
+        "--output",
+        "-o",
+        type=Path,
+        metavar="PATH",
+        help="file to write (default: standard output, except for html); "
+        "Markdown writes its scatter plots to <stem>_figures/",
+    )
+    parser.add_argument(
+        "--seed",
+        type=number(int, allow_zero=True),
+        default=0,
+        metavar="N",
+        help="seed of the bootstrap (default 0)",
+    )
+    parser.add_argument(
+        "--bootstrap",
+        type=number(int, allow_zero=True),
+        default=1000,
+        metavar="N",
+        help="bootstrap resamples per metric (default 1000; 0: no intervals)",
+    )
     parser.add_argument("--quiet", "-q", action="store_true", help="no progress output")
 
 
@@ -74,27 +114,44 @@ def run(args: argparse.Namespace) -> int:
     from ..studies.subjective import subjective_study
 
     check_report_format(args.format, args.output)
-    validation = subjective_study(args.dataset, args.metrics, params=params(args.param),
-                                  root=args.root, run_dir=args.run_dir, workers=args.workers,
-                                  seed=args.seed, n_bootstrap=args.bootstrap,
-                                  progress=not args.quiet)
+    validation = subjective_study(
+        args.dataset,
+        args.metrics,
+        params=params(args.param),
+        root=args.root,
+        run_dir=args.run_dir,
+        workers=args.workers,
+        seed=args.seed,
+        n_bootstrap=args.bootstrap,
+        progress=not args.quiet,
+    )
     if args.format == "html":
         print(f"wrote {validation_html(validation, args.output)}")
     else:
         if args.format == "md":
-            figures = (None if args.output is None
-                       else args.output.with_name(args.output.stem + "_figures"))
-            text = validation_markdown(validation, figures_dir=figures,
-                                       link_base=args.output.parent if args.output else None)
+            figures = (
+                None
+                if args.output is None
+                else args.output.with_name(args.output.stem + "_figures")
+            )
+            text = validation_markdown(
+                validation,
+                figures_dir=figures,
+                link_base=args.output.parent if args.output else None,
+            )
         else:
-            text = {"latex": validation_latex, "csv": validation_csv,
-                    "json": validation_json}[args.format](validation)
+            text = {"latex": validation_latex, "csv": validation_csv, "json": validation_json}[
+                args.format
+            ](validation)
         written = write_output(text, args.output)
         if written is not None:
             print(f"wrote {written}")
     failures = validation.summary.failures
     if failures.empty:
         return 0
-    print(f"{len(failures)} score(s) failed and are left out of the evaluation "
-          f"('fusebench info {validation.run_dir}')", file=sys.stderr)
+    print(
+        f"{len(failures)} score(s) failed and are left out of the evaluation "
+        f"('fusebench info {validation.run_dir}')",
+        file=sys.stderr,
+    )
     return EXIT_TASKS_FAILED

@@ -12,15 +12,18 @@ from .common import EXIT_USER_ERROR, add_command
 def add_parser(commands) -> None:
     """Add the ``validate`` command to the ``fusebench`` sub-parsers ``commands``."""
     parser = add_command(
-        commands, "validate", run,
+        commands,
+        "validate",
+        run,
         "check a suite file without running it",
         "Read a suite and report every problem at once (unknown names, bad parameters, missing "
         "data folders), each with the line it comes from. Exit code 0 when the suite is valid, "
         "2 otherwise.",
     )
     parser.add_argument("suite", type=Path, metavar="SUITE", help="suite file (TOML)")
-    parser.add_argument("--root", type=Path, metavar="PATH",
-                        help="data folder, as for 'fusebench run --root'")
+    parser.add_argument(
+        "--root", type=Path, metavar="PATH", help="data folder, as for 'fusebench run --root'"
+    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -7,8 +7,19 @@ sequences for registration); their reference images come from :mod:`fusebench.da
 ``subjective_csv`` (see docs/datasets.md).
 """
 
-from . import (bars, cwd, distortions, folder, graded, irvis, multifocus, open_sets,  # noqa: F401
-               subjective, tno, video)
+from . import (
+    bars,
+    cwd,
+    distortions,
+    folder,
+    graded,
+    irvis,
+    multifocus,
+    open_sets,
+    subjective,
+    tno,
+    video,
+)
 from .sample import Sample
 
 __all__ = ["Sample"]

@@ -31,8 +31,12 @@ def bar_pair(size: int) -> tuple[np.ndarray, np.ndarray]:
     return horizontal, horizontal.T.copy()
 
 
-@register_dataset("bars", has_reference=True, modalities=("horizontal", "vertical"),
-                  citation="Z. Liu, PhD thesis, University of Ottawa, 2007, fig. 3.2")
+@register_dataset(
+    "bars",
+    has_reference=True,
+    modalities=("horizontal", "vertical"),
+    citation="Z. Liu, PhD thesis, University of Ottawa, 2007, fig. 3.2",
+)
 def bars(*, size: int = 128, noise: float = 0.0, seed: int = 0):
     """Toy pair: a horizontal bar (A) and a vertical bar (B); reference = their pointwise maximum.
 
@@ -53,9 +57,16 @@ def bars(*, size: int = 128, noise: float = 0.0, seed: int = 0):
     """
     horizontal, vertical = bar_pair(size)
     rng = random_stream(seed, "bars")
-    sources = [quantise(image + noise * rng.standard_normal(image.shape)) if noise else image
-               for image in (horizontal, vertical)]
+    sources = [
+        quantise(image + noise * rng.standard_normal(image.shape)) if noise else image
+        for image in (horizontal, vertical)
+    ]
     reference = np.maximum(horizontal, vertical)
-    yield Sample(id="bars", sources=sources, reference=reference, data_range=DATA_RANGE,
-                 source_names=("horizontal", "vertical"),
-                 meta={"bar_mask": reference == BAR, "noise": noise})
+    yield Sample(
+        id="bars",
+        sources=sources,
+        reference=reference,
+        data_range=DATA_RANGE,
+        source_names=("horizontal", "vertical"),
+        meta={"bar_mask": reference == BAR, "noise": noise},
+    )

@@ -13,8 +13,8 @@ are rescaled to 0..255.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Callable, Sequence
 
 import numpy as np
 from scipy import ndimage
@@ -30,6 +30,7 @@ def _skimage(name: str) -> Callable[[], np.ndarray]:
         import skimage.data
 
         return getattr(skimage.data, name)()
+
     return load
 
 
@@ -38,6 +39,7 @@ def _pywt(name: str) -> Callable[[], np.ndarray]:
         import pywt.data
 
         return getattr(pywt.data, name)()
+
     return load
 
 
@@ -48,10 +50,29 @@ def _motorcycle_left() -> np.ndarray:
 
 
 BUNDLED_IMAGES: dict[str, Callable[[], np.ndarray]] = {
-    **{name: _skimage(name) for name in (
-        "astronaut", "brick", "camera", "cell", "checkerboard", "chelsea", "clock", "coffee",
-        "coins", "grass", "gravel", "hubble_deep_field", "immunohistochemistry", "moon", "page",
-        "retina", "rocket", "text")},
+    **{
+        name: _skimage(name)
+        for name in (
+            "astronaut",
+            "brick",
+            "camera",
+            "cell",
+            "checkerboard",
+            "chelsea",
+            "clock",
+            "coffee",
+            "coins",
+            "grass",
+            "gravel",
+            "hubble_deep_field",
+            "immunohistochemistry",
+            "moon",
+            "page",
+            "retina",
+            "rocket",
+            "text",
+        )
+    },
     "motorcycle": _motorcycle_left,
     "ascent": _pywt("ascent"),
     "aero": _pywt("aero"),
@@ -59,20 +80,21 @@ BUNDLED_IMAGES: dict[str, Callable[[], np.ndarray]] = {
 """Name → loader of every usable bundled 8-bit image (grey or RGB, uint8)."""
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def bundled_image(name: str) -> np.ndarray:
     """The bundled image ``name`` as read-only uint8 (cached: suites reuse the same few images)."""
     try:
         loader = BUNDLED_IMAGES[name]
     except KeyError:
         raise UnknownNameError(
-            f"unknown bundled image {name!r}; valid: {', '.join(sorted(BUNDLED_IMAGES))}") from None
+            f"unknown bundled image {name!r}; valid: {', '.join(sorted(BUNDLED_IMAGES))}"
+        ) from None
     image = np.asarray(loader())
     image.setflags(write=False)
     return image
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def motorcycle_disparity() -> np.ndarray:
     """Disparity (pixels) of the ``motorcycle`` left view, read-only float64.
 
@@ -98,16 +120,19 @@ def _folder_files(folder: str) -> dict[str, Path]:
     for path in sorted(directory.iterdir()):
         if path.is_file() and path.suffix.lower() in SUPPORTED_SUFFIXES:
             if path.stem in files:
-                raise InputError(f"{directory}: {files[path.stem].name} and {path.name} share the "
-                                 f"name {path.stem!r}; rename one")
+                raise InputError(
+                    f"{directory}: {files[path.stem].name} and {path.name} share the "
+                    f"name {path.stem!r}; rename one"
+                )
             files[path.stem] = path
     if not files:
         raise ImageReadError(f"{directory}: no images ({', '.join(SUPPORTED_SUFFIXES)})")
     return files
 
 
-def reference_images(images: Sequence[str], folder: str, size: int, colour: bool,
-                     default: Sequence[str]) -> list[tuple[str, np.ndarray]]:
+def reference_images(
+    images: Sequence[str], folder: str, size: int, colour: bool, default: Sequence[str]
+) -> list[tuple[str, np.ndarray]]:
     """The named reference images at the working size, 8-bit valued.
 
     Parameters
@@ -134,8 +159,10 @@ def reference_images(images: Sequence[str], folder: str, size: int, colour: bool
         files = _folder_files(folder)
         unknown = [name for name in names if name not in files]
         if unknown:
-            raise UnknownNameError(f"{folder}: no image named {', '.join(map(repr, unknown))}; "
-                                   f"valid: {', '.join(files)}")
+            raise UnknownNameError(
+                f"{folder}: no image named {', '.join(map(repr, unknown))}; "
+                f"valid: {', '.join(files)}"
+            )
         loaded = []
         for name in names or tuple(files):
             image, data_range = read_image(files[name])

@@ -58,7 +58,13 @@ def fit_to_size(array: np.ndarray, size: int) -> np.ndarray:
     height, width = array.shape[:2]
     scale = size / min(height, width)
     shape = (max(size, round(height * scale)), max(size, round(width * scale)))
-    resized = resize(np.asarray(array, dtype=np.float64), shape, order=1, mode="reflect",
-                     anti_aliasing=scale < 1, preserve_range=True)
+    resized = resize(
+        np.asarray(array, dtype=np.float64),
+        shape,
+        order=1,
+        mode="reflect",
+        anti_aliasing=scale < 1,
+        preserve_range=True,
+    )
     top, left = (shape[0] - size) // 2, (shape[1] - size) // 2
-    return resized[top:top + size, left:left + size]
+    return resized[top : top + size, left : left + size]

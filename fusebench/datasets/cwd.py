@@ -45,12 +45,12 @@ from .common import DATA_RANGE, fit_to_size, quantise, random_stream, smooth_fie
 from .sample import Sample
 
 WEAPONS = ("hot", "cold")
-HEAD_AXES, HEAD_CENTRE = (0.09, 0.12), 0.22       # (columns, rows) and centre row, of the side
+HEAD_AXES, HEAD_CENTRE = (0.09, 0.12), 0.22  # (columns, rows) and centre row, of the side
 TORSO_AXES, TORSO_CENTRE = (0.25, 0.45), 0.80
 NECK_HALF_WIDTH = 0.04
-BARREL, GRIP = (0.26, 0.075), (0.15, 0.085)       # (length, thickness), of the side
-WEAPON_ANGLE = 35.0                                # degrees, largest rotation either way
-FACE_CROP = (slice(30, 190), slice(165, 285))      # the astronaut's head in the 512 × 512 image
+BARREL, GRIP = (0.26, 0.075), (0.15, 0.085)  # (length, thickness), of the side
+WEAPON_ANGLE = 35.0  # degrees, largest rotation either way
+FACE_CROP = (slice(30, 190), slice(165, 285))  # the astronaut's head in the 512 × 512 image
 WALL_DIMMING, CLOTH_GREY, CLOTH_GRAIN, CLOTH_FOLDS = 0.6, 110.0, 12.0, 25.0
 VISIBLE_NOISE = 2.0
 WALL_TEMPERATURE, WALL_VARIATION = 60.0, 35.0
@@ -61,13 +61,13 @@ INFRARED_BLUR, INFRARED_NOISE = 0.7, 1.0
 
 
 def _ellipse(shape, centre, axes):
-    rows, cols = np.ogrid[:shape[0], :shape[1]]
+    rows, cols = np.ogrid[: shape[0], : shape[1]]
     return ((cols - centre[1]) / axes[0]) ** 2 + ((rows - centre[0]) / axes[1]) ** 2 <= 1.0
 
 
 def _bar(shape, start, angle, length, thickness):
     """Pixels of a bar from ``start`` (row, col) along ``angle`` (radians, 0 = to the right)."""
-    rows, cols = np.mgrid[:shape[0], :shape[1]].astype(np.float64)
+    rows, cols = np.mgrid[: shape[0], : shape[1]].astype(np.float64)
     along = (cols - start[1]) * np.cos(angle) - (rows - start[0]) * np.sin(angle)
     across = (cols - start[1]) * np.sin(angle) + (rows - start[0]) * np.cos(angle)
     return (along >= 0) & (along <= length) & (np.abs(across) <= thickness / 2)
@@ -83,12 +83,16 @@ def person(size: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray,
     shape = (size, size)
     column = size * (0.5 + rng.uniform(-0.1, 0.1))
     head = _ellipse(shape, (HEAD_CENTRE * size, column), (HEAD_AXES[0] * size, HEAD_AXES[1] * size))
-    torso = _ellipse(shape, (TORSO_CENTRE * size, column),
-                     (TORSO_AXES[0] * size, TORSO_AXES[1] * size))
+    torso = _ellipse(
+        shape, (TORSO_CENTRE * size, column), (TORSO_AXES[0] * size, TORSO_AXES[1] * size)
+    )
     cols = np.arange(size)[None, :]
     rows = np.arange(size)[:, None]
-    neck = (np.abs(cols - column) <= NECK_HALF_WIDTH * size) & (rows >= HEAD_CENTRE * size) & (
-        rows <= TORSO_CENTRE * size)
+    neck = (
+        (np.abs(cols - column) <= NECK_HALF_WIDTH * size)
+        & (rows >= HEAD_CENTRE * size)
+        & (rows <= TORSO_CENTRE * size)
+    )
     angle = np.deg2rad(rng.uniform(-WEAPON_ANGLE, WEAPON_ANGLE))
     # the barrel starts left of the chest centre so the whole gun stays on the torso
     start = (size * rng.uniform(0.55, 0.7), column + size * rng.uniform(-0.14, -0.06))
@@ -98,8 +102,9 @@ def person(size: int, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray,
     return head, head | neck | torso, (barrel | grip) & torso
 
 
-def visible_band(size: int, head: np.ndarray, body: np.ndarray,
-                 rng: np.random.Generator) -> np.ndarray:
+def visible_band(
+    size: int, head: np.ndarray, body: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
     """Dimmed brick wall, fabric-textured clothing and the astronaut's face; weapon hidden."""
     wall = WALL_DIMMING * fit_to_size(luminance(np.asarray(bundled_image("brick"), float)), size)
     grain = spatial_gaussian(rng.standard_normal((size, size)), 0.7)
@@ -109,19 +114,35 @@ def visible_band(size: int, head: np.ndarray, body: np.ndarray,
     rows, cols = np.nonzero(head)
     top, left = rows.min(), cols.min()
     face = luminance(np.asarray(bundled_image("astronaut"), float)[FACE_CROP])
-    face = resize(face, (rows.max() - top + 1, cols.max() - left + 1), order=1,
-                  anti_aliasing=True, preserve_range=True)
+    face = resize(
+        face,
+        (rows.max() - top + 1, cols.max() - left + 1),
+        order=1,
+        anti_aliasing=True,
+        preserve_range=True,
+    )
     image[rows, cols] = face[rows - top, cols - left]
     return quantise(image + VISIBLE_NOISE * rng.standard_normal(image.shape))
 
 
-def infrared_band(head: np.ndarray, body: np.ndarray, weapon_mask: np.ndarray, weapon: str,
-                  rng: np.random.Generator) -> np.ndarray:
+def infrared_band(
+    head: np.ndarray,
+    body: np.ndarray,
+    weapon_mask: np.ndarray,
+    weapon: str,
+    rng: np.random.Generator,
+) -> np.ndarray:
     """Cool wall, warm body, warmer skin and the weapon at its own temperature; blurred, noisy."""
     shape = body.shape
-    wall = WALL_TEMPERATURE + WALL_VARIATION * (2.0 * smooth_field(rng, shape, 0.15 * shape[0]) - 1.0)
-    clothed = BODY_TEMPERATURE + BODY_VARIATION * (2.0 * smooth_field(rng, shape, 0.08 * shape[0]) - 1.0)
-    skin = FACE_TEMPERATURE + FACE_VARIATION * (2.0 * smooth_field(rng, shape, 0.03 * shape[0]) - 1.0)
+    wall = WALL_TEMPERATURE + WALL_VARIATION * (
+        2.0 * smooth_field(rng, shape, 0.15 * shape[0]) - 1.0
+    )
+    clothed = BODY_TEMPERATURE + BODY_VARIATION * (
+        2.0 * smooth_field(rng, shape, 0.08 * shape[0]) - 1.0
+    )
+    skin = FACE_TEMPERATURE + FACE_VARIATION * (
+        2.0 * smooth_field(rng, shape, 0.03 * shape[0]) - 1.0
+    )
     thermal = np.where(body, clothed, wall)
     thermal = np.where(head, skin, thermal)
     thermal = np.where(weapon_mask, WEAPON_TEMPERATURE[weapon], thermal)
@@ -129,10 +150,13 @@ def infrared_band(head: np.ndarray, body: np.ndarray, weapon_mask: np.ndarray, w
     return quantise(blurred + INFRARED_NOISE * rng.standard_normal(shape))
 
 
-@register_dataset("cwd", has_reference=False, modalities=("visible", "infrared"),
-                  choices={"weapon": WEAPONS},
-                  citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 4 (concealed "
-                           "weapon detection)")
+@register_dataset(
+    "cwd",
+    has_reference=False,
+    modalities=("visible", "infrared"),
+    choices={"weapon": WEAPONS},
+    citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 4 (concealed weapon detection)",
+)
 def cwd(*, count: int = 4, size: int = 128, seed: int = 0, weapon: str = "hot"):
     """Concealed-weapon scenes: a person whose clothing hides a weapon seen only in infrared.
 
@@ -167,7 +191,18 @@ def cwd(*, count: int = 4, size: int = 128, seed: int = 0, weapon: str = "hot"):
         infrared = infrared_band(head, body, weapon_mask, weapon, rng)
         # the weapon is also the target of the target metrics (its contrast in the mosaic, the
         # visible image kept away from it)
-        meta = {"weapon_mask": weapon_mask, "target_mask": weapon_mask, "body_mask": body,
-                "weapon": weapon, "size": size}
-        yield Sample(id=name, sources=[visible, infrared], reference=None, data_range=DATA_RANGE,
-                     source_names=("visible", "infrared"), meta=meta)
+        meta = {
+            "weapon_mask": weapon_mask,
+            "target_mask": weapon_mask,
+            "body_mask": body,
+            "weapon": weapon,
+            "size": size,
+        }
+        yield Sample(
+            id=name,
+            sources=[visible, infrared],
+            reference=None,
+            data_range=DATA_RANGE,
+            source_names=("visible", "infrared"),
+            meta=meta,
+        )

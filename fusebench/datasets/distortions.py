@@ -49,7 +49,8 @@ reach on an image (blur on a nearly flat image, say) raises :class:`~fusebench.e
 from __future__ import annotations
 
 import io
-from typing import Callable, NamedTuple, Sequence
+from collections.abc import Callable, Sequence
+from typing import NamedTuple
 
 import numpy as np
 from PIL import Image
@@ -84,6 +85,7 @@ def bisection(initial_upper: float, max_upper: float) -> Search:
     gives ``None`` when even ``max_upper`` falls short. It stops within ``RELATIVE_TOLERANCE`` of the
     target, or returns the bracket end nearest the target once bisection is exhausted.
     """
+
     def search(error: Callable[[float], float], target: float) -> float | None:
         lower, upper = 0.0, initial_upper
         while error(upper) < target:
@@ -97,6 +99,7 @@ def bisection(initial_upper: float, max_upper: float) -> Search:
                 return middle
             lower, upper = (middle, upper) if achieved < target else (lower, middle)
         return min((lower, upper), key=lambda value: abs(error(value) - target))
+
     return search
 
 
@@ -108,8 +111,9 @@ def nearest_of(values: Sequence[int]) -> Search:
 def salt_pepper(reference: np.ndarray, rng: np.random.Generator) -> Render:
     """Renderer of salt & pepper noise of a given density (nested pixel sets as it grows)."""
     draw = rng.uniform(size=reference.shape)
-    return lambda density: np.where(draw < density / 2, 0.0,
-                                    np.where(draw > 1 - density / 2, DATA_RANGE, reference))
+    return lambda density: np.where(
+        draw < density / 2, 0.0, np.where(draw > 1 - density / 2, DATA_RANGE, reference)
+    )
 
 
 def gaussian_noise(reference: np.ndarray, rng: np.random.Generator) -> Render:
@@ -151,6 +155,7 @@ def jpeg(reference: np.ndarray, rng: np.random.Generator) -> Render:
         pixels.save(buffer, format="JPEG", quality=int(quality))
         buffer.seek(0)
         return np.asarray(Image.open(buffer), dtype=np.float64)
+
     return render
 
 
@@ -171,23 +176,37 @@ def rmse(image: np.ndarray, reference: np.ndarray) -> float:
     return float(np.sqrt(np.mean((image - reference) ** 2)))
 
 
-def tune(name: str, reference: np.ndarray, target: float, rng: np.random.Generator,
-         image: str) -> tuple[np.ndarray, float, float]:
+def tune(
+    name: str, reference: np.ndarray, target: float, rng: np.random.Generator, image: str
+) -> tuple[np.ndarray, float, float]:
     """Distorted image, parameter value and achieved RMSE of distortion ``name`` on ``reference``."""
     distortion = DISTORTIONS[name]
     render = distortion.renderer(reference, rng)
     value = distortion.search(lambda parameter: rmse(render(parameter), reference), target)
     if value is None:
-        raise InputError(f"distortions: {name} cannot reach RMSE {target:g} on image {image!r} "
-                         f"within the range of its {distortion.parameter}")
+        raise InputError(
+            f"distortions: {name} cannot reach RMSE {target:g} on image {image!r} "
+            f"within the range of its {distortion.parameter}"
+        )
     distorted = render(value)
     return distorted, value, rmse(distorted, reference)
 
 
-@register_dataset("distortions", has_reference=True, modalities=(),
-                  citation="Z. Liu, PhD thesis, University of Ottawa, 2007, tables 5.2 and 5.3")
-def distortions(*, images: tuple = (), folder: str = "", size: int = 256, colour: bool = False,
-                target_rmse: float = 11.0, seed: int = 0):
+@register_dataset(
+    "distortions",
+    has_reference=True,
+    modalities=(),
+    citation="Z. Liu, PhD thesis, University of Ottawa, 2007, tables 5.2 and 5.3",
+)
+def distortions(
+    *,
+    images: tuple = (),
+    folder: str = "",
+    size: int = 256,
+    colour: bool = False,
+    target_rmse: float = 11.0,
+    seed: int = 0,
+):
     """Seven distortions of each reference image, all tuned to one RMSE (module docstring).
 
     Parameters
@@ -222,6 +241,16 @@ def distortions(*, images: tuple = (), folder: str = "", size: int = 256, colour
             rng = random_stream(seed, image, name)
             distorted[name], value, achieved[name] = tune(name, reference, target_rmse, rng, image)
             parameters[name] = (distortion.parameter, value)
-        yield Sample(id=image, sources=[], reference=reference, data_range=DATA_RANGE,
-                     meta={"candidates": distorted, "rmse": achieved, "parameter": parameters,
-                           "target_rmse": target_rmse, "image": image})
+        yield Sample(
+            id=image,
+            sources=[],
+            reference=reference,
+            data_range=DATA_RANGE,
+            meta={
+                "candidates": distorted,
+                "rmse": achieved,
+                "parameter": parameters,
+                "target_rmse": target_rmse,
+                "image": image,
+            },
+        )

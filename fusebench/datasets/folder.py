@@ -71,7 +71,7 @@ def glob_tokens(text: str) -> list[tuple[str, str]]:
             end += text.startswith("]", end)  # a leading "]" belongs to the set, as in fnmatch
             end = text.find("]", end)
             if end > 0:
-                tokens.append(("[]", text[i + 1:end]))
+                tokens.append(("[]", text[i + 1 : end]))
                 i = end + 1
                 continue
         tokens.append((char, char) if char in "*?" else ("lit", char))
@@ -118,10 +118,14 @@ def _parse(text: str, problems: list[str]) -> _Pattern:
         return _Pattern(text, ())
     parts = text.split("/")
     if "" in parts or "**" in parts:
-        problems.append(f"{where}: must be relative to root, with no empty component or ** "
-                        "(use one * per directory level)")
+        problems.append(
+            f"{where}: must be relative to root, with no empty component or ** "
+            "(use one * per directory level)"
+        )
         return _Pattern(text, ())
-    compiled = [_compile(part, i == len(parts) - 1, where, problems) for i, part in enumerate(parts)]
+    compiled = [
+        _compile(part, i == len(parts) - 1, where, problems) for i, part in enumerate(parts)
+    ]
     if not any(captures for _, captures in compiled):
         problems.append(f"{where}: needs a * outside the file extension to name the sample")
     return _Pattern(text, tuple(component for component, _ in compiled))
@@ -148,11 +152,17 @@ def _match(base: Path, pattern: _Pattern, problems: list[str]) -> dict[str, Path
                     problems.append(f"cannot list {directory} ({exc.strerror or exc})")
                     continue
                 hidden_ok = component.text.startswith(".")
-                candidates = [(directory / name, match.groups()) for name in entries
-                              if (hidden_ok or not name.startswith("."))
-                              and (match := component.regex.fullmatch(name))]
-            step.extend((captures + groups, path) for path, groups in candidates
-                        if (path.is_file() if is_last else path.is_dir()))
+                candidates = [
+                    (directory / name, match.groups())
+                    for name in entries
+                    if (hidden_ok or not name.startswith("."))
+                    and (match := component.regex.fullmatch(name))
+                ]
+            step.extend(
+                (captures + groups, path)
+                for path, groups in candidates
+                if (path.is_file() if is_last else path.is_dir())
+            )
         found = step
     if not found:
         problems.append(f"{pattern.text} matches no file")
@@ -183,13 +193,17 @@ def _role_names(sources: tuple[str, ...], names: tuple[str, ...]) -> tuple[str, 
         is_directory = bool(rest) and all(kind == "lit" for kind, _ in glob_tokens(first))
         derived.append(first if is_directory else f"source{i + 1}")
     # a clash ("a/x/*.png", "a/y/*.png") falls back to numbered roles for all, never a mix
-    return tuple(derived) if len(set(derived)) == len(derived) else tuple(
-        f"source{i + 1}" for i in range(len(sources)))
+    return (
+        tuple(derived)
+        if len(set(derived)) == len(derived)
+        else tuple(f"source{i + 1}" for i in range(len(sources)))
+    )
 
 
 @register_dataset("folder", has_reference=False)
-def folder(*, root: str = "", sources: tuple = (), reference: str = "", mask: str = "",
-           names: tuple = ()):
+def folder(
+    *, root: str = "", sources: tuple = (), reference: str = "", mask: str = "", names: tuple = ()
+):
     """Image files from a folder, paired across glob patterns by file name; optional reference and mask.
 
     The registry's ``has_reference`` is False because it depends on the parameters: samples carry
@@ -262,27 +276,40 @@ def folder(*, root: str = "", sources: tuple = (), reference: str = "", mask: st
         problems.extend(_check_sample(key, files, patterns, roles, base, matches, read))
         if problems:  # keep checking, but build no more samples
             continue
-        images = [read[path] for path in files[:len(sources)]]
-        extra = dict(zip(roles[len(sources):], files[len(sources):]))
-        meta = {"source_files": tuple(str(path) for path in files[:len(sources)])}
+        images = [read[path] for path in files[: len(sources)]]
+        extra = dict(zip(roles[len(sources) :], files[len(sources) :]))
+        meta = {"source_files": tuple(str(path) for path in files[: len(sources)])}
         if reference:
             meta["reference_file"] = str(extra["reference"])
         if mask:
             image, data_range = read[extra["mask"]]
             meta["mask_file"] = str(extra["mask"])
             meta["target_mask"] = luminance(image) > data_range / 2
-        samples.append(Sample(id=key, sources=[image for image, _ in images],
-                              reference=read[extra["reference"]][0] if reference else None,
-                              data_range=images[0][1], source_names=names, meta=meta))
+        samples.append(
+            Sample(
+                id=key,
+                sources=[image for image, _ in images],
+                reference=read[extra["reference"]][0] if reference else None,
+                data_range=images[0][1],
+                source_names=names,
+                meta=meta,
+            )
+        )
     if problems:
         count = f"{len(problems)} problem{'s' * (len(problems) > 1)}"
         raise InputError(f"folder {base}: {count}: " + "; ".join(problems))
     return samples
 
 
-def _check_sample(key: str, files: list[Path | None], patterns: list[_Pattern], roles: list[str],
-                  base: Path, matches: list[dict[str, Path]],
-                  read: dict[Path, tuple[np.ndarray, float] | None]) -> list[str]:
+def _check_sample(
+    key: str,
+    files: list[Path | None],
+    patterns: list[_Pattern],
+    roles: list[str],
+    base: Path,
+    matches: list[dict[str, Path]],
+    read: dict[Path, tuple[np.ndarray, float] | None],
+) -> list[str]:
     """Problems of one key's files; ``roles`` names each pattern's (source, reference, mask).
 
     Every file is read once into ``read`` (None when unreadable).
@@ -294,7 +321,11 @@ def _check_sample(key: str, files: list[Path | None], patterns: list[_Pattern], 
     if lacking:
         has = ", ".join(show_path(base, path) for path in paths)
         missing = {roles[i] for i in lacking}
-        kind = f"missing {missing.pop()}" if missing in ({"reference"}, {"mask"}) else "missing partner"
+        kind = (
+            f"missing {missing.pop()}"
+            if missing in ({"reference"}, {"mask"})
+            else "missing partner"
+        )
         wanted = ", ".join(patterns[i].text for i in lacking)
         problems.append(f"{kind}: {key} has {has} but no match for {wanted}")
     for i, path in enumerate(paths):
@@ -305,13 +336,17 @@ def _check_sample(key: str, files: list[Path | None], patterns: list[_Pattern], 
     problems += check_files(key, images, base, read)
     masks = [path for path, role in zip(files, roles) if path is not None and role == "mask"]
     if masks and not problems:
-        problems += [problem for problem in check_files(key, images[:1] + masks, base, read)
-                     if not problem.startswith("data range mismatch")]
+        problems += [
+            problem
+            for problem in check_files(key, images[:1] + masks, base, read)
+            if not problem.startswith("data range mismatch")
+        ]
     return problems
 
 
-def check_files(key: str, paths: list[Path], base: Path,
-                read: dict[Path, tuple[np.ndarray, float] | None]) -> list[str]:
+def check_files(
+    key: str, paths: list[Path], base: Path, read: dict[Path, tuple[np.ndarray, float] | None]
+) -> list[str]:
     """Problems of reading one sample's files: unreadable ones, sizes or data ranges that differ.
 
     Every file is read once into ``read`` (None when unreadable); paths are shown relative to
@@ -329,10 +364,14 @@ def check_files(key: str, paths: list[Path], base: Path,
         if read[path] is not None:
             readable.append((path, *read[path]))
     if len({image.shape[:2] for _, image, _ in readable}) > 1:
-        listing = ", ".join(f"{show_path(base, path)} {image.shape[0]}×{image.shape[1]}"
-                            for path, image, _ in readable)
+        listing = ", ".join(
+            f"{show_path(base, path)} {image.shape[0]}×{image.shape[1]}"
+            for path, image, _ in readable
+        )
         problems.append(f"size mismatch in {key}: {listing}")
     if len({data_range for _, _, data_range in readable}) > 1:
-        listing = ", ".join(f"{show_path(base, path)} {data_range:g}" for path, _, data_range in readable)
+        listing = ", ".join(
+            f"{show_path(base, path)} {data_range:g}" for path, _, data_range in readable
+        )
         problems.append(f"data range mismatch in {key}: {listing}")
     return problems

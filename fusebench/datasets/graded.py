@@ -77,12 +77,15 @@ CANDIDATE = "distorted"
 
 def synthetic_score(distortion: str, level: int, content: float) -> float:
     """The model value m of a level (module docstring), before the rating noise."""
-    return 100.0 * TYPE_WEIGHTS[distortion] * (level / LEVELS) ** TYPE_EXPONENTS[distortion] * content
+    return (
+        100.0 * TYPE_WEIGHTS[distortion] * (level / LEVELS) ** TYPE_EXPONENTS[distortion] * content
+    )
 
 
 @register_dataset("graded_distortions", has_reference=True)
-def graded_distortions(*, images: tuple = DEFAULT_IMAGES, size: int = 128,
-                       types: tuple = DEFAULT_TYPES, seed: int = 0):
+def graded_distortions(
+    *, images: tuple = DEFAULT_IMAGES, size: int = 128, types: tuple = DEFAULT_TYPES, seed: int = 0
+):
     """Five graded levels per distortion type with SYNTHETIC scores (for exercising the machinery only).
 
     The ladders and the score model are in the module docstring. Each distorted image is a
@@ -116,8 +119,10 @@ def graded_distortions(*, images: tuple = DEFAULT_IMAGES, size: int = 128,
     types = tuple(str(name) for name in types)
     unknown = [name for name in types if name not in LADDERS]
     if unknown or not types or len(set(types)) < len(types):
-        raise ParameterError(f"graded_distortions: types must be distinct names from "
-                             f"{', '.join(LADDERS)}; got {', '.join(types) or 'none'}")
+        raise ParameterError(
+            f"graded_distortions: types must be distinct names from "
+            f"{', '.join(LADDERS)}; got {', '.join(types) or 'none'}"
+        )
     for image, reference in reference_images(images, "", size, False, DEFAULT_IMAGES):
         low, span = CONTENT_FACTOR
         content = low + span * random_stream(seed, image, "content").uniform()
@@ -129,10 +134,20 @@ def graded_distortions(*, images: tuple = DEFAULT_IMAGES, size: int = 128,
                 model = synthetic_score(name, level, content)
                 spread = SCORE_STD[0] + SCORE_STD[1] * model
                 score = float(np.clip(model + spread * noise[level - 1], *SCORE_RANGE))
-                yield Sample(id=f"{image}/{name}/{level}", sources=[], reference=reference,
-                             data_range=DATA_RANGE,
-                             meta={"candidates": {CANDIDATE: render(parameter)}, "score": score,
-                                   "score_std": spread, "synthetic": True, "distortion": name,
-                                   "level": level, "parameter": parameter,
-                                   "parameter_name": distortion.parameter,
-                                   "reference_name": image})
+                yield Sample(
+                    id=f"{image}/{name}/{level}",
+                    sources=[],
+                    reference=reference,
+                    data_range=DATA_RANGE,
+                    meta={
+                        "candidates": {CANDIDATE: render(parameter)},
+                        "score": score,
+                        "score_std": spread,
+                        "synthetic": True,
+                        "distortion": name,
+                        "level": level,
+                        "parameter": parameter,
+                        "parameter_name": distortion.parameter,
+                        "reference_name": image,
+                    },
+                )

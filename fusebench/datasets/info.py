@@ -7,7 +7,8 @@ from __future__ import annotations
 
 import re
 from collections import Counter
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 import numpy as np
 
@@ -70,8 +71,11 @@ def _problems(message: str) -> list[str]:
 def _summary(samples: list[Sample]) -> list[str]:
     if not samples:
         return ["samples: 0"]
-    lines = [f"samples: {len(samples)} (ids {samples[0].id} … {samples[-1].id})"
-             if len(samples) > 1 else f"samples: 1 (id {samples[0].id})"]
+    lines = [
+        f"samples: {len(samples)} (ids {samples[0].id} … {samples[-1].id})"
+        if len(samples) > 1
+        else f"samples: 1 (id {samples[0].id})"
+    ]
     with_sources = [s for s in samples if s.sources]
     if with_sources:
         names = Counter(", ".join(s.source_names) for s in with_sources)
@@ -89,8 +93,10 @@ def _summary(samples: list[Sample]) -> list[str]:
     lines.append("sizes (H × W): " + _counts(shown) + more)
     lines.append("data range: " + _counts(Counter(f"{s.data_range:g}" for s in samples)))
     references = [s.reference for s in samples if s.reference is not None]
-    lines.append(f"reference: {len(references)} of {len(samples)} samples"
-                 + (f"; {_images(references)}" if references else ""))
+    lines.append(
+        f"reference: {len(references)} of {len(samples)} samples"
+        + (f"; {_images(references)}" if references else "")
+    )
     candidates = Counter(label for s in samples for label in s.meta.get("candidates", {}))
     if candidates:
         lines.append("candidates: " + _counts(candidates))
@@ -103,14 +109,20 @@ def _images(images: Iterable[np.ndarray]) -> str:
     colour = sum(image.ndim == 3 for image in images)
     low = min(float(image.min()) for image in images)
     high = max(float(image.max()) for image in images)
-    kinds = ", ".join(f"{kind} {n}" for kind, n in (("colour", colour), ("grey", len(images) - colour))
-                      if n)
+    kinds = ", ".join(
+        f"{kind} {n}" for kind, n in (("colour", colour), ("grey", len(images) - colour)) if n
+    )
     return f"{kinds}; values {low:g} … {high:g}"
 
 
 def _size(sample: Sample) -> str:
-    image = (sample.sources[0] if sample.sources else sample.reference if sample.reference is not None
-             else next(iter(sample.meta.get("candidates", {}).values()), None))
+    image = (
+        sample.sources[0]
+        if sample.sources
+        else sample.reference
+        if sample.reference is not None
+        else next(iter(sample.meta.get("candidates", {}).values()), None)
+    )
     return "none" if image is None else f"{image.shape[0]} × {image.shape[1]}"
 
 

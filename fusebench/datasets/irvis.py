@@ -36,18 +36,18 @@ from .common import DATA_RANGE, quantise, random_stream, smooth_field, spatial_g
 from .sample import Sample
 
 DEFAULT_IMAGES = ("camera", "motorcycle", "brick", "rocket")
-TARGET_HEIGHT = (0.28, 0.42)      # of the image height
-BODY_AXES = (0.16, 0.42)          # semi-axes (columns, rows) of the body, in target heights
+TARGET_HEIGHT = (0.28, 0.42)  # of the image height
+BODY_AXES = (0.16, 0.42)  # semi-axes (columns, rows) of the body, in target heights
 HEAD_RADIUS, HEAD_CENTRE = 0.1, 0.12  # in target heights, the centre below the top: a neck overlap
-SHADOW_AXES = (0.5, 0.7)          # semi-axes of the shadow around a target, in target heights
-DECOY_FRACTION = 0.2              # of the image area darkened without a target
+SHADOW_AXES = (0.5, 0.7)  # semi-axes of the shadow around a target, in target heights
+DECOY_FRACTION = 0.2  # of the image area darkened without a target
 BACKGROUND_TEMPERATURE, BACKGROUND_VARIATION, EMISSIVITY_CONTRAST = 70.0, 25.0, 0.15
 BODY_TEMPERATURE, HEAD_TEMPERATURE = 190.0, 215.0
 INFRARED_BLUR, INFRARED_NOISE = 1.0, 2.0
 
 
 def _ellipse(shape: tuple[int, int], centre: tuple[float, float], axes: tuple[float, float]):
-    rows, cols = np.ogrid[:shape[0], :shape[1]]
+    rows, cols = np.ogrid[: shape[0], : shape[1]]
     return ((cols - centre[1]) / axes[0]) ** 2 + ((rows - centre[0]) / axes[1]) ** 2 <= 1.0
 
 
@@ -70,17 +70,27 @@ def place_targets(shape: tuple[int, int], count: int, rng: np.random.Generator):
         half_width = BODY_AXES[0] * size
         column = index * strip + rng.uniform(half_width, strip - half_width)
         top = rng.uniform(0.05 * height, 0.95 * height - size)
-        body |= _ellipse(shape, (top + size * (1 - BODY_AXES[1]), column),
-                         (BODY_AXES[0] * size, BODY_AXES[1] * size))
+        body |= _ellipse(
+            shape,
+            (top + size * (1 - BODY_AXES[1]), column),
+            (BODY_AXES[0] * size, BODY_AXES[1] * size),
+        )
         head |= _ellipse(shape, (top + HEAD_CENTRE * size, column), (HEAD_RADIUS * size,) * 2)
-        shadow |= _ellipse(shape, (top + size / 2, column),
-                           (SHADOW_AXES[0] * size, SHADOW_AXES[1] * size))
+        shadow |= _ellipse(
+            shape, (top + size / 2, column), (SHADOW_AXES[0] * size, SHADOW_AXES[1] * size)
+        )
         heights.append(size)
     return body, head, shadow, heights
 
 
-def visible_band(scene: np.ndarray, shadow: np.ndarray, softness: float, low_light: float,
-                 noise: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+def visible_band(
+    scene: np.ndarray,
+    shadow: np.ndarray,
+    softness: float,
+    low_light: float,
+    noise: float,
+    rng: np.random.Generator,
+) -> tuple[np.ndarray, np.ndarray]:
     """The darkened, noisy visible image and its illumination map."""
     decoys = smooth_field(rng, shadow.shape, 0.1 * min(shadow.shape))
     darkness = shadow | (decoys > np.quantile(decoys, 1 - DECOY_FRACTION))
@@ -90,25 +100,41 @@ def visible_band(scene: np.ndarray, shadow: np.ndarray, softness: float, low_lig
     return quantise(lit + noise * rng.standard_normal(scene.shape)), illumination
 
 
-def infrared_band(scene: np.ndarray, body: np.ndarray, head: np.ndarray,
-                  rng: np.random.Generator) -> np.ndarray:
+def infrared_band(
+    scene: np.ndarray, body: np.ndarray, head: np.ndarray, rng: np.random.Generator
+) -> np.ndarray:
     """Smooth thermal background with the warm targets pasted in, blurred and noisy."""
     shape = body.shape
     grey = luminance(scene)
     variation = 2.0 * smooth_field(rng, shape, 0.15 * min(shape)) - 1.0
     structure = spatial_gaussian(grey, 2.0) - grey.mean()
-    thermal = BACKGROUND_TEMPERATURE + BACKGROUND_VARIATION * variation + EMISSIVITY_CONTRAST * structure
+    thermal = (
+        BACKGROUND_TEMPERATURE + BACKGROUND_VARIATION * variation + EMISSIVITY_CONTRAST * structure
+    )
     thermal = np.where(body, BODY_TEMPERATURE, thermal)
     thermal = np.where(head, HEAD_TEMPERATURE, thermal)
     blurred = spatial_gaussian(thermal, INFRARED_BLUR)
     return quantise(blurred + INFRARED_NOISE * rng.standard_normal(shape))
 
 
-@register_dataset("irvis", has_reference=False, modalities=("visible", "infrared"),
-                  citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 3 (context "
-                           "enhancement of night-time surveillance imagery)")
-def irvis(*, images: tuple = (), folder: str = "", size: int = 256, colour: bool = False,
-          targets: int = 2, low_light: float = 0.15, noise: float = 4.0, seed: int = 0):
+@register_dataset(
+    "irvis",
+    has_reference=False,
+    modalities=("visible", "infrared"),
+    citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 3 (context "
+    "enhancement of night-time surveillance imagery)",
+)
+def irvis(
+    *,
+    images: tuple = (),
+    folder: str = "",
+    size: int = 256,
+    colour: bool = False,
+    targets: int = 2,
+    low_light: float = 0.15,
+    noise: float = 4.0,
+    seed: int = 0,
+):
     """Visible/infrared pairs: warm person-like targets standing in dark parts of the visible scene.
 
     Parameters
@@ -144,10 +170,24 @@ def irvis(*, images: tuple = (), folder: str = "", size: int = 256, colour: bool
     for name, scene in reference_images(images, folder, size, colour, DEFAULT_IMAGES):
         rng = random_stream(seed, name, "irvis")
         body, head, shadow, heights = place_targets(scene.shape[:2], targets, rng)
-        visible, illumination = visible_band(scene, shadow, 0.1 * float(np.mean(heights)),
-                                             low_light, noise, rng)
+        visible, illumination = visible_band(
+            scene, shadow, 0.1 * float(np.mean(heights)), low_light, noise, rng
+        )
         infrared = infrared_band(scene, body, head, rng)
-        meta = {"target_mask": body | head, "illumination": illumination, "scene": scene,
-                "image": name, "targets": targets, "low_light": low_light, "noise": noise}
-        yield Sample(id=name, sources=[visible, infrared], reference=None, data_range=DATA_RANGE,
-                     source_names=("visible", "infrared"), meta=meta)
+        meta = {
+            "target_mask": body | head,
+            "illumination": illumination,
+            "scene": scene,
+            "image": name,
+            "targets": targets,
+            "low_light": low_light,
+            "noise": noise,
+        }
+        yield Sample(
+            id=name,
+            sources=[visible, infrared],
+            reference=None,
+            data_range=DATA_RANGE,
+            source_names=("visible", "infrared"),
+            meta=meta,
+        )

@@ -79,12 +79,16 @@ def depth_layout(shape: tuple[int, int], size: int, rng: np.random.Generator) ->
         disparity = resize(disparity, shape, order=1, mode="reflect", preserve_range=True)
     split = float(np.median(disparity))
     near_excess = np.maximum(split - disparity, 0.0)  # A, focused near, blurs with distance
-    far_excess = np.maximum(disparity - split, 0.0)   # B, focused far, blurs when nearer
+    far_excess = np.maximum(disparity - split, 0.0)  # B, focused far, blurs when nearer
     gain = 1.0 / max(near_excess.max(), far_excess.max(), np.finfo(float).tiny)
-    meta = {"disparity": disparity, "split_disparity": split,
-            "focus_disparity": ((split + disparity.max()) / 2, (disparity.min() + split) / 2)}
-    return FocusLayout(disparity >= split, (near_excess * gain, far_excess * gain), ("near", "far"),
-                       meta)
+    meta = {
+        "disparity": disparity,
+        "split_disparity": split,
+        "focus_disparity": ((split + disparity.max()) / 2, (disparity.min() + split) / 2),
+    }
+    return FocusLayout(
+        disparity >= split, (near_excess * gain, far_excess * gain), ("near", "far"), meta
+    )
 
 
 # Every layout takes (image shape, working size, random stream), whether it needs them or not, so
@@ -99,7 +103,7 @@ def disk_kernel(radius: float) -> np.ndarray:
     and is the identity below half a pixel.
     """
     reach = int(np.ceil(radius + 0.5))
-    y, x = np.mgrid[-reach:reach + 1, -reach:reach + 1]
+    y, x = np.mgrid[-reach : reach + 1, -reach : reach + 1]
     kernel = np.clip(radius + 0.5 - np.hypot(x, y), 0.0, 1.0)
     return kernel / kernel.sum()
 
@@ -111,8 +115,9 @@ def blurred(image: np.ndarray, blur: str, strength: float) -> np.ndarray:
     if blur == "gaussian":
         return spatial_gaussian(image, strength)
     kernel = disk_kernel(strength)
-    return ndimage.convolve(image, kernel.reshape(kernel.shape + (1,) * (image.ndim - 2)),
-                            mode="reflect")
+    return ndimage.convolve(
+        image, kernel.reshape(kernel.shape + (1,) * (image.ndim - 2)), mode="reflect"
+    )
 
 
 def defocus(image: np.ndarray, amount: np.ndarray, blur: str, strength: float) -> np.ndarray:
@@ -125,18 +130,32 @@ def defocus(image: np.ndarray, amount: np.ndarray, blur: str, strength: float) -
         lower, weight = lower[..., None], weight[..., None]
     result = np.zeros_like(image)
     for level in needed:
-        share = np.where(lower == level, 1.0 - weight, 0.0) + np.where(lower + 1 == level, weight, 0.0)
+        share = np.where(lower == level, 1.0 - weight, 0.0) + np.where(
+            lower + 1 == level, weight, 0.0
+        )
         result += share * blurred(image, blur, strength * level / BLUR_LEVELS)
     return quantise(result)
 
 
-@register_dataset("multifocus", has_reference=True, modalities=("focus A", "focus B"),
-                  choices={"mask": MASKS, "blur": BLURS},
-                  citation="Z. Liu, PhD thesis, University of Ottawa, 2007 (assessment with a "
-                           "ground truth)")
-def multifocus(*, images: tuple = (), folder: str = "", size: int = 256, colour: bool = False,
-               mask: str = "halves", blur: str = "gaussian", sigma: float = 2.0,
-               radius: float = 3.0, seed: int = 0):
+@register_dataset(
+    "multifocus",
+    has_reference=True,
+    modalities=("focus A", "focus B"),
+    choices={"mask": MASKS, "blur": BLURS},
+    citation="Z. Liu, PhD thesis, University of Ottawa, 2007 (assessment with a ground truth)",
+)
+def multifocus(
+    *,
+    images: tuple = (),
+    folder: str = "",
+    size: int = 256,
+    colour: bool = False,
+    mask: str = "halves",
+    blur: str = "gaussian",
+    sigma: float = 2.0,
+    radius: float = 3.0,
+    seed: int = 0,
+):
     """Multi-focus pairs with a known sharp reference and focus map.
 
     Parameters
@@ -172,14 +191,28 @@ def multifocus(*, images: tuple = (), folder: str = "", size: int = 256, colour:
     """
     strength = sigma if blur == "gaussian" else radius
     if not strength >= 0:
-        raise ParameterError(f"multifocus: {'sigma' if blur == 'gaussian' else 'radius'} must be "
-                             f"non-negative, not {strength}")
+        raise ParameterError(
+            f"multifocus: {'sigma' if blur == 'gaussian' else 'radius'} must be "
+            f"non-negative, not {strength}"
+        )
     default = ("motorcycle",) if mask == "depth" else DEFAULT_IMAGES
     for name, reference in reference_images(images, folder, size, colour, default):
         layout = LAYOUTS[mask](reference.shape[:2], size, random_stream(seed, name, "multifocus"))
         sources = [defocus(reference, amount, blur, strength) for amount in layout.blur_amounts]
-        meta = {"focus_map": layout.focus_map,
-                "blur_strength": tuple(amount * strength for amount in layout.blur_amounts),
-                "image": name, "mask": mask, "blur": blur, "strength": strength, **layout.meta}
-        yield Sample(id=f"{name}/{mask}", sources=sources, reference=reference,
-                     data_range=DATA_RANGE, source_names=layout.source_names, meta=meta)
+        meta = {
+            "focus_map": layout.focus_map,
+            "blur_strength": tuple(amount * strength for amount in layout.blur_amounts),
+            "image": name,
+            "mask": mask,
+            "blur": blur,
+            "strength": strength,
+            **layout.meta,
+        }
+        yield Sample(
+            id=f"{name}/{mask}",
+            sources=sources,
+            reference=reference,
+            data_range=DATA_RANGE,
+            source_names=layout.source_names,
+            meta=meta,
+        )

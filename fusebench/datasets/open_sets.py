@@ -58,8 +58,14 @@ def as_grey(image: np.ndarray, data_range: float) -> np.ndarray:
     return grey if data_range == 1.0 else np.round(grey)
 
 
-def _load(dataset: str, root: str, sources: tuple[str, ...], names: tuple[str, ...],
-          grey: tuple[str, ...] = (), checkout: bool = False) -> list[Sample]:
+def _load(
+    dataset: str,
+    root: str,
+    sources: tuple[str, ...],
+    names: tuple[str, ...],
+    grey: tuple[str, ...] = (),
+    checkout: bool = False,
+) -> list[Sample]:
     """The folder loader on ``root`` with the set's patterns; roles in ``grey`` made grey.
 
     ``checkout``: the set is also read from a checkout of its benchmark repository, whose
@@ -87,9 +93,13 @@ def _load(dataset: str, root: str, sources: tuple[str, ...], names: tuple[str, .
     return samples
 
 
-@register_dataset("vifb", has_reference=False, modalities=("visible", "infrared"),
-                  citation="X. Zhang, P. Ye and G. Xiao, \"VIFB: A Visible and Infrared Image Fusion "
-                           "Benchmark\", CVPR Workshops 2020")
+@register_dataset(
+    "vifb",
+    has_reference=False,
+    modalities=("visible", "infrared"),
+    citation='X. Zhang, P. Ye and G. Xiao, "VIFB: A Visible and Infrared Image Fusion '
+    'Benchmark", CVPR Workshops 2020',
+)
 def vifb(*, root: str = ""):
     """VIFB: 21 visible/infrared pairs (the benchmark's ``input/`` folder: ``VI/`` and ``IR/``).
 
@@ -113,12 +123,22 @@ def vifb(*, root: str = ""):
     InputError
         Every problem at once, as the ``folder`` loader reports them.
     """
-    return _load("vifb", root, ("VI/*.jpg", "IR/*.jpg"), ("visible", "infrared"), grey=("infrared",),
-                 checkout=True)
+    return _load(
+        "vifb",
+        root,
+        ("VI/*.jpg", "IR/*.jpg"),
+        ("visible", "infrared"),
+        grey=("infrared",),
+        checkout=True,
+    )
 
 
-@register_dataset("mfifb", has_reference=False, modalities=("A", "B"),
-                  citation="X. Zhang, \"Multi-focus Image Fusion: A Benchmark\", arXiv:2005.01116, 2020")
+@register_dataset(
+    "mfifb",
+    has_reference=False,
+    modalities=("A", "B"),
+    citation='X. Zhang, "Multi-focus Image Fusion: A Benchmark", arXiv:2005.01116, 2020',
+)
 def mfifb(*, root: str = ""):
     """MFIFB: real multi-focus pairs, one folder per pair (``<name>/<name>_A.*``, ``…_B.*``).
 
@@ -145,9 +165,13 @@ def mfifb(*, root: str = ""):
     return _load("mfifb", root, ("*/*_A.*", "*/*_B.*"), ("A", "B"), checkout=True)
 
 
-@register_dataset("mefb", has_reference=False, modalities=("A", "B"),
-                  citation="X. Zhang, \"Benchmarking and comparing multi-exposure image fusion "
-                           "algorithms\", Information Fusion 74, 111–131, 2021")
+@register_dataset(
+    "mefb",
+    has_reference=False,
+    modalities=("A", "B"),
+    citation='X. Zhang, "Benchmarking and comparing multi-exposure image fusion '
+    'algorithms", Information Fusion 74, 111–131, 2021',
+)
 def mefb(*, root: str = ""):
     """MEFB: multi-exposure pairs, one folder per pair (``<folder>/<name>_A.*``, ``…_B.*``).
 
@@ -190,9 +214,13 @@ def mefb(*, root: str = ""):
     return sorted(samples, key=lambda sample: sample.id)
 
 
-@register_dataset("roadscene", has_reference=False, modalities=("visible", "infrared"),
-                  citation="H. Xu, J. Ma, Z. Le, J. Jiang and X. Guo, \"FusionDN: A Unified Densely "
-                           "Connected Network for Image Fusion\", AAAI 2020")
+@register_dataset(
+    "roadscene",
+    has_reference=False,
+    modalities=("visible", "infrared"),
+    citation='H. Xu, J. Ma, Z. Le, J. Jiang and X. Guo, "FusionDN: A Unified Densely '
+    'Connected Network for Image Fusion", AAAI 2020',
+)
 def roadscene(*, root: str = ""):
     """RoadScene: 221 aligned visible/infrared road scenes (``crop_LR_visible/``, ``cropinfrared/``).
 
@@ -218,15 +246,24 @@ def roadscene(*, root: str = ""):
     InputError
         Every problem at once, as the ``folder`` loader reports them.
     """
-    return _load("roadscene", root, ("crop_LR_visible/*.jpg", "cropinfrared/*.jpg"),
-                 ("visible", "infrared"), grey=("infrared",))
+    return _load(
+        "roadscene",
+        root,
+        ("crop_LR_visible/*.jpg", "cropinfrared/*.jpg"),
+        ("visible", "infrared"),
+        grey=("infrared",),
+    )
 
 
-@register_dataset("msrs", has_reference=False, modalities=("visible", "infrared"),
-                  choices={"split": SPLITS},
-                  citation="L. Tang, J. Yuan, H. Zhang, X. Jiang and J. Ma, \"PIAFusion: A progressive "
-                           "infrared and visible image fusion network based on illumination aware\", "
-                           "Information Fusion, 2022")
+@register_dataset(
+    "msrs",
+    has_reference=False,
+    modalities=("visible", "infrared"),
+    choices={"split": SPLITS},
+    citation='L. Tang, J. Yuan, H. Zhang, X. Jiang and J. Ma, "PIAFusion: A progressive '
+    'infrared and visible image fusion network based on illumination aware", '
+    "Information Fusion, 2022",
+)
 def msrs(*, root: str = "", split: str = "test"):
     """MSRS: multi-spectral road scenarios, ``<split>/vi/<name>.png`` with ``<split>/ir/<name>.png``.
 
@@ -250,14 +287,23 @@ def msrs(*, root: str = "", split: str = "test"):
     InputError
         Every problem at once, as the ``folder`` loader reports them.
     """
-    return _load("msrs", root, (f"{split}/vi/*.png", f"{split}/ir/*.png"), ("visible", "infrared"),
-                 grey=("infrared",))
+    return _load(
+        "msrs",
+        root,
+        (f"{split}/vi/*.png", f"{split}/ir/*.png"),
+        ("visible", "infrared"),
+        grey=("infrared",),
+    )
 
 
-@register_dataset("llvip", has_reference=False, modalities=("visible", "infrared"),
-                  choices={"split": SPLITS},
-                  citation="X. Jia, C. Zhu, M. Li, W. Tang and W. Zhou, \"LLVIP: A Visible-infrared "
-                           "Paired Dataset for Low-light Vision\", ICCV Workshops 2021")
+@register_dataset(
+    "llvip",
+    has_reference=False,
+    modalities=("visible", "infrared"),
+    choices={"split": SPLITS},
+    citation='X. Jia, C. Zhu, M. Li, W. Tang and W. Zhou, "LLVIP: A Visible-infrared '
+    'Paired Dataset for Low-light Vision", ICCV Workshops 2021',
+)
 def llvip(*, root: str = "", split: str = "test"):
     """LLVIP: low-light pairs, ``visible/<split>/<name>.jpg`` with ``infrared/<split>/<name>.jpg``.
 
@@ -285,5 +331,10 @@ def llvip(*, root: str = "", split: str = "test"):
     InputError
         Every problem at once, as the ``folder`` loader reports them.
     """
-    return _load("llvip", root, (f"visible/{split}/*.jpg", f"infrared/{split}/*.jpg"),
-                 ("visible", "infrared"), grey=("infrared",))
+    return _load(
+        "llvip",
+        root,
+        (f"visible/{split}/*.jpg", f"infrared/{split}/*.jpg"),
+        ("visible", "infrared"),
+        grey=("infrared",),
+    )

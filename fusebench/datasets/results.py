@@ -31,9 +31,9 @@ import hashlib
 import os
 import re
 import warnings
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Sequence
 
 import numpy as np
 
@@ -73,8 +73,10 @@ class ResultsPattern:
         text = self.text
         if self.uses_root:
             if not root:
-                raise ParameterError(f"results {self.text!r}: {{root}} needs a dataset with a root folder")
-            text = str(root).rstrip("/") + text[len("{root}"):]
+                raise ParameterError(
+                    f"results {self.text!r}: {{root}} needs a dataset with a root folder"
+                )
+            text = str(root).rstrip("/") + text[len("{root}") :]
         path = Path(text).expanduser()
         return path if path.is_absolute() else Path(base, path).absolute()
 
@@ -95,15 +97,17 @@ def parse_pattern(text: object, label: object = None) -> ResultsPattern:
     names = PLACEHOLDER.findall(text)
     unknown = sorted({name for name in names if name not in PLACEHOLDERS})
     if unknown:
-        problems.append(f"unknown placeholder(s) {', '.join('{' + n + '}' for n in unknown)} "
-                        f"(valid: {{id}}, {{method}}, {{root}})")
+        problems.append(
+            f"unknown placeholder(s) {', '.join('{' + n + '}' for n in unknown)} "
+            f"(valid: {{id}}, {{method}}, {{root}})"
+        )
     if "{" in PLACEHOLDER.sub("", text) or "}" in PLACEHOLDER.sub("", text):
         problems.append("unbalanced { or }")
     if names.count("id") != 1:
         problems.append("needs {id} exactly once (where the sample id goes)")
     if names.count("method") > 1:
         problems.append("{method} may appear once")
-    if "{root}" in text[len("{root}"):] or (names.count("root") and not text.startswith("{root}")):
+    if "{root}" in text[len("{root}") :] or (names.count("root") and not text.startswith("{root}")):
         problems.append("{root} may only start the pattern")
     if "**" in text:
         problems.append("** is not supported (use one * per folder level)")
@@ -113,10 +117,12 @@ def parse_pattern(text: object, label: object = None) -> ResultsPattern:
     elif has_method and label is not None:
         problems.append("give either {method} in the pattern or a fixed label, not both")
     elif not has_method and label is None:
-        problems.append("a pattern without {method} needs a label (label = \"MyNet\")")
+        problems.append('a pattern without {method} needs a label (label = "MyNet")')
     if problems:
         raise ParameterError(f"results pattern {text!r}: " + "; ".join(problems))
-    return ResultsPattern(text, label if isinstance(label, str) else None, text.startswith("{root}"))
+    return ResultsPattern(
+        text, label if isinstance(label, str) else None, text.startswith("{root}")
+    )
 
 
 @dataclass
@@ -165,11 +171,15 @@ class ResultsFound:
         for label, samples in self.missing.items():
             lines.append(f"{label}: no file for {len(samples)} sample(s): {_listing(samples)}")
         for sample, label, paths in self.ambiguous:
-            lines.append(f"{label}: sample {sample} has several files "
-                         f"({', '.join(map(str, paths))}); none is taken")
+            lines.append(
+                f"{label}: sample {sample} has several files "
+                f"({', '.join(map(str, paths))}); none is taken"
+            )
         if self.stray:
-            lines.append(f"{len(self.stray)} file(s) match no sample: "
-                         f"{_listing([str(p) for p in self.stray])}")
+            lines.append(
+                f"{len(self.stray)} file(s) match no sample: "
+                f"{_listing([str(p) for p in self.stray])}"
+            )
         return lines
 
 
@@ -178,8 +188,13 @@ def _listing(items: Sequence[str], shown: int = 10) -> str:
     return listed + (f" … and {len(items) - shown} more" if len(items) > shown else "")
 
 
-def find_results(sample_ids: Iterable[str], pattern: ResultsPattern, *, base: str | Path = ".",
-                 root: str | None = None) -> ResultsFound:
+def find_results(
+    sample_ids: Iterable[str],
+    pattern: ResultsPattern,
+    *,
+    base: str | Path = ".",
+    root: str | None = None,
+) -> ResultsFound:
     """The result files of ``pattern`` for the given sample ids.
 
     Parameters
@@ -249,8 +264,11 @@ def _regex(remainder: str, ids: Sequence[str] | None) -> re.Pattern:
         if index % 2:  # a placeholder's name
             if text == "id":
                 alternatives = sorted(ids, key=len, reverse=True) if ids is not None else None
-                pieces.append("(?P<id>" + ("|".join(map(re.escape, alternatives))
-                                           if alternatives else ".+") + ")")
+                pieces.append(
+                    "(?P<id>"
+                    + ("|".join(map(re.escape, alternatives)) if alternatives else ".+")
+                    + ")"
+                )
             else:
                 pieces.append("(?P<method>[^/]+)")
             continue
@@ -268,13 +286,15 @@ def _regex(remainder: str, ids: Sequence[str] | None) -> re.Pattern:
 
 def _files(folder: Path, depth: int) -> list[str]:
     """Relative '/'-joined paths of the files below ``folder``, at most ``depth`` folders down,
-    hidden names left out."""
+    hidden names left out.
+    """
     listed = []
     for directory, subdirectories, names in os.walk(folder):
         relative = Path(directory).relative_to(folder)
         level = len(relative.parts)
-        subdirectories[:] = sorted(d for d in subdirectories if not d.startswith(".")) \
-            if level < depth else []
+        subdirectories[:] = (
+            sorted(d for d in subdirectories if not d.startswith(".")) if level < depth else []
+        )
         prefix = "" if level == 0 else relative.as_posix() + "/"
         listed += [prefix + name for name in sorted(names) if not name.startswith(".")]
     return listed
@@ -305,10 +325,14 @@ def read_result(path: str | os.PathLike, sample: Sample) -> np.ndarray:
     image, data_range = read_image(path, keep_channels=True)
     like = sample.sources[0] if sample.sources else sample.reference
     if like is not None and image.shape[:2] != like.shape[:2]:
-        raise InputError(f"{path}: {image.shape[1]}×{image.shape[0]} pixels, the sources are "
-                         f"{like.shape[1]}×{like.shape[0]}")
+        raise InputError(
+            f"{path}: {image.shape[1]}×{image.shape[0]} pixels, the sources are "
+            f"{like.shape[1]}×{like.shape[0]}"
+        )
     if data_range != sample.data_range:
-        raise InputError(f"{path}: data range {data_range:g}, the sources' is {sample.data_range:g}")
+        raise InputError(
+            f"{path}: data range {data_range:g}, the sources' is {sample.data_range:g}"
+        )
     return image
 
 
@@ -331,9 +355,15 @@ def probe_result(path: str | os.PathLike, sample: Sample) -> str | None:
     return None
 
 
-def load_results(samples: Sequence[Sample], pattern: str, label: str | None = None, *,
-                 base: str | Path = ".", root: str | None = None,
-                 strict: bool = True) -> dict[str, dict[str, np.ndarray]]:
+def load_results(
+    samples: Sequence[Sample],
+    pattern: str,
+    label: str | None = None,
+    *,
+    base: str | Path = ".",
+    root: str | None = None,
+    strict: bool = True,
+) -> dict[str, dict[str, np.ndarray]]:
     """Read the result images of a pattern for some samples, to score them in Python.
 
     Parameters
@@ -370,7 +400,9 @@ def load_results(samples: Sequence[Sample], pattern: str, label: str | None = No
     >>> fusebench.score("qabf:hong2007", fused[sample.id]["ADF"], sources=sample.sources,
     ...                 colour="per-channel")                              # doctest: +SKIP
     """
-    found = find_results([s.id for s in samples], parse_pattern(pattern, label), base=base, root=root)
+    found = find_results(
+        [s.id for s in samples], parse_pattern(pattern, label), base=base, root=root
+    )
     problems = found.problems()
     images: dict[str, dict[str, np.ndarray]] = {}
     for sample in samples:

@@ -90,15 +90,22 @@ LIVE_TYPES = ("jp2k", "jpeg", "wn", "gblur", "fastfading")
 RELEASE2_COUNTS = {"jp2k": 227, "jpeg": 233, "wn": 174, "gblur": 174, "fastfading": 174}
 """Images per type in LIVE release 2 (982 in all), used only to check a full copy."""
 
-PARAMETER_NAMES = {"jp2k": "bitrate", "jpeg": "bitrate", "wn": "sigma", "gblur": "sigma",
-                   "fastfading": "snr"}
+PARAMETER_NAMES = {
+    "jp2k": "bitrate",
+    "jpeg": "bitrate",
+    "wn": "sigma",
+    "gblur": "sigma",
+    "fastfading": "snr",
+}
 """What the third field of each type's ``info.txt`` is."""
 
 SUBSETS = LIVE_TYPES + ("all",)
 CANDIDATE = "distorted"
-LIVE_CITATION = ("H. R. Sheikh, Z. Wang, L. Cormack and A. C. Bovik, \"LIVE Image Quality Assessment "
-                 "Database Release 2\", http://live.ece.utexas.edu/research/quality; H. R. Sheikh, "
-                 "M. F. Sabir and A. C. Bovik, IEEE Trans. Image Processing 15(11), 2006")
+LIVE_CITATION = (
+    'H. R. Sheikh, Z. Wang, L. Cormack and A. C. Bovik, "LIVE Image Quality Assessment '
+    'Database Release 2", http://live.ece.utexas.edu/research/quality; H. R. Sheikh, '
+    "M. F. Sabir and A. C. Bovik, IEEE Trans. Image Processing 15(11), 2006"
+)
 
 _IMAGE_NAME = re.compile(r"img([1-9][0-9]*)\.bmp", re.IGNORECASE)
 Read = tuple[np.ndarray, float]
@@ -128,21 +135,26 @@ def _shown(base: Path, path: Path) -> str:
         return str(path)
 
 
-def _pair(name: str, distorted: Path, reference: Path, images: _Images, base: Path,
-          problems: list[str]) -> tuple[Read, Read] | None:
+def _pair(
+    name: str, distorted: Path, reference: Path, images: _Images, base: Path, problems: list[str]
+) -> tuple[Read, Read] | None:
     """The distorted and reference images, or None (problems noted) when they cannot be paired."""
     pair = images.get(distorted), images.get(reference)
     if pair[0] is None or pair[1] is None:
         return None
     (first, first_range), (second, second_range) = pair
     if first.shape[:2] != second.shape[:2]:
-        problems.append(f"size mismatch in {name}: {_shown(base, distorted)} "
-                        f"{first.shape[0]}×{first.shape[1]}, {_shown(base, reference)} "
-                        f"{second.shape[0]}×{second.shape[1]}")
+        problems.append(
+            f"size mismatch in {name}: {_shown(base, distorted)} "
+            f"{first.shape[0]}×{first.shape[1]}, {_shown(base, reference)} "
+            f"{second.shape[0]}×{second.shape[1]}"
+        )
         return None
     if first_range != second_range:
-        problems.append(f"data range mismatch in {name}: {_shown(base, distorted)} {first_range:g}, "
-                        f"{_shown(base, reference)} {second_range:g}")
+        problems.append(
+            f"data range mismatch in {name}: {_shown(base, distorted)} {first_range:g}, "
+            f"{_shown(base, reference)} {second_range:g}"
+        )
         return None
     return pair
 
@@ -186,8 +198,10 @@ def _read_info(base: Path, kind: str, problems: list[str]) -> dict[int, _Entry] 
     try:
         text = (base / kind / "info.txt").read_text(encoding="latin-1")
     except FileNotFoundError:
-        problems.append(f"{where}: no such file (every type's info.txt is needed to place the "
-                        "selected one in the .mat files' order)")
+        problems.append(
+            f"{where}: no such file (every type's info.txt is needed to place the "
+            "selected one in the .mat files' order)"
+        )
         return None
     except OSError as exc:
         problems.append(f"{where}: cannot read ({exc.strerror or exc})")
@@ -200,8 +214,10 @@ def _read_info(base: Path, kind: str, problems: list[str]) -> dict[int, _Entry] 
             continue
         match = _IMAGE_NAME.fullmatch(fields[1]) if len(fields) in (2, 3) else None
         if match is None:
-            problems.append(f"{where} line {number}: expected '<reference> img<i>.bmp <parameter>', "
-                            f"got {line.strip()!r}")
+            problems.append(
+                f"{where} line {number}: expected '<reference> img<i>.bmp <parameter>', "
+                f"got {line.strip()!r}"
+            )
             usable = False
             continue
         index = int(match.group(1))
@@ -209,7 +225,9 @@ def _read_info(base: Path, kind: str, problems: list[str]) -> dict[int, _Entry] 
             problems.append(f"{where} line {number}: img{index}.bmp is listed twice")
             usable = False
             continue
-        entries[index] = _Entry(fields[0], fields[1], _number(fields[2]) if len(fields) == 3 else None)
+        entries[index] = _Entry(
+            fields[0], fields[1], _number(fields[2]) if len(fields) == 3 else None
+        )
     if not entries:
         problems.append(f"{where}: lists no image")
         return None
@@ -231,8 +249,9 @@ def _load_mat(path: Path, problems: list[str]) -> dict[str, Any] | None:
         return None
 
 
-def _vector(content: dict[str, Any], file: str, name: str, problems: list[str],
-            required: bool = True) -> np.ndarray | None:
+def _vector(
+    content: dict[str, Any], file: str, name: str, problems: list[str], required: bool = True
+) -> np.ndarray | None:
     """Variable ``name`` as a 1-D array (from 1 × N or N × 1), or None (problem noted if required)."""
     if name not in content:
         if required:
@@ -246,7 +265,9 @@ def _vector(content: dict[str, Any], file: str, name: str, problems: list[str],
     return array.ravel()
 
 
-def _numeric(array: np.ndarray | None, file: str, name: str, problems: list[str]) -> np.ndarray | None:
+def _numeric(
+    array: np.ndarray | None, file: str, name: str, problems: list[str]
+) -> np.ndarray | None:
     if array is None:
         return None
     try:
@@ -289,8 +310,9 @@ def _read_scores(base: Path, realigned: bool, problems: list[str]):
     orgs = _numeric(_vector(content, file, "orgs", problems), file, "orgs", problems)
     std = None
     if std_name is not None:
-        std = _numeric(_vector(content, file, std_name, problems, required=False), file, std_name,
-                       problems)
+        std = _numeric(
+            _vector(content, file, std_name, problems, required=False), file, std_name, problems
+        )
     if orgs is not None and not np.isin(orgs, (0, 1)).all():
         problems.append(f"{file}: orgs should hold only 0 and 1")
         orgs = None
@@ -299,8 +321,9 @@ def _read_scores(base: Path, realigned: bool, problems: list[str]):
     return file, score_name, scores, orgs, (std_name, std) if std is not None else None
 
 
-def _offsets(infos: dict[str, dict[int, _Entry]], file: str, lengths: dict[str, int],
-             problems: list[str]) -> dict[str, int] | None:
+def _offsets(
+    infos: dict[str, dict[int, _Entry]], file: str, lengths: dict[str, int], problems: list[str]
+) -> dict[str, int] | None:
     """Position of each type's img1 in the vectors, once the counts and lengths agree."""
     if len(set(lengths.values())) > 1:
         listing = ", ".join(f"{name} {length}" for name, length in lengths.items())
@@ -310,8 +333,10 @@ def _offsets(infos: dict[str, dict[int, _Entry]], file: str, lengths: dict[str, 
     counts = {kind: len(infos[kind]) for kind in LIVE_TYPES}
     listing = ", ".join(f"{kind} {count}" for kind, count in counts.items())
     if sum(counts.values()) != length:
-        problems.append(f"the info.txt files list {sum(counts.values())} images ({listing}) but "
-                        f"{file} has {length} entries (ordered {', '.join(LIVE_TYPES)})")
+        problems.append(
+            f"the info.txt files list {sum(counts.values())} images ({listing}) but "
+            f"{file} has {length} entries (ordered {', '.join(LIVE_TYPES)})"
+        )
         return None
     if length == sum(RELEASE2_COUNTS.values()) and counts != RELEASE2_COUNTS:
         expected = ", ".join(f"{kind} {count}" for kind, count in RELEASE2_COUNTS.items())
@@ -328,12 +353,18 @@ def _same_name(first: str, second: str) -> bool:
     def plain(name: str) -> str:
         name = name.strip().lower()
         return name[:-4] if name.endswith(".bmp") else name
+
     return plain(first) == plain(second)
 
 
 @register_dataset("live", has_reference=True, choices={"subset": SUBSETS}, citation=LIVE_CITATION)
-def live(*, root: str = "", subset: str = "gblur", realigned: bool = True,
-         include_references: bool = False):
+def live(
+    *,
+    root: str = "",
+    subset: str = "gblur",
+    realigned: bool = True,
+    include_references: bool = False,
+):
     """LIVE Image Quality Assessment Database release 2: distorted images with their DMOS.
 
     The layout, the sources it was verified from and the counting rule are in the module
@@ -385,16 +416,22 @@ def live(*, root: str = "", subset: str = "gblur", realigned: bool = True,
     if (base / "refnames_all.mat").is_file():
         content = _load_mat(base / "refnames_all.mat", problems)
         if content is not None:
-            refnames = _names(_vector(content, "refnames_all.mat", "refnames_all", problems),
-                              "refnames_all.mat", problems)
+            refnames = _names(
+                _vector(content, "refnames_all.mat", "refnames_all", problems),
+                "refnames_all.mat",
+                problems,
+            )
     else:
         problems.append("refnames_all.mat: no such file")
     if problems or scores is None or refnames is None:
         raise _fail(label, problems)
 
     file, score_name, dmos, orgs, std = scores
-    lengths = {f"{file} {score_name}": len(dmos), f"{file} orgs": len(orgs),
-               "refnames_all.mat refnames_all": len(refnames)}
+    lengths = {
+        f"{file} {score_name}": len(dmos),
+        f"{file} orgs": len(orgs),
+        "refnames_all.mat refnames_all": len(refnames),
+    }
     if std is not None:
         lengths[f"{file} {std[0]}"] = len(std[1])
     offsets = _offsets(infos, file, lengths, problems)
@@ -402,20 +439,26 @@ def live(*, root: str = "", subset: str = "gblur", realigned: bool = True,
         raise _fail(label, problems)
 
     selected = []  # (kind, image number, position in the vectors)
-    for kind in (LIVE_TYPES if subset == "all" else (subset,)):
+    for kind in LIVE_TYPES if subset == "all" else (subset,):
         for number, entry in sorted(infos[kind].items()):
             position = offsets[kind] + number - 1
             if orgs[position] == 1 and not include_references:
                 continue
             if not _same_name(entry.reference, refnames[position]):
-                problems.append(f"{kind}/info.txt: img{number}.bmp is a version of {entry.reference} "
-                                f"but refnames_all entry {position + 1} names {refnames[position]}")
+                problems.append(
+                    f"{kind}/info.txt: img{number}.bmp is a version of {entry.reference} "
+                    f"but refnames_all entry {position + 1} names {refnames[position]}"
+                )
             if not math.isfinite(dmos[position]):
-                problems.append(f"{file}: {score_name} entry {position + 1} ({kind}/img{number}.bmp) "
-                                f"is {dmos[position]}")
+                problems.append(
+                    f"{file}: {score_name} entry {position + 1} ({kind}/img{number}.bmp) "
+                    f"is {dmos[position]}"
+                )
             if std is not None and not (math.isfinite(std[1][position]) and std[1][position] >= 0):
-                problems.append(f"{file}: {std[0]} entry {position + 1} ({kind}/img{number}.bmp) "
-                                f"is {std[1][position]}")
+                problems.append(
+                    f"{file}: {std[0]} entry {position + 1} ({kind}/img{number}.bmp) "
+                    f"is {std[1][position]}"
+                )
             selected.append((kind, number, position))
     if problems:
         raise _fail(label, problems)
@@ -433,12 +476,28 @@ def live(*, root: str = "", subset: str = "gblur", realigned: bool = True,
         meta = {"candidates": {CANDIDATE: image}, "score": float(dmos[position])}
         if std is not None:
             meta["score_std"] = float(std[1][position])
-        meta.update({"score_file": file, "distortion": kind, "parameter": entry.parameter,
-                     "parameter_name": PARAMETER_NAMES[kind], "reference_name": refnames[position],
-                     "is_reference": bool(orgs[position] == 1), "index": position + 1,
-                     "distorted_file": str(distorted), "reference_file": str(reference)})
-        samples.append(Sample(id=f"{kind}/img{number}", sources=[], reference=truth,
-                              data_range=data_range, meta=meta))
+        meta.update(
+            {
+                "score_file": file,
+                "distortion": kind,
+                "parameter": entry.parameter,
+                "parameter_name": PARAMETER_NAMES[kind],
+                "reference_name": refnames[position],
+                "is_reference": bool(orgs[position] == 1),
+                "index": position + 1,
+                "distorted_file": str(distorted),
+                "reference_file": str(reference),
+            }
+        )
+        samples.append(
+            Sample(
+                id=f"{kind}/img{number}",
+                sources=[],
+                reference=truth,
+                data_range=data_range,
+                meta=meta,
+            )
+        )
     if problems:
         raise _fail(label, problems)
     return samples
@@ -449,8 +508,16 @@ def live(*, root: str = "", subset: str = "gblur", realigned: bool = True,
 CSV_COLUMNS = ("distorted", "reference", "score")
 """Required columns of :func:`subjective_csv`; ``std`` is optional."""
 
-RESERVED_META = ("candidates", "score", "score_std", "reference_name", "is_reference", "line",
-                 "distorted_file", "reference_file")
+RESERVED_META = (
+    "candidates",
+    "score",
+    "score_std",
+    "reference_name",
+    "is_reference",
+    "line",
+    "distorted_file",
+    "reference_file",
+)
 """Meta keys the loader sets, so not available as names of extra columns."""
 
 
@@ -520,7 +587,9 @@ def subjective_csv(*, root: str = "", file: str = "scores.csv"):
     except FileNotFoundError:
         raise InputError(f"{label}: no such file") from None
     except (OSError, UnicodeDecodeError) as exc:
-        raise InputError(f"{label}: cannot read ({getattr(exc, 'strerror', None) or exc})") from None
+        raise InputError(
+            f"{label}: cannot read ({getattr(exc, 'strerror', None) or exc})"
+        ) from None
     reader = csv.reader(io.StringIO(text))
     try:
         rows = [(reader.line_num, row) for row in reader]
@@ -528,7 +597,9 @@ def subjective_csv(*, root: str = "", file: str = "scores.csv"):
         raise InputError(f"{label}: not a valid CSV file (line {reader.line_num}: {exc})") from None
     rows = [(line, row) for line, row in rows if any(cell.strip() for cell in row)]
     if not rows:
-        raise InputError(f"{label}: the file is empty (a header row distorted,reference,score is needed)")
+        raise InputError(
+            f"{label}: the file is empty (a header row distorted,reference,score is needed)"
+        )
 
     problems: list[str] = []
     header = [name.strip() for name in rows[0][1]]
@@ -537,15 +608,19 @@ def subjective_csv(*, root: str = "", file: str = "scores.csv"):
         problems.append(f"column(s) {', '.join(map(repr, repeated))} appear more than once")
     missing = [name for name in CSV_COLUMNS if name not in header]
     if missing:
-        problems.append(f"missing column(s) {', '.join(missing)} (the header has "
-                        f"{', '.join(map(repr, header))}; needed: distorted, reference, score, "
-                        "optionally std)")
+        problems.append(
+            f"missing column(s) {', '.join(missing)} (the header has "
+            f"{', '.join(map(repr, header))}; needed: distorted, reference, score, "
+            "optionally std)"
+        )
     column = {name: header.index(name) for name in header}
     extras = [name for name in dict.fromkeys(header) if name not in CSV_COLUMNS + ("std",)]
     clashes = [name for name in extras if name in RESERVED_META or not name]
     if clashes:
-        problems.append(f"extra column name(s) {', '.join(map(repr, clashes))} are reserved "
-                        f"(empty, or one of {', '.join(RESERVED_META)})")
+        problems.append(
+            f"extra column name(s) {', '.join(map(repr, clashes))} are reserved "
+            f"(empty, or one of {', '.join(RESERVED_META)})"
+        )
     if len(rows) == 1:
         problems.append("no data rows after the header")
 
@@ -566,34 +641,52 @@ def subjective_csv(*, root: str = "", file: str = "scores.csv"):
                 else:
                     problems.append(f"{where}: no {role} path")
         score = _score(cells["score"], "score", where, problems) if "score" in cells else None
-        std = (_score(cells["std"], "std", where, problems, non_negative=True)
-               if "std" in cells else None)
+        std = (
+            _score(cells["std"], "std", where, problems, non_negative=True)
+            if "std" in cells
+            else None
+        )
         distorted = paths.get("distorted")
         if distorted is not None:
             if distorted in first_line:
-                problems.append(f"{where}: {cells['distorted']} is already listed on line "
-                                f"{first_line[distorted]}")
+                problems.append(
+                    f"{where}: {cells['distorted']} is already listed on line "
+                    f"{first_line[distorted]}"
+                )
                 continue
             first_line[distorted] = line
         if len(paths) < 2:
             for found in paths.values():
                 images.get(found)  # still report a missing or unreadable file
             continue
-        pair = _pair(cells["distorted"], paths["distorted"], paths["reference"], images, base,
-                     problems)
+        pair = _pair(
+            cells["distorted"], paths["distorted"], paths["reference"], images, base, problems
+        )
         if pair is None or problems:
             continue
         (image, data_range), (truth, _) = pair
         meta: dict[str, Any] = {"candidates": {CANDIDATE: image}, "score": score}
         if std is not None:
             meta["score_std"] = std
-        meta.update({"reference_name": cells["reference"],
-                     "is_reference": paths["distorted"].resolve() == paths["reference"].resolve(),
-                     "line": line, "distorted_file": str(paths["distorted"]),
-                     "reference_file": str(paths["reference"])})
+        meta.update(
+            {
+                "reference_name": cells["reference"],
+                "is_reference": paths["distorted"].resolve() == paths["reference"].resolve(),
+                "line": line,
+                "distorted_file": str(paths["distorted"]),
+                "reference_file": str(paths["reference"]),
+            }
+        )
         meta.update({name: cells[name] for name in extras})
-        samples.append(Sample(id=Path(cells["distorted"]).as_posix(), sources=[], reference=truth,
-                              data_range=data_range, meta=meta))
+        samples.append(
+            Sample(
+                id=Path(cells["distorted"]).as_posix(),
+                sources=[],
+                reference=truth,
+                data_range=data_range,
+                meta=meta,
+            )
+        )
     if problems:
         raise _fail(label, problems)
     return samples

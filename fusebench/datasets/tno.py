@@ -74,26 +74,48 @@ from .open_sets import as_grey
 from .sample import Sample
 
 # System name → folder, in the order samples come.
-SYSTEMS = {"Athena": "Athena_images", "DHV": "DHV_images", "FEL": "FEL_images",
-           "Triclobs": "Triclobs_images", "tank": "tank"}
+SYSTEMS = {
+    "Athena": "Athena_images",
+    "DHV": "DHV_images",
+    "FEL": "FEL_images",
+    "Triclobs": "Triclobs_images",
+    "tank": "tank",
+}
 BANDS = ("visual", "nir", "thermal")
 
 # Bands each system's scenes have, and the Triclobs scenes recorded without a thermal camera.
-SYSTEM_BANDS = {"Athena": ("visual", "thermal"), "DHV": BANDS, "FEL": ("visual", "thermal"),
-                "Triclobs": BANDS, "tank": ("visual", "thermal")}
+SYSTEM_BANDS = {
+    "Athena": ("visual", "thermal"),
+    "DHV": BANDS,
+    "FEL": ("visual", "thermal"),
+    "Triclobs": BANDS,
+    "tank": ("visual", "thermal"),
+}
 WITHOUT_THERMAL = {"Triclobs": ("Balls", "House", "Veluwe", "Vlasakkers", "pancake_house")}
 
 # Frame folder (lower case) → bands it holds, with the channel each band is taken from (None: all).
-FRAME_FOLDERS = {"visual": (("visual", None),), "thermal": (("thermal", None),),
-                 "rad": (("thermal", None),), "dhv": (("visual", 0), ("nir", 1))}
+FRAME_FOLDERS = {
+    "visual": (("visual", None),),
+    "thermal": (("thermal", None),),
+    "rad": (("thermal", None),),
+    "dhv": (("visual", 0), ("nir", 1)),
+}
 
 # Still scenes: tokens naming a band, channel letters (consulted only when no token names a band),
 # and tokens marking images that are not sources.
-NAME_TOKENS = {"vis": "visual", "nir": "nir", "ii": "nir", "ir": "thermal", "lwir": "thermal",
-               "rad": "thermal"}
-CHANNEL_TOKENS = {"Athena": {"r": "visual", "1": "visual", "g": "thermal", "2": "thermal"},
-                  "DHV": {"r": "visual", "g": "nir", "b": "thermal"},
-                  "Triclobs": {"r": "visual", "g": "nir", "b": "thermal"}}
+NAME_TOKENS = {
+    "vis": "visual",
+    "nir": "nir",
+    "ii": "nir",
+    "ir": "thermal",
+    "lwir": "thermal",
+    "rad": "thermal",
+}
+CHANNEL_TOKENS = {
+    "Athena": {"r": "visual", "1": "visual", "g": "thermal", "2": "thermal"},
+    "DHV": {"r": "visual", "g": "nir", "b": "thermal"},
+    "Triclobs": {"r": "visual", "g": "nir", "b": "thermal"},
+}
 OTHER_TOKENS = {"Athena": {"rg"}, "Triclobs": {"photo", "daylight", "ref", "rgb"}}
 
 FRAME_NUMBER = re.compile(r"(\d+)\D*$")
@@ -129,11 +151,22 @@ class _Scene:
         return self.path + ("" if entry.frame is None else f"/{entry.frame}")
 
 
-@register_dataset("tno", has_reference=False, modalities=BANDS,
-                  citation="A. Toet, \"TNO Image Fusion Dataset\", figshare, 2014, "
-                           "https://doi.org/10.6084/m9.figshare.1008029")
-def tno(*, root: str = "", systems: tuple = (), sequences: tuple = (), frames: tuple = (),
-        bands: tuple = (), exclude: tuple = ()):
+@register_dataset(
+    "tno",
+    has_reference=False,
+    modalities=BANDS,
+    citation='A. Toet, "TNO Image Fusion Dataset", figshare, 2014, '
+    "https://doi.org/10.6084/m9.figshare.1008029",
+)
+def tno(
+    *,
+    root: str = "",
+    systems: tuple = (),
+    sequences: tuple = (),
+    frames: tuple = (),
+    bands: tuple = (),
+    exclude: tuple = (),
+):
     """The TNO Image Fusion Dataset: visual, NIR and thermal night-time imagery of every camera system.
 
     Layouts, how bands are recognised and what was verified are in the module docstring.
@@ -192,13 +225,22 @@ def tno(*, root: str = "", systems: tuple = (), sequences: tuple = (), frames: t
         raise InputError(f"tno: root {base} does not exist or is not a directory")
     present = [system for system, folder in SYSTEMS.items() if (base / folder).is_dir()]
     if not present:
-        raise InputError(f"tno: {base} holds none of the camera-system folders "
-                         f"{', '.join(SYSTEMS.values())}; root must be the archive's "
-                         "TNO_Image_Fusion_Dataset folder")
-    problems = [f"no folder {SYSTEMS[system]} for system {system}"
-                for system in chosen if system not in present]
-    scenes = [scene for system in present if not chosen or system in chosen
-              for scene in _discover(system, base / SYSTEMS[system], base, problems)]
+        raise InputError(
+            f"tno: {base} holds none of the camera-system folders "
+            f"{', '.join(SYSTEMS.values())}; root must be the archive's "
+            "TNO_Image_Fusion_Dataset folder"
+        )
+    problems = [
+        f"no folder {SYSTEMS[system]} for system {system}"
+        for system in chosen
+        if system not in present
+    ]
+    scenes = [
+        scene
+        for system in present
+        if not chosen or system in chosen
+        for scene in _discover(system, base / SYSTEMS[system], base, problems)
+    ]
     selected, unmatched = _select(scenes, sequences, wanted_frames, wanted_bands, exclude)
     read: dict[Path, tuple[np.ndarray, float] | None] = {}
     samples = []
@@ -230,8 +272,9 @@ def _systems(values) -> tuple[str, ...]:
         name = by_lower.get(value.lower().removesuffix("_images"))
         (chosen if name else unknown).append(name or value)
     if unknown:
-        raise ParameterError(f"tno: unknown system(s) {', '.join(map(repr, unknown))}; "
-                             f"valid: {', '.join(SYSTEMS)}")
+        raise ParameterError(
+            f"tno: unknown system(s) {', '.join(map(repr, unknown))}; valid: {', '.join(SYSTEMS)}"
+        )
     return tuple(dict.fromkeys(chosen))
 
 
@@ -239,8 +282,9 @@ def _bands(values) -> tuple[str, ...]:
     chosen = _names(values)
     unknown = [band for band in chosen if band not in BANDS]
     if unknown or len(set(chosen)) < len(chosen):
-        raise ParameterError(f"tno: bands must be distinct names from {', '.join(BANDS)}; "
-                             f"got {', '.join(chosen)}")
+        raise ParameterError(
+            f"tno: bands must be distinct names from {', '.join(BANDS)}; got {', '.join(chosen)}"
+        )
     return chosen
 
 
@@ -259,8 +303,11 @@ def _listing(directory: Path, problems: list[str]) -> tuple[list[str], list[str]
         problems.append(f"cannot list {directory} ({exc.strerror or exc})")
         return [], []
     folders = [name for name in entries if (directory / name).is_dir()]
-    images = [name for name in entries if Path(name).suffix.lower() in SUPPORTED_SUFFIXES
-              and (directory / name).is_file()]
+    images = [
+        name
+        for name in entries
+        if Path(name).suffix.lower() in SUPPORTED_SUFFIXES and (directory / name).is_file()
+    ]
     return folders, images
 
 
@@ -277,8 +324,11 @@ def _discover(system: str, top: Path, base: Path, problems: list[str]) -> list[_
             scenes.append(_sequence(system, name, directory, frame_folders, images, base, problems))
         elif images:
             scenes.append(_still(system, name, directory, images, base))
-        pending.extend((directory / sub, f"{relative}/{sub}".lstrip("/"))
-                       for sub in reversed(folders) if sub not in frame_folders)
+        pending.extend(
+            (directory / sub, f"{relative}/{sub}".lstrip("/"))
+            for sub in reversed(folders)
+            if sub not in frame_folders
+        )
     return scenes
 
 
@@ -297,8 +347,10 @@ def _still(system: str, name: str, directory: Path, images: list[str], base: Pat
         if kind == "other":
             other.append(path)
         elif kind is None:
-            problems.append(f"unrecognised image {show_path(base, path)}: its name gives no band of "
-                            f"{system} ({', '.join(SYSTEM_BANDS[system])})")
+            problems.append(
+                f"unrecognised image {show_path(base, path)}: its name gives no band of "
+                f"{system} ({', '.join(SYSTEM_BANDS[system])})"
+            )
         else:
             by_band.setdefault(kind, []).append(path)
     scene = _Scene(system, name, _scene_bands(system, name, by_band), [])
@@ -323,8 +375,15 @@ def _classify(system: str, stem: str) -> str | None:
     return (named or lettered or [None])[0]
 
 
-def _sequence(system: str, name: str, directory: Path, frame_folders: list[str], images: list[str],
-              base: Path, problems: list[str]) -> _Scene:
+def _sequence(
+    system: str,
+    name: str,
+    directory: Path,
+    frame_folders: list[str],
+    images: list[str],
+    base: Path,
+    problems: list[str],
+) -> _Scene:
     """A frame sequence: frames keyed by number across its frame folders."""
     scene = _Scene(system, name, (), [])
     if images:
@@ -343,16 +402,19 @@ def _sequence(system: str, name: str, directory: Path, frame_folders: list[str],
                 continue
             frame = int(number[1])
             if frame in seen:
-                scene.problems.append(f"ambiguous: frame {frame} of {scene.path} has "
-                                      f"{show_path(base, seen[frame])}, {show_path(base, path)}")
+                scene.problems.append(
+                    f"ambiguous: frame {frame} of {scene.path} has "
+                    f"{show_path(base, seen[frame])}, {show_path(base, path)}"
+                )
                 continue
             seen[frame] = path
             for band, channel in FRAME_FOLDERS[folder.lower()]:
                 frames.setdefault(frame, {})[band] = (path, channel)
     for band, folders in sorted(scene.folders.items()):
         if len(folders) > 1:
-            scene.problems.append(f"{scene.path}: {band} frames in several folders "
-                                  f"({', '.join(folders)})")
+            scene.problems.append(
+                f"{scene.path}: {band} frames in several folders ({', '.join(folders)})"
+            )
     scene.bands = _scene_bands(system, name, scene.folders)
     scene.entries = [_Entry(frame, files) for frame, files in sorted(frames.items())]
     return scene
@@ -362,8 +424,13 @@ def _within(name: str, path: str) -> bool:
     return path == name or path.startswith(name + "/")
 
 
-def _select(scenes: list[_Scene], sequences: tuple[str, ...], frames: tuple[int, ...],
-            bands: tuple[str, ...], exclude: tuple[str, ...]):
+def _select(
+    scenes: list[_Scene],
+    sequences: tuple[str, ...],
+    frames: tuple[int, ...],
+    bands: tuple[str, ...],
+    exclude: tuple[str, ...],
+):
     """The selected samples by scene, and the selections that match nothing.
 
     Returns ``[(scene, entries, bands to read, the scene's problems)]`` in scene order and the
@@ -373,7 +440,9 @@ def _select(scenes: list[_Scene], sequences: tuple[str, ...], frames: tuple[int,
     used_sequences, used_frames, used_exclude = set(), set(), set()
     selected = []
     for scene in scenes:
-        hits = {name for name in sequences if _within(name, scene.name) or _within(name, scene.path)}
+        hits = {
+            name for name in sequences if _within(name, scene.name) or _within(name, scene.path)
+        }
         used_sequences |= hits
         needed = bands or scene.bands
         if (sequences and not hits) or not set(needed) <= set(scene.bands):
@@ -381,8 +450,11 @@ def _select(scenes: list[_Scene], sequences: tuple[str, ...], frames: tuple[int,
         chosen = []
         for entry in scene.entries:
             sample_id = scene.sample_id(entry)
-            dropped = {name for name in exclude
-                       if _within(name, sample_id) or _within(name, sample_id.partition("/")[2])}
+            dropped = {
+                name
+                for name in exclude
+                if _within(name, sample_id) or _within(name, sample_id.partition("/")[2])
+            }
             used_exclude |= dropped
             if frames and entry.frame not in frames:
                 continue
@@ -395,32 +467,55 @@ def _select(scenes: list[_Scene], sequences: tuple[str, ...], frames: tuple[int,
             scene_problems = scene.problems + [
                 f"{scene.path}: no {band} frames (no frame folder "
                 f"{' or '.join(n for n, held in FRAME_FOLDERS.items() if band in dict(held))})"
-                for band in absent]
+                for band in absent
+            ]
         selected.append((scene, chosen, needed, scene_problems))
     searched = ", ".join(sorted({scene.system for scene in scenes})) or "no system"
-    unmatched = [f"sequences: {name!r} matches no sequence or scene of {searched}"
-                 for name in sequences if name not in used_sequences]
-    unmatched += [f"frames: {frame} is in none of the selected sequences"
-                  for frame in frames if frame not in used_frames]
-    unmatched += [f"exclude: {name!r} matches no sample of the selection"
-                  for name in exclude if name not in used_exclude]
+    unmatched = [
+        f"sequences: {name!r} matches no sequence or scene of {searched}"
+        for name in sequences
+        if name not in used_sequences
+    ]
+    unmatched += [
+        f"frames: {frame} is in none of the selected sequences"
+        for frame in frames
+        if frame not in used_frames
+    ]
+    unmatched += [
+        f"exclude: {name!r} matches no sample of the selection"
+        for name in exclude
+        if name not in used_exclude
+    ]
     return selected, unmatched
 
 
-def _entry_problems(scene: _Scene, entry: _Entry, needed: tuple[str, ...], base: Path,
-                    read: dict[Path, tuple[np.ndarray, float] | None]) -> list[str]:
+def _entry_problems(
+    scene: _Scene,
+    entry: _Entry,
+    needed: tuple[str, ...],
+    base: Path,
+    read: dict[Path, tuple[np.ndarray, float] | None],
+) -> list[str]:
     """Missing bands, then (when complete) what reading the files finds."""
     sample_id = scene.sample_id(entry)
     problems = list(entry.problems)
     # a band whose frame folder is absent altogether is reported once for the scene
-    missing = [band for band in needed if band not in entry.files
-               and (not scene.folders or band in scene.folders)]
+    missing = [
+        band
+        for band in needed
+        if band not in entry.files and (not scene.folders or band in scene.folders)
+    ]
     if missing:
-        has = ", ".join(dict.fromkeys(show_path(base, entry.files[band][0])
-                                      for band in BANDS if band in entry.files))
+        has = ", ".join(
+            dict.fromkeys(
+                show_path(base, entry.files[band][0]) for band in BANDS if band in entry.files
+            )
+        )
         kind = "frame" if entry.frame is not None else "image"
-        problems.append(f"missing partner: {sample_id} has {has or 'nothing'} but no "
-                        f"{' or '.join(missing)} {kind}")
+        problems.append(
+            f"missing partner: {sample_id} has {has or 'nothing'} but no "
+            f"{' or '.join(missing)} {kind}"
+        )
     if problems or any(band not in entry.files for band in needed):
         return problems
     paths = list(dict.fromkeys(entry.files[band][0] for band in needed))
@@ -428,13 +523,19 @@ def _entry_problems(scene: _Scene, entry: _Entry, needed: tuple[str, ...], base:
     for band in needed:
         path, channel = entry.files[band]
         if channel is not None and read[path] is not None and read[path][0].ndim != 3:
-            problems.append(f"{show_path(base, path)}: a dhv frame must be a false-colour (visual, NIR, 0) "
-                            "image, found a grey one")
+            problems.append(
+                f"{show_path(base, path)}: a dhv frame must be a false-colour (visual, NIR, 0) "
+                "image, found a grey one"
+            )
     return problems
 
 
-def _sample(scene: _Scene, entry: _Entry, needed: tuple[str, ...],
-            read: dict[Path, tuple[np.ndarray, float] | None]) -> Sample:
+def _sample(
+    scene: _Scene,
+    entry: _Entry,
+    needed: tuple[str, ...],
+    read: dict[Path, tuple[np.ndarray, float] | None],
+) -> Sample:
     sources, converted = [], []
     for band in needed:
         path, channel = entry.files[band]
@@ -445,10 +546,20 @@ def _sample(scene: _Scene, entry: _Entry, needed: tuple[str, ...],
             sources.append(as_grey(image, data_range))
             if image.ndim == 3:
                 converted.append(band)
-    meta = {"system": scene.system, "sequence": scene.name, "frame": entry.frame,
-            "source_files": tuple(str(entry.files[band][0]) for band in needed),
-            "other_files": tuple(str(path) for path in entry.other)}
+    meta = {
+        "system": scene.system,
+        "sequence": scene.name,
+        "frame": entry.frame,
+        "source_files": tuple(str(entry.files[band][0]) for band in needed),
+        "other_files": tuple(str(path) for path in entry.other),
+    }
     if converted:
         meta["grey_from_colour"] = tuple(converted)
-    return Sample(id=scene.sample_id(entry), sources=sources, reference=None,
-                  data_range=read[entry.files[needed[0]][0]][1], source_names=needed, meta=meta)
+    return Sample(
+        id=scene.sample_id(entry),
+        sources=sources,
+        reference=None,
+        data_range=read[entry.files[needed[0]][0]][1],
+        source_names=needed,
+        meta=meta,
+    )

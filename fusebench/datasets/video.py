@@ -30,16 +30,16 @@ from .common import DATA_RANGE, quantise, random_stream, smooth_field, spatial_g
 from .irvis import BODY_AXES, HEAD_CENTRE, HEAD_RADIUS
 from .sample import Sample
 
-FIGURE_HEIGHT = 0.35              # of the image size
-PATH_COLUMNS = (0.22, 0.72)       # first and last figure centre column, of the image size
-PATH_TOPS = (0.22, 0.36)          # first and last head-top row, of the image size
+FIGURE_HEIGHT = 0.35  # of the image size
+PATH_COLUMNS = (0.22, 0.72)  # first and last figure centre column, of the image size
+PATH_TOPS = (0.22, 0.36)  # first and last head-top row, of the image size
 BACKGROUND, VARIATION, BODY, HEAD = 70.0, 25.0, 200.0, 215.0
 IR_BLUR, IR_NOISE, EO_NOISE, EO_TEXTURE = 1.0, 2.0, 3.0, 25.0
 
 
 def _soft_ellipse(shape, centre, axes):
     """Coverage in [0, 1] of an ellipse, with a linear edge about one pixel wide."""
-    rows, cols = np.ogrid[:shape[0], :shape[1]]
+    rows, cols = np.ogrid[: shape[0], : shape[1]]
     radius = np.sqrt(((cols - centre[1]) / axes[0]) ** 2 + ((rows - centre[0]) / axes[1]) ** 2)
     # (radius − 1)·min(axes) approximates the distance to the outline in pixels
     return np.clip(0.5 - (radius - 1.0) * min(axes), 0.0, 1.0)
@@ -47,10 +47,13 @@ def _soft_ellipse(shape, centre, axes):
 
 def _silhouette(shape, top, column, height):
     """Body and head coverage of a figure whose head-top is at (row ``top``, column ``column``)."""
-    head_top_offset = HEAD_CENTRE - HEAD_RADIUS   # the head disk pokes above nothing else
+    head_top_offset = HEAD_CENTRE - HEAD_RADIUS  # the head disk pokes above nothing else
     top = top - head_top_offset * height
-    body = _soft_ellipse(shape, (top + height * (1 - BODY_AXES[1]), column),
-                         (BODY_AXES[0] * height, BODY_AXES[1] * height))
+    body = _soft_ellipse(
+        shape,
+        (top + height * (1 - BODY_AXES[1]), column),
+        (BODY_AXES[0] * height, BODY_AXES[1] * height),
+    )
     head = _soft_ellipse(shape, (top + HEAD_CENTRE * height, column), (HEAD_RADIUS * height,) * 2)
     return body, head
 
@@ -62,8 +65,14 @@ def _paint(background, body, head):
     return background + (temperature - background) * coverage
 
 
-def video_sequence(frames: int = 12, size: int = 128, scale: float = 1.1, dx: float = 4.0,
-                   dy: float = -3.0, seed: int = 0):
+def video_sequence(
+    frames: int = 12,
+    size: int = 128,
+    scale: float = 1.1,
+    dx: float = 4.0,
+    dy: float = -3.0,
+    seed: int = 0,
+):
     """Synchronised IR and EO frames of a walking figure with a known EO → IR transform.
 
     Parameters
@@ -97,8 +106,9 @@ def video_sequence(frames: int = 12, size: int = 128, scale: float = 1.1, dx: fl
     # EO pixel (r, c) sees the IR-world point (k·r + Δy, k·c + Δx); the thermal field is smooth,
     # so bilinear sampling of it is exact enough for a background
     rows, cols = np.mgrid[:size, :size].astype(np.float64)
-    thermal_eo = map_coordinates(thermal, [scale * rows + dy, scale * cols + dx], order=1,
-                                 mode="reflect")
+    thermal_eo = map_coordinates(
+        thermal, [scale * rows + dy, scale * cols + dx], order=1, mode="reflect"
+    )
     jitter = rng.uniform(-0.03, 0.03, size=2) * size
     columns = np.linspace(*PATH_COLUMNS, frames) * size + jitter[0]
     tops = np.linspace(*PATH_TOPS, frames) * size + jitter[1]
@@ -107,7 +117,9 @@ def video_sequence(frames: int = 12, size: int = 128, scale: float = 1.1, dx: fl
     for column, top in zip(columns, tops):
         body, head = _silhouette(shape, top, column, height)
         ir = _paint(thermal, body, head)
-        ir_frames.append(quantise(spatial_gaussian(ir, IR_BLUR) + IR_NOISE * rng.standard_normal(shape)))
+        ir_frames.append(
+            quantise(spatial_gaussian(ir, IR_BLUR) + IR_NOISE * rng.standard_normal(shape))
+        )
         body, head = _silhouette(shape, (top - dy) / scale, (column - dx) / scale, height / scale)
         world = _paint(thermal_eo, body, head)
         eo = 230.0 - 0.7 * world + texture * (1.0 - np.maximum(body, head))
@@ -115,11 +127,22 @@ def video_sequence(frames: int = 12, size: int = 128, scale: float = 1.1, dx: fl
     return ir_frames, eo_frames, (float(scale), float(dx), float(dy))
 
 
-@register_dataset("video", has_reference=False, modalities=("visible", "infrared"),
-                  citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 2 (IR/visible "
-                           "image registration from a moving person's head-top)")
-def video(*, frames: int = 12, size: int = 128, scale: float = 1.1, dx: float = 4.0,
-          dy: float = -3.0, seed: int = 0):
+@register_dataset(
+    "video",
+    has_reference=False,
+    modalities=("visible", "infrared"),
+    citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 2 (IR/visible "
+    "image registration from a moving person's head-top)",
+)
+def video(
+    *,
+    frames: int = 12,
+    size: int = 128,
+    scale: float = 1.1,
+    dx: float = 4.0,
+    dy: float = -3.0,
+    seed: int = 0,
+):
     """Frame pairs of a synthetic IR/EO sequence with a known misregistration, one Sample per frame.
 
     Parameters
@@ -137,6 +160,11 @@ def video(*, frames: int = 12, size: int = 128, scale: float = 1.1, dx: float = 
     """
     ir_frames, eo_frames, truth = video_sequence(frames, size, scale, dx, dy, seed)
     for index, (ir, eo) in enumerate(zip(ir_frames, eo_frames)):
-        yield Sample(id=f"frame{index:02d}", sources=[eo, ir], reference=None,
-                     data_range=DATA_RANGE, source_names=("visible", "infrared"),
-                     meta={"transform": truth, "frame": index})
+        yield Sample(
+            id=f"frame{index:02d}",
+            sources=[eo, ir],
+            reference=None,
+            data_range=DATA_RANGE,
+            source_names=("visible", "infrared"),
+            meta={"transform": truth, "frame": index},
+        )

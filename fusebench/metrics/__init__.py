@@ -6,13 +6,18 @@ ground-truth target mask). Shared by the families:
 :mod:`.windows` (sliding-window filters and local moments), :mod:`.features` (the feature cache).
 """
 
-from . import error, information, structural  # noqa: F401  (registration)
-from . import pc_metrics  # noqa: F401  (registration: pref, fssim, pblind, fblind, pblind_prime)
-from . import gradient, piella  # noqa: F401  (registration: qabf, piella_q, piella_qw, piella_qe)
-from . import target  # noqa: F401  (registration: target_contrast, background_ssim)
-from . import statistics  # noqa: F401  (registration: en, sd, sf, ag, ei)
-from . import similarity  # noqa: F401  (registration: psnr/mse/rmse/ssim_sources, cc, scd)
-from . import perceptual  # noqa: F401  (registration: qcb, qcv, vif)
-from . import mef_ssim  # noqa: F401  (registration: mef_ssim)
-from . import information_measures  # noqa: F401  (registration: nmi, te, qncie, fmi)
-from . import structural_measures  # noqa: F401  (registration: qsf, qm, qc, qy)
+from . import (  # noqa: F401  (registration)  # noqa: F401  (registration: qabf, piella_q, piella_qw, piella_qe)
+    error,
+    gradient,
+    information,
+    information_measures,  # noqa: F401  (registration: nmi, te, qncie, fmi)
+    mef_ssim,  # noqa: F401  (registration: mef_ssim)
+    pc_metrics,  # noqa: F401  (registration: pref, fssim, pblind, fblind, pblind_prime)
+    perceptual,  # noqa: F401  (registration: qcb, qcv, vif)
+    piella,
+    similarity,  # noqa: F401  (registration: psnr/mse/rmse/ssim_sources, cc, scd)
+    statistics,  # noqa: F401  (registration: en, sd, sf, ag, ei)
+    structural,
+    structural_measures,  # noqa: F401  (registration: qsf, qm, qc, qy)
+    target,  # noqa: F401  (registration: target_contrast, background_ssim)
+)

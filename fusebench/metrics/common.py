@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import Iterator
+from collections.abc import Iterator
 
 import numpy as np
 
@@ -22,8 +22,10 @@ def float_pair(first: np.ndarray, second: np.ndarray) -> tuple[np.ndarray, np.nd
     return first, second
 
 
-LIU_2007_THESIS = ("Z. Liu, Investigations on multi-sensor image system and its surveillance "
-                   "applications, PhD thesis, University of Ottawa, 2007")
+LIU_2007_THESIS = (
+    "Z. Liu, Investigations on multi-sensor image system and its surveillance "
+    "applications, PhD thesis, University of Ottawa, 2007"
+)
 
 
 # Elements per block of row_blocks, 128 KiB of float64: a per-pixel computation's temporaries then
@@ -34,7 +36,8 @@ PIXEL_BLOCK_SIZE = 16384
 
 def row_blocks(shape: tuple[int, ...]) -> Iterator[slice]:
     """Consecutive slices of whole rows covering an array of ``shape``, about
-    :data:`PIXEL_BLOCK_SIZE` elements each (at least one row)."""
+    :data:`PIXEL_BLOCK_SIZE` elements each (at least one row).
+    """
     rows = shape[0]
     step = max(1, PIXEL_BLOCK_SIZE // max(1, int(np.prod(shape[1:]))))
     for start in range(0, rows, step):

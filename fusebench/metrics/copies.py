@@ -16,12 +16,22 @@ from .features import FeatureCache
 from .gradient import VIFB_2020
 from .mefb import MEFB_2021  # noqa: F401 - re-exported: the copies' citations in one place
 
-__all__ = ["VIFB_2020", "MEFB_2021", "CDDFUSE_2023", "EIGHT_BIT_LEVELS", "evaluator_array",
-           "grey_levels", "level_histogram", "matlab_channel_views"]
+__all__ = [
+    "VIFB_2020",
+    "MEFB_2021",
+    "CDDFUSE_2023",
+    "EIGHT_BIT_LEVELS",
+    "evaluator_array",
+    "grey_levels",
+    "level_histogram",
+    "matlab_channel_views",
+]
 
-CDDFUSE_2023 = ("Z. Zhao, H. Bai, J. Zhang, Y. Zhang, S. Xu, Z. Lin, R. Timofte, L. Van Gool, "
-                "CDDFuse: correlation-driven dual-branch feature decomposition for multi-modality "
-                "image fusion, CVPR 2023 (utils/Evaluator.py of MMIF-CDDFuse)")
+CDDFUSE_2023 = (
+    "Z. Zhao, H. Bai, J. Zhang, Y. Zhang, S. Xu, Z. Lin, R. Timofte, L. Van Gool, "
+    "CDDFuse: correlation-driven dual-branch feature decomposition for multi-modality "
+    "image fusion, CVPR 2023 (utils/Evaluator.py of MMIF-CDDFuse)"
+)
 EIGHT_BIT_LEVELS = 256
 
 
@@ -59,8 +69,10 @@ def grey_levels(image: np.ndarray, rounding: str) -> np.ndarray:
     else:
         levels = np.floor(values + 0.5)
     if levels.size and (levels.min() < 0 or levels.max() > EIGHT_BIT_LEVELS - 1):
-        raise InputError(f"grey levels must lie in 0…{EIGHT_BIT_LEVELS - 1} for this 8-bit copy, "
-                         f"got {levels.min():g}…{levels.max():g}")
+        raise InputError(
+            f"grey levels must lie in 0…{EIGHT_BIT_LEVELS - 1} for this 8-bit copy, "
+            f"got {levels.min():g}…{levels.max():g}"
+        )
     return levels.astype(np.intp)
 
 
@@ -69,8 +81,9 @@ def level_histogram(levels: np.ndarray) -> np.ndarray:
     return np.bincount(levels.ravel(), minlength=EIGHT_BIT_LEVELS)
 
 
-def matlab_channel_views(fused: np.ndarray, sources: list[np.ndarray],
-                         features: FeatureCache) -> list[tuple[np.ndarray, list[np.ndarray]]]:
+def matlab_channel_views(
+    fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache
+) -> list[tuple[np.ndarray, list[np.ndarray]]]:
     """The single-channel (F, sources) that VIFB's wrappers hand to a metric, in order.
 
     A colour F: channel k of F with channel k of each colour source, grey sources as they are
@@ -80,10 +93,19 @@ def matlab_channel_views(fused: np.ndarray, sources: list[np.ndarray],
     Views are taken through ``features``, so each is derived and hashed once.
     """
     if fused.ndim == 3:
-        return [(_channel(features, fused, k), [_channel(features, s, k) for s in sources])
-                for k in range(fused.shape[2])]
-    return [(fused, [features.view("uint8_rgb2gray", _uint8_rgb2gray, s) if s.ndim == 3 else s
-                     for s in sources])]
+        return [
+            (_channel(features, fused, k), [_channel(features, s, k) for s in sources])
+            for k in range(fused.shape[2])
+        ]
+    return [
+        (
+            fused,
+            [
+                features.view("uint8_rgb2gray", _uint8_rgb2gray, s) if s.ndim == 3 else s
+                for s in sources
+            ],
+        )
+    ]
 
 
 def _channel(features: FeatureCache, image: np.ndarray, index: int) -> np.ndarray:

@@ -20,8 +20,9 @@ def _sum_of_squared_differences(fused: np.ndarray, reference: np.ndarray) -> flo
     return float(np.dot(difference, difference))
 
 
-@register_metric("rmse", direction="lower", kind="reference", range=(0.0, math.inf),
-                 citation=LIU_2007_THESIS)
+@register_metric(
+    "rmse", direction="lower", kind="reference", range=(0.0, math.inf), citation=LIU_2007_THESIS
+)
 def rmse(fused: np.ndarray, reference: np.ndarray) -> float:
     """Root-mean-square error √(mean (R − F)²).
 
@@ -39,8 +40,9 @@ def rmse(fused: np.ndarray, reference: np.ndarray) -> float:
     return math.sqrt(_sum_of_squared_differences(fused, reference) / fused.size)
 
 
-@register_metric("nlse", direction="lower", kind="reference", range=(0.0, math.inf),
-                 citation=LIU_2007_THESIS)
+@register_metric(
+    "nlse", direction="lower", kind="reference", range=(0.0, math.inf), citation=LIU_2007_THESIS
+)
 def nlse(fused: np.ndarray, reference: np.ndarray) -> float:
     """Normalised least-square error √(Σ(R − F)² / ΣR²).
 
@@ -65,8 +67,9 @@ def nlse(fused: np.ndarray, reference: np.ndarray) -> float:
     return math.sqrt(error / energy)
 
 
-@register_metric("psnr", direction="higher", kind="reference", range=(0.0, math.inf),
-                 citation=LIU_2007_THESIS)
+@register_metric(
+    "psnr", direction="higher", kind="reference", range=(0.0, math.inf), citation=LIU_2007_THESIS
+)
 def psnr(fused: np.ndarray, reference: np.ndarray, data_range: float) -> float:
     """Peak signal-to-noise ratio 10 log10(L² / MSE), in dB.
 
@@ -89,8 +92,9 @@ def psnr(fused: np.ndarray, reference: np.ndarray, data_range: float) -> float:
     return 10.0 * math.log10(data_range * data_range / mse)
 
 
-@register_metric("corr", direction="higher", kind="reference", range=(0.0, 1.0),
-                 citation=LIU_2007_THESIS)
+@register_metric(
+    "corr", direction="higher", kind="reference", range=(0.0, 1.0), citation=LIU_2007_THESIS
+)
 def corr(fused: np.ndarray, reference: np.ndarray) -> float:
     """Correlation 2 ΣR·F / (ΣR² + ΣF²).
 

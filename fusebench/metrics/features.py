@@ -21,8 +21,9 @@ import pickle
 import tempfile
 import weakref
 from collections import Counter
+from collections.abc import Callable
 from pathlib import Path
-from typing import Any, Callable
+from typing import Any
 
 import numpy as np
 
@@ -42,8 +43,11 @@ def image_digest(image: np.ndarray, algorithm: str = "blake2b") -> str:
     """
     array = np.ascontiguousarray(image)
     data = array.view(np.uint8)
-    digest = (hashlib.blake2b(data, digest_size=16) if algorithm == "blake2b"
-              else hashlib.new(algorithm, data))
+    digest = (
+        hashlib.blake2b(data, digest_size=16)
+        if algorithm == "blake2b"
+        else hashlib.new(algorithm, data)
+    )
     digest.update(repr((array.shape, array.dtype.str)).encode())
     return digest.hexdigest()
 
@@ -104,8 +108,9 @@ class FeatureCache:
                 pass
         return checked
 
-    def get(self, feature: str, compute: Callable[..., Any], image: np.ndarray | tuple,
-            **params: Any) -> Any:
+    def get(
+        self, feature: str, compute: Callable[..., Any], image: np.ndarray | tuple, **params: Any
+    ) -> Any:
         """``compute(image, **params)``, cached under ``feature`` and the image content.
 
         Parameters
@@ -122,8 +127,9 @@ class FeatureCache:
         """
         return self._get(feature, compute, image, params, persist=True)
 
-    def view(self, feature: str, compute: Callable[..., Any], image: np.ndarray,
-             **params: Any) -> np.ndarray:
+    def view(
+        self, feature: str, compute: Callable[..., Any], image: np.ndarray, **params: Any
+    ) -> np.ndarray:
         """A derived image (a channel, a grey reduction) of ``image``, one array object per content.
 
         Like :meth:`get`, but kept in memory only (reading an image back from disk costs more than
@@ -147,6 +153,7 @@ class FeatureCache:
         ndarray
             C-contiguous and read-only.
         """
+
         def derive(source: np.ndarray, **kwargs: Any) -> np.ndarray:
             array = np.ascontiguousarray(compute(source, **kwargs))
             if array is source:  # never freeze the caller's own array
@@ -156,12 +163,21 @@ class FeatureCache:
 
         return self._get(feature, derive, image, params, persist=False)
 
-    def _get(self, feature: str, compute: Callable[..., Any], image: np.ndarray | tuple,
-             params: dict[str, Any], persist: bool) -> Any:
+    def _get(
+        self,
+        feature: str,
+        compute: Callable[..., Any],
+        image: np.ndarray | tuple,
+        params: dict[str, Any],
+        persist: bool,
+    ) -> Any:
         from .. import __version__
 
-        content = ([self.digest(part) for part in image] if isinstance(image, tuple)
-                   else self.digest(image))
+        content = (
+            [self.digest(part) for part in image]
+            if isinstance(image, tuple)
+            else self.digest(image)
+        )
         key_text = json.dumps([feature, content, params, __version__], sort_keys=True, default=str)
         key = hashlib.blake2b(key_text.encode(), digest_size=16).hexdigest()
         if key in self._memory:
@@ -175,8 +191,13 @@ class FeatureCache:
         self._memory[key] = value
         return value
 
-    def phase_congruency(self, image: np.ndarray, preset: str = "liu2007",
-                         lowpass_grid: str = "filters", **params: Any):
+    def phase_congruency(
+        self,
+        image: np.ndarray,
+        preset: str = "liu2007",
+        lowpass_grid: str = "filters",
+        **params: Any,
+    ):
         """Phase congruency of ``image`` (see :func:`fusebench.phase_congruency`), cached.
 
         The low-pass grid is always part of the key, so callers that leave it at its default
@@ -184,8 +205,14 @@ class FeatureCache:
         """
         from .phase_congruency import phase_congruency
 
-        return self.get("phase_congruency", phase_congruency, image, preset=preset,
-                        lowpass_grid=lowpass_grid, **params)
+        return self.get(
+            "phase_congruency",
+            phase_congruency,
+            image,
+            preset=preset,
+            lowpass_grid=lowpass_grid,
+            **params,
+        )
 
     def clear(self) -> None:
         """Forget the in-memory entries (the disk cache stays)."""

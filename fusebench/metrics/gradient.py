@@ -59,8 +59,8 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Callable, Iterator, Sequence
 from dataclasses import dataclass
-from typing import Callable, Iterator, Sequence
 
 import numpy as np
 
@@ -76,17 +76,24 @@ VIFB_INTENSITY_SCALE = 255.0
 SOBEL_CENTRE_WEIGHT = 2.0
 PREWITT_CENTRE_WEIGHT = 1.0
 
-XYDEAS_2000 = ("C. S. Xydeas, V. Petrović, Objective image fusion performance measure, "
-               "Electronics Letters 36(4), 308–309, 2000")
-VIFB_2020 = ("X. Zhang, P. Ye, G. Xiao, VIFB: a visible and infrared image fusion benchmark, "
-             "IEEE/CVF CVPR Workshops, 2020")
-LIU_2012_TPAMI = ("Z. Liu, E. Blasch, Z. Xue, J. Zhao, R. Laganière, W. Wu, Objective assessment "
-                  "of multiresolution image fusion algorithms for context enhancement in night "
-                  "vision: a comparative study, IEEE Trans. Pattern Anal. Mach. Intell. 34(1), "
-                  "94–109, 2012")
+XYDEAS_2000 = (
+    "C. S. Xydeas, V. Petrović, Objective image fusion performance measure, "
+    "Electronics Letters 36(4), 308–309, 2000"
+)
+VIFB_2020 = (
+    "X. Zhang, P. Ye, G. Xiao, VIFB: a visible and infrared image fusion benchmark, "
+    "IEEE/CVF CVPR Workshops, 2020"
+)
+LIU_2012_TPAMI = (
+    "Z. Liu, E. Blasch, Z. Xue, J. Zhao, R. Laganière, W. Wu, Objective assessment "
+    "of multiresolution image fusion algorithms for context enhancement in night "
+    "vision: a comparative study, IEEE Trans. Pattern Anal. Mach. Intell. 34(1), "
+    "94–109, 2012"
+)
 
 
 # --- gradient features ---------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class GradientScheme:
@@ -160,14 +167,16 @@ def sobel_gradients(image: np.ndarray, scheme: str = "mirror") -> Gradients:
     return Gradients(magnitude, orientation)
 
 
-def _padded_blocks(image: np.ndarray, boundary: str, precision: type = np.float64
-                   ) -> Iterator[tuple[slice, np.ndarray]]:
+def _padded_blocks(
+    image: np.ndarray, boundary: str, precision: type = np.float64
+) -> Iterator[tuple[slice, np.ndarray]]:
     """Blocks of rows of ``image`` (:func:`.common.row_blocks`), each with the one-pixel border
     its 3×3 derivatives read, from the image (as ``precision``) padded as ``numpy.pad`` mode
-    ``boundary``: the per-pixel arithmetic then runs on blocks that stay in cache."""
+    ``boundary``: the per-pixel arithmetic then runs on blocks that stay in cache.
+    """
     padded = np.pad(np.asarray(image, dtype=precision), 1, mode=boundary)
     for rows in row_blocks(np.shape(image)):
-        yield rows, padded[rows.start:rows.stop + 2]
+        yield rows, padded[rows.start : rows.stop + 2]
 
 
 def _derivatives(padded: np.ndarray, centre_weight: float) -> tuple[np.ndarray, np.ndarray]:
@@ -180,13 +189,16 @@ def _derivatives(padded: np.ndarray, centre_weight: float) -> tuple[np.ndarray, 
     """
     across = padded[:, 2:] - padded[:, :-2]
     down = padded[2:] - padded[:-2]
-    return (_smoothed(across[:-2], across[1:-1], across[2:], centre_weight),
-            _smoothed(down[:, :-2], down[:, 1:-1], down[:, 2:], centre_weight))
+    return (
+        _smoothed(across[:-2], across[1:-1], across[2:], centre_weight),
+        _smoothed(down[:, :-2], down[:, 1:-1], down[:, 2:], centre_weight),
+    )
 
 
-def _smoothed(before: np.ndarray, centre: np.ndarray, after: np.ndarray,
-              centre_weight: float) -> np.ndarray:
-    """before + c·centre + after, as a new array."""
+def _smoothed(
+    before: np.ndarray, centre: np.ndarray, after: np.ndarray, centre_weight: float
+) -> np.ndarray:
+    """Before + c·centre + after, as a new array."""
     smoothed = centre_weight * centre
     smoothed += before
     smoothed += after
@@ -241,6 +253,7 @@ def _derivative_magnitude(image: np.ndarray, boundary: str, centre_weight: float
 
 # --- the shared Q^AB/F pipeline ------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class Sigmoid:
     """Γ / (1 + exp(κ (x − σ))): the perceptual mapping of a strength or orientation agreement."""
@@ -292,16 +305,22 @@ class QabfImplementation:
 
     def peak(self, strength: float = 1.0) -> float:
         """Q_g(G) · Q_α(1): with G = 1, the value of identical images (default and ``liu2012``)."""
-        return float(self.strength_sigmoid(np.array([strength]))[0]
-                     * self.orientation_sigmoid(np.array([1.0]))[0])
+        return float(
+            self.strength_sigmoid(np.array([strength]))[0]
+            * self.orientation_sigmoid(np.array([1.0]))[0]
+        )
 
     def supremum(self) -> float:
         """Least upper bound of Q (A ≤ 1 in every variant; G up to :attr:`strength_bound`)."""
         return self.peak(self.strength_bound)
 
 
-def edge_preservation(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache,
-                      implementation: QabfImplementation) -> float:
+def edge_preservation(
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    features: FeatureCache,
+    implementation: QabfImplementation,
+) -> float:
     """Q^{S_1…S_N/F} by one implementation.
 
     Parameters
@@ -325,20 +344,24 @@ def edge_preservation(fused: np.ndarray, sources: Sequence[np.ndarray], features
     for rows in row_blocks(fused_gradients.magnitude.shape):
         terms = []  # (Q^{XF}, w_X) of every source
         for index, source in enumerate(source_gradients):
-            strength, weight = implementation.strength(source.magnitude[rows],
-                                                       fused_gradients.magnitude[rows], index)
+            strength, weight = implementation.strength(
+                source.magnitude[rows], fused_gradients.magnitude[rows], index
+            )
             quality = implementation.strength_sigmoid(strength)
-            quality *= implementation.orientation_sigmoid(implementation.orientation(
-                source.orientation[rows], fused_gradients.orientation[rows]))
+            quality *= implementation.orientation_sigmoid(
+                implementation.orientation(
+                    source.orientation[rows], fused_gradients.orientation[rows]
+                )
+            )
             terms.append((quality, weight))
         if implementation.per_pixel_pooling:
             pooled = sum(quality * weight for quality, weight in terms)
-            weighted += float(np.sum(pooled / sum(weight for _, weight in terms),
-                                     dtype=np.float64))
+            weighted += float(np.sum(pooled / sum(weight for _, weight in terms), dtype=np.float64))
             continue
         # sums in float64 whatever the terms' precision
-        weighted += sum(float(np.sum(quality * weight, dtype=np.float64))
-                        for quality, weight in terms)
+        weighted += sum(
+            float(np.sum(quality * weight, dtype=np.float64)) for quality, weight in terms
+        )
         total_weight += sum(float(weight.sum(dtype=np.float64)) for _, weight in terms)
         total_quality += sum(float(quality.sum(dtype=np.float64)) for quality, _ in terms)
     pixels = fused_gradients.magnitude.size
@@ -349,21 +372,25 @@ def edge_preservation(fused: np.ndarray, sources: Sequence[np.ndarray], features
     return weighted / total_weight
 
 
-def _ratio_strength(g_source: np.ndarray, g_fused: np.ndarray,
-                    index: int) -> tuple[np.ndarray, np.ndarray]:
+def _ratio_strength(
+    g_source: np.ndarray, g_fused: np.ndarray, index: int
+) -> tuple[np.ndarray, np.ndarray]:
     """G = min(g_X, g_F) / max(g_X, g_F), 1 where equal (both zero included); weight g_X."""
     larger = np.maximum(g_source, g_fused)
-    ratio = np.divide(np.minimum(g_source, g_fused), larger, out=np.ones_like(larger),
-                      where=larger > 0)
+    ratio = np.divide(
+        np.minimum(g_source, g_fused), larger, out=np.ones_like(larger), where=larger > 0
+    )
     return ratio, g_source
 
 
-def _vifb_strength(g_source: np.ndarray, g_fused: np.ndarray, index: int,
-                   intensity_scale: float) -> tuple[np.ndarray, np.ndarray]:
+def _vifb_strength(
+    g_source: np.ndarray, g_fused: np.ndarray, index: int, intensity_scale: float
+) -> tuple[np.ndarray, np.ndarray]:
     """VIFB's G: the ratio as the default, but g_F itself (in VIFB's scale) where g_X = g_F."""
     larger = np.maximum(g_source, g_fused)
-    ratio = np.divide(np.minimum(g_source, g_fused), larger, out=np.zeros_like(larger),
-                      where=larger > 0)
+    ratio = np.divide(
+        np.minimum(g_source, g_fused), larger, out=np.zeros_like(larger), where=larger > 0
+    )
     return np.where(g_source == g_fused, intensity_scale * g_fused, ratio), g_source
 
 
@@ -372,8 +399,9 @@ def _liu_guard(values: np.ndarray) -> np.ndarray:
     return np.where(values == 0, LIU_GUARD, values)
 
 
-def _liu_strength(g_source: np.ndarray, g_fused: np.ndarray,
-                  index: int) -> tuple[np.ndarray, np.ndarray]:
+def _liu_strength(
+    g_source: np.ndarray, g_fused: np.ndarray, index: int
+) -> tuple[np.ndarray, np.ndarray]:
     """metricXydeas.m's G, guards in its order; the guarded g_F carries over to later sources."""
     fused = _liu_guard(g_fused)
     fused_seen = g_fused if index == 0 else fused
@@ -401,26 +429,50 @@ def _unwrapped_agreement(a_source: np.ndarray, a_fused: np.ndarray) -> np.ndarra
 _XYDEAS_STRENGTH = Sigmoid(0.9994, -15.0, 0.5)
 _XYDEAS_ORIENTATION = Sigmoid(0.9879, -22.0, 0.8)
 
-DEFAULT_QABF = QabfImplementation("mirror", _ratio_strength, _wrapped_agreement,
-                                  _XYDEAS_STRENGTH, _XYDEAS_ORIENTATION,
-                                  per_pixel_pooling=False, strength_bound=1.0)
-LIU2012_QABF = QabfImplementation("liu2012", _liu_strength, _wrapped_agreement,
-                                  Sigmoid(1.0, -10.0, 0.5), Sigmoid(1.0, -20.0, 0.75),
-                                  per_pixel_pooling=True, strength_bound=math.inf)
+DEFAULT_QABF = QabfImplementation(
+    "mirror",
+    _ratio_strength,
+    _wrapped_agreement,
+    _XYDEAS_STRENGTH,
+    _XYDEAS_ORIENTATION,
+    per_pixel_pooling=False,
+    strength_bound=1.0,
+)
+LIU2012_QABF = QabfImplementation(
+    "liu2012",
+    _liu_strength,
+    _wrapped_agreement,
+    Sigmoid(1.0, -10.0, 0.5),
+    Sigmoid(1.0, -20.0, 0.75),
+    per_pixel_pooling=True,
+    strength_bound=math.inf,
+)
 
 
-def hong2007_implementation(intensity_scale: float = VIFB_INTENSITY_SCALE,
-                            scheme: str = "vifb") -> QabfImplementation:
+def hong2007_implementation(
+    intensity_scale: float = VIFB_INTENSITY_SCALE, scheme: str = "vifb"
+) -> QabfImplementation:
     """The ``hong2007`` implementation with VIFB's tie value G = ``intensity_scale`` · g_F
-    (``scheme`` ``"cddfuse"``: the same gradients in float32)."""
-    return QabfImplementation(scheme, functools.partial(_vifb_strength,
-                                                        intensity_scale=intensity_scale),
-                              _unwrapped_agreement, _XYDEAS_STRENGTH, _XYDEAS_ORIENTATION,
-                              per_pixel_pooling=False, strength_bound=math.inf)
+    (``scheme`` ``"cddfuse"``: the same gradients in float32).
+    """
+    return QabfImplementation(
+        scheme,
+        functools.partial(_vifb_strength, intensity_scale=intensity_scale),
+        _unwrapped_agreement,
+        _XYDEAS_STRENGTH,
+        _XYDEAS_ORIENTATION,
+        per_pixel_pooling=False,
+        strength_bound=math.inf,
+    )
 
 
-@register_metric("qabf", direction="higher", kind="blind", range=(0.0, DEFAULT_QABF.supremum()),
-                 citation=XYDEAS_2000)
+@register_metric(
+    "qabf",
+    direction="higher",
+    kind="blind",
+    range=(0.0, DEFAULT_QABF.supremum()),
+    citation=XYDEAS_2000,
+)
 def qabf(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Xydeas–Petrović Q^AB/F: edge strength and orientation preserved, weighted by source edges.
 
@@ -444,12 +496,20 @@ def qabf(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCach
     return edge_preservation(fused, sources, features, DEFAULT_QABF)
 
 
-@register_metric("qabf", variant="hong2007", range=(0.0, hong2007_implementation().supremum()),
-                 citation=f"{XYDEAS_2000}; {VIFB_2020}",
-                 summary="VIFB's metricsQabf.m: zero-padded flipped Sobel, unwrapped orientation "
-                         "agreement, G = 255·g_F where the strengths tie")
-def qabf_hong2007(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache,
-                  intensity_scale: float = VIFB_INTENSITY_SCALE) -> float:
+@register_metric(
+    "qabf",
+    variant="hong2007",
+    range=(0.0, hong2007_implementation().supremum()),
+    citation=f"{XYDEAS_2000}; {VIFB_2020}",
+    summary="VIFB's metricsQabf.m: zero-padded flipped Sobel, unwrapped orientation "
+    "agreement, G = 255·g_F where the strengths tie",
+)
+def qabf_hong2007(
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    features: FeatureCache,
+    intensity_scale: float = VIFB_INTENSITY_SCALE,
+) -> float:
     """Q^AB/F as VIFB's ``metricsQabf.m`` (and, with ``intensity_scale=1``, its Python ports).
 
     Sobel by ``conv2(·, h, 'same')`` (zero padding; s_x = correlation with
@@ -487,16 +547,22 @@ def qabf_hong2007(fused: np.ndarray, sources: Sequence[np.ndarray], features: Fe
         they score Q_g(g_F) < Γ_g per pixel instead.
     """
     if not (np.isfinite(intensity_scale) and intensity_scale > 0):
-        raise ParameterError("qabf:hong2007: intensity_scale must be positive, "
-                             f"got {intensity_scale!r}")
-    return edge_preservation(fused, sources, features,
-                             hong2007_implementation(float(intensity_scale)))
+        raise ParameterError(
+            f"qabf:hong2007: intensity_scale must be positive, got {intensity_scale!r}"
+        )
+    return edge_preservation(
+        fused, sources, features, hong2007_implementation(float(intensity_scale))
+    )
 
 
-@register_metric("qabf", variant="liu2012", range=(0.0, LIU2012_QABF.supremum()),
-                 citation=f"{XYDEAS_2000}; {LIU_2012_TPAMI}",
-                 summary="Liu's toolbox metricXydeas.m: 1e-5 guards, κ_g = −10, κ_α = −20, "
-                         "σ_α = 0.75, Γ = 1, mean over pixels of the per-pixel weighted Q")
+@register_metric(
+    "qabf",
+    variant="liu2012",
+    range=(0.0, LIU2012_QABF.supremum()),
+    citation=f"{XYDEAS_2000}; {LIU_2012_TPAMI}",
+    summary="Liu's toolbox metricXydeas.m: 1e-5 guards, κ_g = −10, κ_α = −20, "
+    "σ_α = 0.75, Γ = 1, mean over pixels of the per-pixel weighted Q",
+)
 def qabf_liu2012(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Q^AB/F as Liu's fusion-metrics toolbox ``metricXydeas.m``.
 
@@ -524,16 +590,22 @@ def qabf_liu2012(fused: np.ndarray, sources: Sequence[np.ndarray], features: Fea
     return edge_preservation(fused, sources, features, LIU2012_QABF)
 
 
-CDDFUSE_2023 = ("Z. Zhao, H. Bai, J. Zhang, Y. Zhang, S. Xu, Z. Lin, R. Timofte, L. Van Gool, "
-                "CDDFuse: correlation-driven dual-branch feature decomposition for multi-modality "
-                "image fusion, IEEE/CVF CVPR, 2023")
+CDDFUSE_2023 = (
+    "Z. Zhao, H. Bai, J. Zhang, Y. Zhang, S. Xu, Z. Lin, R. Timofte, L. Van Gool, "
+    "CDDFuse: correlation-driven dual-branch feature decomposition for multi-modality "
+    "image fusion, IEEE/CVF CVPR, 2023"
+)
 
 CDDFUSE_QABF = hong2007_implementation(1.0, scheme="cddfuse")
 
 
-@register_metric("qabf", variant="cddfuse", citation=f"{XYDEAS_2000}; {CDDFUSE_2023}",
-                 summary="MMIF-CDDFuse utils/Evaluator.py's Qabf: hong2007 with the grey levels "
-                         "unscaled (tie G = g_F, not 255 g_F), in float32 as the evaluator")
+@register_metric(
+    "qabf",
+    variant="cddfuse",
+    citation=f"{XYDEAS_2000}; {CDDFUSE_2023}",
+    summary="MMIF-CDDFuse utils/Evaluator.py's Qabf: hong2007 with the grey levels "
+    "unscaled (tie G = g_F, not 255 g_F), in float32 as the evaluator",
+)
 def qabf_cddfuse(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Q^AB/F as MMIF-CDDFuse's ``Evaluator.Qabf``: :func:`qabf_hong2007` with
     ``intensity_scale=1``, computed in float32 as the evaluator computes on its float32 images:
@@ -554,10 +626,15 @@ def qabf_cddfuse(fused: np.ndarray, sources: Sequence[np.ndarray], features: Fea
     return edge_preservation(fused, sources, features, CDDFUSE_QABF)
 
 
-@register_metric("qabf", variant="mefb", colour=True, citation=f"{XYDEAS_2000}; {MEFB_2021}",
-                 summary="MEFB's metricsQabf.m: VIFB's Qabf (hong2007) behind MEFB's colour "
-                         "wrapper "
-                         "(grey sources with a colour fused image: its first channel)")
+@register_metric(
+    "qabf",
+    variant="mefb",
+    colour=True,
+    citation=f"{XYDEAS_2000}; {MEFB_2021}",
+    summary="MEFB's metricsQabf.m: VIFB's Qabf (hong2007) behind MEFB's colour "
+    "wrapper "
+    "(grey sources with a colour fused image: its first channel)",
+)
 def qabf_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Q^AB/F as MEFB's ``metricsQabf.m``: :func:`qabf_hong2007` behind MEFB's colour wrapper.
 
@@ -576,5 +653,6 @@ def qabf_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: Featur
     -------
     float
     """
-    return mefb_score(lambda channel, pair: qabf_hong2007(channel, pair, features), fused,
-                      sources, features)
+    return mefb_score(
+        lambda channel, pair: qabf_hong2007(channel, pair, features), fused, sources, features
+    )

@@ -19,8 +19,14 @@ import numpy as np
 from ..errors import InputError
 from ..registry import register_metric
 from .common import LIU_2007_THESIS, float_pair
-from .copies import (CDDFUSE_2023, MEFB_2021, VIFB_2020, grey_levels, level_histogram,
-                     matlab_channel_views)
+from .copies import (
+    CDDFUSE_2023,
+    MEFB_2021,
+    VIFB_2020,
+    grey_levels,
+    level_histogram,
+    matlab_channel_views,
+)
 from .features import FeatureCache
 
 HISTOGRAM_BINS = 256
@@ -51,8 +57,9 @@ def bin_indices(image: np.ndarray, data_range: float, bins: int = HISTOGRAM_BINS
     return position.astype(np.intp)
 
 
-def cached_bin_indices(features: FeatureCache, image: np.ndarray, data_range: float,
-                       bins: int = HISTOGRAM_BINS) -> np.ndarray:
+def cached_bin_indices(
+    features: FeatureCache, image: np.ndarray, data_range: float, bins: int = HISTOGRAM_BINS
+) -> np.ndarray:
     """:func:`bin_indices` of an image through the feature cache (feature ``"bin_indices"``)."""
     return features.get("bin_indices", bin_indices, image, data_range=data_range, bins=bins)
 
@@ -62,16 +69,19 @@ def histogram(image: np.ndarray, data_range: float, bins: int = HISTOGRAM_BINS) 
     return np.bincount(bin_indices(image, data_range, bins).ravel(), minlength=bins)
 
 
-def joint_histogram(x: np.ndarray, y: np.ndarray, data_range: float,
-                    bins: int = HISTOGRAM_BINS) -> np.ndarray:
+def joint_histogram(
+    x: np.ndarray, y: np.ndarray, data_range: float, bins: int = HISTOGRAM_BINS
+) -> np.ndarray:
     """Counts of pixel pairs (bin of x, bin of y), shape ``(bins, bins)``, rows indexed by x."""
     x, y = float_pair(x, y)
-    return joint_histogram_of_bins(bin_indices(x, data_range, bins),
-                                   bin_indices(y, data_range, bins), bins)
+    return joint_histogram_of_bins(
+        bin_indices(x, data_range, bins), bin_indices(y, data_range, bins), bins
+    )
 
 
-def joint_histogram_of_bins(x_bins: np.ndarray, y_bins: np.ndarray,
-                            bins: int = HISTOGRAM_BINS) -> np.ndarray:
+def joint_histogram_of_bins(
+    x_bins: np.ndarray, y_bins: np.ndarray, bins: int = HISTOGRAM_BINS
+) -> np.ndarray:
     """:func:`joint_histogram` from the two images' :func:`bin_indices` (arrays of one shape)."""
     if x_bins.shape != y_bins.shape:
         raise InputError(f"images differ in shape: {x_bins.shape} and {y_bins.shape}")
@@ -80,16 +90,19 @@ def joint_histogram_of_bins(x_bins: np.ndarray, y_bins: np.ndarray,
     return np.bincount(pair_index, minlength=bins * bins).reshape(bins, bins)
 
 
-def cached_joint_histogram(features: FeatureCache, x: np.ndarray, y: np.ndarray,
-                           data_range: float) -> np.ndarray:
+def cached_joint_histogram(
+    features: FeatureCache, x: np.ndarray, y: np.ndarray, data_range: float
+) -> np.ndarray:
     """:func:`joint_histogram` (256 bins) through the feature cache (feature ``"joint_histogram"``).
 
     It is made from each image's cached bins (:func:`cached_bin_indices`), so an image paired
     with several others (the fused image with every source) is binned once.
     """
+
     def compute(pair: tuple[np.ndarray, np.ndarray], data_range: float) -> np.ndarray:
-        return joint_histogram_of_bins(*(cached_bin_indices(features, image, data_range)
-                                         for image in pair))
+        return joint_histogram_of_bins(
+            *(cached_bin_indices(features, image, data_range) for image in pair)
+        )
 
     return features.get("joint_histogram", compute, (x, y), data_range=data_range)
 
@@ -116,8 +129,9 @@ def entropy(counts: np.ndarray, base: float = 2.0) -> float:
     return float(np.dot(occupied / total, np.log(total / occupied)) / math.log(base))
 
 
-def mutual_information(x: np.ndarray, y: np.ndarray, data_range: float,
-                       bins: int = HISTOGRAM_BINS, base: float = 2.0) -> float:
+def mutual_information(
+    x: np.ndarray, y: np.ndarray, data_range: float, bins: int = HISTOGRAM_BINS, base: float = 2.0
+) -> float:
     """Mutual information Σ p(u,v) log [p(u,v) / (p(u) p(v))] of two images' grey levels.
 
     Parameters
@@ -152,8 +166,13 @@ def mutual_information_of(joint: np.ndarray, base: float = 2.0) -> float:
     return max(0.0, float(terms.sum() / total / math.log(base)))
 
 
-@register_metric("de", direction="lower", kind="reference", range=(0.0, math.log2(HISTOGRAM_BINS)),
-                 citation=LIU_2007_THESIS)
+@register_metric(
+    "de",
+    direction="lower",
+    kind="reference",
+    range=(0.0, math.log2(HISTOGRAM_BINS)),
+    citation=LIU_2007_THESIS,
+)
 def de(fused: np.ndarray, reference: np.ndarray, data_range: float) -> float:
     """Difference of entropy |H(R) − H(F)|, Shannon entropies in bits over 256 bins.
 
@@ -175,8 +194,13 @@ def de(fused: np.ndarray, reference: np.ndarray, data_range: float) -> float:
     return abs(entropy(histogram(reference, data_range)) - entropy(histogram(fused, data_range)))
 
 
-@register_metric("mi", direction="higher", kind="reference", range=(0.0, math.log2(HISTOGRAM_BINS)),
-                 citation=LIU_2007_THESIS)
+@register_metric(
+    "mi",
+    direction="higher",
+    kind="reference",
+    range=(0.0, math.log2(HISTOGRAM_BINS)),
+    citation=LIU_2007_THESIS,
+)
 def mi(fused: np.ndarray, reference: np.ndarray, data_range: float) -> float:
     """Mutual information of reference and fused image, in bits, 256×256 joint histogram.
 
@@ -198,16 +222,33 @@ def mi(fused: np.ndarray, reference: np.ndarray, data_range: float) -> float:
 
 
 MI_UNITS = {"bits": 2.0, "nats": math.e}
-QU_2002 = ("G. Qu, D. Zhang, P. Yan, Information measure for performance of image fusion, "
-           "Electronics Letters 38(7), 313–315, 2002")
+QU_2002 = (
+    "G. Qu, D. Zhang, P. Yan, Information measure for performance of image fusion, "
+    "Electronics Letters 38(7), 313–315, 2002"
+)
 
 
-@register_metric("mi_qu", variant="nats", pins={"unit": "nats"},
-                 summary="Qu's fusion mutual information in nats (natural logarithm) instead of bits")
-@register_metric("mi_qu", direction="higher", kind="blind", range=(0.0, math.inf), citation=QU_2002,
-                 pins={"unit": "bits"})
-def mi_qu(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
-          features: FeatureCache, unit: str = "bits") -> float:
+@register_metric(
+    "mi_qu",
+    variant="nats",
+    pins={"unit": "nats"},
+    summary="Qu's fusion mutual information in nats (natural logarithm) instead of bits",
+)
+@register_metric(
+    "mi_qu",
+    direction="higher",
+    kind="blind",
+    range=(0.0, math.inf),
+    citation=QU_2002,
+    pins={"unit": "bits"},
+)
+def mi_qu(
+    fused: np.ndarray,
+    sources: list[np.ndarray],
+    data_range: float,
+    features: FeatureCache,
+    unit: str = "bits",
+) -> float:
     """Qu's fusion mutual information Σ_i MI(S_i, F), 256×256 joint histograms.
 
     Parameters
@@ -238,8 +279,10 @@ def mi_qu(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
 
 # --- ce, and mi_qu as VIFB's and CDDFuse's copies compute it (statistics family) ------------------
 
-BULANON_2009 = ("D. M. Bulanon, T. F. Burks, V. Alchanatis, Image fusion of visible and thermal "
-                "images for fruit detection, Biosystems Engineering 103(1), 12–22, 2009")
+BULANON_2009 = (
+    "D. M. Bulanon, T. F. Burks, V. Alchanatis, Image fusion of visible and thermal "
+    "images for fruit detection, Biosystems Engineering 103(1), 12–22, 2009"
+)
 
 
 def relative_entropy_of(source_counts: np.ndarray, fused_counts: np.ndarray) -> float:
@@ -259,12 +302,18 @@ def relative_entropy_of(source_counts: np.ndarray, fused_counts: np.ndarray) -> 
 CE_LOWER_BOUND = -1.0 / (math.e * math.log(2.0))
 
 
-@register_metric("ce", direction="lower", kind="blind", range=(CE_LOWER_BOUND, math.inf),
-                 citation=BULANON_2009,
-                 summary="Mean over the sources of the cross entropy (relative entropy, bits) of "
-                         "S_i's 256-bin histogram to F's, over levels occupied in both")
-def ce(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
-       features: FeatureCache) -> float:
+@register_metric(
+    "ce",
+    direction="lower",
+    kind="blind",
+    range=(CE_LOWER_BOUND, math.inf),
+    citation=BULANON_2009,
+    summary="Mean over the sources of the cross entropy (relative entropy, bits) of "
+    "S_i's 256-bin histogram to F's, over levels occupied in both",
+)
+def ce(
+    fused: np.ndarray, sources: list[np.ndarray], data_range: float, features: FeatureCache
+) -> float:
     """Cross entropy of the sources and F, 1/n Σ_i Σ_l p_i(l) log2(p_i(l) / p_F(l)).
 
     The "cross entropy" of the fusion literature is the relative entropy (Kullback–Leibler
@@ -287,10 +336,17 @@ def ce(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
         level a source does, and above −1/(e ln 2) ≈ −0.53 when levels are skipped.
     """
     fused_counts = histogram(fused, data_range)
-    return float(np.mean([
-        relative_entropy_of(features.get("histogram", histogram, source, data_range=data_range),
-                            fused_counts)
-        for source in sources]))
+    return float(
+        np.mean(
+            [
+                relative_entropy_of(
+                    features.get("histogram", histogram, source, data_range=data_range),
+                    fused_counts,
+                )
+                for source in sources
+            ]
+        )
+    )
 
 
 def _matlab_level_histogram(image: np.ndarray) -> np.ndarray:
@@ -298,11 +354,16 @@ def _matlab_level_histogram(image: np.ndarray) -> np.ndarray:
     return level_histogram(grey_levels(image, "half-away"))
 
 
-@register_metric("ce", variant="vifb", citation=VIFB_2020,
-                 summary="VIFB's metricsCross_entropy.m: the default with one bin per 8-bit grey "
-                         "level (values rounded as MATLAB's uint8 rgb2gray)")
-@register_metric("ce", variant="mefb", citation=MEFB_2021,
-                 summary="MEFB's metricsCross_entropy.m: as VIFB's")
+@register_metric(
+    "ce",
+    variant="vifb",
+    citation=VIFB_2020,
+    summary="VIFB's metricsCross_entropy.m: the default with one bin per 8-bit grey "
+    "level (values rounded as MATLAB's uint8 rgb2gray)",
+)
+@register_metric(
+    "ce", variant="mefb", citation=MEFB_2021, summary="MEFB's metricsCross_entropy.m: as VIFB's"
+)
 def ce_vifb(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache) -> float:
     """The cross entropy with one bin per grey level 0…255 (VIFB's and MEFB's copy).
 
@@ -312,10 +373,17 @@ def ce_vifb(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache
     and reproduces that reduction.
     """
     fused_counts = _matlab_level_histogram(fused)
-    return float(np.mean([
-        relative_entropy_of(features.get("matlab_level_histogram", _matlab_level_histogram,
-                                         source), fused_counts)
-        for source in sources]))
+    return float(
+        np.mean(
+            [
+                relative_entropy_of(
+                    features.get("matlab_level_histogram", _matlab_level_histogram, source),
+                    fused_counts,
+                )
+                for source in sources
+            ]
+        )
+    )
 
 
 def _vifb_mi_levels(image: np.ndarray) -> np.ndarray:
@@ -331,8 +399,9 @@ def _vifb_mi_levels(image: np.ndarray) -> np.ndarray:
 JOINT_BINCOUNT_LIMIT = 1 << 20
 
 
-def _mutual_information_of_labels(first: np.ndarray, first_count: int, second: np.ndarray,
-                                  second_count: int) -> float:
+def _mutual_information_of_labels(
+    first: np.ndarray, first_count: int, second: np.ndarray, second_count: int
+) -> float:
     """H(X) + H(Y) − H(X, Y) in nats of two label images (labels 0 … count − 1)."""
     first, second = first.ravel(), second.ravel()
     pairs = first.astype(np.int64) * second_count + second
@@ -340,14 +409,22 @@ def _mutual_information_of_labels(first: np.ndarray, first_count: int, second: n
         joint = np.bincount(pairs, minlength=first_count * second_count)
     else:  # raw-valued labels: count the occupied pairs only
         joint = np.unique(pairs, return_counts=True)[1]
-    return (entropy(np.bincount(first), math.e) + entropy(np.bincount(second), math.e)
-            - entropy(joint, math.e))
+    return (
+        entropy(np.bincount(first), math.e)
+        + entropy(np.bincount(second), math.e)
+        - entropy(joint, math.e)
+    )
 
 
-@register_metric("mi_qu", variant="vifb", colour=True, citation=VIFB_2020,
-                 summary="VIFB's metricsMutinf.m: each image min–max normalised to 256 levels "
-                         "(round(255·(v − min)/(max − min))), MI in nats as Ha + Hb − Hab; "
-                         "colour as VIFB (per channel; rounded rgb2gray for a grey F)")
+@register_metric(
+    "mi_qu",
+    variant="vifb",
+    colour=True,
+    citation=VIFB_2020,
+    summary="VIFB's metricsMutinf.m: each image min–max normalised to 256 levels "
+    "(round(255·(v − min)/(max − min))), MI in nats as Ha + Hb − Hab; "
+    "colour as VIFB (per channel; rounded rgb2gray for a grey F)",
+)
 def mi_qu_vifb(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache) -> float:
     """Σ_i MI(S_i, F) in nats, each image first stretched to the levels 0…255 (VIFB's copy).
 
@@ -358,18 +435,31 @@ def mi_qu_vifb(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCa
     wrapper does (:func:`~fusebench.metrics.copies.matlab_channel_views`), whatever the colour
     mode: the channel scores are averaged.
     """
-    return float(np.mean([_vifb_mutual_information(channel, channel_sources, features)
-                          for channel, channel_sources in matlab_channel_views(fused, sources,
-                                                                               features)]))
+    return float(
+        np.mean(
+            [
+                _vifb_mutual_information(channel, channel_sources, features)
+                for channel, channel_sources in matlab_channel_views(fused, sources, features)
+            ]
+        )
+    )
 
 
-def _vifb_mutual_information(fused: np.ndarray, sources: list[np.ndarray],
-                             features: FeatureCache) -> float:
+def _vifb_mutual_information(
+    fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache
+) -> float:
     fused_levels = _vifb_mi_levels(fused)
-    return float(sum(
-        _mutual_information_of_labels(features.get("vifb_mi_levels", _vifb_mi_levels, source),
-                                      HISTOGRAM_BINS, fused_levels, HISTOGRAM_BINS)
-        for source in sources))
+    return float(
+        sum(
+            _mutual_information_of_labels(
+                features.get("vifb_mi_levels", _vifb_mi_levels, source),
+                HISTOGRAM_BINS,
+                fused_levels,
+                HISTOGRAM_BINS,
+            )
+            for source in sources
+        )
+    )
 
 
 def _value_labels(image: np.ndarray) -> tuple[np.ndarray, int]:
@@ -389,9 +479,13 @@ def _value_labels(image: np.ndarray) -> tuple[np.ndarray, int]:
     return labels.reshape(-1), len(distinct)
 
 
-@register_metric("mi_qu", variant="cddfuse", citation=CDDFUSE_2023,
-                 summary="CDDFuse evaluator's MI: scikit-learn's mutual_info_score, one label per "
-                         "distinct value (no binning), in nats")
+@register_metric(
+    "mi_qu",
+    variant="cddfuse",
+    citation=CDDFUSE_2023,
+    summary="CDDFuse evaluator's MI: scikit-learn's mutual_info_score, one label per "
+    "distinct value (no binning), in nats",
+)
 def mi_qu_cddfuse(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache) -> float:
     """MI(F, A) + MI(F, B) in nats, each distinct float32 value its own label (the evaluator's).
 
@@ -407,6 +501,8 @@ def mi_qu_cddfuse(fused: np.ndarray, sources: list[np.ndarray], features: Featur
     total = 0.0
     for source in sources:
         source_labels, source_count = features.get("value_labels", _value_labels, source)
-        total += max(0.0, _mutual_information_of_labels(fused_labels, fused_count,
-                                                        source_labels, source_count))
+        total += max(
+            0.0,
+            _mutual_information_of_labels(fused_labels, fused_count, source_labels, source_count),
+        )
     return total

@@ -18,36 +18,50 @@ from __future__ import annotations
 
 import functools
 import math
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
 from ..errors import ParameterError
 from ..registry import register_metric
-from .information import (HISTOGRAM_BINS, cached_joint_histogram, entropy,
-                          joint_histogram_of_bins, mutual_information_of)
-from .mefb import MEFB_2021, mefb_score
 from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI
+from .information import (
+    HISTOGRAM_BINS,
+    cached_joint_histogram,
+    entropy,
+    joint_histogram_of_bins,
+    mutual_information_of,
+)
+from .mefb import MEFB_2021, mefb_score
 
-HOSSNY_2008 = ("M. Hossny, S. Nahavandi, D. Creighton, Comments on 'Information measure for "
-               "performance of image fusion', Electronics Letters 44(18), 1066–1067, 2008")
-CVEJIC_2006 = ("N. Cvejic, C. N. Canagarajah, D. R. Bull, Image fusion metric based on mutual "
-               "information and Tsallis entropy, Electronics Letters 42(11), 626–627, 2006")
-WANG_2008 = ("Q. Wang, Y. Shen, J. Jin, Performance evaluation of image fusion techniques, in "
-             "T. Stathaki (ed.), Image Fusion: Algorithms and Applications, ch. 19, 469–492, "
-             "Academic Press, 2008")
-HAGHIGHAT_2014 = ("M. Haghighat, M. A. Razian, Fast-FMI: non-reference image fusion metric, 8th "
-                  "IEEE Int. Conf. on Application of Information and Communication Technologies "
-                  "(AICT), 1–3, 2014; M. B. A. Haghighat, A. Aghagolzadeh, H. Seyedarabi, A "
-                  "non-reference image fusion metric based on mutual information of image "
-                  "features, Computers & Electrical Engineering 37(5), 744–756, 2011")
+HOSSNY_2008 = (
+    "M. Hossny, S. Nahavandi, D. Creighton, Comments on 'Information measure for "
+    "performance of image fusion', Electronics Letters 44(18), 1066–1067, 2008"
+)
+CVEJIC_2006 = (
+    "N. Cvejic, C. N. Canagarajah, D. R. Bull, Image fusion metric based on mutual "
+    "information and Tsallis entropy, Electronics Letters 42(11), 626–627, 2006"
+)
+WANG_2008 = (
+    "Q. Wang, Y. Shen, J. Jin, Performance evaluation of image fusion techniques, in "
+    "T. Stathaki (ed.), Image Fusion: Algorithms and Applications, ch. 19, 469–492, "
+    "Academic Press, 2008"
+)
+HAGHIGHAT_2014 = (
+    "M. Haghighat, M. A. Razian, Fast-FMI: non-reference image fusion metric, 8th "
+    "IEEE Int. Conf. on Application of Information and Communication Technologies "
+    "(AICT), 1–3, 2014; M. B. A. Haghighat, A. Aghagolzadeh, H. Seyedarabi, A "
+    "non-reference image fusion metric based on mutual information of image "
+    "features, Computers & Electrical Engineering 37(5), 744–756, 2011"
+)
 
 CVEJIC_Q = 1.85  # the q Cvejic et al. chose, and Liu's toolbox and MEFB use
 LIU_LEVELS = 255.0
 
 
 # --- shared pieces --------------------------------------------------------------------------------
+
 
 def matlab_round(values: np.ndarray) -> np.ndarray:
     """MATLAB's ``round``: halves away from zero (``np.round`` rounds them to even)."""
@@ -90,8 +104,9 @@ def _liu_normalised(features: FeatureCache, image: np.ndarray) -> np.ndarray:
     return features.get("liu_normalise", liu_normalise, image)
 
 
-def _liu_joint_histograms(sources: Sequence[np.ndarray], fused: np.ndarray,
-                          features: FeatureCache) -> list[np.ndarray] | None:
+def _liu_joint_histograms(
+    sources: Sequence[np.ndarray], fused: np.ndarray, features: FeatureCache
+) -> list[np.ndarray] | None:
     """Joint histograms (source levels × fused levels) of the Liu-normalised images.
 
     None when an image is constant and not all zero (the toolbox fails there, see
@@ -102,8 +117,9 @@ def _liu_joint_histograms(sources: Sequence[np.ndarray], fused: np.ndarray,
     if any(np.isnan(image.flat[0]) for image in (*levels, fused_levels)):
         return None
     fused_bins = _liu_bins(fused_levels)
-    return [joint_histogram_of_bins(_cached_liu_bins(features, source), fused_bins)
-            for source in levels]
+    return [
+        joint_histogram_of_bins(_cached_liu_bins(features, source), fused_bins) for source in levels
+    ]
 
 
 def _liu_bins(levels: np.ndarray) -> np.ndarray:
@@ -115,13 +131,15 @@ def _cached_liu_bins(features: FeatureCache, levels: np.ndarray) -> np.ndarray:
     return features.get("liu_bins", _liu_bins, levels)
 
 
-def _joint_histograms(sources: Sequence[np.ndarray], fused: np.ndarray, data_range: float,
-                      features: FeatureCache) -> list[np.ndarray]:
+def _joint_histograms(
+    sources: Sequence[np.ndarray], fused: np.ndarray, data_range: float, features: FeatureCache
+) -> list[np.ndarray]:
     """Joint histograms (source bins × fused bins) as :func:`~.information.mi_qu` caches them."""
     return [cached_joint_histogram(features, source, fused, data_range) for source in sources]
 
 
 # --- nmi ------------------------------------------------------------------------------------------
+
 
 def _hossny_nmi(joints: Sequence[np.ndarray]) -> float:
     """Σ_S 2 MI(S, F) / (H(S) + H(F)) from the joint histograms (S rows, F columns)."""
@@ -134,11 +152,18 @@ def _hossny_nmi(joints: Sequence[np.ndarray]) -> float:
     return total
 
 
-@register_metric("nmi", kind="blind", direction="higher", range=(0.0, 2.0), citation=HOSSNY_2008,
-                 summary="Hossny's normalised MI Σ 2 MI(S,F)/(H(S)+H(F)), 256-bin histograms "
-                         "over [0, data_range]")
-def nmi(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
-        features: FeatureCache) -> float:
+@register_metric(
+    "nmi",
+    kind="blind",
+    direction="higher",
+    range=(0.0, 2.0),
+    citation=HOSSNY_2008,
+    summary="Hossny's normalised MI Σ 2 MI(S,F)/(H(S)+H(F)), 256-bin histograms "
+    "over [0, data_range]",
+)
+def nmi(
+    fused: np.ndarray, sources: list[np.ndarray], data_range: float, features: FeatureCache
+) -> float:
     """Hossny's normalised mutual information of the sources and the fused image.
 
     NMI = 2 Σ_S MI(S, F) / (H(S) + H(F)), Shannon entropies and MI in bits from the
@@ -195,24 +220,36 @@ def nmi_liu(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache
     return total
 
 
-register_metric("nmi", variant="liu2012", citation=LIU_2012_TPAMI,
-                summary="Liu's metricMI.m: each image first stretched to 0..255 by its min/max "
-                        "and rounded (normalize1.m); NaN for constant images")(nmi_liu)
+register_metric(
+    "nmi",
+    variant="liu2012",
+    citation=LIU_2012_TPAMI,
+    summary="Liu's metricMI.m: each image first stretched to 0..255 by its min/max "
+    "and rounded (normalize1.m); NaN for constant images",
+)(nmi_liu)
 
 
-@register_metric("nmi", variant="mefb", colour=True, citation=MEFB_2021,
-                 summary="MEFB's metricsNMI.m: Liu's nmi per channel (colour fused image with "
-                         "grey sources: its first channel)")
+@register_metric(
+    "nmi",
+    variant="mefb",
+    colour=True,
+    citation=MEFB_2021,
+    summary="MEFB's metricsNMI.m: Liu's nmi per channel (colour fused image with "
+    "grey sources: its first channel)",
+)
 def nmi_mefb(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache) -> float:
     """MEFB's ``metricsNMI.m``: :func:`nmi_liu` through :func:`.mefb.mefb_score`."""
-    return mefb_score(lambda plane, planes: nmi_liu(plane, planes, features), fused, sources,
-                      features, grey=None)
+    return mefb_score(
+        lambda plane, planes: nmi_liu(plane, planes, features), fused, sources, features, grey=None
+    )
 
 
 # --- te -------------------------------------------------------------------------------------------
 
-def tsallis_information(joint: np.ndarray, q: float, *,
-                        transposed_marginals: bool = False) -> float:
+
+def tsallis_information(
+    joint: np.ndarray, q: float, *, transposed_marginals: bool = False
+) -> float:
     """Tsallis mutual information I_q = (1 − Σ p(s,f)^q / (p(s) p(f))^(q−1)) / (1 − q).
 
     Parameters
@@ -242,12 +279,21 @@ def tsallis_information(joint: np.ndarray, q: float, *,
     return float((1.0 - total) / (1.0 - q))
 
 
-@register_metric("te", kind="blind", direction="higher", range=(0.0, math.inf),
-                 citation=CVEJIC_2006,
-                 summary="Cvejic's Tsallis MI Σ_S I_q(S,F), q = 1.85, 256-bin histograms over "
-                         "[0, data_range]")
-def te(fused: np.ndarray, sources: list[np.ndarray], data_range: float, features: FeatureCache,
-       q: float = CVEJIC_Q) -> float:
+@register_metric(
+    "te",
+    kind="blind",
+    direction="higher",
+    range=(0.0, math.inf),
+    citation=CVEJIC_2006,
+    summary="Cvejic's Tsallis MI Σ_S I_q(S,F), q = 1.85, 256-bin histograms over [0, data_range]",
+)
+def te(
+    fused: np.ndarray,
+    sources: list[np.ndarray],
+    data_range: float,
+    features: FeatureCache,
+    q: float = CVEJIC_Q,
+) -> float:
     """Cvejic's Tsallis-entropy fusion metric Σ_S I_q(S, F).
 
     I_q(S, F) = (1 − Σ_{s,f} p(s,f)^q / (p(s) p(f))^(q−1)) / (1 − q), from the 256 × 256 joint
@@ -280,8 +326,9 @@ def te(fused: np.ndarray, sources: list[np.ndarray], data_range: float, features
     return float(sum(tsallis_information(joint, q) for joint in joints))
 
 
-def te_liu(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache,
-           q: float = CVEJIC_Q) -> float:
+def te_liu(
+    fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache, q: float = CVEJIC_Q
+) -> float:
     """Liu's ``metricMI.m`` (sw = 2) / ``tsallis.m``: Liu-normalised images, transposed marginals.
 
     Returns
@@ -294,29 +341,39 @@ def te_liu(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache,
     joints = _liu_joint_histograms(sources, fused, features)
     if joints is None:
         return math.nan
-    return float(sum(tsallis_information(joint, q, transposed_marginals=True)
-                     for joint in joints))
+    return float(sum(tsallis_information(joint, q, transposed_marginals=True) for joint in joints))
 
 
 # the transposed marginals can take the sum below 1, so the copies' values can be negative
-register_metric("te", variant="liu2012", pins={"q": CVEJIC_Q}, range=(-math.inf, math.inf),
-                citation=LIU_2012_TPAMI,
-                summary="Liu's metricMI.m sw=2 (tsallis.m): images stretched to 0..255 and "
-                        "rounded; cell (i,j) divided by p_F(i)·p_S(j) (transposed marginals)"
-                )(te_liu)
+register_metric(
+    "te",
+    variant="liu2012",
+    pins={"q": CVEJIC_Q},
+    range=(-math.inf, math.inf),
+    citation=LIU_2012_TPAMI,
+    summary="Liu's metricMI.m sw=2 (tsallis.m): images stretched to 0..255 and "
+    "rounded; cell (i,j) divided by p_F(i)·p_S(j) (transposed marginals)",
+)(te_liu)
 
 
-@register_metric("te", variant="mefb", colour=True, range=(-math.inf, math.inf),
-                 citation=MEFB_2021,
-                 summary="MEFB's metricsTE.m: Liu's te per channel (colour fused image with grey "
-                         "sources: its first channel)")
+@register_metric(
+    "te",
+    variant="mefb",
+    colour=True,
+    range=(-math.inf, math.inf),
+    citation=MEFB_2021,
+    summary="MEFB's metricsTE.m: Liu's te per channel (colour fused image with grey "
+    "sources: its first channel)",
+)
 def te_mefb(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache) -> float:
     """MEFB's ``metricsTE.m``: :func:`te_liu` (q = 1.85) through :func:`.mefb.mefb_score`."""
-    return mefb_score(lambda plane, planes: te_liu(plane, planes, features), fused, sources,
-                      features, grey=None)
+    return mefb_score(
+        lambda plane, planes: te_liu(plane, planes, features), fused, sources, features, grey=None
+    )
 
 
 # --- qncie ----------------------------------------------------------------------------------------
+
 
 def nonlinear_correlation(joint: np.ndarray) -> float:
     """Wang's nonlinear correlation coefficient NCC = H(X) + H(Y) − H(X, Y), logs to base b.
@@ -347,8 +404,11 @@ def ncie(correlations: np.ndarray) -> float:
     return float(1.0 + np.sum(share * np.log(share)) / math.log(HISTOGRAM_BINS))
 
 
-def _correlation_matrix(sources: Sequence[np.ndarray], fused: np.ndarray,
-                        pair_joint: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
+def _correlation_matrix(
+    sources: Sequence[np.ndarray],
+    fused: np.ndarray,
+    pair_joint: Callable[[np.ndarray, np.ndarray], np.ndarray],
+) -> np.ndarray:
     """The NCC matrix of (sources…, fused) in that order, from ``pair_joint(x, y)``."""
     images = [*sources, fused]
     size = len(images)
@@ -359,11 +419,18 @@ def _correlation_matrix(sources: Sequence[np.ndarray], fused: np.ndarray,
     return matrix
 
 
-@register_metric("qncie", kind="blind", direction="higher", range=(0.0, 1.0), citation=WANG_2008,
-                 summary="Wang's NCIE of the NCC matrix of sources and fused image, 256-bin "
-                         "histograms over [0, data_range], logs to base 256")
-def qncie(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
-          features: FeatureCache) -> float:
+@register_metric(
+    "qncie",
+    kind="blind",
+    direction="higher",
+    range=(0.0, 1.0),
+    citation=WANG_2008,
+    summary="Wang's NCIE of the NCC matrix of sources and fused image, 256-bin "
+    "histograms over [0, data_range], logs to base 256",
+)
+def qncie(
+    fused: np.ndarray, sources: list[np.ndarray], data_range: float, features: FeatureCache
+) -> float:
     """Wang, Shen and Jin's nonlinear correlation information entropy Q_NCIE.
 
     R is the K × K matrix (K = sources + 1) of nonlinear correlation coefficients
@@ -399,8 +466,11 @@ def qncie(fused: np.ndarray, sources: list[np.ndarray], data_range: float,
     >>> round(qncie(image, [image, image], 255.0, FeatureCache()), 12)
     1.0
     """
-    return ncie(_correlation_matrix(
-        sources, fused, lambda x, y: cached_joint_histogram(features, x, y, data_range)))
+    return ncie(
+        _correlation_matrix(
+            sources, fused, lambda x, y: cached_joint_histogram(features, x, y, data_range)
+        )
+    )
 
 
 def qncie_liu(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache) -> float:
@@ -423,22 +493,37 @@ def qncie_liu(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCac
     if np.any(eigenvalues <= 0):
         return math.nan
     size = matrix.shape[0]
-    return float(1.0 + np.sum(eigenvalues / size * np.log2(eigenvalues / size))
-                 / math.log2(HISTOGRAM_BINS))
+    return float(
+        1.0 + np.sum(eigenvalues / size * np.log2(eigenvalues / size)) / math.log2(HISTOGRAM_BINS)
+    )
 
 
-register_metric("qncie", variant="liu2012", citation=LIU_2012_TPAMI,
-                summary="Liu's metricWang.m: images stretched to 0..255 and rounded first "
-                        "(normalize1.m); NaN for constant images or a zero eigenvalue")(qncie_liu)
+register_metric(
+    "qncie",
+    variant="liu2012",
+    citation=LIU_2012_TPAMI,
+    summary="Liu's metricWang.m: images stretched to 0..255 and rounded first "
+    "(normalize1.m); NaN for constant images or a zero eigenvalue",
+)(qncie_liu)
 
 
-@register_metric("qncie", variant="mefb", colour=True, citation=MEFB_2021,
-                 summary="MEFB's metricsQncie.m: Liu's qncie per channel (colour fused image "
-                         "with grey sources: its first channel)")
+@register_metric(
+    "qncie",
+    variant="mefb",
+    colour=True,
+    citation=MEFB_2021,
+    summary="MEFB's metricsQncie.m: Liu's qncie per channel (colour fused image "
+    "with grey sources: its first channel)",
+)
 def qncie_mefb(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache) -> float:
     """MEFB's ``metricsQncie.m``: :func:`qncie_liu` through :func:`.mefb.mefb_score`."""
-    return mefb_score(lambda plane, planes: qncie_liu(plane, planes, features), fused, sources,
-                      features, grey=None)
+    return mefb_score(
+        lambda plane, planes: qncie_liu(plane, planes, features),
+        fused,
+        sources,
+        features,
+        grey=None,
+    )
 
 
 # --- fmi ------------------------------------------------------------------------------------------
@@ -523,8 +608,7 @@ def fmi_feature(image: np.ndarray, feature: str) -> np.ndarray:
     if feature == "wavelet":
         import pywt
 
-        approximation, (horizontal, vertical, diagonal) = pywt.dwt2(image, "dmey",
-                                                                     mode="symmetric")
+        approximation, (horizontal, vertical, diagonal) = pywt.dwt2(image, "dmey", mode="symmetric")
         return _rescaled(np.block([[approximation, horizontal], [vertical, diagonal]]))
     raise ParameterError(f"fmi: feature must be one of {', '.join(FMI_FEATURES)}")
 
@@ -535,7 +619,8 @@ def _feature_image(image: np.ndarray, kind: str) -> np.ndarray:
 
 def _window_rows(image: np.ndarray, size: int) -> np.ndarray:
     """Every ``size`` × ``size`` window inside the image, one row each, read column by column
-    (MATLAB's ``sub(:)``: the order fixes the windows' CDFs)."""
+    (MATLAB's ``sub(:)``: the order fixes the windows' CDFs).
+    """
     windows = np.lib.stride_tricks.sliding_window_view(image, (size, size))
     return windows.transpose(0, 1, 3, 2).reshape(-1, size * size)
 
@@ -574,20 +659,29 @@ def _window_fmi(source: np.ndarray, fused: np.ndarray) -> np.ndarray:
     centred_f = fused - (_sequential_sum(fused) / length)[:, None]
     covariance = _sequential_sum(centred_s * centred_f)
     with np.errstate(invalid="ignore", divide="ignore"):
-        c = np.where(covariance == 0, 0.0, covariance / np.sqrt(
-            _sequential_sum(centred_s * centred_s) * _sequential_sum(centred_f * centred_f)))
-    spreads = [np.sqrt(np.maximum(pdf @ positions ** 2 - (pdf @ positions) ** 2, 0.0))
-               for pdf in (source, fused)]
+        c = np.where(
+            covariance == 0,
+            0.0,
+            covariance
+            / np.sqrt(
+                _sequential_sum(centred_s * centred_s) * _sequential_sum(centred_f * centred_f)
+            ),
+        )
+    spreads = [
+        np.sqrt(np.maximum(pdf @ positions**2 - (pdf @ positions) ** 2, 0.0))
+        for pdf in (source, fused)
+    ]
     source_cdf = np.cumsum(source, axis=1)
     fused_cdf = np.cumsum(fused, axis=1)
     upper = c >= 0
     # the source's breakpoints in u: A_j (upper bound), 1 − A_j ascending (lower bound)
-    breaks = np.where(upper[:, None], source_cdf[:, :-1],
-                      np.maximum(1.0 - source_cdf[:, -2::-1], 0.0))
+    breaks = np.where(
+        upper[:, None], source_cdf[:, :-1], np.maximum(1.0 - source_cdf[:, -2::-1], 0.0)
+    )
     # merge both CDFs' inner breakpoints, tagging each with its origin in the lowest bit of its
     # (non-negative, hence order-preserving) IEEE bit pattern shifted left by one
     keys = np.concatenate([fused_cdf[:, :-1], breaks], axis=1).view(np.int64) << 1
-    keys[:, length - 1:] |= 1
+    keys[:, length - 1 :] |= 1
     keys.sort(axis=1)
     from_source = (keys & 1).astype(np.intp)
     merged = (keys >> 1).view(np.float64)
@@ -598,17 +692,20 @@ def _window_fmi(source: np.ndarray, fused: np.ndarray) -> np.ndarray:
     segment = np.maximum(np.diff(cuts, axis=1), 0.0)
     counted = np.zeros((rows, 2 * length - 1), dtype=np.intp)
     np.cumsum(from_source, axis=1, out=counted[:, 1:])
-    source_index = counted                       # source breakpoints at or below each segment
+    source_index = counted  # source breakpoints at or below each segment
     fused_index = np.arange(2 * length - 1) - counted
     source_index = np.where(upper[:, None], source_index, length - 1 - source_index)
     # Σ_ij bound_ij = ∫ #(F > u) · #(A > u) du (upper), ∫ #(F > u) · #(1 − A < u) du (lower)
-    bound_sum = np.einsum("ij,ij->i", segment,
-                          ((length - fused_index) * (length - source_index)).astype(np.float64))
+    bound_sum = np.einsum(
+        "ij,ij->i", segment, ((length - fused_index) * (length - source_index)).astype(np.float64)
+    )
     with np.errstate(invalid="ignore", divide="ignore"):
-        bound_correlation = ((bound_sum - fused_cdf.sum(axis=1) * source_cdf.sum(axis=1))
-                             / (spreads[0] * spreads[1]))
-        weight = np.where((c == 0) | (spreads[0] == 0) | (spreads[1] == 0), 0.0,
-                          c / bound_correlation)
+        bound_correlation = (bound_sum - fused_cdf.sum(axis=1) * source_cdf.sum(axis=1)) / (
+            spreads[0] * spreads[1]
+        )
+        weight = np.where(
+            (c == 0) | (spreads[0] == 0) | (spreads[1] == 0), 0.0, c / bound_correlation
+        )
     rest = 1 - weight
     log_s = np.log2(np.where(source > 0, source, 1.0))
     log_f = np.log2(np.where(fused > 0, fused, 1.0))
@@ -616,20 +713,21 @@ def _window_fmi(source: np.ndarray, fused: np.ndarray) -> np.ndarray:
     fused_entropy = (-fused * log_f).sum(axis=1)
     total_s, total_f = source.sum(axis=1), fused.sum(axis=1)
     log_rest = np.log2(np.where(rest == 0, 1.0, np.abs(rest)))
-    product_entropy = rest * (total_s * fused_entropy + total_f * source_entropy
-                              - total_s * total_f * log_rest)
+    product_entropy = rest * (
+        total_s * fused_entropy + total_f * source_entropy - total_s * total_f * log_rest
+    )
     offsets = (np.arange(rows) * length)[:, None]
     fused_index = fused_index + offsets
     source_index = source_index + offsets
     product = rest[:, None] * fused.ravel()[fused_index] * source.ravel()[source_index]
-    product_terms = -product * (log_rest[:, None] + log_f.ravel()[fused_index]
-                                + log_s.ravel()[source_index])
+    product_terms = -product * (
+        log_rest[:, None] + log_f.ravel()[fused_index] + log_s.ravel()[source_index]
+    )
     cell = weight[:, None] * segment + product
     joint_entropy = product_entropy + (_entropy_terms(cell) - product_terms).sum(axis=1)
     information = source_entropy + fused_entropy - joint_entropy
     with np.errstate(invalid="ignore", divide="ignore"):
-        return np.where(information == 0, 0.0,
-                        2 * information / (source_entropy + fused_entropy))
+        return np.where(information == 0, 0.0, 2 * information / (source_entropy + fused_entropy))
 
 
 def _sequential_sum(rows: np.ndarray) -> np.ndarray:
@@ -652,12 +750,12 @@ LOOKUP_WINDOW = 3  # binary 3 × 3 windows have 2⁹ patterns: FMI by table look
 @functools.cache
 def _binary_window_table(window: int) -> np.ndarray:
     """FMI of every pair of binary window patterns, flattened: entry source code · 2^(w²) + fused
-    code; equal patterns score 1 (the code's rule for equal windows)."""
+    code; equal patterns score 1 (the code's rule for equal windows).
+    """
     length = window * window
-    codes = np.arange(2 ** length)
+    codes = np.arange(2**length)
     pdfs = _window_pdfs(((codes[:, None] >> np.arange(length)) & 1).astype(np.float64))
-    source_codes, fused_codes = (code.ravel() for code in np.meshgrid(codes, codes,
-                                                                          indexing="ij"))
+    source_codes, fused_codes = (code.ravel() for code in np.meshgrid(codes, codes, indexing="ij"))
     table = np.empty(codes.size * codes.size)
     for start in range(0, table.size, _WINDOW_CHUNK):
         part = slice(start, start + _WINDOW_CHUNK)
@@ -674,15 +772,16 @@ def _pattern_codes(binary: np.ndarray, window: int) -> np.ndarray:
     # each column's w bits first, then w columns side by side: 2w shifts instead of w²
     columns = bits[:height].copy()
     for row in range(1, window):
-        columns |= bits[row:row + height] << row
+        columns |= bits[row : row + height] << row
     codes = columns[:, :width].copy()
     for column in range(1, window):
-        codes |= columns[:, column:column + width] << (window * column)
+        codes |= columns[:, column : column + width] << (window * column)
     return codes.ravel()
 
 
-def _binary_fmi_map(source_features: Sequence[np.ndarray], fused_feature: np.ndarray,
-                    window: int) -> np.ndarray:
+def _binary_fmi_map(
+    source_features: Sequence[np.ndarray], fused_feature: np.ndarray, window: int
+) -> np.ndarray:
     """:func:`_fmi_map` for 0/1 feature images (edges) through :func:`_binary_window_table`."""
     table = _binary_window_table(window)
     fused_codes = _pattern_codes(fused_feature, window)
@@ -698,8 +797,9 @@ def _is_binary(image: np.ndarray) -> bool:
     return bool(np.all((image == 0) | (image == 1)))
 
 
-def _fmi_map(source_features: Sequence[np.ndarray], fused_feature: np.ndarray,
-             window: int) -> np.ndarray:
+def _fmi_map(
+    source_features: Sequence[np.ndarray], fused_feature: np.ndarray, window: int
+) -> np.ndarray:
     """Per-window FMI averaged over the sources, for every window position (flattened)."""
     if window == LOOKUP_WINDOW and all(map(_is_binary, (*source_features, fused_feature))):
         return _binary_fmi_map(source_features, fused_feature, window)
@@ -711,30 +811,48 @@ def _fmi_map(source_features: Sequence[np.ndarray], fused_feature: np.ndarray,
             part = slice(start, start + _WINDOW_CHUNK)
             equal = np.all(source_rows[part] == fused_rows[part], axis=1)
             with np.errstate(invalid="ignore", divide="ignore"):
-                values = _window_fmi(_window_pdfs(source_rows[part]),
-                                     _window_pdfs(fused_rows[part]))
+                values = _window_fmi(
+                    _window_pdfs(source_rows[part]), _window_pdfs(fused_rows[part])
+                )
             total[part] += np.where(equal, 1.0, values)
     return total / len(source_features)
 
 
-def _fmi(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache, feature: str,
-         window: int) -> float:
+def _fmi(
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    features: FeatureCache,
+    feature: str,
+    window: int,
+) -> float:
     if feature not in FMI_FEATURES:
         raise ParameterError(f"fmi: feature must be one of {', '.join(FMI_FEATURES)}")
     if window < 1 or window % 2 == 0:
         raise ParameterError("fmi: window must be an odd positive size")
-    source_features = [features.get("fmi_feature", _feature_image, source, kind=feature)
-                       for source in sources]
+    source_features = [
+        features.get("fmi_feature", _feature_image, source, kind=feature) for source in sources
+    ]
     fused_feature = fmi_feature(fused, feature)
     return float(np.mean(_fmi_map(source_features, fused_feature, window)))
 
 
-@register_metric("fmi", kind="blind", direction="higher", range=(0.0, 1.0),
-                 citation=HAGHIGHAT_2014, choices={"feature": FMI_FEATURES},
-                 summary="Haghighat's Fast-FMI: mean over w×w windows of the sources' mean "
-                         "normalised feature MI with the fused image (pixels by default)")
-def fmi(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache,
-        feature: str = "none", window: int = 3) -> float:
+@register_metric(
+    "fmi",
+    kind="blind",
+    direction="higher",
+    range=(0.0, 1.0),
+    citation=HAGHIGHAT_2014,
+    choices={"feature": FMI_FEATURES},
+    summary="Haghighat's Fast-FMI: mean over w×w windows of the sources' mean "
+    "normalised feature MI with the fused image (pixels by default)",
+)
+def fmi(
+    fused: np.ndarray,
+    sources: list[np.ndarray],
+    features: FeatureCache,
+    feature: str = "none",
+    window: int = 3,
+) -> float:
     """Haghighat's feature mutual information, Fast-FMI (sliding-window) form.
 
     Each image is mapped to a feature image (``feature``). In every ``window`` × ``window``
@@ -782,9 +900,14 @@ def fmi(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache,
     return _fmi(fused, sources, features, feature, window)
 
 
-@register_metric("fmi", variant="mefb", colour=True, citation=MEFB_2021,
-                 summary="MEFB's metricsFMI.m (the authors' code): MATLAB's Sobel edge map as "
-                         "the feature, w = 3; per channel (first channel for grey sources)")
+@register_metric(
+    "fmi",
+    variant="mefb",
+    colour=True,
+    citation=MEFB_2021,
+    summary="MEFB's metricsFMI.m (the authors' code): MATLAB's Sobel edge map as "
+    "the feature, w = 3; per channel (first channel for grey sources)",
+)
 def fmi_mefb(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCache) -> float:
     """MEFB's ``metricsFMI.m``: Haghighat's code as called with its defaults, per channel.
 
@@ -794,5 +917,10 @@ def fmi_mefb(fused: np.ndarray, sources: list[np.ndarray], features: FeatureCach
     order of summation, see :func:`_window_fmi`, such windows still score 1 to within 1e-15, so
     nothing here reproduces it.) Colour as :func:`.mefb.mefb_score`.
     """
-    return mefb_score(lambda plane, planes: _fmi(plane, planes, features, "edge", 3), fused,
-                      sources, features, grey=None)
+    return mefb_score(
+        lambda plane, planes: _fmi(plane, planes, features, "edge", 3),
+        fused,
+        sources,
+        features,
+        grey=None,
+    )

@@ -11,8 +11,8 @@ processed once however many fused images are scored. ``mefb`` reproduces MEFB's
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 
@@ -24,8 +24,10 @@ from .mefb import MEFB_2021
 from .perceptual import matlab_rgb2gray_uint8
 from .windows import WINDOW_SIZE, box_sums, flat_windows, gaussian_filter
 
-MA_2015 = ("K. Ma, K. Zeng, Z. Wang, Perceptual quality assessment for multi-exposure image "
-           "fusion, IEEE Trans. Image Processing 24(11), 3345–3356, 2015")
+MA_2015 = (
+    "K. Ma, K. Zeng, Z. Wang, Perceptual quality assessment for multi-exposure image "
+    "fusion, IEEE Trans. Image Processing 24(11), 3345–3356, 2015"
+)
 
 
 # --- MEF-SSIM (mef_ssim) -------------------------------------------------------------------------
@@ -81,24 +83,36 @@ def desired_patches(stack: tuple[np.ndarray, ...]) -> DesiredPatches:
     products = {(k, j): centred_product(k, j) for k in range(count) for j in range(k, count)}
     norms = [np.sqrt(np.maximum(products[k, k], 0.0)) for k in range(count)]
     strengths = [norm + MEF_SSIM_STRENGTH_OFFSET for norm in norms]
-    sum_norm = np.sqrt(np.maximum(sum(products[k, j] * (1 if k == j else 2)
-                                      for (k, j) in products), 0.0))
+    sum_norm = np.sqrt(
+        np.maximum(sum(products[k, j] * (1 if k == j else 2) for (k, j) in products), 0.0)
+    )
     consistency = (sum_norm + MATLAB_EPS) / (sum(norms) + MATLAB_EPS)
     consistency = np.clip(consistency, MATLAB_EPS, 1 - MATLAB_EPS)  # the code's R>1, R<0 fixes
     exponent = np.minimum(np.tan(math.pi / 2 * consistency), MEF_SSIM_MAX_EXPONENT)
     weights = [(strength / WINDOW_SIZE) ** exponent + MATLAB_EPS for strength in strengths]
     normaliser = sum(weights)
     coefficients = [weight / normaliser / strength for weight, strength in zip(weights, strengths)]
-    structure_norm = np.sqrt(np.maximum(sum(coefficients[k] * coefficients[j] * products[k, j]
-                                            * (1 if k == j else 2) for (k, j) in products), 0.0))
+    structure_norm = np.sqrt(
+        np.maximum(
+            sum(
+                coefficients[k] * coefficients[j] * products[k, j] * (1 if k == j else 2)
+                for (k, j) in products
+            ),
+            0.0,
+        )
+    )
     with np.errstate(invalid="ignore", divide="ignore"):
         rescale = np.where(structure_norm > 0, np.maximum.reduce(strengths) / structure_norm, 0.0)
     coefficients = np.stack([c * rescale for c in coefficients])
 
     local_means = np.stack([gaussian_filter(x) for x in stack])
-    variance = sum(coefficients[k] * coefficients[j] * (1 if k == j else 2)
-                   * (gaussian_filter(stack[k] * stack[j]) - local_means[k] * local_means[j])
-                   for (k, j) in products)
+    variance = sum(
+        coefficients[k]
+        * coefficients[j]
+        * (1 if k == j else 2)
+        * (gaussian_filter(stack[k] * stack[j]) - local_means[k] * local_means[j])
+        for (k, j) in products
+    )
     flat_all = np.logical_and.reduce(flat)
     variance = np.where(flat_all, 0.0, np.maximum(variance, 0.0))
     return DesiredPatches(coefficients, local_means, variance)
@@ -113,8 +127,9 @@ def _downsample(image: np.ndarray) -> np.ndarray:
     return (pairs[:, 0::2] + pairs[:, 1::2]) / 4
 
 
-def mef_ssim_scales(stack: tuple[np.ndarray, ...],
-                    levels: int) -> tuple[tuple[np.ndarray, ...], ...]:
+def mef_ssim_scales(
+    stack: tuple[np.ndarray, ...], levels: int
+) -> tuple[tuple[np.ndarray, ...], ...]:
     """The exposure stack at each of ``levels`` dyadic scales (2×2 mean, then every other)."""
     scales = [tuple(np.asarray(x, dtype=np.float64) for x in stack)]
     for _ in range(levels - 1):
@@ -122,10 +137,16 @@ def mef_ssim_scales(stack: tuple[np.ndarray, ...],
     return tuple(scales)
 
 
-def mef_ssim_score(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache,
-                   *, data_range: float = 255.0) -> float:
+def mef_ssim_score(
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    features: FeatureCache,
+    *,
+    data_range: float = 255.0,
+) -> float:
     """MEF-SSIM: Π_l Q_l^β_l over three scales, Q_l the mean of (2σ_rf + C)/(σ_r² + σ_f² + C),
-    C = (0.03·L)², β = (0.0448, 0.2856, 0.3001)/Σ."""
+    C = (0.03·L)², β = (0.0448, 0.2856, 0.3001)/Σ.
+    """
     stack = tuple(sources)
     levels = len(MEF_SSIM_SCALE_WEIGHTS)
     scaled_stacks = features.get("mef_ssim_scales", lambda s: mef_ssim_scales(s, levels), stack)
@@ -143,23 +164,32 @@ def mef_ssim_score(fused: np.ndarray, sources: Sequence[np.ndarray], features: F
         for rows in row_blocks(fused_mean.shape):
             mean = fused_mean[rows]
             fused_variance = fused_square[rows] - mean * mean
-            covariance = sum(coefficient[rows] * (product[rows] - local_mean[rows] * mean)
-                             for coefficient, local_mean, product in zip(desired.coefficients,
-                                                                         desired.local_means,
-                                                                         products))
-            quality = ((2 * covariance + stability)
-                       / (desired.variance[rows] + fused_variance + stability))
+            covariance = sum(
+                coefficient[rows] * (product[rows] - local_mean[rows] * mean)
+                for coefficient, local_mean, product in zip(
+                    desired.coefficients, desired.local_means, products
+                )
+            )
+            quality = (2 * covariance + stability) / (
+                desired.variance[rows] + fused_variance + stability
+            )
             quality_sum += float(np.sum(quality))
         total *= (quality_sum / fused_mean.size) ** weight
     return total
 
 
-@register_metric("mef_ssim", kind="blind", direction="higher", range=(0.0, 1.0),
-                 citation=MA_2015,
-                 summary="Ma–Zeng–Wang MEF-SSIM: SSIM structure against the exposure stack's "
-                         "desired patch, three scales")
-def mef_ssim(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache,
-             data_range: float) -> float:
+@register_metric(
+    "mef_ssim",
+    kind="blind",
+    direction="higher",
+    range=(0.0, 1.0),
+    citation=MA_2015,
+    summary="Ma–Zeng–Wang MEF-SSIM: SSIM structure against the exposure stack's "
+    "desired patch, three scales",
+)
+def mef_ssim(
+    fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache, data_range: float
+) -> float:
     """MEF-SSIM of a multi-exposure fusion (higher is better, at most 1).
 
     For every 11×11 window of each scale the exposure stack (all sources at once) defines a
@@ -188,13 +218,21 @@ def mef_ssim(fused: np.ndarray, sources: Sequence[np.ndarray], features: Feature
     return mef_ssim_score(fused, sources, features, data_range=data_range)
 
 
-@register_metric("mef_ssim", variant="mefb", colour=True, citation=MEFB_2021,
-                 summary="MEFB's metricsMEF_SSIM.m: sources and fused image through rgb2gray of "
-                         "uint8 data (rounded to integers), L = 255")
-def mef_ssim_mefb(fused: np.ndarray, sources: Sequence[np.ndarray],
-                  features: FeatureCache) -> float:
+@register_metric(
+    "mef_ssim",
+    variant="mefb",
+    colour=True,
+    citation=MEFB_2021,
+    summary="MEFB's metricsMEF_SSIM.m: sources and fused image through rgb2gray of "
+    "uint8 data (rounded to integers), L = 255",
+)
+def mef_ssim_mefb(
+    fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
+) -> float:
     """MEF-SSIM as MEFB's wrapper: every colour image reduced by MATLAB's ``rgb2gray`` on uint8
-    data, so rounded to integer grey levels (grey images as they are), then ``mef_ms_ssim``."""
+    data, so rounded to integer grey levels (grey images as they are), then ``mef_ms_ssim``.
+    """
+
     def grey(image: np.ndarray) -> np.ndarray:
         if not is_colour(image):  # as it is: a view would hash it for nothing
             return image

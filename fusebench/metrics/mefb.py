@@ -20,7 +20,7 @@ integers, :func:`rounded_matlab_grey`); the information measures (``metricsNMI.m
 
 from __future__ import annotations
 
-from typing import Callable, Sequence
+from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -28,8 +28,10 @@ from ..color import is_colour, matlab_grey
 from ..errors import InputError
 from .features import FeatureCache
 
-MEFB_2021 = ("X. Zhang, Benchmarking and comparing multi-exposure image fusion algorithms, "
-             "Information Fusion 74, 111–131, 2021")
+MEFB_2021 = (
+    "X. Zhang, Benchmarking and comparing multi-exposure image fusion algorithms, "
+    "Information Fusion 74, 111–131, 2021"
+)
 
 
 def rounded_matlab_grey(image: np.ndarray) -> np.ndarray:
@@ -56,19 +58,26 @@ def _view_channel(features: FeatureCache, image: np.ndarray, index: int) -> np.n
     return features.view("channel", _channel, image, index=index)
 
 
-def _view_grey(features: FeatureCache, image: np.ndarray,
-               grey: Callable[[np.ndarray], np.ndarray] | None) -> np.ndarray:
+def _view_grey(
+    features: FeatureCache, image: np.ndarray, grey: Callable[[np.ndarray], np.ndarray] | None
+) -> np.ndarray:
     if not is_colour(image):
         return image
     if grey is None:
-        raise InputError("this MEFB metric cannot score a grey fused image against colour "
-                         "sources (its MATLAB code takes grey images only)")
+        raise InputError(
+            "this MEFB metric cannot score a grey fused image against colour "
+            "sources (its MATLAB code takes grey images only)"
+        )
     return features.view("grey", lambda array, method: grey(array), image, method=grey.__name__)
 
 
-def mefb_score(single: Callable[[np.ndarray, list[np.ndarray]], float], fused: np.ndarray,
-               sources: Sequence[np.ndarray], features: FeatureCache,
-               grey: Callable[[np.ndarray], np.ndarray] | None = matlab_grey) -> float:
+def mefb_score(
+    single: Callable[[np.ndarray, list[np.ndarray]], float],
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    features: FeatureCache,
+    grey: Callable[[np.ndarray], np.ndarray] | None = matlab_grey,
+) -> float:
     """A single-channel metric scored as MEFB's wrapper scores it (module docstring).
 
     Parameters
@@ -101,9 +110,15 @@ def mefb_score(single: Callable[[np.ndarray, list[np.ndarray]], float], fused: n
     if not is_colour(fused):
         return float(single(fused, [_view_grey(features, s, grey) for s in sources]))
     if not (is_colour(first) and is_colour(second)):
-        raise InputError("MEFB's wrapper fails for a colour fused image with one grey and one "
-                         "colour source (it indexes channel 2 of the grey image)")
-    values = [single(_view_channel(features, fused, k),
-                     [_view_channel(features, first, k), _view_channel(features, second, k)])
-              for k in range(3)]
+        raise InputError(
+            "MEFB's wrapper fails for a colour fused image with one grey and one "
+            "colour source (it indexes channel 2 of the grey image)"
+        )
+    values = [
+        single(
+            _view_channel(features, fused, k),
+            [_view_channel(features, first, k), _view_channel(features, second, k)],
+        )
+        for k in range(3)
+    ]
     return sum(float(value) for value in values) / 3  # MATLAB's mean(g): summed in order

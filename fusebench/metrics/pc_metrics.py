@@ -40,9 +40,9 @@ does not reach 1 for identical images in general: the sources' feature maps are 
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import partial, reduce
-from typing import Iterable, Sequence
 
 import numpy as np
 from numpy.lib.stride_tricks import sliding_window_view
@@ -65,21 +65,26 @@ FEATURES = ("pc", "M", "m")  # P′blind's feature maps: PC, maximum and minimum
 # the window is recomputed from its centred values.
 CANCELLATION_LIMIT = 1e-6
 
-ZHAO_2007 = ("J. Zhao, R. Laganière, Z. Liu, Performance assessment of combinative pixel-level "
-             "image fusion based on an absolute feature measurement, Int. J. Innovative "
-             "Computing, Information and Control 3(6A), 1433–1447, 2007")
+ZHAO_2007 = (
+    "J. Zhao, R. Laganière, Z. Liu, Performance assessment of combinative pixel-level "
+    "image fusion based on an absolute feature measurement, Int. J. Innovative "
+    "Computing, Information and Control 3(6A), 1433–1447, 2007"
+)
 
 
 def _pointwise_maximum(maps: Iterable[np.ndarray]) -> np.ndarray:
     """The pointwise maximum of freshly computed maps, kept in the first one (one map in memory
-    at a time besides it, no stacked copy)."""
+    at a time besides it, no stacked copy).
+    """
     return reduce(lambda best, other: np.maximum(best, other, out=best), maps)
 
 
 # --- the pref window rule (pref, pblind) ---------------------------------------------------------
 
-def _centred_window_statistics(first: np.ndarray, second: np.ndarray, size: int,
-                               rows: np.ndarray, cols: np.ndarray):
+
+def _centred_window_statistics(
+    first: np.ndarray, second: np.ndarray, size: int, rows: np.ndarray, cols: np.ndarray
+):
     """Variances, covariance and equality of the windows at (``rows``, ``cols``), centred.
 
     Each window is first offset by its top-left value, so a constant window becomes exactly zero
@@ -91,10 +96,12 @@ def _centred_window_statistics(first: np.ndarray, second: np.ndarray, size: int,
         offset = window - window[:, :1, :1]
         deviations.append(offset - offset.mean(axis=(1, 2), keepdims=True))
     dev_first, dev_second = deviations
-    return ((dev_first * dev_first).mean(axis=(1, 2)),
-            (dev_second * dev_second).mean(axis=(1, 2)),
-            (dev_first * dev_second).mean(axis=(1, 2)),
-            np.all(windows[0] == windows[1], axis=(1, 2)))
+    return (
+        (dev_first * dev_first).mean(axis=(1, 2)),
+        (dev_second * dev_second).mean(axis=(1, 2)),
+        (dev_first * dev_second).mean(axis=(1, 2)),
+        np.all(windows[0] == windows[1], axis=(1, 2)),
+    )
 
 
 @dataclass(frozen=True)
@@ -133,7 +140,8 @@ def map_moments(image: np.ndarray, size: int = PREF_WINDOW) -> MapMoments:
 
 def correlate_windows(first: MapMoments, second: MapMoments) -> np.ndarray:
     """The ``pref`` window rule between two maps' :func:`map_moments` (see
-    :func:`window_correlations`)."""
+    :func:`window_correlations`).
+    """
     covariance = local_covariance(first.moments, second.moments)
     correlated = ~(first.empty | second.empty)
     cancelled = correlated & (first.imprecise | second.imprecise)
@@ -142,10 +150,14 @@ def correlate_windows(first: MapMoments, second: MapMoments) -> np.ndarray:
     rows, cols = np.nonzero(cancelled)
     if rows.size:  # the maps' arrays are shared: correct copies
         variance_first, variance_second = variance_first.copy(), variance_second.copy()
-        (variance_first[rows, cols], variance_second[rows, cols], covariance[rows, cols],
-         equal[rows, cols]) = _centred_window_statistics(first.moments.image,
-                                                         second.moments.image,
-                                                         first.moments.window.size, rows, cols)
+        (
+            variance_first[rows, cols],
+            variance_second[rows, cols],
+            covariance[rows, cols],
+            equal[rows, cols],
+        ) = _centred_window_statistics(
+            first.moments.image, second.moments.image, first.moments.window.size, rows, cols
+        )
 
     flat = (variance_first == 0) | (variance_second == 0)
     # Only correlated, non-flat windows keep this ratio; elsewhere it may divide by zero.
@@ -154,8 +166,9 @@ def correlate_windows(first: MapMoments, second: MapMoments) -> np.ndarray:
     return np.where(correlated, np.where(flat, equal, normalised), first.empty & second.empty)
 
 
-def window_correlations(first: np.ndarray, second: np.ndarray,
-                        size: int = PREF_WINDOW) -> np.ndarray:
+def window_correlations(
+    first: np.ndarray, second: np.ndarray, size: int = PREF_WINDOW
+) -> np.ndarray:
     """The ``pref`` window rule for two PC maps, at every window position (stride 1, valid).
 
     With a = Σ first, b = Σ second over the window:
@@ -195,6 +208,7 @@ def window_correlations(first: np.ndarray, second: np.ndarray,
 
 # --- the FSSIM map (fssim, fblind) ---------------------------------------------------------------
 
+
 def _standard_deviation(variance: np.ndarray) -> np.ndarray:
     # E[x²] − μ² can be a round-off below zero in a flat window (see WindowStatistics).
     deviation = np.maximum(variance, 0.0)
@@ -213,8 +227,9 @@ def _ssim_term(first: np.ndarray, second: np.ndarray, constant: float) -> np.nda
     return similarity
 
 
-def fssim_map(intensity: WindowStatistics, congruency: WindowStatistics,
-              data_range: float) -> np.ndarray:
+def fssim_map(
+    intensity: WindowStatistics, congruency: WindowStatistics, data_range: float
+) -> np.ndarray:
     """FSSIM per window: l·c·f, SSIM with its structure term taken from PC maps.
 
     l = (2μ_Rμ_F + C1)/(μ_R² + μ_F² + C1) and c = (2σ_Rσ_F + C2)/(σ_R² + σ_F² + C2) on the
@@ -243,8 +258,9 @@ def fssim_map(intensity: WindowStatistics, congruency: WindowStatistics,
     """
     c1, c2 = ssim_constants(data_range)
     fssim = _ssim_term(intensity.mean_x, intensity.mean_y, c1)
-    fssim *= _ssim_term(_standard_deviation(intensity.var_x),
-                         _standard_deviation(intensity.var_y), c2)
+    fssim *= _ssim_term(
+        _standard_deviation(intensity.var_x), _standard_deviation(intensity.var_y), c2
+    )
     structure = congruency.cov_xy + PC_CONSTANT
     denominator = _standard_deviation(congruency.var_x)
     denominator *= _standard_deviation(congruency.var_y)
@@ -255,6 +271,7 @@ def fssim_map(intensity: WindowStatistics, congruency: WindowStatistics,
 
 
 # --- statistics sharing one image's moments (fssim, fblind) ------------------------------------
+
 
 @dataclass(frozen=True)
 class FssimSide:
@@ -273,23 +290,31 @@ class FssimSide:
 
 def _compute_fssim_side(features: FeatureCache, image: np.ndarray, preset: str) -> FssimSide:
     pc = features.phase_congruency(image, preset=preset).pc
-    return FssimSide(intensity=cached_moments(features, image, Window.gaussian()),
-                     congruency=local_moments(pc, Window.gaussian()))
+    return FssimSide(
+        intensity=cached_moments(features, image, Window.gaussian()),
+        congruency=local_moments(pc, Window.gaussian()),
+    )
 
 
-def _fssim_map_between(features: FeatureCache, first: np.ndarray, second: np.ndarray,
-                       preset: str, data_range: float) -> np.ndarray:
+def _fssim_map_between(
+    features: FeatureCache, first: np.ndarray, second: np.ndarray, preset: str, data_range: float
+) -> np.ndarray:
     """:func:`fssim_map` of two images; each image's own moments come from the cache, so only
-    the two cross moments are filtered per pair."""
+    the two cross moments are filtered per pair.
+    """
     first_side, second_side = (
         features.get("fssim_moments", partial(_compute_fssim_side, features), image, preset=preset)
-        for image in (first, second))
-    return fssim_map(WindowStatistics.from_moments(first_side.intensity, second_side.intensity),
-                     WindowStatistics.from_moments(first_side.congruency, second_side.congruency),
-                     data_range)
+        for image in (first, second)
+    )
+    return fssim_map(
+        WindowStatistics.from_moments(first_side.intensity, second_side.intensity),
+        WindowStatistics.from_moments(first_side.congruency, second_side.congruency),
+        data_range,
+    )
 
 
 # --- P′blind (pblind_prime) ----------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class FeatureCandidates:
@@ -335,8 +360,9 @@ class PblindPrimeSources:
     threshold: float
 
 
-def pblind_prime_sources(source_features: Sequence,
-                         threshold: float = FEATURE_THRESHOLD) -> PblindPrimeSources:
+def pblind_prime_sources(
+    source_features: Sequence, threshold: float = FEATURE_THRESHOLD
+) -> PblindPrimeSources:
     """The sources' side of P′blind: masks, the "max" image, masked maps and their moments.
 
     Following docs/metrics.md and ``metricZhao.m``: masks m_i = P_i > threshold; the "max" image has
@@ -365,13 +391,18 @@ def pblind_prime_sources(source_features: Sequence,
     for feature in FEATURES:
         maps = np.stack([getattr(source, feature) for source in source_features])
         max_map = np.take_along_axis(maps, winner[np.newaxis], axis=0)[0]
-        moments = tuple(local_moments(np.where(mask, feature_map, 0.0), Window.gaussian("same"))
-                        for feature_map, mask in zip((*maps, max_map), masks))
+        moments = tuple(
+            local_moments(np.where(mask, feature_map, 0.0), Window.gaussian("same"))
+            for feature_map, mask in zip((*maps, max_map), masks)
+        )
         candidates[feature] = FeatureCandidates(
-            moments=moments, masks=masks,
-            deviations=tuple(np.sqrt(np.abs(m.variance)) for m in moments))
-    return PblindPrimeSources(candidates=candidates, feature_count=int(np.count_nonzero(masks[-1])),
-                              threshold=threshold)
+            moments=moments,
+            masks=masks,
+            deviations=tuple(np.sqrt(np.abs(m.variance)) for m in moments),
+        )
+    return PblindPrimeSources(
+        candidates=candidates, feature_count=int(np.count_nonzero(masks[-1])), threshold=threshold
+    )
 
 
 def best_masked_correlation(fused_map: np.ndarray, candidates: FeatureCandidates) -> np.ndarray:
@@ -410,8 +441,9 @@ def best_masked_correlation(fused_map: np.ndarray, candidates: FeatureCandidates
         ratio *= mask  # the ratio is finite (denominator ≥ C): this zeroes it off the mask
         return ratio
 
-    return _pointwise_maximum(map(correlation, candidates.moments, candidates.masks,
-                                  candidates.deviations))
+    return _pointwise_maximum(
+        map(correlation, candidates.moments, candidates.masks, candidates.deviations)
+    )
 
 
 def pblind_prime_score(sources: PblindPrimeSources, fused_features) -> float:
@@ -449,13 +481,15 @@ def pblind_prime_score(sources: PblindPrimeSources, fused_features) -> float:
 
 # --- the registered metrics ----------------------------------------------------------------------
 
+
 def _phase_congruency(features: FeatureCache, images: Sequence[np.ndarray], **options: str) -> list:
     """Each image's PC from the cache; ``options``: ``preset`` and optionally ``lowpass_grid``."""
     return [features.phase_congruency(image, **options) for image in images]
 
 
-def _prepare_pblind_prime_sources(features: FeatureCache, sources: tuple, preset: str,
-                                  lowpass_grid: str, threshold: float) -> PblindPrimeSources:
+def _prepare_pblind_prime_sources(
+    features: FeatureCache, sources: tuple, preset: str, lowpass_grid: str, threshold: float
+) -> PblindPrimeSources:
     """Cache entry of P′blind's source side; the sources' PC itself comes from the cache."""
     congruency = _phase_congruency(features, sources, preset=preset, lowpass_grid=lowpass_grid)
     return pblind_prime_sources(congruency, threshold)
@@ -463,22 +497,31 @@ def _prepare_pblind_prime_sources(features: FeatureCache, sources: tuple, preset
 
 def _pc_map_moments(features: FeatureCache, image: np.ndarray, preset: str) -> MapMoments:
     """:func:`map_moments` of an image's PC map, cached per image (``"pc_window_moments"``):
-    ``pref`` and ``pblind`` share the fused image's."""
-    return features.get("pc_window_moments",
-                        lambda image, preset: map_moments(
-                            features.phase_congruency(image, preset=preset).pc),
-                        image, preset=preset)
+    ``pref`` and ``pblind`` share the fused image's.
+    """
+    return features.get(
+        "pc_window_moments",
+        lambda image, preset: map_moments(features.phase_congruency(image, preset=preset).pc),
+        image,
+        preset=preset,
+    )
 
 
-def _pblind_candidates(features: FeatureCache, sources: Sequence[np.ndarray],
-                       preset: str) -> list[MapMoments]:
+def _pblind_candidates(
+    features: FeatureCache, sources: Sequence[np.ndarray], preset: str
+) -> list[MapMoments]:
     """The maps ``pblind`` compares the fused PC with: each source's PC and their pointwise
-    maximum, cached per sample (``"pblind_candidates"``)."""
+    maximum, cached per sample (``"pblind_candidates"``).
+    """
+
     def compute(sources: tuple, preset: str) -> list[MapMoments]:
         maximum = np.maximum.reduce(
-            [pc.pc for pc in _phase_congruency(features, sources, preset=preset)])
-        return [*(_pc_map_moments(features, source, preset) for source in sources),
-                map_moments(maximum)]
+            [pc.pc for pc in _phase_congruency(features, sources, preset=preset)]
+        )
+        return [
+            *(_pc_map_moments(features, source, preset) for source in sources),
+            map_moments(maximum),
+        ]
 
     return features.get("pblind_candidates", compute, tuple(sources), preset=preset)
 
@@ -486,10 +529,17 @@ def _pblind_candidates(features: FeatureCache, sources: Sequence[np.ndarray],
 _PC_METRIC = {"choices": {"preset": tuple(PRESETS)}}
 
 
-@register_metric("pref", direction="higher", kind="reference", range=(0.0, 1.0),
-                 citation=LIU_2007_THESIS, **_PC_METRIC)
-def pref(fused: np.ndarray, reference: np.ndarray, features: FeatureCache,
-         preset: str = "liu2007") -> float:
+@register_metric(
+    "pref",
+    direction="higher",
+    kind="reference",
+    range=(0.0, 1.0),
+    citation=LIU_2007_THESIS,
+    **_PC_METRIC,
+)
+def pref(
+    fused: np.ndarray, reference: np.ndarray, features: FeatureCache, preset: str = "liu2007"
+) -> float:
     """Phase-congruency similarity to the reference: mean |r| of the 5×5 window rule.
 
     r per 5×5 window position (stride 1, valid) of the PC maps P_R, P_F, by
@@ -510,14 +560,33 @@ def pref(fused: np.ndarray, reference: np.ndarray, features: FeatureCache,
     float
         In [0, 1]; 1 when F = R.
     """
-    return float(np.mean(np.abs(correlate_windows(_pc_map_moments(features, reference, preset),
-                                                  _pc_map_moments(features, fused, preset)))))
+    return float(
+        np.mean(
+            np.abs(
+                correlate_windows(
+                    _pc_map_moments(features, reference, preset),
+                    _pc_map_moments(features, fused, preset),
+                )
+            )
+        )
+    )
 
 
-@register_metric("fssim", direction="higher", kind="reference", range=(-1.0, 1.0),
-                 citation=LIU_2007_THESIS, **_PC_METRIC)
-def fssim(fused: np.ndarray, reference: np.ndarray, data_range: float, features: FeatureCache,
-          preset: str = "liu2007") -> float:
+@register_metric(
+    "fssim",
+    direction="higher",
+    kind="reference",
+    range=(-1.0, 1.0),
+    citation=LIU_2007_THESIS,
+    **_PC_METRIC,
+)
+def fssim(
+    fused: np.ndarray,
+    reference: np.ndarray,
+    data_range: float,
+    features: FeatureCache,
+    preset: str = "liu2007",
+) -> float:
     """Feature SSIM: mean of the SSIM map whose structure term compares PC maps.
 
     See :func:`fssim_map` (the ``ssim`` window and constants, C3 = 1e-4 on PC).
@@ -541,10 +610,20 @@ def fssim(fused: np.ndarray, reference: np.ndarray, data_range: float, features:
     return float(np.mean(_fssim_map_between(features, reference, fused, preset, data_range)))
 
 
-@register_metric("pblind", direction="higher", kind="blind", range=(0.0, 1.0),
-                 citation=LIU_2007_THESIS, **_PC_METRIC)
-def pblind(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache,
-           preset: str = "liu2007") -> float:
+@register_metric(
+    "pblind",
+    direction="higher",
+    kind="blind",
+    range=(0.0, 1.0),
+    citation=LIU_2007_THESIS,
+    **_PC_METRIC,
+)
+def pblind(
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    features: FeatureCache,
+    preset: str = "liu2007",
+) -> float:
     """Blind PC similarity: mean over 5×5 windows of the best |r| against the sources and their max.
 
     Per window position, r_X by the ``pref`` rule (:func:`window_correlations`) between P_F and
@@ -568,15 +647,28 @@ def pblind(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCa
         In [0, 1]; 1 when F equals any source (module docstring).
     """
     fused_moments = _pc_map_moments(features, fused, preset)
-    scores = (np.abs(correlate_windows(candidate, fused_moments))
-              for candidate in _pblind_candidates(features, sources, preset))
+    scores = (
+        np.abs(correlate_windows(candidate, fused_moments))
+        for candidate in _pblind_candidates(features, sources, preset)
+    )
     return float(np.mean(_pointwise_maximum(scores)))
 
 
-@register_metric("fblind", direction="higher", kind="blind", range=(-1.0, 1.0),
-                 citation=LIU_2007_THESIS, **_PC_METRIC)
-def fblind(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
-           features: FeatureCache, preset: str = "liu2007") -> float:
+@register_metric(
+    "fblind",
+    direction="higher",
+    kind="blind",
+    range=(-1.0, 1.0),
+    citation=LIU_2007_THESIS,
+    **_PC_METRIC,
+)
+def fblind(
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    data_range: float,
+    features: FeatureCache,
+    preset: str = "liu2007",
+) -> float:
     """Blind FSSIM: mean over windows of the pointwise maximum of the sources' FSSIM maps.
 
     The FSSIM map (:func:`fssim_map`) of F against each source S_i, with the PC maps P_i, P_F.
@@ -608,12 +700,22 @@ def fblind(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
 TOOLBOX_QP = {"preset": "liu2007", "lowpass_grid": "toolbox", "threshold": FEATURE_THRESHOLD}
 
 
-@register_metric("pblind_prime", direction="higher", kind="blind", range=(-1.0, 1.0),
-                 citation=ZHAO_2007,
-                 choices={"preset": tuple(PRESETS), "lowpass_grid": LOWPASS_GRIDS})
-def pblind_prime(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache,
-                 preset: str = "liu2007", lowpass_grid: str = "filters",
-                 threshold: float = FEATURE_THRESHOLD) -> float:
+@register_metric(
+    "pblind_prime",
+    direction="higher",
+    kind="blind",
+    range=(-1.0, 1.0),
+    citation=ZHAO_2007,
+    choices={"preset": tuple(PRESETS), "lowpass_grid": LOWPASS_GRIDS},
+)
+def pblind_prime(
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    features: FeatureCache,
+    preset: str = "liu2007",
+    lowpass_grid: str = "filters",
+    threshold: float = FEATURE_THRESHOLD,
+) -> float:
     """P′blind (Zhao, Laganière, Liu 2007; "Q_P" of Liu's toolbox): PC and moment preservation.
 
     Local correlations of the masked PC, maximum- and minimum-moment maps of the sources (and of
@@ -648,24 +750,39 @@ def pblind_prime(fused: np.ndarray, sources: Sequence[np.ndarray], features: Fea
        fusion based on an absolute feature measurement, Int. J. Innovative Computing,
        Information and Control 3(6A), 1433–1447, 2007.
     """
-    source_side = features.get("pblind_prime_sources",
-                               partial(_prepare_pblind_prime_sources, features), tuple(sources),
-                               preset=preset, lowpass_grid=lowpass_grid, threshold=threshold)
+    source_side = features.get(
+        "pblind_prime_sources",
+        partial(_prepare_pblind_prime_sources, features),
+        tuple(sources),
+        preset=preset,
+        lowpass_grid=lowpass_grid,
+        threshold=threshold,
+    )
     (pc_fused,) = _phase_congruency(features, [fused], preset=preset, lowpass_grid=lowpass_grid)
     return pblind_prime_score(source_side, pc_fused)
 
 
-register_metric("pblind_prime", variant="liu2012", citation=f"{ZHAO_2007}; {LIU_2012_TPAMI}",
-                pins=TOOLBOX_QP,
-                summary="Liu's metricZhao.m: the default with myphasecong3.m's low-pass grid, one "
-                        "sample off centre on odd sizes")(pblind_prime)
+register_metric(
+    "pblind_prime",
+    variant="liu2012",
+    citation=f"{ZHAO_2007}; {LIU_2012_TPAMI}",
+    pins=TOOLBOX_QP,
+    summary="Liu's metricZhao.m: the default with myphasecong3.m's low-pass grid, one "
+    "sample off centre on odd sizes",
+)(pblind_prime)
 
 
-@register_metric("pblind_prime", variant="mefb", colour=True, citation=f"{ZHAO_2007}; {MEFB_2021}",
-                 summary="MEFB's metricsQp.m: liu2012 behind MEFB's colour wrapper (grey sources "
-                         "with a colour fused image: its first channel)")
-def pblind_prime_mefb(fused: np.ndarray, sources: Sequence[np.ndarray],
-                      features: FeatureCache) -> float:
+@register_metric(
+    "pblind_prime",
+    variant="mefb",
+    colour=True,
+    citation=f"{ZHAO_2007}; {MEFB_2021}",
+    summary="MEFB's metricsQp.m: liu2012 behind MEFB's colour wrapper (grey sources "
+    "with a colour fused image: its first channel)",
+)
+def pblind_prime_mefb(
+    fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
+) -> float:
     """MEFB's Q_P (``metricsQp.m``): ``pblind_prime:liu2012`` behind MEFB's colour wrapper.
 
     The single-channel function is Liu's ``metricZhao.m`` with ``myphasecong3.m`` unchanged, i.e.
@@ -688,5 +805,9 @@ def pblind_prime_mefb(fused: np.ndarray, sources: Sequence[np.ndarray],
     .. [1] X. Zhang, Benchmarking and comparing multi-exposure image fusion algorithms,
        Information Fusion 74, 111–131, 2021.
     """
-    return mefb_score(lambda channel, pair: pblind_prime(channel, pair, features, **TOOLBOX_QP),
-                      fused, sources, features)
+    return mefb_score(
+        lambda channel, pair: pblind_prime(channel, pair, features, **TOOLBOX_QP),
+        fused,
+        sources,
+        features,
+    )

@@ -9,8 +9,9 @@ else is :mod:`.phase_congruency`'s. Each preset validates its parameters (:meth:
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping
+from typing import Any
 
 import numpy as np
 
@@ -29,7 +30,8 @@ def _gaussian_spread(angular_distance: np.ndarray, params: Mapping[str, float]) 
 
 def _raised_cosine_spread(angular_distance: np.ndarray, params: Mapping[str, float]) -> np.ndarray:
     """phasecong3: (1 + cos(min(Δθ·norient/2, π)))/2, one period over two orientation steps
-    (overwrites Δθ)."""
+    (overwrites Δθ).
+    """
     scaled = np.multiply(angular_distance, params["norient"] / 2, out=angular_distance)
     # cos(π) = −1 exactly; cos itself (slow in float64) only where the spread is not clipped
     cosine = np.full_like(scaled, -1.0)
@@ -79,9 +81,11 @@ class _Preset:
         if unknown:
             raise UnknownNameError(
                 f"phase congruency preset {self.name!r}: unknown parameter(s) "
-                f"{', '.join(unknown)}; valid: {', '.join(self.defaults)}")
-        resolved = {name: _number(name, value)
-                    for name, value in {**self.defaults, **params}.items()}
+                f"{', '.join(unknown)}; valid: {', '.join(self.defaults)}"
+            )
+        resolved = {
+            name: _number(name, value) for name, value in {**self.defaults, **params}.items()
+        }
         for name in ("nscale", "norient"):
             resolved[name] = _integer(name, resolved[name])
         checks = {
@@ -92,15 +96,19 @@ class _Preset:
             "sigmaOnf": (0 < resolved["sigmaOnf"] < 1, "in (0, 1)"),
             "k": (resolved["k"] >= 0, "≥ 0"),
             "cutOff": (0 <= resolved["cutOff"] <= 1, "in [0, 1]"),
-            "noiseMethod": (resolved["noiseMethod"] in (-1, -2) or resolved["noiseMethod"] >= 0,
-                            "−1 (median), −2 (mode) or a fixed threshold ≥ 0"),
+            "noiseMethod": (
+                resolved["noiseMethod"] in (-1, -2) or resolved["noiseMethod"] >= 0,
+                "−1 (median), −2 (mode) or a fixed threshold ≥ 0",
+            ),
         }
         if "dThetaOnSigma" in resolved:
             checks["dThetaOnSigma"] = (resolved["dThetaOnSigma"] > 0, "> 0")
         for name, (valid, requirement) in checks.items():
             if not valid:
-                raise ParameterError(f"phase congruency preset {self.name!r}: {name}="
-                                     f"{resolved[name]!r} must be {requirement}")
+                raise ParameterError(
+                    f"phase congruency preset {self.name!r}: {name}="
+                    f"{resolved[name]!r} must be {requirement}"
+                )
         return resolved
 
 
@@ -125,13 +133,23 @@ PRESETS: dict[str, _Preset] = {
     "liu2007": _Preset(
         name="liu2007",
         defaults={**_COMMON_DEFAULTS, "dThetaOnSigma": 1.2, **_THRESHOLD_DEFAULTS},
-        angular_spread=_gaussian_spread, threshold=_propagated_threshold, width_offset=0,
-        xy_factor=1.0, orientation_from="moments", median_of_squares=True, minimum_nscale=1,
+        angular_spread=_gaussian_spread,
+        threshold=_propagated_threshold,
+        width_offset=0,
+        xy_factor=1.0,
+        orientation_from="moments",
+        median_of_squares=True,
+        minimum_nscale=1,
     ),
     "kovesi2010": _Preset(
         name="kovesi2010",
         defaults={**_COMMON_DEFAULTS, **_THRESHOLD_DEFAULTS},
-        angular_spread=_raised_cosine_spread, threshold=_geometric_threshold, width_offset=1,
-        xy_factor=4.0, orientation_from="energy", median_of_squares=False, minimum_nscale=2,
+        angular_spread=_raised_cosine_spread,
+        threshold=_geometric_threshold,
+        width_offset=1,
+        xy_factor=4.0,
+        orientation_from="energy",
+        median_of_squares=False,
+        minimum_nscale=2,
     ),
 }

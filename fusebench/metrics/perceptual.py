@@ -28,8 +28,8 @@ from __future__ import annotations
 
 import functools
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Sequence
 
 import numpy as np
 import scipy.fft
@@ -38,23 +38,30 @@ from ..color import MATLAB_GREY_WEIGHTS
 from ..registry import register_metric
 from .common import row_blocks
 from .copies import CDDFUSE_2023
-from .mefb import MEFB_2021, mefb_score
 from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI, VIFB_2020, gradients
+from .mefb import MEFB_2021, mefb_score
 from .windows import separable_filter
 
 FFT_WORKERS = 1
 
-CHEN_BLUM_2009 = ("Y. Chen, R. S. Blum, A new automated quality assessment algorithm for image "
-                  "fusion, Image and Vision Computing 27(10), 1421–1432, 2009")
-CHEN_VARSHNEY_2007 = ("H. Chen, P. K. Varshney, A human perception inspired quality metric for "
-                      "image fusion based on regional information, Information Fusion 8(2), "
-                      "193–207, 2007")
-HAN_2013 = ("Y. Han, Y. Cai, Y. Cao, X. Xu, A new image fusion performance metric based on "
-            "visual information fidelity, Information Fusion 14(2), 127–135, 2013")
+CHEN_BLUM_2009 = (
+    "Y. Chen, R. S. Blum, A new automated quality assessment algorithm for image "
+    "fusion, Image and Vision Computing 27(10), 1421–1432, 2009"
+)
+CHEN_VARSHNEY_2007 = (
+    "H. Chen, P. K. Varshney, A human perception inspired quality metric for "
+    "image fusion based on regional information, Information Fusion 8(2), "
+    "193–207, 2007"
+)
+HAN_2013 = (
+    "Y. Han, Y. Cai, Y. Cao, X. Xu, A new image fusion performance metric based on "
+    "visual information fidelity, Information Fusion 14(2), 127–135, 2013"
+)
 
 
 # --- MATLAB arithmetic ----------------------------------------------------------------------------
+
 
 def matlab_round(values: np.ndarray) -> np.ndarray:
     """MATLAB's ``round``: halves away from zero (numpy rounds them to even)."""
@@ -137,6 +144,7 @@ def _block_sums(values: np.ndarray, size: int) -> np.ndarray:
 
 # --- Chen–Blum (qcb) -----------------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class ChenBlumParameters:
     """Constants of Chen and Blum's metric as their reference code sets them.
@@ -165,7 +173,7 @@ CHEN_BLUM = ChenBlumParameters()
 def _chen_blum_csf(shape: tuple[int, int]) -> np.ndarray:
     c = CHEN_BLUM
     r = _radial_frequency(shape, c.frequency_divisor)
-    return np.exp(-(r / c.f0) ** 2) - c.a * np.exp(-(r / c.f1) ** 2)
+    return np.exp(-((r / c.f0) ** 2)) - c.a * np.exp(-((r / c.f1) ** 2))
 
 
 @functools.lru_cache(maxsize=8)
@@ -181,7 +189,7 @@ def _blur_spectra(padded_shape: tuple[int, int]) -> tuple[np.ndarray, ...]:
     cols = offsets % padded_shape[1]
     spectra = []
     for sigma in c.sigmas:
-        factor = np.exp(-offsets**2 / (2 * sigma * sigma))
+        factor = np.exp(-(offsets**2) / (2 * sigma * sigma))
         kernel = np.zeros(padded_shape)
         kernel[np.ix_(rows, cols)] = np.outer(factor, factor) / (2 * math.pi * sigma * sigma)
         spectra.append(_spectrum(kernel))
@@ -192,11 +200,15 @@ def _contrast_blurs(image: np.ndarray) -> tuple[np.ndarray, ...]:
     """``filter2(G_σ, image, 'same')`` for both contrast Gaussians: one forward FFT, two back."""
     rows, cols = image.shape
     width = 2 * CHEN_BLUM.support
-    padded_shape = (scipy.fft.next_fast_len(rows + width, real=True),
-                    scipy.fft.next_fast_len(cols + width, real=True))
+    padded_shape = (
+        scipy.fft.next_fast_len(rows + width, real=True),
+        scipy.fft.next_fast_len(cols + width, real=True),
+    )
     spectrum = scipy.fft.rfft2(image, s=padded_shape, workers=FFT_WORKERS)
-    return tuple(_inverse(spectrum * kernel, padded_shape)[:rows, :cols]
-                 for kernel in _blur_spectra(padded_shape))
+    return tuple(
+        _inverse(spectrum * kernel, padded_shape)[:rows, :cols]
+        for kernel in _blur_spectra(padded_shape)
+    )
 
 
 def chen_blum_masked_contrast(image: np.ndarray, divisor: float = 1.0) -> np.ndarray:
@@ -226,17 +238,29 @@ def chen_blum_masked_contrast(image: np.ndarray, divisor: float = 1.0) -> np.nda
     return masked
 
 
-def chen_blum(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache,
-              *, divisor: float = 1.0) -> float:
+def chen_blum(
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    features: FeatureCache,
+    *,
+    divisor: float = 1.0,
+) -> float:
     """Chen–Blum Q: mean over pixels of Σ_k λ_k · min(C'_k, C'_F)/max(C'_k, C'_F).
 
     λ_k = C'_k² / Σ_j C'_j² (for two sources exactly the toolbox's ramda1, ramda2).
     """
-    source_contrasts = [features.get("chen_blum_masked_contrast", chen_blum_masked_contrast,
-                                     source, divisor=divisor) for source in sources]
-    weights = features.get("chen_blum_weights",
-                           lambda images, divisor: _chen_blum_weights(source_contrasts),
-                           tuple(sources), divisor=divisor)
+    source_contrasts = [
+        features.get(
+            "chen_blum_masked_contrast", chen_blum_masked_contrast, source, divisor=divisor
+        )
+        for source in sources
+    ]
+    weights = features.get(
+        "chen_blum_weights",
+        lambda images, divisor: _chen_blum_weights(source_contrasts),
+        tuple(sources),
+        divisor=divisor,
+    )
     fused_contrast = chen_blum_masked_contrast(fused, divisor)
     total = 0.0
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -244,9 +268,14 @@ def chen_blum(fused: np.ndarray, sources: Sequence[np.ndarray], features: Featur
             fused_block = fused_contrast[rows]
             # min/max is the ratio C'_k/C'_F where C'_k < C'_F, else C'_F/C'_k (NaN where
             # either is NaN or both are 0), with one division instead of two
-            quality = sum(weight[rows] * (np.minimum(contrast[rows], fused_block)
-                                          / np.maximum(contrast[rows], fused_block))
-                          for weight, contrast in zip(weights, source_contrasts))
+            quality = sum(
+                weight[rows]
+                * (
+                    np.minimum(contrast[rows], fused_block)
+                    / np.maximum(contrast[rows], fused_block)
+                )
+                for weight, contrast in zip(weights, source_contrasts)
+            )
             total += float(np.sum(quality))
     return total / fused_contrast.size
 
@@ -258,9 +287,14 @@ def _chen_blum_weights(contrasts: Sequence[np.ndarray]) -> tuple[np.ndarray, ...
         return tuple(contrast * contrast / energy for contrast in contrasts)
 
 
-@register_metric("qcb", kind="blind", direction="higher", range=(0.0, 1.0),
-                 citation=CHEN_BLUM_2009,
-                 summary="Chen–Blum CSF/local-contrast preservation, saliency-weighted mean")
+@register_metric(
+    "qcb",
+    kind="blind",
+    direction="higher",
+    range=(0.0, 1.0),
+    citation=CHEN_BLUM_2009,
+    summary="Chen–Blum CSF/local-contrast preservation, saliency-weighted mean",
+)
 def qcb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Chen–Blum perceptual quality Q_CB (higher is better, in [0, 1]).
 
@@ -287,12 +321,19 @@ def qcb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
     return chen_blum(fused, sources, features)
 
 
-@register_metric("qcb", variant="liu2012", citation=LIU_2012_TPAMI,
-                 summary="Liu's metricChenBlum.m: as the default (its reference implementation)")
-@register_metric("qcb", variant="vifb", citation=VIFB_2020,
-                 summary="VIFB's metricsQcb.m: Liu's code per channel (colour='per-channel')")
-def qcb_liu2012(fused: np.ndarray, sources: Sequence[np.ndarray],
-                features: FeatureCache) -> float:
+@register_metric(
+    "qcb",
+    variant="liu2012",
+    citation=LIU_2012_TPAMI,
+    summary="Liu's metricChenBlum.m: as the default (its reference implementation)",
+)
+@register_metric(
+    "qcb",
+    variant="vifb",
+    citation=VIFB_2020,
+    summary="VIFB's metricsQcb.m: Liu's code per channel (colour='per-channel')",
+)
+def qcb_liu2012(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Q_CB as Liu's toolbox and VIFB compute it on double images: the default pipeline.
 
     VIFB's wrapper converts to double first, so ``im2double`` changes nothing; it scores a
@@ -301,22 +342,31 @@ def qcb_liu2012(fused: np.ndarray, sources: Sequence[np.ndarray],
     return chen_blum(fused, sources, features)
 
 
-@register_metric("qcb", variant="mefb", colour=True, citation=MEFB_2021,
-                 summary="MEFB's metricsQcb.m: uint8 data through im2double (÷255) before the "
-                         "rounding stretch; per channel, grey sources: the fused red channel")
+@register_metric(
+    "qcb",
+    variant="mefb",
+    colour=True,
+    citation=MEFB_2021,
+    summary="MEFB's metricsQcb.m: uint8 data through im2double (÷255) before the "
+    "rounding stretch; per channel, grey sources: the fused red channel",
+)
 def qcb_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Q_CB as MEFB's ``metricsQcb.m``: the images are uint8, so ``im2double`` divides by 255
-    before Liu's rounding stretch; colour handled by :func:`.mefb.mefb_score`."""
-    return mefb_score(lambda f, s: chen_blum(f, s, features, divisor=255.0),
-                         fused, sources, features)
+    before Liu's rounding stretch; colour handled by :func:`.mefb.mefb_score`.
+    """
+    return mefb_score(
+        lambda f, s: chen_blum(f, s, features, divisor=255.0), fused, sources, features
+    )
 
 
 # --- Chen–Varshney (qcv) -------------------------------------------------------------------------
 
+
 @dataclass(frozen=True)
 class ChenVarshneyParameters:
     """Constants of ``metricChen.m``: 16×16 regions, saliency exponent α = 5, Mannos–Sakrison
-    CSF 2.6·(0.0192 + 0.144 r)·exp(−(0.144 r)^1.1) with u = W/8·f_x, v = H/8·f_y."""
+    CSF 2.6·(0.0192 + 0.144 r)·exp(−(0.144 r)^1.1) with u = W/8·f_x, v = H/8·f_y.
+    """
 
     window: int = 16
     alpha: float = 5.0
@@ -329,14 +379,15 @@ CHEN_VARSHNEY = ChenVarshneyParameters()
 @functools.lru_cache(maxsize=16)
 def _mannos_sakrison_csf(shape: tuple[int, int]) -> np.ndarray:
     r = _radial_frequency(shape, CHEN_VARSHNEY.frequency_divisor)
-    return 2.6 * (0.0192 + 0.144 * r) * np.exp(-(0.144 * r) ** 1.1)
+    return 2.6 * (0.0192 + 0.144 * r) * np.exp(-((0.144 * r) ** 1.1))
 
 
 @dataclass(frozen=True)
 class ChenVarshneySource:
     """A source's share of Q_CV: its block saliency Σ g^α and the spectrum of its normalised
     grey levels (the CSF is linear, so the difference with the fused image is filtered as a
-    difference of spectra)."""
+    difference of spectra).
+    """
 
     saliency: np.ndarray
     spectrum: np.ndarray
@@ -346,8 +397,9 @@ def chen_varshney_source(image: np.ndarray, features: FeatureCache) -> ChenVarsh
     """:class:`ChenVarshneySource` of one source image."""
     grey = liu_normalise(image)
     magnitude = sobel_magnitude(grey, features)
-    return ChenVarshneySource(_block_sums(magnitude**CHEN_VARSHNEY.alpha, CHEN_VARSHNEY.window),
-                              _spectrum(grey))
+    return ChenVarshneySource(
+        _block_sums(magnitude**CHEN_VARSHNEY.alpha, CHEN_VARSHNEY.window), _spectrum(grey)
+    )
 
 
 def sobel_magnitude(image: np.ndarray, features: FeatureCache) -> np.ndarray:
@@ -355,8 +407,9 @@ def sobel_magnitude(image: np.ndarray, features: FeatureCache) -> np.ndarray:
     return gradients(features, image, scheme="liu2012").magnitude
 
 
-def chen_varshney(fused: np.ndarray, sources: Sequence[np.ndarray],
-                  features: FeatureCache) -> float:
+def chen_varshney(
+    fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
+) -> float:
     """Chen–Varshney Q = Σ_blocks Σ_k λ_k D_k / Σ_blocks Σ_k λ_k (lower is better).
 
     D_k is the block mean (over the full 16×16 tile, zero-padded at the border as ``blkproc``)
@@ -365,11 +418,12 @@ def chen_varshney(fused: np.ndarray, sources: Sequence[np.ndarray],
     grey = liu_normalise(fused)
     fused_spectrum = _spectrum(grey)
     csf = _mannos_sakrison_csf(grey.shape)
-    area = CHEN_VARSHNEY.window ** 2
+    area = CHEN_VARSHNEY.window**2
     weighted, total = 0.0, 0.0
     for source in sources:
-        share = features.get("chen_varshney_source",
-                             lambda image: chen_varshney_source(image, features), source)
+        share = features.get(
+            "chen_varshney_source", lambda image: chen_varshney_source(image, features), source
+        )
         difference = _inverse((share.spectrum - fused_spectrum) * csf, grey.shape)
         distortion = _block_sums(difference * difference, CHEN_VARSHNEY.window) / area
         weighted = weighted + share.saliency * distortion
@@ -377,9 +431,14 @@ def chen_varshney(fused: np.ndarray, sources: Sequence[np.ndarray],
     return float(np.sum(weighted) / np.sum(total))
 
 
-@register_metric("qcv", kind="blind", direction="lower", range=(0.0, math.inf),
-                 citation=CHEN_VARSHNEY_2007,
-                 summary="Chen–Varshney saliency-weighted CSF-filtered block distortion")
+@register_metric(
+    "qcv",
+    kind="blind",
+    direction="lower",
+    range=(0.0, math.inf),
+    citation=CHEN_VARSHNEY_2007,
+    summary="Chen–Varshney saliency-weighted CSF-filtered block distortion",
+)
 def qcv(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Chen–Varshney perceptual distortion Q_CV (lower is better, 0 for a perfect match).
 
@@ -407,22 +466,35 @@ def qcv(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
     return chen_varshney(fused, sources, features)
 
 
-@register_metric("qcv", variant="liu2012", citation=LIU_2012_TPAMI,
-                 summary="Liu's metricChen.m: as the default (its reference implementation)")
-@register_metric("qcv", variant="vifb", citation=VIFB_2020,
-                 summary="VIFB's metricsQcv.m: Liu's code per channel (colour='per-channel')")
-def qcv_liu2012(fused: np.ndarray, sources: Sequence[np.ndarray],
-                features: FeatureCache) -> float:
+@register_metric(
+    "qcv",
+    variant="liu2012",
+    citation=LIU_2012_TPAMI,
+    summary="Liu's metricChen.m: as the default (its reference implementation)",
+)
+@register_metric(
+    "qcv",
+    variant="vifb",
+    citation=VIFB_2020,
+    summary="VIFB's metricsQcv.m: Liu's code per channel (colour='per-channel')",
+)
+def qcv_liu2012(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Q_CV as Liu's toolbox and VIFB compute it: the default pipeline (VIFB per channel)."""
     return chen_varshney(fused, sources, features)
 
 
-@register_metric("qcv", variant="mefb", colour=True, citation=MEFB_2021,
-                 summary="MEFB's metricsQcv.m: Liu's code per channel; grey sources: the fused "
-                         "red channel alone")
+@register_metric(
+    "qcv",
+    variant="mefb",
+    colour=True,
+    citation=MEFB_2021,
+    summary="MEFB's metricsQcv.m: Liu's code per channel; grey sources: the fused "
+    "red channel alone",
+)
 def qcv_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Q_CV as MEFB's ``metricsQcv.m`` (``double`` first, so no ÷255); colour by
-    :func:`.mefb.mefb_score`."""
+    :func:`.mefb.mefb_score`.
+    """
     return mefb_score(lambda f, s: chen_varshney(f, s, features), fused, sources, features)
 
 
@@ -445,7 +517,7 @@ def _vif_kernel(scale: int) -> np.ndarray:
     """
     size = 2 ** (VIF_SCALES - scale + 1) + 1
     offsets = np.arange(size) - (size - 1) / 2
-    factor = np.exp(-offsets**2 / (2 * (size / 5) ** 2))
+    factor = np.exp(-(offsets**2) / (2 * (size / 5) ** 2))
     return factor / factor.sum()
 
 
@@ -453,7 +525,8 @@ def _vif_kernel(scale: int) -> np.ndarray:
 class VifLevel:
     """One scale of an image: the image at that scale and its local Gaussian mean and variance
     (biased, σ² = E[x²] − μ², clipped at 0, over 'valid' windows). The moments are computed on
-    first use: Han's VIF never needs those of the fused image's second scale (weighted 0)."""
+    first use: Han's VIF never needs those of the fused image's second scale (weighted 0).
+    """
 
     image: np.ndarray
     scale: int
@@ -475,7 +548,8 @@ class VifLevel:
 
 def vif_levels(image: np.ndarray) -> tuple[VifLevel, ...]:
     """The four scales of Sheikh's pixel-domain VIF: scale s > 1 is scale s − 1 filtered
-    ('valid') with scale s's Gaussian and subsampled by 2 from its first pixel."""
+    ('valid') with scale s's Gaussian and subsampled by 2 from its first pixel.
+    """
     levels = [VifLevel(np.asarray(image, dtype=np.float64), 1)]
     for scale in range(2, VIF_SCALES + 1):
         coarser = separable_filter(levels[-1].image, _vif_kernel(scale), "valid", step=2)
@@ -502,10 +576,11 @@ def vif_reference_guards(reference: VifLevel) -> tuple[np.ndarray, np.ndarray, n
 
 def _cached_guards(features: FeatureCache, image: np.ndarray) -> tuple[tuple[np.ndarray, ...], ...]:
     """:func:`vif_reference_guards` of every scale of an image, cached."""
-    return features.get("vif_reference_guards",
-                        lambda im: tuple(vif_reference_guards(level)
-                                         for level in _cached_levels(features, im)),
-                        image)
+    return features.get(
+        "vif_reference_guards",
+        lambda im: tuple(vif_reference_guards(level) for level in _cached_levels(features, im)),
+        image,
+    )
 
 
 def vif_product_mean(reference: VifLevel, distorted: VifLevel, scale: int) -> np.ndarray:
@@ -513,9 +588,14 @@ def vif_product_mean(reference: VifLevel, distorted: VifLevel, scale: int) -> np
     return separable_filter(reference.image * distorted.image, _vif_kernel(scale), "valid")
 
 
-def vif_terms(reference: VifLevel, distorted: VifLevel, product_mean: np.ndarray,
-              guards: tuple[np.ndarray, np.ndarray, np.ndarray], visual_noise: float,
-              rows: slice) -> tuple[np.ndarray, np.ndarray]:
+def vif_terms(
+    reference: VifLevel,
+    distorted: VifLevel,
+    product_mean: np.ndarray,
+    guards: tuple[np.ndarray, np.ndarray, np.ndarray],
+    visual_noise: float,
+    rows: slice,
+) -> tuple[np.ndarray, np.ndarray]:
     """Gain g and the VID argument g² σ_r²/(σ_v² + σ_n²) at ``rows`` of one scale.
 
     Sheikh's guarded estimates: g = σ_rd/(σ_r² + 1e-10), σ_v² = σ_d² − g σ_rd; where
@@ -568,31 +648,38 @@ def _natural_log_sum(signal: np.ndarray) -> float:
     factors = signal.ravel()
     factors += 1
     half = factors.size // 2
-    products = factors[:half] * factors[half:2 * half]
+    products = factors[:half] * factors[half : 2 * half]
     total = float(np.sum(np.log(products, out=products)))
     if factors.size % 2:
         total += math.log(factors[-1])
     return total
 
 
-def information_available(levels: tuple[VifLevel, ...],
-                          visual_noise: float) -> tuple[np.ndarray, ...]:
+def information_available(
+    levels: tuple[VifLevel, ...], visual_noise: float
+) -> tuple[np.ndarray, ...]:
     """VIND terms of every scale, log10(1 + σ_r²/σ_n²) with σ_r² < 1e-10 taken as 0: they
-    depend on the reference alone, so a source's are computed once."""
-    return tuple(np.log10(1 + np.where(level.variance < VIF_GUARD, 0.0, level.variance)
-                          / visual_noise) for level in levels)
+    depend on the reference alone, so a source's are computed once.
+    """
+    return tuple(
+        np.log10(1 + np.where(level.variance < VIF_GUARD, 0.0, level.variance) / visual_noise)
+        for level in levels
+    )
 
 
 def _cached_levels(features: FeatureCache, image: np.ndarray) -> tuple[VifLevel, ...]:
     return features.get("vif_levels", vif_levels, image)
 
 
-def _cached_available(features: FeatureCache, image: np.ndarray,
-                      visual_noise: float) -> tuple[np.ndarray, ...]:
-    return features.get("vif_available",
-                        lambda im, visual_noise: information_available(
-                            _cached_levels(features, im), visual_noise),
-                        image, visual_noise=visual_noise)
+def _cached_available(
+    features: FeatureCache, image: np.ndarray, visual_noise: float
+) -> tuple[np.ndarray, ...]:
+    return features.get(
+        "vif_available",
+        lambda im, visual_noise: information_available(_cached_levels(features, im), visual_noise),
+        image,
+        visual_noise=visual_noise,
+    )
 
 
 def han_vif(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
@@ -620,8 +707,14 @@ def han_vif(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureC
         for rows in row_blocks(distorted.mean.shape):
             chosen = None
             for index in reversed(range(len(sources))):
-                gain, signal = vif_terms(references[index], distorted, products[index],
-                                         guards[index][scale - 1], HAN_NOISE, rows)
+                gain, signal = vif_terms(
+                    references[index],
+                    distorted,
+                    products[index],
+                    guards[index][scale - 1],
+                    HAN_NOISE,
+                    rows,
+                )
                 candidate = (gain, signal, available[index][scale - 1][rows])
                 if chosen is None:
                     chosen = candidate
@@ -635,10 +728,15 @@ def han_vif(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureC
     return float(total)
 
 
-@register_metric("vif", kind="blind", direction="higher", range=(0.0, math.inf),
-                 citation=HAN_2013,
-                 summary="Han et al.'s VIF for fusion: per pixel the source of least gain, four "
-                         "scales weighted (1, 0, 0.15, 1)/2.15")
+@register_metric(
+    "vif",
+    kind="blind",
+    direction="higher",
+    range=(0.0, math.inf),
+    citation=HAN_2013,
+    summary="Han et al.'s VIF for fusion: per pixel the source of least gain, four "
+    "scales weighted (1, 0, 0.15, 1)/2.15",
+)
 def vif(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Visual information fidelity for fusion, VIFF (Han et al. 2013; higher is better).
 
@@ -665,16 +763,26 @@ def vif(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
     return han_vif(fused, sources, features)
 
 
-@register_metric("vif", variant="mefb", colour=True, citation=MEFB_2021,
-                 summary="MEFB's metricsVIF.m: the authors' code per channel; grey sources: the "
-                         "fused red channel alone")
+@register_metric(
+    "vif",
+    variant="mefb",
+    colour=True,
+    citation=MEFB_2021,
+    summary="MEFB's metricsVIF.m: the authors' code per channel; grey sources: the "
+    "fused red channel alone",
+)
 def vif_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """VIFF as MEFB's ``metricsVIF.m``: the default per channel, by :func:`.mefb.mefb_score`."""
     return mefb_score(lambda f, s: han_vif(f, s, features), fused, sources, features)
 
 
-def vif_pixel(reference: np.ndarray, distorted: np.ndarray, features: FeatureCache,
-              *, visual_noise: float = CDDFUSE_NOISE) -> float:
+def vif_pixel(
+    reference: np.ndarray,
+    distorted: np.ndarray,
+    features: FeatureCache,
+    *,
+    visual_noise: float = CDDFUSE_NOISE,
+) -> float:
     """Sheikh and Bovik's pixel-domain VIF-P: Σ_s Σ kept / Σ_s Σ available (NaN → 1)."""
     reference_levels = _cached_levels(features, reference)
     distorted_levels = _cached_levels(features, distorted)
@@ -686,8 +794,9 @@ def vif_pixel(reference: np.ndarray, distorted: np.ndarray, features: FeatureCac
         distorted_level = distorted_levels[scale - 1]
         product = vif_product_mean(reference_level, distorted_level, scale)
         for rows in row_blocks(product.shape):
-            _, signal = vif_terms(reference_level, distorted_level, product, guards[scale - 1],
-                                  visual_noise, rows)
+            _, signal = vif_terms(
+                reference_level, distorted_level, product, guards[scale - 1], visual_noise, rows
+            )
             kept_total += _natural_log_sum(signal)
         available_total += np.sum(available[scale - 1])
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -695,11 +804,15 @@ def vif_pixel(reference: np.ndarray, distorted: np.ndarray, features: FeatureCac
     return 1.0 if np.isnan(ratio) else float(ratio)
 
 
-@register_metric("vif", variant="cddfuse", citation=CDDFUSE_2023,
-                 summary="CDDFuse's Evaluator.VIFF: Σ over sources of VIF-P(source, F) with "
-                         "σ_n² = 2, no per-pixel source selection, equal scale weights")
-def vif_cddfuse(fused: np.ndarray, sources: Sequence[np.ndarray],
-                features: FeatureCache) -> float:
+@register_metric(
+    "vif",
+    variant="cddfuse",
+    citation=CDDFUSE_2023,
+    summary="CDDFuse's Evaluator.VIFF: Σ over sources of VIF-P(source, F) with "
+    "σ_n² = 2, no per-pixel source selection, equal scale weights",
+)
+def vif_cddfuse(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """The evaluator's ``VIFF(F, A, B)``: ``compare_viff(A, F) + compare_viff(B, F)``, each
-    Sheikh's VIF-P with σ_n² = 2 (a different measure from Han's; two sources give up to ~2)."""
+    Sheikh's VIF-P with σ_n² = 2 (a different measure from Han's; two sources give up to ~2).
+    """
     return float(sum(vif_pixel(source, fused, features) for source in sources))

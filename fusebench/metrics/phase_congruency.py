@@ -79,9 +79,10 @@ from __future__ import annotations
 import functools
 import math
 import os
+from collections.abc import Callable, Mapping, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
-from typing import Any, Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 from scipy import fft
@@ -253,9 +254,10 @@ class _HalfPlaneGrid:
         # The angular spread and the low-pass are needed at k and at −k (index negation, exact
         # on the DFT grid).
         negated_cols, negated_rows = (-np.arange(half)) % cols, (-np.arange(rows)) % rows
-        self.angles = tuple(np.arctan2(-column_y[:, np.newaxis], row_x[np.newaxis, :])
-                            for row_x, column_y in ((x[:half], y),
-                                                    (x[negated_cols], y[negated_rows])))
+        self.angles = tuple(
+            np.arctan2(-column_y[:, np.newaxis], row_x[np.newaxis, :])
+            for row_x, column_y in ((x[:half], y), (x[negated_cols], y[negated_rows]))
+        )
         lowpass = lowpass_filter(rows, cols, key.lowpass_grid)
         self.lowpass = (lowpass[:, :half], lowpass[np.ix_(negated_rows, negated_cols)])
 
@@ -280,8 +282,9 @@ class _HalfPlaneGrid:
         self.noise_weights = (column_weights * self.radial.sum(axis=0) ** 2).reshape(-1)
         self.smallest_weights = (column_weights * self.radial[0] ** 2).reshape(-1)
 
-    def orientation(self, index: int, materialise: bool,
-                    out: np.ndarray | None = None) -> _OrientationFilters:
+    def orientation(
+        self, index: int, materialise: bool, out: np.ndarray | None = None
+    ) -> _OrientationFilters:
         """Filters of orientation ``index`` (angle index·π/norient): arrays, or computed lazily.
 
         ``materialise`` computes them now, into ``out`` (shape (2, nscale, rows, half)) if given.
@@ -312,9 +315,11 @@ class _HalfPlaneGrid:
         antisymmetric = np.empty_like(symmetric)
         for rows in _row_blocks(symmetric.shape):
             at_k, at_minus_k = (
-                np.multiply(self.spread(_angular_distance(theta[rows], angle), self.params),
-                            lowpass[rows])
-                for theta, lowpass in zip(self.angles, self.lowpass))
+                np.multiply(
+                    self.spread(_angular_distance(theta[rows], angle), self.params), lowpass[rows]
+                )
+                for theta, lowpass in zip(self.angles, self.lowpass)
+            )
             np.add(at_k, at_minus_k, out=symmetric[rows])
             np.subtract(at_k, at_minus_k, out=antisymmetric[rows])
         symmetric /= 2
@@ -336,8 +341,9 @@ def _cached_bank(key: _BankKey) -> tuple[_OrientationFilters, ...]:
     # one allocation for the whole bank: NumPy asks Linux to back it with huge pages, which
     # fault in faster than the pages of one array per filter
     bank = np.empty((int(dict(key.params)["norient"]), 2, *grid.radial.shape))
-    return tuple(grid.orientation(index, materialise=True, out=filters)
-                 for index, filters in enumerate(bank))
+    return tuple(
+        grid.orientation(index, materialise=True, out=filters) for index, filters in enumerate(bank)
+    )
 
 
 def _filter_source(key: _BankKey) -> Callable[[int], _OrientationFilters]:
@@ -350,9 +356,14 @@ def _filter_source(key: _BankKey) -> Callable[[int], _OrientationFilters]:
 # --- the computation ---------------------------------------------------------------------------
 
 
-def phase_congruency(image: np.ndarray, preset: str = "liu2007", *,
-                     lowpass_grid: str = "filters", workers: int | None = None,
-                     **params: Any) -> PhaseCongruency:
+def phase_congruency(
+    image: np.ndarray,
+    preset: str = "liu2007",
+    *,
+    lowpass_grid: str = "filters",
+    workers: int | None = None,
+    **params: Any,
+) -> PhaseCongruency:
     """Phase congruency maps of a grey image (docs/metrics.md, "Phase congruency").
 
     Parameters
@@ -390,39 +401,57 @@ def phase_congruency(image: np.ndarray, preset: str = "liu2007", *,
     """
     spec = PRESETS.get(preset)
     if spec is None:
-        raise UnknownNameError(f"unknown phase congruency preset {preset!r}; "
-                               f"valid: {', '.join(PRESETS)}")
+        raise UnknownNameError(
+            f"unknown phase congruency preset {preset!r}; valid: {', '.join(PRESETS)}"
+        )
     if lowpass_grid not in LOWPASS_GRIDS:
-        raise UnknownNameError(f"unknown low-pass grid {lowpass_grid!r}; "
-                               f"valid: {', '.join(LOWPASS_GRIDS)}")
+        raise UnknownNameError(
+            f"unknown low-pass grid {lowpass_grid!r}; valid: {', '.join(LOWPASS_GRIDS)}"
+        )
     resolved = spec.resolve(params)
     image = check_image(image, "phase congruency input")
     if image.ndim != 2 or min(image.shape) < 2:
-        raise InputError(f"phase congruency needs a 2-D image of at least 2 × 2, got shape "
-                         f"{image.shape}")
-    key = _BankKey(image.shape, spec.name,
-                   tuple((name, resolved[name]) for name in _FILTER_PARAMS if name in resolved),
-                   lowpass_grid)
+        raise InputError(
+            f"phase congruency needs a 2-D image of at least 2 × 2, got shape {image.shape}"
+        )
+    key = _BankKey(
+        image.shape,
+        spec.name,
+        tuple((name, resolved[name]) for name in _FILTER_PARAMS if name in resolved),
+        lowpass_grid,
+    )
     cpus = _available_cpus(workers)
     lanes = _lane_count(cpus, image.size, resolved)
     pc_orient = np.zeros((resolved["norient"], *image.shape))
     with ThreadPoolExecutor(lanes) as pool:
         if np.ptp(image) > 0:
-            lane_sums = _orientation_passes(image, spec, resolved, key, cpus, lanes, pool,
-                                            pc_orient)
+            lane_sums = _orientation_passes(
+                image, spec, resolved, key, cpus, lanes, pool, pc_orient
+            )
         else:
             # No filter responds to zero frequency: a constant image has no response at all
             # (skipping the transforms keeps FFT round-off from posing as structure).
             lane_sums = [_Sums(image.shape, spec.orientation_from == "energy")]
         maps = [np.empty(image.shape) for _ in range(4)]
-        list(pool.map(functools.partial(_combine_block, pc_orient, lane_sums, spec, maps),
-                      _row_blocks(image.shape)))
+        list(
+            pool.map(
+                functools.partial(_combine_block, pc_orient, lane_sums, spec, maps),
+                _row_blocks(image.shape),
+            )
+        )
     for array in (pc_orient, *maps):
         array.flags.writeable = False
     pc, maximum, minimum, orientation = maps
-    return PhaseCongruency(pc=pc, pc_orient=pc_orient, M=maximum, m=minimum,
-                           orientation=orientation, preset=spec.name, params=resolved,
-                           lowpass_grid=lowpass_grid)
+    return PhaseCongruency(
+        pc=pc,
+        pc_orient=pc_orient,
+        M=maximum,
+        m=minimum,
+        orientation=orientation,
+        preset=spec.name,
+        params=resolved,
+        lowpass_grid=lowpass_grid,
+    )
 
 
 def _available_cpus(workers: int | None) -> int:
@@ -435,8 +464,9 @@ def _available_cpus(workers: int | None) -> int:
             return len(os.sched_getaffinity(0))
         return os.cpu_count() or 1
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
-        raise ParameterError(f"phase congruency: workers must be a positive integer, "
-                             f"got {workers!r}")
+        raise ParameterError(
+            f"phase congruency: workers must be a positive integer, got {workers!r}"
+        )
     return workers
 
 
@@ -445,7 +475,9 @@ def _threads_from_environment() -> int:
     try:
         return int(text)
     except ValueError:
-        raise ParameterError(f"{THREADS_VARIABLE} must be a positive integer, got {text!r}") from None
+        raise ParameterError(
+            f"{THREADS_VARIABLE} must be a positive integer, got {text!r}"
+        ) from None
 
 
 def _lane_count(cpus: int, pixels: int, params: Mapping[str, float]) -> int:
@@ -463,9 +495,16 @@ class _Sums:
         self.energy_vector = (np.zeros(shape), np.zeros(shape)) if with_energy_vector else ()
 
 
-def _orientation_passes(image: np.ndarray, spec: _Preset, params: Mapping[str, float],
-                        key: _BankKey, cpus: int, lanes: int, pool: ThreadPoolExecutor,
-                        pc_orient: np.ndarray) -> list[_Sums]:
+def _orientation_passes(
+    image: np.ndarray,
+    spec: _Preset,
+    params: Mapping[str, float],
+    key: _BankKey,
+    cpus: int,
+    lanes: int,
+    pool: ThreadPoolExecutor,
+    pc_orient: np.ndarray,
+) -> list[_Sums]:
     """PC of every orientation into ``pc_orient``; returns each lane's sums.
 
     Orientations are dealt out round-robin to the lanes, one thread each; a lane reuses its
@@ -487,8 +526,14 @@ def _orientation_passes(image: np.ndarray, spec: _Preset, params: Mapping[str, f
 class _Lane:
     """One thread's orientations: transforms, noise threshold and per-pixel arithmetic."""
 
-    def __init__(self, spectrum: np.ndarray, odd_spectrum: np.ndarray, spec: _Preset,
-                 params: Mapping[str, float], shape: tuple[int, int]):
+    def __init__(
+        self,
+        spectrum: np.ndarray,
+        odd_spectrum: np.ndarray,
+        spec: _Preset,
+        params: Mapping[str, float],
+        shape: tuple[int, int],
+    ):
         self.spectrum, self.odd_spectrum = spectrum, odd_spectrum
         self.spec, self.params, self.shape = spec, params, shape
         self.buffer = np.empty_like(spectrum)
@@ -506,13 +551,23 @@ class _Lane:
             self._respond(self.odd, scale, self.odd_spectrum, filters.odd[scale])
         threshold = self._noise_threshold(filters.noise_gain)
         for rows in self.blocks:
-            scratch = self.scratch[:, :rows.stop - rows.start]
-            _orientation_block([e[rows] for e in self.even], [o[rows] for o in self.odd],
-                               threshold, self.spec, self.params, filters.angle, pc_out[rows],
-                               self.sums, rows, scratch)
+            scratch = self.scratch[:, : rows.stop - rows.start]
+            _orientation_block(
+                [e[rows] for e in self.even],
+                [o[rows] for o in self.odd],
+                threshold,
+                self.spec,
+                self.params,
+                filters.angle,
+                pc_out[rows],
+                self.sums,
+                rows,
+                scratch,
+            )
 
-    def _respond(self, responses: list, scale: int, spectrum: np.ndarray,
-                 half_filter: np.ndarray) -> None:
+    def _respond(
+        self, responses: list, scale: int, spectrum: np.ndarray, half_filter: np.ndarray
+    ) -> None:
         """responses[scale] = irfft2(spectrum·half_filter): columns in place, then rows."""
         np.multiply(spectrum, half_filter, out=self.buffer)
         transformed = fft.ifft(self.buffer, axis=0, overwrite_x=True)
@@ -528,10 +583,11 @@ class _Lane:
             return method
         even, odd = self.even[0], self.odd[0]
         # |EO|² in the transform buffer's memory, free now and at least as large
-        energy_squared = self.buffer.view(np.float64).reshape(-1)[:even.size].reshape(even.shape)
+        energy_squared = self.buffer.view(np.float64).reshape(-1)[: even.size].reshape(even.shape)
         for rows in self.blocks:
-            odd_squared = np.multiply(odd[rows], odd[rows],
-                                      out=self.scratch[0, :rows.stop - rows.start])
+            odd_squared = np.multiply(
+                odd[rows], odd[rows], out=self.scratch[0, : rows.stop - rows.start]
+            )
             np.multiply(even[rows], even[rows], out=energy_squared[rows])
             energy_squared[rows] += odd_squared
         if method == -2:
@@ -577,10 +633,18 @@ def _rayleigh_mode(amplitude: np.ndarray) -> float:
 _BLOCK_TEMPORARIES = 7
 
 
-def _orientation_block(even: list[np.ndarray], odd: list[np.ndarray], threshold: float,
-                       spec: _Preset, params: Mapping[str, float], angle: float,
-                       pc_out: np.ndarray, sums: _Sums, rows: slice,
-                       scratch: np.ndarray) -> None:
+def _orientation_block(
+    even: list[np.ndarray],
+    odd: list[np.ndarray],
+    threshold: float,
+    spec: _Preset,
+    params: Mapping[str, float],
+    angle: float,
+    pc_out: np.ndarray,
+    sums: _Sums,
+    rows: slice,
+    scratch: np.ndarray,
+) -> None:
     """Steps 3, 5 and 6 for a block of rows of one orientation, added into ``sums``.
 
     ``scratch`` holds the block's temporaries (_BLOCK_TEMPORARIES arrays of the block's shape).
@@ -630,8 +694,9 @@ def _orientation_block(even: list[np.ndarray], odd: list[np.ndarray], threshold:
     sums.energy[rows] += weighted
     sums.amplitude[rows] += sum_amplitude
     # PC_o = weighted/ΣA; where ΣA = 0 every response and so the energy is 0, and PC_o = 0
-    np.divide(weighted, np.maximum(sum_amplitude, np.finfo(float).tiny, out=sum_amplitude),
-              out=pc_out)
+    np.divide(
+        weighted, np.maximum(sum_amplitude, np.finfo(float).tiny, out=sum_amplitude), out=pc_out
+    )
 
 
 def _sum(arrays: list[np.ndarray], out: np.ndarray) -> np.ndarray:
@@ -645,8 +710,13 @@ def _sum(arrays: list[np.ndarray], out: np.ndarray) -> np.ndarray:
     return out
 
 
-def _combine_block(pc_orient: np.ndarray, lane_sums: list[_Sums], spec: _Preset,
-                   maps: list[np.ndarray], rows: slice) -> None:
+def _combine_block(
+    pc_orient: np.ndarray,
+    lane_sums: list[_Sums],
+    spec: _Preset,
+    maps: list[np.ndarray],
+    rows: slice,
+) -> None:
     """pc, M, m and orientation for a block of rows (steps 6 and 7).
 
     a = Σ_o (PC_o cos φ_o)²/(norient/2), c = Σ_o (PC_o sin φ_o)²/(norient/2) and
@@ -661,8 +731,13 @@ def _combine_block(pc_orient: np.ndarray, lane_sums: list[_Sums], spec: _Preset,
 
     norient, _, cols = pc_orient.shape
     angles = np.arange(norient) * math.pi / norient
-    weights = np.stack([np.cos(angles) ** 2 / (norient / 2), np.sin(angles) ** 2 / (norient / 2),
-                        np.cos(angles) * np.sin(angles) * (spec.xy_factor / norient)])
+    weights = np.stack(
+        [
+            np.cos(angles) ** 2 / (norient / 2),
+            np.sin(angles) ** 2 / (norient / 2),
+            np.cos(angles) * np.sin(angles) * (spec.xy_factor / norient),
+        ]
+    )
     squared = np.square(pc_orient[:, rows]).reshape(norient, -1)
     a, c, b = (weights @ squared).reshape(3, -1, cols)
     # d = √(b² + (a − c)²) + ε, M = (a + c + d)/2, m = (a + c − d)/2
@@ -684,13 +759,15 @@ def _combine_block(pc_orient: np.ndarray, lane_sums: list[_Sums], spec: _Preset,
     else:
         vector_x = _sum([sums.energy_vector[0][rows] for sums in lane_sums], out=energy)
         vector_y = _sum([sums.energy_vector[1][rows] for sums in lane_sums], out=amplitude)
-        direction = _mod_period(np.arctan2(vector_y, vector_x, out=orientation), math.pi, flags,
-                                scratch=vector_x)
+        direction = _mod_period(
+            np.arctan2(vector_y, vector_x, out=orientation), math.pi, flags, scratch=vector_x
+        )
         np.degrees(direction, out=orientation)
 
 
-def _mod_period(angles: np.ndarray, period: float, flags: np.ndarray,
-                scratch: np.ndarray) -> np.ndarray:
+def _mod_period(
+    angles: np.ndarray, period: float, flags: np.ndarray, scratch: np.ndarray
+) -> np.ndarray:
     """``angles`` in [−period, period] to np.mod(angles, period), in place, bit for bit.
 
     np.mod's general division and masked (``where=``) ufuncs take several times as long as

@@ -57,8 +57,8 @@ Where the public code differs (fusebench follows docs/metrics.md):
 
 from __future__ import annotations
 
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
-from typing import Callable, Sequence
 
 import numpy as np
 
@@ -67,19 +67,32 @@ from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI, gradients, prewitt_magnitude
 from .mefb import MEFB_2021, mefb_score, rounded_matlab_grey
 from .structural import WindowStatistics, ssim_map
-from .windows import (LocalMoments, Window, any_in_windows, cached_moments, local_covariance,
-                      local_moments)
+from .windows import (
+    LocalMoments,
+    Window,
+    any_in_windows,
+    cached_moments,
+    local_covariance,
+    local_moments,
+)
 
 LIU_FLAT_SALIENCY = 0.5  # metricPeilla.m's "test*0.5"
 
-PIELLA_2003 = ("G. Piella, H. Heijmans, A new quality metric for image fusion, Proc. IEEE Int. "
-               "Conf. Image Processing (ICIP), vol. 3, 173–176, 2003")
+PIELLA_2003 = (
+    "G. Piella, H. Heijmans, A new quality metric for image fusion, Proc. IEEE Int. "
+    "Conf. Image Processing (ICIP), vol. 3, 173–176, 2003"
+)
 
 
 # --- similarity indices --------------------------------------------------------------------------
 
-def uiqi_map(first: LocalMoments, second: LocalMoments, covariance: np.ndarray | None = None,
-             mean_squares: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+
+def uiqi_map(
+    first: LocalMoments,
+    second: LocalMoments,
+    covariance: np.ndarray | None = None,
+    mean_squares: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
     """Wang & Bovik's universal image quality index Q0 per window, with the zero guard.
 
     Q0 = 4 σ_xy μ_x μ_y / ((σ_x² + σ_y²)(μ_x² + μ_y²)); where the denominator is 0, 1 if the two
@@ -154,28 +167,38 @@ EDGE_MAPS: dict[str, Callable[[FeatureCache, np.ndarray], np.ndarray]] = {
 
 IMPLEMENTATIONS = {
     "piella2003": PiellaImplementation(Window.box(8), _uiqi_similarity, 0.0, "sobel"),
-    "liu2012": PiellaImplementation(Window.gaussian(), _ssim_similarity, LIU_FLAT_SALIENCY,
-                                    "prewitt"),
+    "liu2012": PiellaImplementation(
+        Window.gaussian(), _ssim_similarity, LIU_FLAT_SALIENCY, "prewitt"
+    ),
 }
 
 
 # --- the indices ---------------------------------------------------------------------------------
 
-def _moments(features: FeatureCache, image: np.ndarray, implementation: PiellaImplementation,
-             of_edges: bool) -> LocalMoments:
+
+def _moments(
+    features: FeatureCache, image: np.ndarray, implementation: PiellaImplementation, of_edges: bool
+) -> LocalMoments:
     """The cached moments of an image or of its edge map (keyed by the image itself), flat
-    windows detected exactly."""
+    windows detected exactly.
+    """
     if not of_edges:
         return cached_moments(features, image, implementation.window, exact_flat=True)
     edge_map = EDGE_MAPS[implementation.edges]
-    return features.get("edge_window_moments",
-                        lambda original, window, edges: local_moments(edge_map(features, original),
-                                                                      window, exact_flat=True),
-                        image, window=implementation.window, edges=implementation.edges)
+    return features.get(
+        "edge_window_moments",
+        lambda original, window, edges: local_moments(
+            edge_map(features, original), window, exact_flat=True
+        ),
+        image,
+        window=implementation.window,
+        edges=implementation.edges,
+    )
 
 
-def saliency_weights(saliencies: Sequence[np.ndarray],
-                     flat_saliency: float) -> tuple[list[np.ndarray], np.ndarray]:
+def saliency_weights(
+    saliencies: Sequence[np.ndarray], flat_saliency: float
+) -> tuple[list[np.ndarray], np.ndarray]:
     """λ_i = s_i / Σ_j s_j per window, and the Q_W weight max_i s_i (before normalisation).
 
     Parameters
@@ -205,21 +228,31 @@ def saliency_weights(saliencies: Sequence[np.ndarray],
     return lambdas, np.maximum.reduce(saliencies)
 
 
-def _source_weights(features: FeatureCache, sources: Sequence[np.ndarray], implementation: str,
-                    of_edges: bool) -> tuple[list[np.ndarray], np.ndarray]:
+def _source_weights(
+    features: FeatureCache, sources: Sequence[np.ndarray], implementation: str, of_edges: bool
+) -> tuple[list[np.ndarray], np.ndarray]:
     """:func:`saliency_weights` of the sources, cached per sample (``"piella_saliency"``)."""
+
     def compute(sources: tuple, implementation: str, of_edges: bool):
         chosen = IMPLEMENTATIONS[implementation]
-        return saliency_weights([_moments(features, source, chosen, of_edges).variance
-                                 for source in sources], chosen.flat_saliency)
+        return saliency_weights(
+            [_moments(features, source, chosen, of_edges).variance for source in sources],
+            chosen.flat_saliency,
+        )
 
-    return features.get("piella_saliency", compute, tuple(sources),
-                        implementation=implementation, of_edges=of_edges)
+    return features.get(
+        "piella_saliency", compute, tuple(sources), implementation=implementation, of_edges=of_edges
+    )
 
 
-def window_quality(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
-                   features: FeatureCache, implementation: str,
-                   of_edges: bool = False) -> tuple[np.ndarray, np.ndarray]:
+def window_quality(
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    data_range: float,
+    features: FeatureCache,
+    implementation: str,
+    of_edges: bool = False,
+) -> tuple[np.ndarray, np.ndarray]:
     """q(w) = Σ_i λ_i sim(S_i, F | w) and the Q_W weight max_i s_i(w), per window.
 
     Parameters
@@ -240,8 +273,9 @@ def window_quality(fused: np.ndarray, sources: Sequence[np.ndarray], data_range:
     lambdas, weight = _source_weights(features, sources, implementation, of_edges)
     quality = None
     for lam, source in zip(lambdas, sources):
-        term = chosen.similarity(fused_moments, _moments(features, source, chosen, of_edges),
-                                 data_range)
+        term = chosen.similarity(
+            fused_moments, _moments(features, source, chosen, of_edges), data_range
+        )
         term *= lam
         quality = term if quality is None else np.add(quality, term, out=quality)
     return quality, weight
@@ -255,36 +289,66 @@ def _weighted_mean(quality: np.ndarray, weight: np.ndarray) -> float:
     return float(np.sum(weight * quality) / total)
 
 
-def _indices(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
-             features: FeatureCache, implementation: str,
-             of_edges: bool = False) -> tuple[float, float]:
+def _indices(
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    data_range: float,
+    features: FeatureCache,
+    implementation: str,
+    of_edges: bool = False,
+) -> tuple[float, float]:
     """Q and Q_W of the images (or of their edge maps), cached per fused image and sources
-    (``"piella_indices"``): ``piella_q``, ``piella_qw`` and ``piella_qe`` share one evaluation."""
+    (``"piella_indices"``): ``piella_q``, ``piella_qw`` and ``piella_qe`` share one evaluation.
+    """
+
     def compute(images: tuple, implementation: str, of_edges: bool, data_range: float):
-        quality, weight = window_quality(images[0], images[1:], data_range, features,
-                                         implementation, of_edges)
+        quality, weight = window_quality(
+            images[0], images[1:], data_range, features, implementation, of_edges
+        )
         return float(quality.mean()), _weighted_mean(quality, weight)
 
-    return features.get("piella_indices", compute, (fused, *sources),
-                        implementation=implementation, of_edges=of_edges, data_range=data_range)
+    return features.get(
+        "piella_indices",
+        compute,
+        (fused, *sources),
+        implementation=implementation,
+        of_edges=of_edges,
+        data_range=data_range,
+    )
 
 
 def _register_variants(name: str):
     """Register a Piella index as ``default`` (Piella 2003) and ``liu2012`` (Liu's toolbox)."""
+
     def decorator(func):
-        register_metric(name, direction="higher", kind="blind", range=(-1.0, 1.0),
-                        citation=PIELLA_2003, pins={"implementation": "piella2003"})(func)
-        register_metric(name, variant="liu2012", citation=f"{PIELLA_2003}; {LIU_2012_TPAMI}",
-                        pins={"implementation": "liu2012"},
-                        summary=f"{first_line(func).rstrip('.')}, as Liu's toolbox "
-                                "metricPeilla.m computes it")(func)
+        register_metric(
+            name,
+            direction="higher",
+            kind="blind",
+            range=(-1.0, 1.0),
+            citation=PIELLA_2003,
+            pins={"implementation": "piella2003"},
+        )(func)
+        register_metric(
+            name,
+            variant="liu2012",
+            citation=f"{PIELLA_2003}; {LIU_2012_TPAMI}",
+            pins={"implementation": "liu2012"},
+            summary=f"{first_line(func).rstrip('.')}, as Liu's toolbox metricPeilla.m computes it",
+        )(func)
         return func
+
     return decorator
 
 
 @_register_variants("piella_q")
-def piella_q(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
-             features: FeatureCache, implementation: str = "piella2003") -> float:
+def piella_q(
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    data_range: float,
+    features: FeatureCache,
+    implementation: str = "piella2003",
+) -> float:
     """Piella's fusion quality index Q: mean over windows of Σ_i λ_i sim(S_i, F).
 
     ``default``: UIQI in 8×8 windows; ``liu2012``: SSIM maps (11×11 Gaussian), i.e.
@@ -311,8 +375,13 @@ def piella_q(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float
 
 
 @_register_variants("piella_qw")
-def piella_qw(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
-              features: FeatureCache, implementation: str = "piella2003") -> float:
+def piella_qw(
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    data_range: float,
+    features: FeatureCache,
+    implementation: str = "piella2003",
+) -> float:
     """Piella's weighted fusion quality index Q_W: windows weighted by max_i s_i.
 
     ``default``: UIQI in 8×8 windows; ``liu2012``: metricPeilla.m with sw = 2 (the weight uses the
@@ -337,8 +406,13 @@ def piella_qw(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: floa
 
 
 @_register_variants("piella_qe")
-def piella_qe(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
-              features: FeatureCache, implementation: str = "piella2003") -> float:
+def piella_qe(
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    data_range: float,
+    features: FeatureCache,
+    implementation: str = "piella2003",
+) -> float:
     """Piella's edge-dependent fusion quality index Q_E = Q_W(S, F) · Q_W(S′, F′), α = 1.
 
     S′, F′: mirror-boundary Sobel magnitudes (``default``, the gradients ``qabf`` uses) or
@@ -368,11 +442,17 @@ def piella_qe(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: floa
 MEFB_SSIM_RANGE = 255.0  # ssim_index's L, fixed in metricsQw.m
 
 
-@register_metric("piella_qw", variant="mefb", colour=True, citation=f"{PIELLA_2003}; {MEFB_2021}",
-                 summary="MEFB's metricsQw.m: liu2012's Q_W of the Prewitt edge images (its sw = 3 "
-                         "with Qe = Qw), L = 255, behind MEFB's colour wrapper (rounded rgb2gray)")
-def piella_qw_mefb(fused: np.ndarray, sources: Sequence[np.ndarray],
-                   features: FeatureCache) -> float:
+@register_metric(
+    "piella_qw",
+    variant="mefb",
+    colour=True,
+    citation=f"{PIELLA_2003}; {MEFB_2021}",
+    summary="MEFB's metricsQw.m: liu2012's Q_W of the Prewitt edge images (its sw = 3 "
+    "with Qe = Qw), L = 255, behind MEFB's colour wrapper (rounded rgb2gray)",
+)
+def piella_qw_mefb(
+    fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
+) -> float:
     """MEFB's "Q_W" (``metricsQw.m``): the weighted index of the images' *edge maps*.
 
     ``metricsQw.m`` is ``metricPeilla.m`` with ``sw = 3`` and its Q_E line replaced by
@@ -392,9 +472,9 @@ def piella_qw_mefb(fused: np.ndarray, sources: Sequence[np.ndarray],
     float
         In [−1, 1].
     """
+
     def single(channel: np.ndarray, pair: list[np.ndarray]) -> float:
-        _, of_edges = _indices(channel, pair, MEFB_SSIM_RANGE, features, "liu2012",
-                               of_edges=True)
+        _, of_edges = _indices(channel, pair, MEFB_SSIM_RANGE, features, "liu2012", of_edges=True)
         return of_edges
 
     return mefb_score(single, fused, sources, features, grey=rounded_matlab_grey)

@@ -28,20 +28,30 @@ import numpy as np
 
 from ..errors import InputError
 from ..registry import register_metric
-from .copies import (CDDFUSE_2023, MEFB_2021, VIFB_2020, evaluator_array, grey_levels,
-                     level_histogram)
+from .copies import (
+    CDDFUSE_2023,
+    MEFB_2021,
+    VIFB_2020,
+    evaluator_array,
+    grey_levels,
+    level_histogram,
+)
 from .gradient import sobel_magnitude
 from .information import HISTOGRAM_BINS, entropy, histogram
 
 # --- en ------------------------------------------------------------------------------------------
 
+
 @register_metric(
-    "en", kind="fused", direction="higher", range=(0.0, math.log2(HISTOGRAM_BINS)),
+    "en",
+    kind="fused",
+    direction="higher",
+    range=(0.0, math.log2(HISTOGRAM_BINS)),
     citation="J. W. Roberts, J. van Aardt, F. Ahmed, Assessment of image fusion procedures using "
-             "entropy, image quality, and multispectral classification, J. Appl. Remote Sens. "
-             "2(1), 023522, 2008",
-    summary="Shannon entropy (bits) of the fused image's 256-bin grey-level histogram over "
-            "[0, L]")
+    "entropy, image quality, and multispectral classification, J. Appl. Remote Sens. "
+    "2(1), 023522, 2008",
+    summary="Shannon entropy (bits) of the fused image's 256-bin grey-level histogram over [0, L]",
+)
 def en(fused: np.ndarray, data_range: float) -> float:
     """Entropy −Σ p_l log2 p_l of the fused image's grey-level histogram.
 
@@ -64,11 +74,19 @@ def en(fused: np.ndarray, data_range: float) -> float:
     return entropy(histogram(fused, data_range))
 
 
-@register_metric("en", variant="vifb", citation=VIFB_2020,
-                 summary="VIFB's metricsEntropy.m: histogram of floor(v) (unit bins, 8-bit "
-                         "levels whatever L is)")
-@register_metric("en", variant="mefb", citation=MEFB_2021,
-                 summary="MEFB's metricsEntropy.m: as VIFB's, histogram of floor(v)")
+@register_metric(
+    "en",
+    variant="vifb",
+    citation=VIFB_2020,
+    summary="VIFB's metricsEntropy.m: histogram of floor(v) (unit bins, 8-bit "
+    "levels whatever L is)",
+)
+@register_metric(
+    "en",
+    variant="mefb",
+    citation=MEFB_2021,
+    summary="MEFB's metricsEntropy.m: as VIFB's, histogram of floor(v)",
+)
 def en_vifb(fused: np.ndarray) -> float:
     """Entropy of the histogram of ``floor(v)``, v in 0…255 (VIFB's and MEFB's copy).
 
@@ -78,8 +96,12 @@ def en_vifb(fused: np.ndarray) -> float:
     return entropy(level_histogram(grey_levels(fused, "floor")))
 
 
-@register_metric("en", variant="cddfuse", citation=CDDFUSE_2023,
-                 summary="CDDFuse evaluator's EN: histogram of round(v) (half to even), 8-bit")
+@register_metric(
+    "en",
+    variant="cddfuse",
+    citation=CDDFUSE_2023,
+    summary="CDDFuse evaluator's EN: histogram of round(v) (half to even), 8-bit",
+)
 def en_cddfuse(fused: np.ndarray) -> float:
     """Entropy of the histogram of ``round(v)`` (NumPy rounding, half to even), v in 0…255."""
     return entropy(level_histogram(grey_levels(fused, "half-even")))
@@ -87,18 +109,33 @@ def en_cddfuse(fused: np.ndarray) -> float:
 
 # --- sd ------------------------------------------------------------------------------------------
 
-RAO_1997 = ("Y.-J. Rao, In-fibre Bragg grating sensors, Measurement Science and Technology 8(4), "
-            "355–375, 1997 (cited by VIFB/MEFB for SD)")
+RAO_1997 = (
+    "Y.-J. Rao, In-fibre Bragg grating sensors, Measurement Science and Technology 8(4), "
+    "355–375, 1997 (cited by VIFB/MEFB for SD)"
+)
 
 
-@register_metric("sd", variant="vifb", citation=VIFB_2020,
-                 summary="VIFB's metricsVariance.m ('Variance'): the population SD itself, as "
-                         "the default (round-off only)")
-@register_metric("sd", variant="mefb", citation=MEFB_2021,
-                 summary="MEFB's metricsSD.m: the population SD, as the default")
-@register_metric("sd", kind="fused", direction="higher", range=(0.0, math.inf),
-                 citation=RAO_1997,
-                 summary="Standard deviation √(mean (F − μ)²) of the fused image (population SD)")
+@register_metric(
+    "sd",
+    variant="vifb",
+    citation=VIFB_2020,
+    summary="VIFB's metricsVariance.m ('Variance'): the population SD itself, as "
+    "the default (round-off only)",
+)
+@register_metric(
+    "sd",
+    variant="mefb",
+    citation=MEFB_2021,
+    summary="MEFB's metricsSD.m: the population SD, as the default",
+)
+@register_metric(
+    "sd",
+    kind="fused",
+    direction="higher",
+    range=(0.0, math.inf),
+    citation=RAO_1997,
+    summary="Standard deviation √(mean (F − μ)²) of the fused image (population SD)",
+)
 def sd(fused: np.ndarray) -> float:
     """Standard deviation √(1/(MN) Σ (F − μ)²) of the fused image.
 
@@ -121,14 +158,19 @@ def sd(fused: np.ndarray) -> float:
     return float(np.std(np.asarray(fused, dtype=np.float64)))
 
 
-@register_metric("sd", variant="cddfuse", citation=CDDFUSE_2023,
-                 summary="CDDFuse evaluator's SD: np.std in single precision (float32 images)")
+@register_metric(
+    "sd",
+    variant="cddfuse",
+    citation=CDDFUSE_2023,
+    summary="CDDFuse evaluator's SD: np.std in single precision (float32 images)",
+)
 def sd_cddfuse(fused: np.ndarray) -> float:
     """Population standard deviation computed in float32, as the evaluator's ``np.std``."""
     return float(np.std(evaluator_array(fused)))
 
 
 # --- sf ------------------------------------------------------------------------------------------
+
 
 def _squared_differences(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """(F(i, j) − F(i, j−1))² along rows and (F(i, j) − F(i−1, j))² down columns."""
@@ -137,14 +179,22 @@ def _squared_differences(image: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.square(along_rows, out=along_rows), np.square(down_columns, out=down_columns)
 
 
-@register_metric("sf", variant="mefb", citation=MEFB_2021,
-                 summary="MEFB's metricsSpatial_frequency.m: the default, per channel")
 @register_metric(
-    "sf", kind="fused", direction="higher", range=(0.0, math.inf),
+    "sf",
+    variant="mefb",
+    citation=MEFB_2021,
+    summary="MEFB's metricsSpatial_frequency.m: the default, per channel",
+)
+@register_metric(
+    "sf",
+    kind="fused",
+    direction="higher",
+    range=(0.0, math.inf),
     citation="A. M. Eskicioglu, P. S. Fisher, Image quality measures and their performance, "
-             "IEEE Trans. Commun. 43(12), 2959–2965, 1995",
+    "IEEE Trans. Commun. 43(12), 2959–2965, 1995",
     summary="Spatial frequency √(RF² + CF²), the row and column differences' squares summed "
-            "over the image and divided by MN")
+    "over the image and divided by MN",
+)
 def sf(fused: np.ndarray) -> float:
     """Spatial frequency √(RF² + CF²) (Eskicioglu & Fisher 1995).
 
@@ -170,10 +220,15 @@ def sf(fused: np.ndarray) -> float:
     return math.sqrt((along_rows.sum() + down_columns.sum()) / fused.size)
 
 
-@register_metric("sf", variant="vifb", colour=True, citation=VIFB_2020,
-                 summary="VIFB's metricsSpatial_frequency.m: a colour image is taken as one "
-                         "M × 3N image, its channels side by side (MATLAB's 2-D indexing of a "
-                         "3-D array)")
+@register_metric(
+    "sf",
+    variant="vifb",
+    colour=True,
+    citation=VIFB_2020,
+    summary="VIFB's metricsSpatial_frequency.m: a colour image is taken as one "
+    "M × 3N image, its channels side by side (MATLAB's 2-D indexing of a "
+    "3-D array)",
+)
 def sf_vifb(fused: np.ndarray) -> float:
     """Spatial frequency of a colour image's channels laid side by side (VIFB's copy).
 
@@ -192,9 +247,13 @@ def sf_vifb(fused: np.ndarray) -> float:
     return sf(fused)
 
 
-@register_metric("sf", variant="cddfuse", citation=CDDFUSE_2023,
-                 summary="CDDFuse evaluator's SF: each sum divided by its number of "
-                         "differences, M(N−1) and (M−1)N, in float32")
+@register_metric(
+    "sf",
+    variant="cddfuse",
+    citation=CDDFUSE_2023,
+    summary="CDDFuse evaluator's SF: each sum divided by its number of "
+    "differences, M(N−1) and (M−1)N, in float32",
+)
 def sf_cddfuse(fused: np.ndarray) -> float:
     """√(mean of the squared row differences + mean of the squared column differences), float32."""
     along_rows, down_columns = _squared_differences(evaluator_array(fused))
@@ -202,6 +261,7 @@ def sf_cddfuse(fused: np.ndarray) -> float:
 
 
 # --- ag ------------------------------------------------------------------------------------------
+
 
 def central_gradient_strength(image: np.ndarray) -> np.ndarray:
     """√((g_x² + g_y²)/2) with MATLAB's ``gradient``: central differences, one-sided at borders.
@@ -216,12 +276,16 @@ def central_gradient_strength(image: np.ndarray) -> np.ndarray:
 
 
 @register_metric(
-    "ag", kind="fused", direction="higher", range=(0.0, math.inf),
+    "ag",
+    kind="fused",
+    direction="higher",
+    range=(0.0, math.inf),
     citation="G. Cui, H. Feng, Z. Xu, Q. Li, Y. Chen, Detail preserved fusion of visible and "
-             "infrared images using regional saliency extraction and multi-scale image "
-             "decomposition, Optics Communications 341, 199–209, 2015",
+    "infrared images using regional saliency extraction and multi-scale image "
+    "decomposition, Optics Communications 341, 199–209, 2015",
     summary="Average gradient: mean of √((ΔxF² + ΔyF²)/2) over the (M−1)(N−1) pixels with "
-            "forward differences")
+    "forward differences",
+)
 def ag(fused: np.ndarray) -> float:
     """Average gradient 1/((M−1)(N−1)) Σ √((ΔxF² + ΔyF²)/2), forward differences (Cui 2015).
 
@@ -255,12 +319,17 @@ def ag(fused: np.ndarray) -> float:
     return float(np.mean(np.sqrt(strength, out=strength)))
 
 
-@register_metric("ag", variant="vifb", citation=VIFB_2020,
-                 summary="VIFB's metricsAvg_gradient.m: MATLAB gradient (central differences, "
-                         "one-sided at the border) at all MN pixels, the sum divided by "
-                         "(M−1)(N−1)")
-@register_metric("ag", variant="mefb", citation=MEFB_2021,
-                 summary="MEFB's metricsAvg_gradient.m: as VIFB's")
+@register_metric(
+    "ag",
+    variant="vifb",
+    citation=VIFB_2020,
+    summary="VIFB's metricsAvg_gradient.m: MATLAB gradient (central differences, "
+    "one-sided at the border) at all MN pixels, the sum divided by "
+    "(M−1)(N−1)",
+)
+@register_metric(
+    "ag", variant="mefb", citation=MEFB_2021, summary="MEFB's metricsAvg_gradient.m: as VIFB's"
+)
 def ag_vifb(fused: np.ndarray) -> float:
     """Σ over all MN pixels of MATLAB-``gradient`` strengths, divided by (M−1)(N−1)."""
     fused = np.asarray(fused, dtype=np.float64)
@@ -268,9 +337,13 @@ def ag_vifb(fused: np.ndarray) -> float:
     return float(central_gradient_strength(fused).sum() / ((rows - 1) * (cols - 1)))
 
 
-@register_metric("ag", variant="cddfuse", citation=CDDFUSE_2023,
-                 summary="CDDFuse evaluator's AG: central-difference strengths (as VIFB's) "
-                         "averaged over the MN pixels, in float32")
+@register_metric(
+    "ag",
+    variant="cddfuse",
+    citation=CDDFUSE_2023,
+    summary="CDDFuse evaluator's AG: central-difference strengths (as VIFB's) "
+    "averaged over the MN pixels, in float32",
+)
 def ag_cddfuse(fused: np.ndarray) -> float:
     """Mean over the MN pixels of the central-difference strengths, float32."""
     return float(np.mean(central_gradient_strength(evaluator_array(fused))))
@@ -278,16 +351,26 @@ def ag_cddfuse(fused: np.ndarray) -> float:
 
 # --- ei ------------------------------------------------------------------------------------------
 
-@register_metric("ei", variant="vifb", citation=VIFB_2020,
-                 summary="VIFB's metricsEdge_intensity.m (imfilter 'replicate'): the default")
-@register_metric("ei", variant="mefb", citation=MEFB_2021,
-                 summary="MEFB's metricsEdge_intensity.m: the default")
+
 @register_metric(
-    "ei", kind="fused", direction="higher", range=(0.0, math.inf),
+    "ei",
+    variant="vifb",
+    citation=VIFB_2020,
+    summary="VIFB's metricsEdge_intensity.m (imfilter 'replicate'): the default",
+)
+@register_metric(
+    "ei", variant="mefb", citation=MEFB_2021, summary="MEFB's metricsEdge_intensity.m: the default"
+)
+@register_metric(
+    "ei",
+    kind="fused",
+    direction="higher",
+    range=(0.0, math.inf),
     citation="B. Rajalingam, R. Priya, Hybrid multimodality medical image fusion technique for "
-             "feature enhancement in medical diagnosis, Int. J. Eng. Sci. Invention, 2018",
+    "feature enhancement in medical diagnosis, Int. J. Eng. Sci. Invention, 2018",
     summary="Edge intensity: mean Sobel gradient magnitude √(s_x² + s_y²), the border pixel "
-            "repeated")
+    "repeated",
+)
 def ei(fused: np.ndarray) -> float:
     """Edge intensity: the mean over all pixels of the 3×3 Sobel magnitude √(s_x² + s_y²).
 

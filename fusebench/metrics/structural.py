@@ -49,13 +49,23 @@ class WindowStatistics:
     @classmethod
     def from_moments(cls, x: LocalMoments, y: LocalMoments) -> WindowStatistics:
         """The statistics of two images from their own moments: one more filter (σ_xy)."""
-        return cls(mean_x=x.mean, mean_y=y.mean, var_x=x.variance, var_y=y.variance,
-                   cov_xy=local_covariance(x, y))
+        return cls(
+            mean_x=x.mean,
+            mean_y=y.mean,
+            var_x=x.variance,
+            var_y=y.variance,
+            cov_xy=local_covariance(x, y),
+        )
 
     def window_rows(self, rows: slice) -> WindowStatistics:
         """The statistics of the windows in ``rows`` (views; :func:`.windows.map_in_blocks`)."""
-        return WindowStatistics(self.mean_x[rows], self.mean_y[rows], self.var_x[rows],
-                                self.var_y[rows], self.cov_xy[rows])
+        return WindowStatistics(
+            self.mean_x[rows],
+            self.mean_y[rows],
+            self.var_x[rows],
+            self.var_y[rows],
+            self.cov_xy[rows],
+        )
 
 
 def window_statistics(x: np.ndarray, y: np.ndarray, shape: str = "valid") -> WindowStatistics:
@@ -88,8 +98,11 @@ def ssim_constants(data_range: float) -> tuple[float, float]:
     return (SSIM_K1 * data_range) ** 2, (SSIM_K2 * data_range) ** 2
 
 
-def ssim_map(stats: WindowStatistics, data_range: float,
-             mean_squares: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+def ssim_map(
+    stats: WindowStatistics,
+    data_range: float,
+    mean_squares: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
     """SSIM per window: (2μ_xμ_y + C1)(2σ_xy + C2) / ((μ_x² + μ_y² + C1)(σ_x² + σ_y² + C2)).
 
     Parameters
@@ -129,10 +142,13 @@ def ssim_map(stats: WindowStatistics, data_range: float,
 
 
 @register_metric(
-    "ssim", direction="higher", kind="reference", range=(-1.0, 1.0),
+    "ssim",
+    direction="higher",
+    kind="reference",
+    range=(-1.0, 1.0),
     citation="Z. Wang, A. C. Bovik, H. R. Sheikh, E. P. Simoncelli, Image quality assessment: "
-             "from error visibility to structural similarity, IEEE Trans. Image Process. 13(4), "
-             "600–612, 2004",
+    "from error visibility to structural similarity, IEEE Trans. Image Process. 13(4), "
+    "600–612, 2004",
 )
 def ssim(fused: np.ndarray, reference: np.ndarray, data_range: float) -> float:
     """Structural similarity (Wang et al. 2004): mean of the SSIM map, as ``ssim_index.m``.

@@ -35,9 +35,9 @@ MATLAB numbers are 0.68751 and 0.56498; with exact flat windows fusebench reprod
 from __future__ import annotations
 
 import math
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from functools import partial
-from collections.abc import Callable, Sequence
 
 import numpy as np
 
@@ -48,18 +48,34 @@ from .gradient import LIU_2012_TPAMI
 from .mefb import MEFB_2021, mefb_score, rounded_matlab_grey
 from .piella import uiqi_map
 from .structural import WindowStatistics, ssim_map
-from .windows import (LocalMoments, Window, _gaussian_kernel, cached_moments, flat_windows,
-                      local_covariance, map_in_blocks, separable_filter)
+from .windows import (
+    LocalMoments,
+    Window,
+    _gaussian_kernel,
+    cached_moments,
+    flat_windows,
+    local_covariance,
+    map_in_blocks,
+    separable_filter,
+)
 
-ZHENG_2007 = ("Y. Zheng, E. A. Essock, B. C. Hansen, A. M. Haun, A new metric based on extended "
-              "spatial frequency and its application to DWT based fusion algorithms, "
-              "Information Fusion 8(2), 177–192, 2007")
-WANG_LIU_2008 = ("P.-W. Wang, B. Liu, A novel image fusion metric based on multi-scale "
-                 "analysis, Proc. 9th Int. Conf. Signal Processing (ICSP), 965–968, 2008")
-CVEJIC_2005 = ("N. Cvejic, A. Łoza, D. Bull, N. Canagarajah, A similarity metric for assessment "
-               "of image fusion algorithms, Int. J. Signal Processing 2(3), 178–182, 2005")
-YANG_2008 = ("C. Yang, J.-Q. Zhang, X.-R. Wang, X. Liu, A novel similarity based quality metric "
-             "for image fusion, Information Fusion 9(2), 156–160, 2008")
+ZHENG_2007 = (
+    "Y. Zheng, E. A. Essock, B. C. Hansen, A. M. Haun, A new metric based on extended "
+    "spatial frequency and its application to DWT based fusion algorithms, "
+    "Information Fusion 8(2), 177–192, 2007"
+)
+WANG_LIU_2008 = (
+    "P.-W. Wang, B. Liu, A novel image fusion metric based on multi-scale "
+    "analysis, Proc. 9th Int. Conf. Signal Processing (ICSP), 965–968, 2008"
+)
+CVEJIC_2005 = (
+    "N. Cvejic, A. Łoza, D. Bull, N. Canagarajah, A similarity metric for assessment "
+    "of image fusion algorithms, Int. J. Signal Processing 2(3), 178–182, 2005"
+)
+YANG_2008 = (
+    "C. Yang, J.-Q. Zhang, X.-R. Wang, X. Liu, A novel similarity based quality metric "
+    "for image fusion, Information Fusion 9(2), 156–160, 2008"
+)
 
 DIAGONAL_WEIGHT = math.sqrt(2) / 2  # Zheng's w_d = 1/√2 for the diagonal neighbours
 QM_LEVELS = (2 / 3, 1 / 3)  # metricPWW.m's α_1, α_2 of the two Haar levels
@@ -77,6 +93,7 @@ def _two_sources(name: str, sources: Sequence[np.ndarray]) -> None:
 
 # --- qsf -----------------------------------------------------------------------------------------
 
+
 def directional_differences(image: np.ndarray) -> tuple[np.ndarray, ...]:
     """First differences to the left, upper, upper-left and upper-right neighbour.
 
@@ -87,8 +104,12 @@ def directional_differences(image: np.ndarray) -> tuple[np.ndarray, ...]:
         over the pixels that have that neighbour.
     """
     image = np.asarray(image, dtype=np.float64)
-    return (image[:, 1:] - image[:, :-1], image[1:] - image[:-1],
-            image[1:, 1:] - image[:-1, :-1], image[1:, :-1] - image[:-1, 1:])
+    return (
+        image[:, 1:] - image[:, :-1],
+        image[1:] - image[:-1],
+        image[1:, 1:] - image[:-1, :-1],
+        image[1:, :-1] - image[:-1, 1:],
+    )
 
 
 _DIRECTION_WEIGHTS = (1.0, 1.0, DIAGONAL_WEIGHT, DIAGONAL_WEIGHT)
@@ -101,9 +122,12 @@ def extended_spatial_frequency(image: np.ndarray) -> float:
     times w_d); M N is the image's size in every direction.
     """
     size = np.asarray(image).size
-    return math.sqrt(sum(weight * float(np.vdot(diff, diff)) / size
-                         for weight, diff in zip(_DIRECTION_WEIGHTS,
-                                                 directional_differences(image))))
+    return math.sqrt(
+        sum(
+            weight * float(np.vdot(diff, diff)) / size
+            for weight, diff in zip(_DIRECTION_WEIGHTS, directional_differences(image))
+        )
+    )
 
 
 def reference_spatial_frequency(sources: Sequence[np.ndarray]) -> float:
@@ -116,9 +140,14 @@ def reference_spatial_frequency(sources: Sequence[np.ndarray]) -> float:
     return math.sqrt(total)
 
 
-@register_metric("qsf", kind="blind", direction="zero", range=(-1.0, math.inf),
-                 citation=ZHENG_2007,
-                 summary="ratio of spatial-frequency error (SF_F − SF_R)/SF_R, four directions")
+@register_metric(
+    "qsf",
+    kind="blind",
+    direction="zero",
+    range=(-1.0, math.inf),
+    citation=ZHENG_2007,
+    summary="ratio of spatial-frequency error (SF_F − SF_R)/SF_R, four directions",
+)
 def qsf(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Zheng's ratio of spatial-frequency error rSFe = (SF_F − SF_R) / SF_R.
 
@@ -158,11 +187,16 @@ def qsf(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
     return (extended_spatial_frequency(fused) - reference) / reference
 
 
-register_metric("qsf", variant="liu2012", citation=f"{ZHENG_2007}; {LIU_2012_TPAMI}",
-                summary="Liu's metricZheng.m: the same computation (agrees to round-off)")(qsf)
+register_metric(
+    "qsf",
+    variant="liu2012",
+    citation=f"{ZHENG_2007}; {LIU_2012_TPAMI}",
+    summary="Liu's metricZheng.m: the same computation (agrees to round-off)",
+)(qsf)
 
 
 # --- qm ------------------------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class HaarDetails:
@@ -196,14 +230,15 @@ def haar_details(image: np.ndarray, levels: int = len(QM_LEVELS)) -> list[HaarDe
     for _ in range(levels):
         rows, cols = (size - size % 2 for size in approximation.shape)
         if rows == 0 or cols == 0:
-            raise InputError(f"a {image.shape[0]}×{image.shape[1]} image has no {levels}-level "
-                             "Haar decomposition")
+            raise InputError(
+                f"a {image.shape[0]}×{image.shape[1]} image has no {levels}-level "
+                "Haar decomposition"
+            )
         blocks = approximation[:rows, :cols].reshape(rows // 2, 2, cols // 2, 2)
         a, b = blocks[:, 0, :, 0], blocks[:, 0, :, 1]
         c, d = blocks[:, 1, :, 0], blocks[:, 1, :, 1]
         top, bottom, left, right = a + b, c + d, a + c, b + d
-        details.append(HaarDetails((left - right) / 2, (top - bottom) / 2,
-                                   (a - b - c + d) / 2))
+        details.append(HaarDetails((left - right) / 2, (top - bottom) / 2, (a - b - c + d) / 2))
         approximation = (top + bottom) / 2
     return details
 
@@ -227,16 +262,23 @@ def _detail_energy(details: HaarDetails) -> np.ndarray:
 
 def _detail_energies(features: FeatureCache, image: np.ndarray) -> list[np.ndarray]:
     """W of every Haar level of an image, cached (a source's, per sample)."""
+
     def energies(image: np.ndarray) -> list[np.ndarray]:
-        return [_detail_energy(level)
-                for level in features.get("haar_details", haar_details, image)]
+        return [
+            _detail_energy(level) for level in features.get("haar_details", haar_details, image)
+        ]
 
     return features.get("haar_detail_energies", energies, image)
 
 
-@register_metric("qm", kind="blind", direction="higher", range=(0.0, 3.0),
-                 citation=WANG_LIU_2008,
-                 summary="two-level Haar edge preservation weighted by the sources' detail energy")
+@register_metric(
+    "qm",
+    kind="blind",
+    direction="higher",
+    range=(0.0, 3.0),
+    citation=WANG_LIU_2008,
+    summary="two-level Haar edge preservation weighted by the sources' detail energy",
+)
 def qm(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Wang & Liu's multiscale edge-preservation metric Q_M (Liu's toolbox ``metricPWW.m``).
 
@@ -276,12 +318,17 @@ def qm(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache)
     return value
 
 
-register_metric("qm", variant="liu2012", citation=f"{WANG_LIU_2008}; {LIU_2012_TPAMI}",
-                summary="Liu's metricPWW.m (buildWpyr 'haar', 2 levels): the same computation; "
-                        "NaN where fusebench guards constant sources")(qm)
+register_metric(
+    "qm",
+    variant="liu2012",
+    citation=f"{WANG_LIU_2008}; {LIU_2012_TPAMI}",
+    summary="Liu's metricPWW.m (buildWpyr 'haar', 2 levels): the same computation; "
+    "NaN where fusebench guards constant sources",
+)(qm)
 
 
 # --- the toolbox's local SSIM (qc:liu2012, qy:liu2012) ------------------------------------------
+
 
 def _liu_filter(image: np.ndarray) -> np.ndarray:
     """``filter2(fspecial('gaussian', 7, 1.5), image, 'valid')`` (separable, C-contiguous).
@@ -311,16 +358,18 @@ class LiuMoments:
         rows give exactly those rows of the whole image's filters.
         """
         image_rows = slice(rows.start, rows.stop + LIU_SSIM_SIZE - 1)
-        return LiuMoments(self.image[image_rows], self.mean[rows], self.variance[rows],
-                          self.flat[rows])
+        return LiuMoments(
+            self.image[image_rows], self.mean[rows], self.variance[rows], self.flat[rows]
+        )
 
 
 def liu_moments(image: np.ndarray) -> LiuMoments:
     """:class:`LiuMoments` of an image (at least 11×11, as ``ssim_yang`` requires)."""
     image = np.ascontiguousarray(image, dtype=np.float64)
     if image.ndim != 2 or min(image.shape) < 11:
-        raise InputError(f"the toolbox's SSIM needs 2-D images of at least 11×11, got "
-                         f"{image.shape}")
+        raise InputError(
+            f"the toolbox's SSIM needs 2-D images of at least 11×11, got {image.shape}"
+        )
     mean = _liu_filter(image)
     variance = _liu_filter(image * image)
     variance -= mean * mean
@@ -335,6 +384,7 @@ def _cached_liu_moments(features: FeatureCache, image: np.ndarray) -> LiuMoments
 
 def _liu_mean_square(features: FeatureCache, image: np.ndarray) -> np.ndarray:
     """μ² of an image's :class:`LiuMoments`, cached (feature ``"liu_ssim_mean_square"``)."""
+
     def square(image: np.ndarray) -> np.ndarray:
         mean = _cached_liu_moments(features, image).mean
         return mean * mean
@@ -355,8 +405,12 @@ def liu_covariance(first: LiuMoments, second: LiuMoments) -> np.ndarray:
     return covariance
 
 
-def liu_ssim(first: LiuMoments, second: LiuMoments, covariance: np.ndarray,
-             mean_squares: tuple[np.ndarray, np.ndarray] | None = None) -> np.ndarray:
+def liu_ssim(
+    first: LiuMoments,
+    second: LiuMoments,
+    covariance: np.ndarray,
+    mean_squares: tuple[np.ndarray, np.ndarray] | None = None,
+) -> np.ndarray:
     """``ssim_yang``'s SSIM map of two images from their moments and :func:`liu_covariance`.
 
     ((2 μ_1 μ_2 + C)(2 σ_12 + C)) / ((μ_1² + μ_2² + C)(σ_1² + σ_2² + C)), C = 2e-16, in the
@@ -386,10 +440,12 @@ def liu_ssim(first: LiuMoments, second: LiuMoments, covariance: np.ndarray,
     return numerator
 
 
-def _liu_ssim_with_fused(features: FeatureCache, fused: np.ndarray,
-                         sources: Sequence[np.ndarray],
-                         compute: Callable[[slice, list[np.ndarray], list[np.ndarray]], np.ndarray]
-                         ) -> np.ndarray:
+def _liu_ssim_with_fused(
+    features: FeatureCache,
+    fused: np.ndarray,
+    sources: Sequence[np.ndarray],
+    compute: Callable[[slice, list[np.ndarray], list[np.ndarray]], np.ndarray],
+) -> np.ndarray:
     """The map ``compute(rows, ssim_maps, covariances)``, a block of window rows at a time.
 
     ``ssim_maps`` and ``covariances`` are each source's with F in those rows
@@ -405,10 +461,15 @@ def _liu_ssim_with_fused(features: FeatureCache, fused: np.ndarray,
     def block(rows: slice) -> np.ndarray:
         fused_rows = fused_moments.window_rows(rows)
         fused_square = fused_rows.mean * fused_rows.mean
-        maps = [liu_ssim(moments.window_rows(rows), fused_rows, covariance[rows],
-                         (square[rows], fused_square))
-                for moments, square, covariance in zip(source_moments, source_squares,
-                                                       covariances)]
+        maps = [
+            liu_ssim(
+                moments.window_rows(rows),
+                fused_rows,
+                covariance[rows],
+                (square[rows], fused_square),
+            )
+            for moments, square, covariance in zip(source_moments, source_squares, covariances)
+        ]
         return compute(rows, maps, [covariance[rows] for covariance in covariances])
 
     return map_in_blocks(block, fused_moments.mean.shape)
@@ -416,10 +477,15 @@ def _liu_ssim_with_fused(features: FeatureCache, fused: np.ndarray,
 
 # --- qc ------------------------------------------------------------------------------------------
 
+
 def _mean_square(features: FeatureCache, image: np.ndarray, moments: LocalMoments) -> np.ndarray:
     """μ² of an image's window moments, cached (a source's, per sample)."""
-    return features.get("window_mean_square", lambda _, window: moments.mean * moments.mean,
-                        image, window=moments.window)
+    return features.get(
+        "window_mean_square",
+        lambda _, window: moments.mean * moments.mean,
+        image,
+        window=moments.window,
+    )
 
 
 def covariance_share(first: np.ndarray, second: np.ndarray) -> np.ndarray:
@@ -429,9 +495,15 @@ def covariance_share(first: np.ndarray, second: np.ndarray) -> np.ndarray:
     return np.clip(share, 0.0, 1.0, out=share)
 
 
-@register_metric("qc", kind="blind", direction="higher", range=(-1.0, 1.0), citation=CVEJIC_2005,
-                 summary="UIQI (8×8 windows) of F with each source, weighted by the clipped "
-                         "covariance share σ_AF/(σ_AF + σ_BF)")
+@register_metric(
+    "qc",
+    kind="blind",
+    direction="higher",
+    range=(-1.0, 1.0),
+    citation=CVEJIC_2005,
+    summary="UIQI (8×8 windows) of F with each source, weighted by the clipped "
+    "covariance share σ_AF/(σ_AF + σ_BF)",
+)
 def qc(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Cvejic's similarity-weighted quality index Q_C.
 
@@ -456,23 +528,28 @@ def qc(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache)
     """
     _two_sources("qc", sources)
     fused_moments = cached_moments(features, fused, UIQI_WINDOW, exact_flat=True)
-    first, second = (cached_moments(features, source, UIQI_WINDOW, exact_flat=True)
-                     for source in sources)
-    first_square, second_square = (_mean_square(features, source, moments)
-                                   for source, moments in zip(sources, (first, second)))
+    first, second = (
+        cached_moments(features, source, UIQI_WINDOW, exact_flat=True) for source in sources
+    )
+    first_square, second_square = (
+        _mean_square(features, source, moments) for source, moments in zip(sources, (first, second))
+    )
 
     def cvejic_rows(rows: slice) -> np.ndarray:
-        fused_rows, first_rows, second_rows = (moments.window_rows(rows)
-                                               for moments in (fused_moments, first, second))
+        fused_rows, first_rows, second_rows = (
+            moments.window_rows(rows) for moments in (fused_moments, first, second)
+        )
         fused_square = fused_rows.mean * fused_rows.mean
         first_covariance = local_covariance(first_rows, fused_rows)
         second_covariance = local_covariance(second_rows, fused_rows)
         share = covariance_share(first_covariance, second_covariance)
         # the covariances are filtered once: uiqi_map takes them over (and overwrites them)
-        first_quality = uiqi_map(first_rows, fused_rows, first_covariance,
-                                 (first_square[rows], fused_square))
-        second_quality = uiqi_map(second_rows, fused_rows, second_covariance,
-                                  (second_square[rows], fused_square))
+        first_quality = uiqi_map(
+            first_rows, fused_rows, first_covariance, (first_square[rows], fused_square)
+        )
+        second_quality = uiqi_map(
+            second_rows, fused_rows, second_covariance, (second_square[rows], fused_square)
+        )
         # second + share · (first − second), in place
         first_quality -= second_quality
         first_quality *= share
@@ -482,8 +559,9 @@ def qc(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache)
     return float(np.mean(map_in_blocks(cvejic_rows, fused_moments.mean.shape)))
 
 
-def liu_cvejic_map(fused: np.ndarray, sources: Sequence[np.ndarray],
-                   features: FeatureCache) -> np.ndarray:
+def liu_cvejic_map(
+    fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
+) -> np.ndarray:
     """``metricCvejic.m``'s (``sw = 2``) per-window values, NaN where the toolbox has NaN.
 
     s = σ_AF / (σ_AF + σ_BF) with the toolbox's SSIM (:func:`liu_ssim`); q = s SSIM(A, F) +
@@ -492,8 +570,9 @@ def liu_cvejic_map(fused: np.ndarray, sources: Sequence[np.ndarray],
     """
     _two_sources("qc", sources)
 
-    def cvejic_rows(rows: slice, ssim_maps: list[np.ndarray],
-                    covariances: list[np.ndarray]) -> np.ndarray:
+    def cvejic_rows(
+        rows: slice, ssim_maps: list[np.ndarray], covariances: list[np.ndarray]
+    ) -> np.ndarray:
         (first_ssim, second_ssim), (first_cov, second_cov) = ssim_maps, covariances
         # share * SSIM(A, F) + (1 − share) * SSIM(B, F), the same operations in place
         with np.errstate(divide="ignore", invalid="ignore"):
@@ -510,9 +589,13 @@ def liu_cvejic_map(fused: np.ndarray, sources: Sequence[np.ndarray],
     return _liu_ssim_with_fused(features, fused, sources, cvejic_rows)
 
 
-@register_metric("qc", variant="liu2012", citation=f"{CVEJIC_2005}; {LIU_2012_TPAMI}",
-                 summary="Liu's metricCvejic.m (sw=2): 7×7 Gaussian SSIM with C=2e-16, the value "
-                         "(not the weight) clipped to 0/1, NaN propagates")
+@register_metric(
+    "qc",
+    variant="liu2012",
+    citation=f"{CVEJIC_2005}; {LIU_2012_TPAMI}",
+    summary="Liu's metricCvejic.m (sw=2): 7×7 Gaussian SSIM with C=2e-16, the value "
+    "(not the weight) clipped to 0/1, NaN propagates",
+)
 def qc_liu2012(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Q_C as Liu's toolbox ``metricCvejic.m`` with ``sw = 2``: mean of :func:`liu_cvejic_map`.
 
@@ -531,9 +614,14 @@ def qc_liu2012(fused: np.ndarray, sources: Sequence[np.ndarray], features: Featu
     return float(np.mean(liu_cvejic_map(fused, sources, features)))
 
 
-@register_metric("qc", variant="mefb", colour=True, citation=f"{CVEJIC_2005}; {MEFB_2021}",
-                 summary="MEFB's metricsQc.m: liu2012 with NaN windows left out, behind MEFB's "
-                         "colour wrapper (rounded rgb2gray)")
+@register_metric(
+    "qc",
+    variant="mefb",
+    colour=True,
+    citation=f"{CVEJIC_2005}; {MEFB_2021}",
+    summary="MEFB's metricsQc.m: liu2012 with NaN windows left out, behind MEFB's "
+    "colour wrapper (rounded rgb2gray)",
+)
 def qc_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Q_C as MEFB's ``metricsQc.m``: :func:`liu_cvejic_map` averaged over its non-NaN windows.
 
@@ -550,6 +638,7 @@ def qc_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureC
     -------
     float
     """
+
     def single(fused_channel, source_channels):
         return np.nanmean(liu_cvejic_map(fused_channel, source_channels, features))
 
@@ -558,10 +647,16 @@ def qc_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureC
 
 # --- qy ------------------------------------------------------------------------------------------
 
-def yang_combination(source_ssim: np.ndarray, first_ssim: np.ndarray, second_ssim: np.ndarray,
-                     first_weight: np.ndarray) -> np.ndarray:
+
+def yang_combination(
+    source_ssim: np.ndarray,
+    first_ssim: np.ndarray,
+    second_ssim: np.ndarray,
+    first_weight: np.ndarray,
+) -> np.ndarray:
     """Yang's per-window value: λ SSIM(A, F) + (1 − λ) SSIM(B, F) where SSIM(A, B) ≥ 0.75,
-    max(SSIM(A, F), SSIM(B, F)) elsewhere (the toolbox's Q1 + Q2: NaN in λ propagates)."""
+    max(SSIM(A, F), SSIM(B, F)) elsewhere (the toolbox's Q1 + Q2: NaN in λ propagates).
+    """
     agree = source_ssim >= YANG_THRESHOLD
     # the same operations as the formula, with fewer temporaries
     weighted = first_weight * first_ssim
@@ -577,19 +672,27 @@ def yang_combination(source_ssim: np.ndarray, first_ssim: np.ndarray, second_ssi
 
 def _yang_sources(sources: tuple, data_range: float, features: FeatureCache):
     """SSIM(A, B) map and λ = σ_A² / (σ_A² + σ_B²) (½ where both are 0), per sample."""
-    first, second = (cached_moments(features, source, Window.gaussian(), exact_flat=True)
-                     for source in sources)
+    first, second = (
+        cached_moments(features, source, Window.gaussian(), exact_flat=True) for source in sources
+    )
     total = first.variance + second.variance
     weight = np.divide(first.variance, total, out=np.full_like(total, 0.5), where=total > 0)
     return ssim_map(WindowStatistics.from_moments(first, second), data_range), weight
 
 
-@register_metric("qy", kind="blind", direction="higher", range=(-1.0, 1.0), citation=YANG_2008,
-                 summary="SSIM (11×11 Gaussian, Wang 2004) of F with the sources: variance-"
-                         "weighted "
-                         "where SSIM(A, B) ≥ 0.75, the larger elsewhere")
-def qy(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
-       features: FeatureCache) -> float:
+@register_metric(
+    "qy",
+    kind="blind",
+    direction="higher",
+    range=(-1.0, 1.0),
+    citation=YANG_2008,
+    summary="SSIM (11×11 Gaussian, Wang 2004) of F with the sources: variance-"
+    "weighted "
+    "where SSIM(A, B) ≥ 0.75, the larger elsewhere",
+)
+def qy(
+    fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float, features: FeatureCache
+) -> float:
     """Yang's SSIM-based fusion quality Q_Y.
 
     Per window w: if SSIM(A, B | w) ≥ 0.75, λ(w) SSIM(A, F | w) + (1 − λ(w)) SSIM(B, F | w) with
@@ -613,23 +716,31 @@ def qy(fused: np.ndarray, sources: Sequence[np.ndarray], data_range: float,
         In [−1, 1]; 1 when the fused image equals both sources.
     """
     _two_sources("qy", sources)
-    source_ssim, weight = features.get("yang_sources", partial(_yang_sources, features=features),
-                                       tuple(sources), data_range=data_range)
+    source_ssim, weight = features.get(
+        "yang_sources",
+        partial(_yang_sources, features=features),
+        tuple(sources),
+        data_range=data_range,
+    )
     fused_moments = cached_moments(features, fused, Window.gaussian(), exact_flat=True)
-    source_moments = [cached_moments(features, source, Window.gaussian(), exact_flat=True)
-                      for source in sources]
-    source_squares = [_mean_square(features, source, moments)
-                      for source, moments in zip(sources, source_moments)]
+    source_moments = [
+        cached_moments(features, source, Window.gaussian(), exact_flat=True) for source in sources
+    ]
+    source_squares = [
+        _mean_square(features, source, moments) for source, moments in zip(sources, source_moments)
+    ]
     # the covariances filtered whole (a Gaussian filter costs more in blocks), the rest in blocks
-    statistics = [WindowStatistics.from_moments(moments, fused_moments)
-                  for moments in source_moments]
+    statistics = [
+        WindowStatistics.from_moments(moments, fused_moments) for moments in source_moments
+    ]
 
     def yang_rows(rows: slice) -> np.ndarray:
         fused_mean = fused_moments.mean[rows]
         fused_square = fused_mean * fused_mean
         first_ssim, second_ssim = (
             ssim_map(pair.window_rows(rows), data_range, (square[rows], fused_square))
-            for pair, square in zip(statistics, source_squares))
+            for pair, square in zip(statistics, source_squares)
+        )
         return yang_combination(source_ssim[rows], first_ssim, second_ssim, weight[rows])
 
     return float(np.mean(map_in_blocks(yang_rows, fused_moments.mean.shape)))
@@ -644,13 +755,14 @@ def _liu_yang_sources(sources: tuple, features: FeatureCache) -> tuple[np.ndarra
     return source_ssim, weight
 
 
-def liu_yang_map(fused: np.ndarray, sources: Sequence[np.ndarray],
-                 features: FeatureCache) -> np.ndarray:
+def liu_yang_map(
+    fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
+) -> np.ndarray:
     """``metricYang.m``'s per-window values (NaN where σ_A² + σ_B² = 0 = σ_A², any SSIM(A, B))."""
     _two_sources("qy", sources)
-    source_ssim, weight = features.get("liu_yang_sources",
-                                       partial(_liu_yang_sources, features=features),
-                                       tuple(sources))
+    source_ssim, weight = features.get(
+        "liu_yang_sources", partial(_liu_yang_sources, features=features), tuple(sources)
+    )
 
     def yang_rows(rows: slice, ssim_maps: list[np.ndarray], _) -> np.ndarray:
         return yang_combination(source_ssim[rows], *ssim_maps, weight[rows])
@@ -658,9 +770,13 @@ def liu_yang_map(fused: np.ndarray, sources: Sequence[np.ndarray],
     return _liu_ssim_with_fused(features, fused, sources, yang_rows)
 
 
-@register_metric("qy", variant="liu2012", citation=f"{YANG_2008}; {LIU_2012_TPAMI}",
-                 summary="Liu's metricYang.m: 7×7 Gaussian SSIM with C1 = C2 = 2e-16, λ unguarded "
-                         "(NaN propagates)")
+@register_metric(
+    "qy",
+    variant="liu2012",
+    citation=f"{YANG_2008}; {LIU_2012_TPAMI}",
+    summary="Liu's metricYang.m: 7×7 Gaussian SSIM with C1 = C2 = 2e-16, λ unguarded "
+    "(NaN propagates)",
+)
 def qy_liu2012(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Q_Y as Liu's toolbox ``metricYang.m``: mean of :func:`liu_yang_map`.
 
@@ -679,9 +795,14 @@ def qy_liu2012(fused: np.ndarray, sources: Sequence[np.ndarray], features: Featu
     return float(np.mean(liu_yang_map(fused, sources, features)))
 
 
-@register_metric("qy", variant="mefb", colour=True, citation=f"{YANG_2008}; {MEFB_2021}",
-                 summary="MEFB's metricsQy.m: liu2012 with NaN windows left out, behind MEFB's "
-                         "colour wrapper (rounded rgb2gray)")
+@register_metric(
+    "qy",
+    variant="mefb",
+    colour=True,
+    citation=f"{YANG_2008}; {MEFB_2021}",
+    summary="MEFB's metricsQy.m: liu2012 with NaN windows left out, behind MEFB's "
+    "colour wrapper (rounded rgb2gray)",
+)
 def qy_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
     """Q_Y as MEFB's ``metricsQy.m``: :func:`liu_yang_map` averaged over its non-NaN windows.
 
@@ -695,6 +816,7 @@ def qy_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureC
     -------
     float
     """
+
     def single(fused_channel, source_channels):
         return np.nanmean(liu_yang_map(fused_channel, source_channels, features))
 

@@ -33,10 +33,12 @@ def _check_mask(target_mask: np.ndarray) -> None:
         raise InputError("the target mask is empty: there is no target to measure")
 
 
-@register_metric("target_contrast", direction="higher", kind="target", range=(0.0, 1.0),
-                 citation=LIU_2007_THESIS)
-def target_contrast(fused: np.ndarray, target_mask: np.ndarray, data_range: float,
-                    inner: int = 3, outer: int = 10) -> float:
+@register_metric(
+    "target_contrast", direction="higher", kind="target", range=(0.0, 1.0), citation=LIU_2007_THESIS
+)
+def target_contrast(
+    fused: np.ndarray, target_mask: np.ndarray, data_range: float, inner: int = 3, outer: int = 10
+) -> float:
     """Local target/background contrast: |mean(F over targets) − mean(F over a ring)| / L.
 
     Parameters
@@ -63,7 +65,9 @@ def target_contrast(fused: np.ndarray, target_mask: np.ndarray, data_range: floa
     """
     _check_mask(target_mask)
     if not 0 <= inner < outer:
-        raise InputError(f"target_contrast: need 0 <= inner < outer, got inner={inner}, outer={outer}")
+        raise InputError(
+            f"target_contrast: need 0 <= inner < outer, got inner={inner}, outer={outer}"
+        )
     near = ndimage.binary_dilation(target_mask, iterations=inner) if inner else target_mask
     ring = ndimage.binary_dilation(target_mask, iterations=outer) & ~near
     if not ring.any():
@@ -71,10 +75,20 @@ def target_contrast(fused: np.ndarray, target_mask: np.ndarray, data_range: floa
     return float(abs(fused[target_mask].mean() - fused[ring].mean()) / data_range)
 
 
-@register_metric("background_ssim", direction="higher", kind="target", range=(-1.0, 1.0),
-                 citation=LIU_2007_THESIS)
-def background_ssim(fused: np.ndarray, sources: list[np.ndarray], target_mask: np.ndarray,
-                    data_range: float, source: int = 0) -> float:
+@register_metric(
+    "background_ssim",
+    direction="higher",
+    kind="target",
+    range=(-1.0, 1.0),
+    citation=LIU_2007_THESIS,
+)
+def background_ssim(
+    fused: np.ndarray,
+    sources: list[np.ndarray],
+    target_mask: np.ndarray,
+    data_range: float,
+    source: int = 0,
+) -> float:
     """Mean SSIM between the fused image and one source over the windows touching no target.
 
     Parameters
@@ -108,7 +122,7 @@ def background_ssim(fused: np.ndarray, sources: list[np.ndarray], target_mask: n
     # a 'valid' window at map position (i, j) covers image rows i … i + 10 and columns j … j + 10
     touched = ndimage.maximum_filter(target_mask, size=WINDOW_SIZE, mode="constant")
     half = WINDOW_SIZE // 2
-    away = ~touched[half:target_mask.shape[0] - half, half:target_mask.shape[1] - half]
+    away = ~touched[half : target_mask.shape[0] - half, half : target_mask.shape[1] - half]
     if not away.any():
         raise InputError("background_ssim: every SSIM window touches a target")
     return float(similarity[away].mean())

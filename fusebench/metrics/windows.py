@@ -15,8 +15,8 @@ times slower.
 from __future__ import annotations
 
 import functools
+from collections.abc import Callable
 from dataclasses import dataclass
-from typing import Callable
 
 import numpy as np
 from numpy.lib.stride_tricks import as_strided
@@ -37,7 +37,7 @@ def _gaussian_kernel(size: int, sigma: float) -> np.ndarray:
     the maximum, so that step changes nothing.
     """
     offsets = np.arange(size) - (size - 1) / 2
-    kernel = np.exp(-offsets**2 / (2 * sigma**2))
+    kernel = np.exp(-(offsets**2) / (2 * sigma**2))
     return kernel / kernel.sum()
 
 
@@ -58,10 +58,11 @@ _LONG_KERNEL_TAPS = 12
 def _band_matrix(kernel: np.ndarray, rows: int, step: int = 1) -> np.ndarray:
     """The ``rows`` × ((``rows`` − 1)·``step`` + taps) matrix whose row i is ``kernel`` shifted
     by i·``step``: its product with as many consecutive image rows correlates them with
-    ``kernel`` down the columns, keeping every ``step``-th output row."""
+    ``kernel`` down the columns, keeping every ``step``-th output row.
+    """
     band = np.zeros((rows, (rows - 1) * step + kernel.size))
     for row in range(rows):
-        band[row, row * step:row * step + kernel.size] = kernel
+        band[row, row * step : row * step + kernel.size] = kernel
     return band
 
 
@@ -91,8 +92,9 @@ def gaussian_filter(image: np.ndarray, shape: str = "valid") -> np.ndarray:
     return separable_filter(image, GAUSSIAN_KERNEL, shape)
 
 
-def separable_filter(image: np.ndarray, kernel: np.ndarray, shape: str = "valid",
-                     step: int = 1) -> np.ndarray:
+def separable_filter(
+    image: np.ndarray, kernel: np.ndarray, shape: str = "valid", step: int = 1
+) -> np.ndarray:
     """``filter2(outer(kernel, kernel), image, shape)`` for an odd-length 1-D ``kernel``.
 
     Two 1-D passes: along the rows by ``ndimage.correlate1d``, then down the columns as
@@ -126,22 +128,28 @@ def separable_filter(image: np.ndarray, kernel: np.ndarray, shape: str = "valid"
     # the rows a last, partial block reads beyond the image (the band's zeros meet them too).
     padded = np.empty((max((blocks * block - 1) * step + taps, top + rows), cols))
     padded[:top] = 0.0
-    padded[top + rows:] = 0.0
-    ndimage.correlate1d(image, kernel, axis=1, mode="constant",
-                        output=padded[top:top + rows])
+    padded[top + rows :] = 0.0
+    ndimage.correlate1d(image, kernel, axis=1, mode="constant", output=padded[top : top + rows])
     if shape == "valid":
-        padded = padded[:, margin:cols - margin]
+        padded = padded[:, margin : cols - margin]
     if step > 1:
         padded = np.ascontiguousarray(padded[:, ::step])  # BLAS needs unit column stride
     row_step, col_step = padded.strides
-    row_blocks = as_strided(padded, (blocks, band.shape[1], padded.shape[1]),
-                            (row_step * block * step, row_step, col_step),
-                            writeable=False)
+    row_blocks = as_strided(
+        padded,
+        (blocks, band.shape[1], padded.shape[1]),
+        (row_step * block * step, row_step, col_step),
+        writeable=False,
+    )
     return np.matmul(band, row_blocks).reshape(-1, padded.shape[1])[:out_rows]
 
 
-def _sliding_runs(values: np.ndarray, length: int, axis: int,
-                  combine: Callable[[np.ndarray, np.ndarray], np.ndarray]) -> np.ndarray:
+def _sliding_runs(
+    values: np.ndarray,
+    length: int,
+    axis: int,
+    combine: Callable[[np.ndarray, np.ndarray], np.ndarray],
+) -> np.ndarray:
     """``combine`` reduced over every run of ``length`` consecutive entries along ``axis``.
 
     Built by doubling: runs of 1, 2, 4, … entries, combined by the binary digits of ``length``,
@@ -154,6 +162,7 @@ def _sliding_runs(values: np.ndarray, length: int, axis: int,
     ndarray
         ``values`` shortened to n − length + 1 along ``axis`` (the runs lying inside).
     """
+
     def part(array: np.ndarray, start: int, stop: int | None) -> np.ndarray:
         index = [slice(None)] * array.ndim
         index[axis] = slice(start, stop)
@@ -193,7 +202,7 @@ def box_sums(image: np.ndarray, size: int) -> np.ndarray:
     out = None
     for start in range(0, rows, _BOX_BLOCK):
         stop = min(start + _BOX_BLOCK, rows)
-        block = image[start:stop + size - 1]
+        block = image[start : stop + size - 1]
         along_rows = _sliding_runs(block, size, axis=1, combine=np.add)
         sums = _sliding_runs(along_rows, size, axis=0, combine=np.add)
         if out is None:
@@ -224,6 +233,7 @@ def flat_windows(image: np.ndarray, size: int) -> np.ndarray:
 
 
 # --- windows and moments -------------------------------------------------------------------------
+
 
 @dataclass(frozen=True)
 class Window:
@@ -307,8 +317,13 @@ class LocalMoments:
         if self.window.shape != "valid":
             raise ParameterError("blocks of window rows need 'valid' windows")
         image_rows = slice(rows.start, rows.stop + self.window.size - 1)
-        return LocalMoments(self.image[image_rows], self.window, self.mean[rows],
-                            self.variance[rows], None if self.flat is None else self.flat[rows])
+        return LocalMoments(
+            self.image[image_rows],
+            self.window,
+            self.mean[rows],
+            self.variance[rows],
+            None if self.flat is None else self.flat[rows],
+        )
 
 
 # Window rows per block in map_in_blocks (a multiple of separable_filter's column blocks, 16 or 8).
@@ -351,8 +366,10 @@ def local_moments(image: np.ndarray, window: Window, exact_flat: bool = False) -
     if image.ndim != 2:
         raise InputError(f"{size}×{size} windows need 2-D images, got shape {image.shape}")
     if window.shape == "valid" and min(image.shape) < size:
-        raise InputError(f"a {image.shape[0]}×{image.shape[1]} image is smaller than the "
-                         f"{size}×{size} window: 'valid' windows need at least {size}×{size}")
+        raise InputError(
+            f"a {image.shape[0]}×{image.shape[1]} image is smaller than the "
+            f"{size}×{size} window: 'valid' windows need at least {size}×{size}"
+        )
     mean = window.mean(image)
     variance = window.mean(image * image)
     variance -= mean * mean
@@ -373,8 +390,9 @@ def with_exact_flat(moments: LocalMoments) -> LocalMoments:
     return LocalMoments(moments.image, moments.window, moments.mean, variance, flat)
 
 
-def cached_moments(features: FeatureCache, image: np.ndarray, window: Window,
-                   exact_flat: bool = False) -> LocalMoments:
+def cached_moments(
+    features: FeatureCache, image: np.ndarray, window: Window, exact_flat: bool = False
+) -> LocalMoments:
     """:func:`local_moments` of an image through the feature cache.
 
     Feature ``"window_moments"``; with ``exact_flat``, ``"flat_window_moments"`` derived from
@@ -383,10 +401,12 @@ def cached_moments(features: FeatureCache, image: np.ndarray, window: Window,
     """
     if not exact_flat:
         return features.get("window_moments", local_moments, image, window=window)
-    return features.get("flat_window_moments",
-                        lambda image, window: with_exact_flat(cached_moments(features, image,
-                                                                             window)),
-                        image, window=window)
+    return features.get(
+        "flat_window_moments",
+        lambda image, window: with_exact_flat(cached_moments(features, image, window)),
+        image,
+        window=window,
+    )
 
 
 def local_covariance(first: LocalMoments, second: LocalMoments) -> np.ndarray:

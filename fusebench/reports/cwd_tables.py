@@ -14,7 +14,8 @@ over the samples with equal weight.
 
 from __future__ import annotations
 
-from typing import Any, Iterable, Sequence
+from collections.abc import Iterable, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -30,32 +31,48 @@ def _pairs(samples) -> list[tuple[np.ndarray, np.ndarray, np.ndarray, dict]]:
     pairs = []
     for sample in samples:
         if sample.target_mask is None:
-            raise InputError(f"cwd_tables: sample {sample.id!r} has no ground-truth target mask "
-                             "(meta['target_mask'])")
+            raise InputError(
+                f"cwd_tables: sample {sample.id!r} has no ground-truth target mask "
+                "(meta['target_mask'])"
+            )
         visible, infrared = sample.sources[0], sample.sources[1]
-        pairs.append((luminance(np.asarray(visible, float)), luminance(np.asarray(infrared, float)),
-                      np.asarray(sample.target_mask, bool), sample.meta))
+        pairs.append(
+            (
+                luminance(np.asarray(visible, float)),
+                luminance(np.asarray(infrared, float)),
+                np.asarray(sample.target_mask, bool),
+                sample.meta,
+            )
+        )
     if not pairs:
         raise InputError("cwd_tables needs at least one sample")
     return pairs
 
 
-def _mean_scores(pairs, clusters: int, clustering: str, options: dict[str, Any]) -> tuple[float, float]:
+def _mean_scores(
+    pairs, clusters: int, clustering: str, options: dict[str, Any]
+) -> tuple[float, float]:
     scores = []
     for visible, infrared, truth, meta in pairs:
         kwargs = dict(options)
         if "weapon" not in kwargs and "weapon" in meta:
             kwargs["weapon"] = meta["weapon"]
-        detection = detect_weapon(visible, infrared, clusters=int(clusters), clustering=clustering,
-                                  **kwargs)
+        detection = detect_weapon(
+            visible, infrared, clusters=int(clusters), clustering=clustering, **kwargs
+        )
         scores.append(accuracy_reliability(truth, detection.mask))
     accuracy, reliability = np.mean(np.asarray(scores, dtype=np.float64), axis=0)
     return float(accuracy), float(reliability)
 
 
-def cwd_tables(samples: Iterable, *, clusters: Sequence[int] = range(2, 9),
-               schemes: Sequence[str] = ("fcm", "kmeans", "gmm"),
-               scheme_clusters: int | str = 8, **options: Any) -> tuple[pd.DataFrame, pd.DataFrame]:
+def cwd_tables(
+    samples: Iterable,
+    *,
+    clusters: Sequence[int] = range(2, 9),
+    schemes: Sequence[str] = ("fcm", "kmeans", "gmm"),
+    scheme_clusters: int | str = 8,
+    **options: Any,
+) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Thesis tables 4.2 (cluster-number sweep, FCM) and 4.3 (clustering schemes).
 
     Parameters
@@ -86,16 +103,20 @@ def cwd_tables(samples: Iterable, *, clusters: Sequence[int] = range(2, 9),
     ks = [int(k) for k in clusters]
     if not ks or not list(schemes):
         raise InputError("cwd_tables needs at least one K and one clustering scheme")
-    sweep = pd.DataFrame([_mean_scores(pairs, k, "fcm", options) for k in ks],
-                         index=pd.Index(ks, name="K"), columns=SCORE_COLUMNS)
+    sweep = pd.DataFrame(
+        [_mean_scores(pairs, k, "fcm", options) for k in ks],
+        index=pd.Index(ks, name="K"),
+        columns=SCORE_COLUMNS,
+    )
     if scheme_clusters == "best":
         total = sweep["accuracy"] + sweep["reliability"]
         k_used = int(total.index[int(np.argmax(total.to_numpy()))])
     elif isinstance(scheme_clusters, (int, np.integer)) and not isinstance(scheme_clusters, bool):
         k_used = int(scheme_clusters)
     else:
-        raise ParameterError(f"cwd_tables: scheme_clusters must be an integer or 'best', "
-                             f"not {scheme_clusters!r}")
+        raise ParameterError(
+            f"cwd_tables: scheme_clusters must be an integer or 'best', not {scheme_clusters!r}"
+        )
     rows = []
     for scheme in schemes:
         if scheme == "fcm" and k_used in sweep.index:

@@ -11,8 +11,8 @@ Output is byte-for-byte reproducible (no timestamps in the metadata).
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import matplotlib
 import numpy as np
@@ -31,8 +31,14 @@ LITERAL_TEXT = {"text.usetex": False, "text.parse_math": False}
 _NOTE_SIZE = 8
 
 
-def bar_chart(mean: pd.DataFrame, std: pd.DataFrame, stem: Path, title: str = "",
-              directions: Mapping[str, str] | None = None, pdf: bool = True) -> list[Path]:
+def bar_chart(
+    mean: pd.DataFrame,
+    std: pd.DataFrame,
+    stem: Path,
+    title: str = "",
+    directions: Mapping[str, str] | None = None,
+    pdf: bool = True,
+) -> list[Path]:
     """Bar charts of metric means, one panel per metric, with standard deviations as error bars.
 
     Parameters
@@ -114,13 +120,14 @@ def cd_groups(mean_ranks: pd.Series, critical_difference: float) -> list[tuple[s
         # the last member of a run never moves left as the start moves right, so a run lies
         # inside an earlier one exactly when it ends no later than its predecessor
         if end > start and end > previous_end:
-            groups.append(tuple(names[start:end + 1]))
+            groups.append(tuple(names[start : end + 1]))
         previous_end = end
     return groups
 
 
-def cd_diagram(mean_ranks: pd.Series, critical_difference: float, stem: Path,
-               title: str = "", pdf: bool = True) -> list[Path]:
+def cd_diagram(
+    mean_ranks: pd.Series, critical_difference: float, stem: Path, title: str = "", pdf: bool = True
+) -> list[Path]:
     """Demšar's critical-difference diagram of mean ranks.
 
     An axis of ranks 1..k (best on the left); each algorithm is marked on it and joined to its
@@ -155,7 +162,9 @@ def cd_diagram(mean_ranks: pd.Series, critical_difference: float, stem: Path,
         return save_figure(_cd_figure(mean_ranks, critical_difference, title), stem, pdf)
 
 
-def agreement_heatmap(tau: pd.DataFrame, stem: Path, title: str = "", pdf: bool = True) -> list[Path]:
+def agreement_heatmap(
+    tau: pd.DataFrame, stem: Path, title: str = "", pdf: bool = True
+) -> list[Path]:
     """Heat map of the agreement between metrics (e.g. Kendall's τ of their rankings).
 
     Parameters
@@ -182,8 +191,14 @@ def agreement_heatmap(tau: pd.DataFrame, stem: Path, title: str = "", pdf: bool 
         return save_figure(_heatmap_figure(tau, title), stem, pdf)
 
 
-def image_grid(images: Sequence[tuple[str, np.ndarray]], stem: Path, data_range: float = 255,
-               title: str = "", columns: int = 4, pdf: bool = True) -> list[Path]:
+def image_grid(
+    images: Sequence[tuple[str, np.ndarray]],
+    stem: Path,
+    data_range: float = 255,
+    title: str = "",
+    columns: int = 4,
+    pdf: bool = True,
+) -> list[Path]:
     """Labelled grid of images, e.g. the sources followed by each algorithm's fused image.
 
     All images share one fixed intensity scale, so they can be compared: grey images are drawn
@@ -219,8 +234,13 @@ def image_grid(images: Sequence[tuple[str, np.ndarray]], stem: Path, data_range:
         return save_figure(_image_grid_figure(images, data_range, title, columns), stem, pdf)
 
 
-def surface_views(images: Sequence[tuple[str, np.ndarray]], stem: Path, title: str = "",
-                  max_side: int = 64, pdf: bool = True) -> list[Path]:
+def surface_views(
+    images: Sequence[tuple[str, np.ndarray]],
+    stem: Path,
+    title: str = "",
+    max_side: int = 64,
+    pdf: bool = True,
+) -> list[Path]:
     """3-D surface plots of small grey images (intensity as height), one panel per image.
 
     Meant for toy inputs such as the bar images of the thesis' fig. 3.3; all panels share one
@@ -271,15 +291,19 @@ def _grid_shape(count: int, columns: int) -> tuple[int, int]:
     return math.ceil(count / columns), columns
 
 
-def _bar_figure(mean: pd.DataFrame, std: pd.DataFrame, title: str,
-                directions: Mapping[str, str] | None) -> Figure:
+def _bar_figure(
+    mean: pd.DataFrame, std: pd.DataFrame, title: str, directions: Mapping[str, str] | None
+) -> Figure:
     """The figure of :func:`bar_chart`."""
     if mean.empty:
         raise InputError("bar_chart needs at least one metric and one algorithm")
-    if mean.shape != std.shape or not (mean.index.equals(std.index)
-                                       and mean.columns.equals(std.columns)):
-        raise InputError(f"bar_chart: std ({std.shape[0]}×{std.shape[1]}) must have the metrics "
-                         f"and algorithms of mean ({mean.shape[0]}×{mean.shape[1]})")
+    if mean.shape != std.shape or not (
+        mean.index.equals(std.index) and mean.columns.equals(std.columns)
+    ):
+        raise InputError(
+            f"bar_chart: std ({std.shape[0]}×{std.shape[1]}) must have the metrics "
+            f"and algorithms of mean ({mean.shape[0]}×{mean.shape[1]})"
+        )
     means = mean.to_numpy(dtype=float)
     stds = std.to_numpy(dtype=float)
     if (stds < 0).any():
@@ -288,8 +312,10 @@ def _bar_figure(mean: pd.DataFrame, std: pd.DataFrame, title: str,
     directions = {} if directions is None else dict(directions)
     for metric, direction in directions.items():
         if direction not in DIRECTION_NOTES:
-            raise ParameterError(f"direction of metric {metric!r} is {direction!r}; "
-                                 f"expected one of {sorted(DIRECTION_NOTES)}")
+            raise ParameterError(
+                f"direction of metric {metric!r} is {direction!r}; "
+                f"expected one of {sorted(DIRECTION_NOTES)}"
+            )
 
     algorithms = [str(name) for name in mean.columns]
     positions = np.arange(len(algorithms))
@@ -304,16 +330,23 @@ def _bar_figure(mean: pd.DataFrame, std: pd.DataFrame, title: str,
         _bar_panel(ax, means[i], stds[i], positions, colours)
         note = DIRECTION_NOTES.get(directions.get(metric), "")
         ax.set_title(f"{metric} {note}".strip(), fontsize=10)
-        ax.set_xticks(positions, labels=algorithms, rotation=45, ha="right",
-                      rotation_mode="anchor", fontsize=8)
+        ax.set_xticks(
+            positions,
+            labels=algorithms,
+            rotation=45,
+            ha="right",
+            rotation_mode="anchor",
+            fontsize=8,
+        )
         ax.set_xlim(-0.6, len(algorithms) - 0.4)
     if title:
         fig.suptitle(title)
     return fig
 
 
-def _bar_panel(ax, values: np.ndarray, errors: np.ndarray, positions: np.ndarray,
-               colours: np.ndarray) -> None:
+def _bar_panel(
+    ax, values: np.ndarray, errors: np.ndarray, positions: np.ndarray, colours: np.ndarray
+) -> None:
     """Draw one metric's bars; infinite bars are clipped at the panel's edge."""
     finite = np.isfinite(values)
     spread = np.where(finite & np.isfinite(errors), errors, 0.0)
@@ -330,16 +363,36 @@ def _bar_panel(ax, values: np.ndarray, errors: np.ndarray, positions: np.ndarray
 
     ax.bar(positions[finite], values[finite], color=colours[finite])
     with_error = finite & np.isfinite(errors)
-    ax.errorbar(positions[with_error], values[with_error], yerr=errors[with_error], fmt="none",
-                ecolor="black", elinewidth=1, capsize=3)
+    ax.errorbar(
+        positions[with_error],
+        values[with_error],
+        yerr=errors[with_error],
+        fmt="none",
+        ecolor="black",
+        elinewidth=1,
+        capsize=3,
+    )
     for sign, edge, text, align in ((1, high, "inf", "top"), (-1, low, "-inf", "bottom")):
         infinite = values == sign * np.inf
         if infinite.any():
-            ax.bar(positions[infinite], edge, color=colours[infinite], alpha=0.5, hatch="//",
-                   edgecolor="black", linewidth=0.5)
+            ax.bar(
+                positions[infinite],
+                edge,
+                color=colours[infinite],
+                alpha=0.5,
+                hatch="//",
+                edgecolor="black",
+                linewidth=0.5,
+            )
             for x in positions[infinite]:
-                ax.text(x, edge - sign * 0.02 * (high - low), text, ha="center", va=align,
-                        fontsize=_NOTE_SIZE)
+                ax.text(
+                    x,
+                    edge - sign * 0.02 * (high - low),
+                    text,
+                    ha="center",
+                    va=align,
+                    fontsize=_NOTE_SIZE,
+                )
     for x in positions[np.isnan(values)]:
         ax.text(x, 0.0, "n/a", ha="center", va="bottom", fontsize=_NOTE_SIZE, color="dimgrey")
     ax.axhline(0.0, color="black", linewidth=0.6)
@@ -384,8 +437,9 @@ def _cd_figure(mean_ranks: pd.Series, critical_difference: float, title: str) ->
     bottom = first_row - row * (max(half, count - half) - 1) - 0.3
     top = 1.1
     # the constrained layout makes room for the labels drawn outside the axes
-    fig = Figure(figsize=(max(4.0, 0.8 * (right - left)), 0.9 * (top - bottom)),
-                 layout="constrained")
+    fig = Figure(
+        figsize=(max(4.0, 0.8 * (right - left)), 0.9 * (top - bottom)), layout="constrained"
+    )
     ax = fig.add_subplot()
     ax.set_axis_off()
     ax.set_xlim(left, right)
@@ -407,8 +461,14 @@ def _cd_figure(mean_ranks: pd.Series, critical_difference: float, title: str) ->
     positions = dict(zip(names, values))
     for i, group in enumerate(groups):
         y = group_top - 0.2 * i
-        ax.plot([positions[group[0]] - 0.05, positions[group[-1]] + 0.05], [y, y],
-                color="black", linewidth=4, solid_capstyle="butt", clip_on=False)
+        ax.plot(
+            [positions[group[0]] - 0.05, positions[group[-1]] + 0.05],
+            [y, y],
+            color="black",
+            linewidth=4,
+            solid_capstyle="butt",
+            clip_on=False,
+        )
 
     # the best on the top row at the left, the worst on the top row at the right, so that no
     # elbow crosses another
@@ -430,8 +490,10 @@ def _heatmap_figure(tau: pd.DataFrame, title: str) -> Figure:
     """The figure of :func:`agreement_heatmap`."""
     values = tau.to_numpy(dtype=float)
     if values.size == 0 or values.shape[0] != values.shape[1]:
-        raise InputError(f"agreement_heatmap needs a non-empty square matrix, not "
-                         f"{values.shape[0]}×{values.shape[1]}")
+        raise InputError(
+            f"agreement_heatmap needs a non-empty square matrix, not "
+            f"{values.shape[0]}×{values.shape[1]}"
+        )
     known = ~np.isnan(values)
     # a little slack for rounding in correlations computed elsewhere
     if (np.abs(values[known]) > 1 + 1e-9).any():
@@ -450,8 +512,14 @@ def _heatmap_figure(tau: pd.DataFrame, title: str) -> Figure:
             # white on the dark ends of the colour map
             text, colour = f"{value:.2f}", "white" if abs(value) > 0.6 else "black"
         ax.text(j, i, text, ha="center", va="center", fontsize=8, color=colour)
-    ax.set_xticks(range(count), labels=[str(c) for c in tau.columns], rotation=45, ha="right",
-                  rotation_mode="anchor", fontsize=8)
+    ax.set_xticks(
+        range(count),
+        labels=[str(c) for c in tau.columns],
+        rotation=45,
+        ha="right",
+        rotation_mode="anchor",
+        fontsize=8,
+    )
     ax.set_yticks(range(count), labels=[str(r) for r in tau.index], fontsize=8)
     fig.colorbar(image, ax=ax, shrink=0.8)
     if title:
@@ -459,8 +527,9 @@ def _heatmap_figure(tau: pd.DataFrame, title: str) -> Figure:
     return fig
 
 
-def _checked_images(images: Sequence[tuple[str, np.ndarray]], function: str
-                    ) -> list[tuple[str, np.ndarray]]:
+def _checked_images(
+    images: Sequence[tuple[str, np.ndarray]], function: str
+) -> list[tuple[str, np.ndarray]]:
     """(label, float array) pairs; refuses an empty sequence."""
     checked = [(str(label), np.asarray(image, dtype=float)) for label, image in images]
     if not checked:
@@ -468,8 +537,9 @@ def _checked_images(images: Sequence[tuple[str, np.ndarray]], function: str
     return checked
 
 
-def _image_grid_figure(images: Sequence[tuple[str, np.ndarray]], data_range: float, title: str,
-                       columns: int) -> Figure:
+def _image_grid_figure(
+    images: Sequence[tuple[str, np.ndarray]], data_range: float, title: str, columns: int
+) -> Figure:
     """The figure of :func:`image_grid`."""
     images = _checked_images(images, "image_grid")
     if not (math.isfinite(data_range) and data_range > 0):
@@ -478,8 +548,9 @@ def _image_grid_figure(images: Sequence[tuple[str, np.ndarray]], data_range: flo
         raise ParameterError(f"columns must be at least 1, not {columns}")
     for label, image in images:
         if not (image.ndim == 2 or (image.ndim == 3 and image.shape[2] == 3)):
-            raise InputError(f"image {label!r} has shape {image.shape}; "
-                             "expected (H, W) grey or (H, W, 3) RGB")
+            raise InputError(
+                f"image {label!r} has shape {image.shape}; expected (H, W) grey or (H, W, 3) RGB"
+            )
 
     rows, columns = _grid_shape(len(images), columns)
     aspect = max(image.shape[0] / image.shape[1] for _, image in images)
@@ -498,18 +569,20 @@ def _image_grid_figure(images: Sequence[tuple[str, np.ndarray]], data_range: flo
     return fig
 
 
-def _surface_figure(images: Sequence[tuple[str, np.ndarray]], title: str, max_side: int
-                    ) -> Figure:
+def _surface_figure(images: Sequence[tuple[str, np.ndarray]], title: str, max_side: int) -> Figure:
     """The figure of :func:`surface_views`."""
     images = _checked_images(images, "surface_views")
     for label, image in images:
         if image.ndim != 2:
-            raise InputError(f"surface_views needs grey (H, W) images; {label!r} has shape "
-                             f"{image.shape}")
+            raise InputError(
+                f"surface_views needs grey (H, W) images; {label!r} has shape {image.shape}"
+            )
         if max(image.shape) > max_side or min(image.shape) < 2:
-            raise InputError(f"surface_views is meant for toy images with sides of 2 to "
-                             f"{max_side} pixels; {label!r} is {image.shape[0]}×{image.shape[1]} "
-                             "(crop or downsample it, or raise max_side)")
+            raise InputError(
+                f"surface_views is meant for toy images with sides of 2 to "
+                f"{max_side} pixels; {label!r} is {image.shape[0]}×{image.shape[1]} "
+                "(crop or downsample it, or raise max_side)"
+            )
 
     # one height scale for all panels, so that they compare
     low = min(float(np.nanmin(image)) for _, image in images)
@@ -520,9 +593,19 @@ def _surface_figure(images: Sequence[tuple[str, np.ndarray]], title: str, max_si
     fig = Figure(figsize=(3.4 * columns, 3.2 * rows), layout="constrained")
     for i, (label, image) in enumerate(images):
         ax = fig.add_subplot(rows, columns, i + 1, projection="3d")
-        y, x = np.mgrid[0:image.shape[0], 0:image.shape[1]]
-        ax.plot_surface(x, y, image, cmap="viridis", vmin=low, vmax=high, rstride=1, cstride=1,
-                        linewidth=0, antialiased=False)
+        y, x = np.mgrid[0 : image.shape[0], 0 : image.shape[1]]
+        ax.plot_surface(
+            x,
+            y,
+            image,
+            cmap="viridis",
+            vmin=low,
+            vmax=high,
+            rstride=1,
+            cstride=1,
+            linewidth=0,
+            antialiased=False,
+        )
         ax.set_zlim(low, high)
         ax.set_title(label, fontsize=9)
         ax.set_xlabel("x", fontsize=8)
@@ -533,9 +616,16 @@ def _surface_figure(images: Sequence[tuple[str, np.ndarray]], title: str, max_si
     return fig
 
 
-def scatter_fit(metric_values: Sequence[float], scores: Sequence[float], fit: Fit, stem: Path,
-                title: str = "", xlabel: str = "metric value", ylabel: str = "subjective score",
-                pdf: bool = True) -> list[Path]:
+def scatter_fit(
+    metric_values: Sequence[float],
+    scores: Sequence[float],
+    fit: Fit,
+    stem: Path,
+    title: str = "",
+    xlabel: str = "metric value",
+    ylabel: str = "subjective score",
+    pdf: bool = True,
+) -> list[Path]:
     """Scatter plot of subjective scores against a metric, with its fitted curve (docs/reports.md).
 
     Parameters
@@ -564,11 +654,19 @@ def scatter_fit(metric_values: Sequence[float], scores: Sequence[float], fit: Fi
         ``metric_values`` and ``scores`` of different lengths.
     """
     with matplotlib.rc_context(LITERAL_TEXT):
-        return save_figure(_scatter_figure(metric_values, scores, fit, title, xlabel, ylabel), stem, pdf)
+        return save_figure(
+            _scatter_figure(metric_values, scores, fit, title, xlabel, ylabel), stem, pdf
+        )
 
 
-def _scatter_figure(metric_values: Sequence[float], scores: Sequence[float], fit: Fit, title: str,
-                    xlabel: str, ylabel: str) -> Figure:
+def _scatter_figure(
+    metric_values: Sequence[float],
+    scores: Sequence[float],
+    fit: Fit,
+    title: str,
+    xlabel: str,
+    ylabel: str,
+) -> Figure:
     """The figure of :func:`scatter_fit`."""
     x = np.asarray(metric_values, dtype=float).ravel()
     y = np.asarray(scores, dtype=float).ravel()
@@ -581,14 +679,23 @@ def _scatter_figure(metric_values: Sequence[float], scores: Sequence[float], fit
     ax = fig.add_subplot()
     ax.scatter(x, y, s=14, color="tab:blue", alpha=0.75, label=f"images (n = {x.size})")
     if x.size == 0:
-        ax.text(0.5, 0.5, "no image with both a metric value and a score", ha="center",
-                va="center", transform=ax.transAxes, fontsize=_NOTE_SIZE, color="dimgrey")
+        ax.text(
+            0.5,
+            0.5,
+            "no image with both a metric value and a score",
+            ha="center",
+            va="center",
+            transform=ax.transAxes,
+            fontsize=_NOTE_SIZE,
+            color="dimgrey",
+        )
     elif fit.model == "none":
         ax.plot([], [], " ", label="no curve fitted")
     else:
         curve = np.linspace(x.min(), x.max(), 200)
-        ax.plot(curve, predict(fit, curve), color="tab:red", linewidth=1.5,
-                label=f"fitted {fit.model}")
+        ax.plot(
+            curve, predict(fit, curve), color="tab:red", linewidth=1.5, label=f"fitted {fit.model}"
+        )
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, linewidth=0.4, alpha=0.5)
@@ -630,29 +737,50 @@ def _registration_figure(registration, title: str) -> Figure:
     from matplotlib.ticker import MaxNLocator
 
     per_frame = list(registration.per_frame)
-    estimates = np.array([entry["estimate"] for entry in per_frame if entry.get("estimate")],
-                         dtype=float).reshape(-1, 3)
+    estimates = np.array(
+        [entry["estimate"] for entry in per_frame if entry.get("estimate")], dtype=float
+    ).reshape(-1, 3)
     final = (registration.scale, registration.dx, registration.dy)
     least = tuple(registration.least_squares)
 
     fig = Figure(figsize=(9.0, 6.4), layout="constrained")
-    axes = fig.subplot_mosaic([["k", "dx", "dy"], ["path", "path", "path"]],
-                              height_ratios=[1.0, 1.3])
+    axes = fig.subplot_mosaic(
+        [["k", "dx", "dy"], ["path", "path", "path"]], height_ratios=[1.0, 1.3]
+    )
     labels = {"k": "scale k", "dx": "Δx (px)", "dy": "Δy (px)"}
     for column, key in enumerate(("k", "dx", "dy")):
         ax = axes[key]
         values = estimates[:, column]
         values = values[np.isfinite(values)]
         if values.size:
-            ax.hist(values, bins=min(10, max(3, values.size)), color="tab:blue", alpha=0.7,
-                    label=f"per frame pair (n = {values.size})")
+            ax.hist(
+                values,
+                bins=min(10, max(3, values.size)),
+                color="tab:blue",
+                alpha=0.7,
+                label=f"per frame pair (n = {values.size})",
+            )
         else:
-            ax.text(0.5, 0.5, "no per-frame estimate", ha="center", va="center",
-                    transform=ax.transAxes, fontsize=_NOTE_SIZE, color="dimgrey")
-        ax.axvline(final[column], color="tab:red", linewidth=1.5,
-                   label=f"final {final[column]:.4g}")
-        ax.axvline(least[column], color="black", linewidth=1.0, linestyle="--",
-                   label=f"least squares {least[column]:.4g}")
+            ax.text(
+                0.5,
+                0.5,
+                "no per-frame estimate",
+                ha="center",
+                va="center",
+                transform=ax.transAxes,
+                fontsize=_NOTE_SIZE,
+                color="dimgrey",
+            )
+        ax.axvline(
+            final[column], color="tab:red", linewidth=1.5, label=f"final {final[column]:.4g}"
+        )
+        ax.axvline(
+            least[column],
+            color="black",
+            linewidth=1.0,
+            linestyle="--",
+            label=f"least squares {least[column]:.4g}",
+        )
         ax.set_xlabel(labels[key])
         ax.set_ylabel("frame pairs")
         ax.yaxis.set_major_locator(MaxNLocator(integer=True))
@@ -660,20 +788,45 @@ def _registration_figure(registration, title: str) -> Figure:
 
     ax = axes["path"]
     cos, sin = math.cos(registration.rotation), math.sin(registration.rotation)
-    ir_points = np.array([entry["ir_head"] for entry in per_frame if entry.get("ir_head")],
-                         dtype=float).reshape(-1, 2)
-    eo_points = np.array([entry["eo_head"] for entry in per_frame if entry.get("eo_head")],
-                         dtype=float).reshape(-1, 2)
-    mapped = np.column_stack([
-        registration.scale * (cos * eo_points[:, 0] - sin * eo_points[:, 1]) + registration.dx,
-        registration.scale * (sin * eo_points[:, 0] + cos * eo_points[:, 1]) + registration.dy])
-    ax.plot(ir_points[:, 0], ir_points[:, 1], "o-", color="tab:orange", markersize=5,
-            label="IR head-top")
-    ax.plot(mapped[:, 0], mapped[:, 1], "x--", color="tab:blue", markersize=6,
-            label="EO head-top mapped to IR")
+    ir_points = np.array(
+        [entry["ir_head"] for entry in per_frame if entry.get("ir_head")], dtype=float
+    ).reshape(-1, 2)
+    eo_points = np.array(
+        [entry["eo_head"] for entry in per_frame if entry.get("eo_head")], dtype=float
+    ).reshape(-1, 2)
+    mapped = np.column_stack(
+        [
+            registration.scale * (cos * eo_points[:, 0] - sin * eo_points[:, 1]) + registration.dx,
+            registration.scale * (sin * eo_points[:, 0] + cos * eo_points[:, 1]) + registration.dy,
+        ]
+    )
+    ax.plot(
+        ir_points[:, 0],
+        ir_points[:, 1],
+        "o-",
+        color="tab:orange",
+        markersize=5,
+        label="IR head-top",
+    )
+    ax.plot(
+        mapped[:, 0],
+        mapped[:, 1],
+        "x--",
+        color="tab:blue",
+        markersize=6,
+        label="EO head-top mapped to IR",
+    )
     if not len(ir_points) and not len(eo_points):
-        ax.text(0.5, 0.5, "no head-top found", ha="center", va="center", transform=ax.transAxes,
-                fontsize=_NOTE_SIZE, color="dimgrey")
+        ax.text(
+            0.5,
+            0.5,
+            "no head-top found",
+            ha="center",
+            va="center",
+            transform=ax.transAxes,
+            fontsize=_NOTE_SIZE,
+            color="dimgrey",
+        )
     ax.invert_yaxis()
     ax.set_aspect("equal", adjustable="datalim")
     ax.set_xlabel("x (IR column, px)")

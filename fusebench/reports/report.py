@@ -111,8 +111,10 @@ def build_report(run_dir: str | Path, alpha: float = 0.05, surfaces: bool = Fals
         run = runs[-1]
         results = store.results(run["run_id"])
         kept = store.kept_images()
-        keys = store.db.execute("SELECT DISTINCT dataset, sample, algorithm, fusion_key FROM planned "
-                                "WHERE run_id = ?", (run["run_id"],)).fetchall()
+        keys = store.db.execute(
+            "SELECT DISTINCT dataset, sample, algorithm, fusion_key FROM planned WHERE run_id = ?",
+            (run["run_id"],),
+        ).fetchall()
     provenance = json.loads(run.pop("provenance") or "{}")
     run.pop("suite_text", None)
     manifest = _manifest(run_dir)
@@ -129,19 +131,29 @@ def build_report(run_dir: str | Path, alpha: float = 0.05, surfaces: bool = Fals
     for dataset, rows in results.groupby("dataset", sort=False):
         if not (rows["status"] == "ok").any():
             continue
-        samples = [(str(sample), build_tables(sample_rows, metrics=metrics)[0])
-                   for sample, sample_rows in rows.groupby("sample", sort=False)]
+        samples = [
+            (str(sample), build_tables(sample_rows, metrics=metrics)[0])
+            for sample, sample_rows in rows.groupby("sample", sort=False)
+        ]
         # a configuration that failed everywhere has nothing to rank: left out of the statistics
-        scored = rows.groupby("algorithm", sort=False)["status"].transform(lambda s: (s == "ok").any())
+        scored = rows.groupby("algorithm", sort=False)["status"].transform(
+            lambda s: (s == "ok").any()
+        )
         detection = None
         if detects:
             loaded[dataset] = _dataset_samples(run_dir, str(dataset))
             with_truth = [s for s in loaded[dataset].values() if s.target_mask is not None]
             if with_truth:
                 detection = cwd_tables(with_truth)
-        datasets.append(DatasetReport(str(dataset), tables[dataset], samples,
-                                      summarise(rows[scored], alpha=alpha, metrics=metrics),
-                                      detection))
+        datasets.append(
+            DatasetReport(
+                str(dataset),
+                tables[dataset],
+                samples,
+                summarise(rows[scored], alpha=alpha, metrics=metrics),
+                detection,
+            )
+        )
     fused: dict[tuple[str, str], list[tuple[str, Path]]] = {}
     for dataset, sample, algorithm, key in keys:
         if key in kept and (run_dir / kept[key][0]).is_file():
@@ -159,15 +171,17 @@ def _manifest(run_dir: Path) -> dict[str, Any]:
 
 def recorded_metrics(manifest: dict[str, Any]) -> dict[tuple[str, str], dict[str, Any]] | None:
     """(name, variant) → the manifest's record of each metric, or None when the manifest does
-    not record their directions (runs made before it did)."""
+    not record their directions (runs made before it did).
+    """
     records = manifest.get("metrics", [])
     if not records or any("direction" not in record for record in records):
         return None
     return {(record["name"], record["variant"]): record for record in records}
 
 
-def sample_images(report: Report, dataset: str, sample: str
-                  ) -> tuple[list[tuple[str, np.ndarray]], float]:
+def sample_images(
+    report: Report, dataset: str, sample: str
+) -> tuple[list[tuple[str, np.ndarray]], float]:
     """A sample's sources and kept fused images, labelled, with their data range (image grids).
 
     The sources come from the dataset as ``suite.json`` describes it (generated data is rebuilt,
@@ -200,8 +214,9 @@ def _dataset_samples(run_dir: Path, dataset: str) -> dict:
     return {s.id: s for s in samples}
 
 
-def dataset_figures(report: Report, index: int, dataset: DatasetReport, folder: Path,
-                    pdf: bool = True) -> list[tuple[str, str, list[Path]]]:
+def dataset_figures(
+    report: Report, index: int, dataset: DatasetReport, folder: Path, pdf: bool = True
+) -> list[tuple[str, str, list[Path]]]:
     """(kind, caption, paths) of a dataset's figures, drawn into ``folder``.
 
     Kinds: ``"plot"`` (bar chart, CD diagram when the Friedman test applies, agreement heat map)
@@ -211,29 +226,70 @@ def dataset_figures(report: Report, index: int, dataset: DatasetReport, folder: 
     """
     name, summary = dataset.dataset, dataset.summary
     stem = Path(folder) / f"dataset-{index}"
-    figures = [("plot", f"mean scores ± std, {name}",
-                bar_chart(summary.mean, summary.std, stem.with_name(f"{stem.name}-means"),
-                          title=name, directions=dict(dataset.table.directions), pdf=pdf))]
+    figures = [
+        (
+            "plot",
+            f"mean scores ± std, {name}",
+            bar_chart(
+                summary.mean,
+                summary.std,
+                stem.with_name(f"{stem.name}-means"),
+                title=name,
+                directions=dict(dataset.table.directions),
+                pdf=pdf,
+            ),
+        )
+    ]
     if summary.friedman is not None:
-        figures.append(("plot", f"critical-difference diagram (Nemenyi, α = "
-                                f"{summary.friedman.alpha:g}), {name}",
-                        cd_diagram(summary.mean_ranks, summary.friedman.critical_difference,
-                                   stem.with_name(f"{stem.name}-cd"), title=name, pdf=pdf)))
-    figures.append(("plot", f"agreement between metrics (Kendall's τ), {name}",
-                    agreement_heatmap(summary.agreement, stem.with_name(f"{stem.name}-agreement"),
-                                      title=name, pdf=pdf)))
+        figures.append(
+            (
+                "plot",
+                f"critical-difference diagram (Nemenyi, α = {summary.friedman.alpha:g}), {name}",
+                cd_diagram(
+                    summary.mean_ranks,
+                    summary.friedman.critical_difference,
+                    stem.with_name(f"{stem.name}-cd"),
+                    title=name,
+                    pdf=pdf,
+                ),
+            )
+        )
+    figures.append(
+        (
+            "plot",
+            f"agreement between metrics (Kendall's τ), {name}",
+            agreement_heatmap(
+                summary.agreement, stem.with_name(f"{stem.name}-agreement"), title=name, pdf=pdf
+            ),
+        )
+    )
     for position, (sample, _) in enumerate(dataset.samples[:GRID_SAMPLES]):
         images, data_range = sample_images(report, name, sample)
         if not images:
             continue
         sample_stem = stem.with_name(f"{stem.name}-sample-{position}")
-        figures.append(("images", f"sources and fused images, {name} / {sample}",
-                        image_grid(images, sample_stem, data_range=data_range,
-                                   title=f"{name} / {sample}", pdf=pdf)))
+        figures.append(
+            (
+                "images",
+                f"sources and fused images, {name} / {sample}",
+                image_grid(
+                    images, sample_stem, data_range=data_range, title=f"{name} / {sample}", pdf=pdf
+                ),
+            )
+        )
         grey = [(label, image) for label, image in images if image.ndim == 2]
         if report.surfaces and grey and max(max(image.shape) for _, image in grey) <= SURFACE_SIDE:
-            figures.append(("images", f"surface views, {name} / {sample}",
-                            surface_views(grey, sample_stem.with_name(sample_stem.name + "-surfaces"),
-                                          title=f"{name} / {sample}", max_side=SURFACE_SIDE,
-                                          pdf=pdf)))
+            figures.append(
+                (
+                    "images",
+                    f"surface views, {name} / {sample}",
+                    surface_views(
+                        grey,
+                        sample_stem.with_name(sample_stem.name + "-surfaces"),
+                        title=f"{name} / {sample}",
+                        max_side=SURFACE_SIDE,
+                        pdf=pdf,
+                    ),
+                )
+            )
     return figures

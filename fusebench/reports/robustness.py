@@ -11,8 +11,8 @@ against) are in :mod:`fusebench.studies.robustness`.
 from __future__ import annotations
 
 import json
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Mapping, Sequence
 
 import matplotlib
 import numpy as np
@@ -29,7 +29,9 @@ from .report import MISSING
 CONDITION = ["shift", "scale", "algorithm", "metric"]  # what identifies a condition's value
 
 
-def misregistration_figure(frame: pd.DataFrame, stem, title: str = "", pdf: bool = True) -> list[Path]:
+def misregistration_figure(
+    frame: pd.DataFrame, stem, title: str = "", pdf: bool = True
+) -> list[Path]:
     """Metric against misregistration, one line per algorithm, one column per metric.
 
     The first row plots the metrics against the shift at the smallest scale change (0), the
@@ -65,8 +67,10 @@ def _slices(frame: pd.DataFrame) -> list[tuple[str, pd.DataFrame, float]]:
 def embedded_figure(frame: pd.DataFrame, title: str) -> Figure:
     metrics = list(dict.fromkeys(frame["metric"]))
     algorithms = list(dict.fromkeys(frame["algorithm"]))
-    labels = {"shift": "shift (px, x and y; scale change {:g})",
-              "scale": "scale change s (×(1+s); shift {:g} px)"}
+    labels = {
+        "shift": "shift (px, x and y; scale change {:g})",
+        "scale": "scale change s (×(1+s); shift {:g} px)",
+    }
     panels = [(axis, rows, labels[axis].format(base)) for axis, rows, base in _slices(frame)]
     if not panels:
         panels.append(("shift", frame, "shift (px)"))
@@ -122,11 +126,15 @@ def mean_study(frame: pd.DataFrame) -> pd.DataFrame:
         raise InputError("mean_study needs a non-empty study")
     groups = frame.groupby(CONDITION, sort=False)["value"]
     if groups.size().nunique() > 1:
-        raise InputError("the samples' studies cover different conditions; mean_study needs the "
-                         "same shifts, scales, algorithms and metrics for every sample")
+        raise InputError(
+            "the samples' studies cover different conditions; mean_study needs the "
+            "same shifts, scales, algorithms and metrics for every sample"
+        )
     mean = groups.agg(lambda values: values.mean(skipna=False)).reset_index()
-    registered = mean[(mean["shift"].abs() == mean["shift"].abs().min())
-                      & (mean["scale"].abs() == mean["scale"].abs().min())]
+    registered = mean[
+        (mean["shift"].abs() == mean["shift"].abs().min())
+        & (mean["scale"].abs() == mean["scale"].abs().min())
+    ]
     pairs = pd.MultiIndex.from_frame(mean[["algorithm", "metric"]])
     base = registered.set_index(["algorithm", "metric"])["value"].reindex(pairs).to_numpy()
     with np.errstate(divide="ignore", invalid="ignore"):
@@ -163,10 +171,12 @@ def relative_drops(mean: pd.DataFrame) -> pd.DataFrame:
 def condition_table(mean: pd.DataFrame, metric: str) -> pd.DataFrame:
     """One metric's mean values: rows ``(shift, scale)``, columns algorithms, in the study's order."""
     rows = mean[mean["metric"] == metric]
-    conditions = pd.MultiIndex.from_tuples(list(dict.fromkeys(zip(rows["shift"], rows["scale"]))),
-                                           names=["shift", "scale"])
-    return (rows.pivot(index=["shift", "scale"], columns="algorithm", values="value")
-            .reindex(index=conditions, columns=list(dict.fromkeys(rows["algorithm"]))))
+    conditions = pd.MultiIndex.from_tuples(
+        list(dict.fromkeys(zip(rows["shift"], rows["scale"]))), names=["shift", "scale"]
+    )
+    return rows.pivot(index=["shift", "scale"], columns="algorithm", values="value").reindex(
+        index=conditions, columns=list(dict.fromkeys(rows["algorithm"]))
+    )
 
 
 def _percent(scale: float) -> str:
@@ -177,20 +187,24 @@ def _description(dataset: str, samples: Sequence[str], margins: Sequence[int]) -
     low, high = min(margins), max(margins)
     margin = f"{low} px" if low == high else f"{low}–{high} px (by image size)"
     plural = "" if len(samples) == 1 else "s"
-    return (f"Mean over {len(samples)} sample{plural} of {dataset}. The second source is shifted "
-            f"by t px in x and in y and magnified by 1 + s about the image centre (bilinear, "
-            f"borders filled with the nearest pixel), the sources are fused, and a margin of "
-            f"{margin} is cropped from every side of the fused image, the sources and the "
-            f"reference before scoring. Blind metrics score against the registered sources, "
-            f"reference metrics against the reference (conventions: fusebench.studies.robustness).")
+    return (
+        f"Mean over {len(samples)} sample{plural} of {dataset}. The second source is shifted "
+        f"by t px in x and in y and magnified by 1 + s about the image centre (bilinear, "
+        f"borders filled with the nearest pixel), the sources are fused, and a margin of "
+        f"{margin} is cropped from every side of the fused image, the sources and the "
+        f"reference before scoring. Blind metrics score against the registered sources, "
+        f"reference metrics against the reference (conventions: fusebench.studies.robustness)."
+    )
 
 
 def _drop_levels(mean: pd.DataFrame) -> str:
     """Which conditions the drop compares, in words."""
     shift, scale = mean["shift"].abs().min(), mean["scale"].abs().min()
-    return (f"registered (shift {shift:g} px, scale change {_percent(scale)} %) to the largest "
-            f"shift (at scale change {_percent(scale)} %) and to the largest scale change (at "
-            f"shift {shift:g} px)")
+    return (
+        f"registered (shift {shift:g} px, scale change {_percent(scale)} %) to the largest "
+        f"shift (at scale change {_percent(scale)} %) and to the largest scale change (at "
+        f"shift {shift:g} px)"
+    )
 
 
 DROP_SIGN = "negative: the score fell; whether that is worse depends on the metric's direction"
@@ -201,7 +215,9 @@ def _drop_header(drops: pd.DataFrame) -> dict[str, str]:
     headings = {}
     for axis, rows in drops.groupby("axis", sort=False):
         level = rows[axis].iloc[0]
-        headings[axis] = f"shift {level:g} px" if axis == "shift" else f"scale change {_percent(level)} %"
+        headings[axis] = (
+            f"shift {level:g} px" if axis == "shift" else f"scale change {_percent(level)} %"
+        )
     return headings
 
 
@@ -212,26 +228,41 @@ def _direction(metric: str, directions: Mapping[str, str] | None) -> str:
     return METRICS.get(metric).info.direction
 
 
-def _drop_rows(mean: pd.DataFrame, directions: Mapping[str, str] | None
-               ) -> tuple[list[str], list[list[str]]]:
+def _drop_rows(
+    mean: pd.DataFrame, directions: Mapping[str, str] | None
+) -> tuple[list[str], list[list[str]]]:
     """Headings and rows (metric, better, algorithm, one formatted change per axis)."""
     drops = relative_drops(mean)
     headings = _drop_header(drops)
     if not headings:
         return [], []
-    changes = drops.set_index(["metric", "algorithm", "axis"])["relative_change"].unstack("axis") * 100
+    changes = (
+        drops.set_index(["metric", "algorithm", "axis"])["relative_change"].unstack("axis") * 100
+    )
     rows = []
     for metric in dict.fromkeys(mean["metric"]):
         for algorithm in dict.fromkeys(mean["algorithm"]):
             cells = number_cells(changes.loc[(metric, algorithm), list(headings)], None, 3)
-            rows.append([metric, _direction(metric, directions), algorithm,
-                         *(cell if cell == MISSING else f"{cell} %" for cell in cells)])
+            rows.append(
+                [
+                    metric,
+                    _direction(metric, directions),
+                    algorithm,
+                    *(cell if cell == MISSING else f"{cell} %" for cell in cells),
+                ]
+            )
     return list(headings.values()), rows
 
 
-def robustness_markdown(mean: pd.DataFrame, *, dataset: str, samples: Sequence[str],
-                        margins: Sequence[int], figure: str | None = None,
-                        directions: Mapping[str, str] | None = None) -> str:
+def robustness_markdown(
+    mean: pd.DataFrame,
+    *,
+    dataset: str,
+    samples: Sequence[str],
+    margins: Sequence[int],
+    figure: str | None = None,
+    directions: Mapping[str, str] | None = None,
+) -> str:
     """The mean tables per metric and the relative-drop summary as Markdown.
 
     Parameters
@@ -250,24 +281,39 @@ def robustness_markdown(mean: pd.DataFrame, *, dataset: str, samples: Sequence[s
         Metric label → direction, as the study's run recorded it (``attrs["directions"]`` of
         :func:`~fusebench.studies.robustness.misregistration_study`); default: the registry's.
     """
-    lines = [f"# Misregistration robustness: {escape_markdown(dataset)}", "",
-             escape_markdown(_description(dataset, samples, margins)), "",
-             "Means over samples, 4 significant digits (every value: robustness.csv).", ""]
+    lines = [
+        f"# Misregistration robustness: {escape_markdown(dataset)}",
+        "",
+        escape_markdown(_description(dataset, samples, margins)),
+        "",
+        "Means over samples, 4 significant digits (every value: robustness.csv).",
+        "",
+    ]
     for metric in dict.fromkeys(mean["metric"]):
         table = condition_table(mean, metric)
-        rows = [[f"{shift:g}", _percent(scale), *number_cells(table.loc[(shift, scale)], None, 4)]
-                for shift, scale in table.index]
-        lines += [f"## {escape_markdown(metric)} "
-                  f"({DIRECTION_PHRASES[_direction(metric, directions)]})",
-                  "", markdown_table(["shift (px)", "scale change (%)", *table.columns], rows,
-                                     numeric_from=2), ""]
+        rows = [
+            [f"{shift:g}", _percent(scale), *number_cells(table.loc[(shift, scale)], None, 4)]
+            for shift, scale in table.index
+        ]
+        lines += [
+            f"## {escape_markdown(metric)} ({DIRECTION_PHRASES[_direction(metric, directions)]})",
+            "",
+            markdown_table(
+                ["shift (px)", "scale change (%)", *table.columns], rows, numeric_from=2
+            ),
+            "",
+        ]
     headings, rows = _drop_rows(mean, directions)
     lines += ["## Relative drop from registered", ""]
     if headings:
-        lines += [escape_markdown(f"(value − registered) / |registered| in %, from "
-                                  f"{_drop_levels(mean)}; {DROP_SIGN}."), "",
-                  markdown_table(["metric", "better", "algorithm", *headings], rows, numeric_from=3),
-                  ""]
+        lines += [
+            escape_markdown(
+                f"(value − registered) / |registered| in %, from {_drop_levels(mean)}; {DROP_SIGN}."
+            ),
+            "",
+            markdown_table(["metric", "better", "algorithm", *headings], rows, numeric_from=3),
+            "",
+        ]
     else:
         lines += ["Not applicable: neither the shifts nor the scale changes have two levels.", ""]
     if figure is not None:
@@ -275,64 +321,109 @@ def robustness_markdown(mean: pd.DataFrame, *, dataset: str, samples: Sequence[s
     return "\n".join(lines).rstrip() + "\n"
 
 
-def robustness_latex(mean: pd.DataFrame, *, dataset: str, samples: Sequence[str],
-                     margins: Sequence[int], directions: Mapping[str, str] | None = None) -> str:
+def robustness_latex(
+    mean: pd.DataFrame,
+    *,
+    dataset: str,
+    samples: Sequence[str],
+    margins: Sequence[int],
+    directions: Mapping[str, str] | None = None,
+) -> str:
     """One booktabs table per metric and one of the relative drops (``\\usepackage{booktabs}``).
 
     Parameters as :func:`robustness_markdown`.
     """
+
     def cell(text: str) -> str:
         return "--" if text == MISSING else escape_latex(text)
 
-    parts = [f"% Misregistration robustness: {escape_latex(dataset)}",
-             f"% {escape_latex(_description(dataset, samples, margins))}",
-             "% needs \\usepackage{booktabs}"]
+    parts = [
+        f"% Misregistration robustness: {escape_latex(dataset)}",
+        f"% {escape_latex(_description(dataset, samples, margins))}",
+        "% needs \\usepackage{booktabs}",
+    ]
     for metric in dict.fromkeys(mean["metric"]):
         table = condition_table(mean, metric)
-        lines = [r"\begin{table}[htbp]", r"\centering",
-                 r"\begin{tabular}{rr" + "r" * len(table.columns) + "}", r"\toprule",
-                 " & ".join(["Shift (px)", r"Scale (\%)", *map(escape_latex, table.columns)])
-                 + r" \\", r"\midrule"]
-        lines += [" & ".join([f"{shift:g}", _percent(scale),
-                              *map(cell, number_cells(table.loc[(shift, scale)], None, 4))]) + r" \\"
-                  for shift, scale in table.index]
+        lines = [
+            r"\begin{table}[htbp]",
+            r"\centering",
+            r"\begin{tabular}{rr" + "r" * len(table.columns) + "}",
+            r"\toprule",
+            " & ".join(["Shift (px)", r"Scale (\%)", *map(escape_latex, table.columns)]) + r" \\",
+            r"\midrule",
+        ]
+        lines += [
+            " & ".join(
+                [
+                    f"{shift:g}",
+                    _percent(scale),
+                    *map(cell, number_cells(table.loc[(shift, scale)], None, 4)),
+                ]
+            )
+            + r" \\"
+            for shift, scale in table.index
+        ]
         direction = _direction(metric, directions)
-        lines += [r"\bottomrule", r"\end{tabular}",
-                  rf"\caption{{{escape_latex(dataset)}: {escape_latex(metric)} "
-                  rf"({DIRECTION_PHRASES[direction]}) against misregistration, mean over "
-                  rf"{len(samples)} sample(s).}}",
-                  r"\end{table}"]
+        lines += [
+            r"\bottomrule",
+            r"\end{tabular}",
+            rf"\caption{{{escape_latex(dataset)}: {escape_latex(metric)} "
+            rf"({DIRECTION_PHRASES[direction]}) against misregistration, mean over "
+            rf"{len(samples)} sample(s).}}",
+            r"\end{table}",
+        ]
         parts.append("\n".join(lines))
     headings, rows = _drop_rows(mean, directions)
     if headings:
-        lines = [r"\begin{table}[htbp]", r"\centering",
-                 r"\begin{tabular}{lll" + "r" * len(headings) + "}", r"\toprule",
-                 " & ".join(["Metric", "Better", "Algorithm", *map(escape_latex, headings)]) + r" \\",
-                 r"\midrule", *(" & ".join(map(cell, row)) + r" \\" for row in rows),
-                 r"\bottomrule", r"\end{tabular}",
-                 # the formula is written for LaTeX: the plain text's − and | would not typeset
-                 rf"\caption{{Relative change $(v - v_0) / |v_0|$ of the mean, from "
-                 rf"{escape_latex(_drop_levels(mean))}; {escape_latex(DROP_SIGN)}.}}",
-                 r"\end{table}"]
+        lines = [
+            r"\begin{table}[htbp]",
+            r"\centering",
+            r"\begin{tabular}{lll" + "r" * len(headings) + "}",
+            r"\toprule",
+            " & ".join(["Metric", "Better", "Algorithm", *map(escape_latex, headings)]) + r" \\",
+            r"\midrule",
+            *(" & ".join(map(cell, row)) + r" \\" for row in rows),
+            r"\bottomrule",
+            r"\end{tabular}",
+            # the formula is written for LaTeX: the plain text's − and | would not typeset
+            rf"\caption{{Relative change $(v - v_0) / |v_0|$ of the mean, from "
+            rf"{escape_latex(_drop_levels(mean))}; {escape_latex(DROP_SIGN)}.}}",
+            r"\end{table}",
+        ]
         parts.append("\n".join(lines))
     return "\n\n".join(parts) + "\n"
 
 
-def robustness_json(mean: pd.DataFrame, *, dataset: str, samples: Sequence[str],
-                    margins: Sequence[int], directions: Mapping[str, str] | None = None) -> str:
+def robustness_json(
+    mean: pd.DataFrame,
+    *,
+    dataset: str,
+    samples: Sequence[str],
+    margins: Sequence[int],
+    directions: Mapping[str, str] | None = None,
+) -> str:
     """The mean per condition and the relative drops at full precision (NaN as ``null``).
 
     Parameters as :func:`robustness_markdown`.
     """
-    def records(frame: pd.DataFrame) -> list[dict]:
-        return [{key: plain_value(value) for key, value in row.items()}
-                for row in frame.to_dict(orient="records")]
 
-    document = {"dataset": dataset, "description": _description(dataset, samples, margins),
-                "samples": list(samples), "margins": dict(zip(samples, map(int, margins))),
-                "directions": {metric: _direction(metric, directions)
-                               for metric in dict.fromkeys(mean["metric"])},
-                "mean": records(mean), "relative_drops": records(relative_drops(mean))}
+    def records(frame: pd.DataFrame) -> list[dict]:
+        return [
+            {key: plain_value(value) for key, value in row.items()}
+            for row in frame.to_dict(orient="records")
+        ]
+
+    document = {
+        "dataset": dataset,
+        "description": _description(dataset, samples, margins),
+        "samples": list(samples),
+        "margins": dict(zip(samples, map(int, margins))),
+        "directions": {
+            metric: _direction(metric, directions) for metric in dict.fromkeys(mean["metric"])
+        },
+        "mean": records(mean),
+        "relative_drops": records(relative_drops(mean)),
+    }
     return json.dumps(document, indent=1) + "\n"
 
 

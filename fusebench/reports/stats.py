@@ -164,14 +164,18 @@ def friedman_test(values: ArrayLike, alpha: float = 0.05) -> Friedman | None:
     within = ((ranks - middle) ** 2).sum()  # zero only when every block is all ties
     statistic = (treatments - 1) * between / within if within > 0 else math.nan
     return Friedman(
-        statistic=float(statistic), p_value=float(stats.chi2.sf(statistic, treatments - 1)),
-        blocks=blocks, treatments=treatments,
-        critical_difference=nemenyi_critical_difference(treatments, blocks, alpha), alpha=alpha,
+        statistic=float(statistic),
+        p_value=float(stats.chi2.sf(statistic, treatments - 1)),
+        blocks=blocks,
+        treatments=treatments,
+        critical_difference=nemenyi_critical_difference(treatments, blocks, alpha),
+        alpha=alpha,
     )
 
 
-def summarise(results: pd.DataFrame, alpha: float = 0.05,
-              metrics: MetricRecords | None = None) -> Summary:
+def summarise(
+    results: pd.DataFrame, alpha: float = 0.05, metrics: MetricRecords | None = None
+) -> Summary:
     """The :class:`Summary` of one dataset's results.
 
     Parameters
@@ -201,35 +205,58 @@ def summarise(results: pd.DataFrame, alpha: float = 0.05,
 
     # an infinite value has no finite spread: masking it makes the cell NaN without inf - inf
     finite = rows["value"].where(np.isfinite(rows["value"]))
-    std = (finite.groupby([rows["metric"], rows["algorithm"]], sort=False)
-           .agg(lambda values: values.std(ddof=1, skipna=False))
-           .unstack("algorithm").reindex(index=metrics, columns=algorithms))
-    ranks = pd.DataFrame([mean_ranks(group, directions) for _, group in rows.groupby("metric", sort=False)],
-                         index=metrics).reindex(columns=algorithms)
+    std = (
+        finite.groupby([rows["metric"], rows["algorithm"]], sort=False)
+        .agg(lambda values: values.std(ddof=1, skipna=False))
+        .unstack("algorithm")
+        .reindex(index=metrics, columns=algorithms)
+    )
+    ranks = pd.DataFrame(
+        [mean_ranks(group, directions) for _, group in rows.groupby("metric", sort=False)],
+        index=metrics,
+    ).reindex(columns=algorithms)
     # best_marks on one sample's values marks its winners exactly as the tables mark the best
-    wins = sum(best_marks(mean_table(group), directions).reindex(index=metrics, columns=algorithms,
-                                                                 fill_value=False).astype(int)
-               for _, group in rows.groupby("sample", sort=False))
+    wins = sum(
+        best_marks(mean_table(group), directions)
+        .reindex(index=metrics, columns=algorithms, fill_value=False)
+        .astype(int)
+        for _, group in rows.groupby("sample", sort=False)
+    )
 
     turned = badness(rows["value"], rows["metric"].map(directions))
-    block_badness = (turned.set_axis(pd.MultiIndex.from_frame(rows[["sample", "metric", "algorithm"]]))
-                     .unstack("algorithm").reindex(columns=algorithms))
+    block_badness = (
+        turned.set_axis(pd.MultiIndex.from_frame(rows[["sample", "metric", "algorithm"]]))
+        .unstack("algorithm")
+        .reindex(columns=algorithms)
+    )
     goodness = -badness(means, np.array([directions[label] for label in metrics])[:, None])
 
     return Summary(
-        dataset=str(datasets[0]), samples=rows["sample"].nunique(), mean=means, std=std,
-        ranks=ranks, mean_ranks=mean_ranks(rows, directions), wins=wins, total_wins=wins.sum(axis=0),
+        dataset=str(datasets[0]),
+        samples=rows["sample"].nunique(),
+        mean=means,
+        std=std,
+        ranks=ranks,
+        mean_ranks=mean_ranks(rows, directions),
+        wins=wins,
+        total_wins=wins.sum(axis=0),
         friedman=friedman_test(block_badness, alpha),
-        friedman_per_metric={label: friedman_test(block_badness.xs(label, level="metric"), alpha)
-                             for label in metrics},
+        friedman_per_metric={
+            label: friedman_test(block_badness.xs(label, level="metric"), alpha)
+            for label in metrics
+        },
         spread=means.where(np.isfinite(means)).std(axis=1, ddof=0, skipna=False),
-        agreement=pd.DataFrame([[_kendall_tau(goodness.loc[a], goodness.loc[b]) for b in metrics]
-                                for a in metrics], index=metrics, columns=metrics),
+        agreement=pd.DataFrame(
+            [[_kendall_tau(goodness.loc[a], goodness.loc[b]) for b in metrics] for a in metrics],
+            index=metrics,
+            columns=metrics,
+        ),
     )
 
 
-def _labelled(results: pd.DataFrame, metrics: MetricRecords | None
-              ) -> tuple[pd.DataFrame, dict[str, str]]:
+def _labelled(
+    results: pd.DataFrame, metrics: MetricRecords | None
+) -> tuple[pd.DataFrame, dict[str, str]]:
     """Results with metric labels in the metric column and non-ok values NaN; label → direction."""
     rows, directions = label_metrics(results, metrics)
     return rows.assign(value=rows["value"].astype(float).where(rows["status"] == "ok")), directions

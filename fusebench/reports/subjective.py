@@ -33,8 +33,8 @@ from __future__ import annotations
 import math
 import warnings
 from collections import Counter
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Mapping
 
 import numpy as np
 import pandas as pd
@@ -42,8 +42,13 @@ from numpy.typing import ArrayLike
 from scipy import optimize, special, stats
 
 # criterion key → row label of table B.1 (the thesis' "CORR" is the PLCC after fitting)
-CRITERIA = {"plcc": "PLCC", "srocc": "SROCC", "krocc": "KROCC", "rmse": "RMSE",
-            "outlier_ratio": "OR"}
+CRITERIA = {
+    "plcc": "PLCC",
+    "srocc": "SROCC",
+    "krocc": "KROCC",
+    "rmse": "RMSE",
+    "outlier_ratio": "OR",
+}
 PARAMETER_NAMES = {
     "logistic5": ("beta1", "beta2", "beta3", "beta4", "beta5"),
     "logistic4": ("beta1", "beta2", "beta3", "beta4"),
@@ -127,8 +132,13 @@ def predict(fit: Fit, metric_values: ArrayLike) -> np.ndarray:
     return np.full(x.shape, math.nan)
 
 
-def evaluate(metric_values: ArrayLike, scores: ArrayLike, score_std: ArrayLike | None = None,
-             seed: int | None = 0, n_bootstrap: int = 1000) -> dict:
+def evaluate(
+    metric_values: ArrayLike,
+    scores: ArrayLike,
+    score_std: ArrayLike | None = None,
+    seed: int | None = 0,
+    n_bootstrap: int = 1000,
+) -> dict:
     """Fit the metric to subjective scores and compute the criteria of table B.1.
 
     Parameters
@@ -180,13 +190,16 @@ def evaluate(metric_values: ArrayLike, scores: ArrayLike, score_std: ArrayLike |
     """
     if n_bootstrap < 0:
         raise ValueError(f"n_bootstrap must be non-negative, got {n_bootstrap}")
-    (x, y), s, dropped, notes = _clean([metric_values, scores], score_std,
-                                       ("metric value", "score"))
+    (x, y), s, dropped, notes = _clean(
+        [metric_values, scores], score_std, ("metric value", "score")
+    )
     fit, criteria, assess_notes = _assess(x, y, s)
     notes += assess_notes
     if s is not None and not np.isfinite(s).all():
-        notes.append(f"{int((~np.isfinite(s)).sum())} point(s) without a standard deviation are "
-                     "left out of the outlier ratio")
+        notes.append(
+            f"{int((~np.isfinite(s)).sum())} point(s) without a standard deviation are "
+            "left out of the outlier ratio"
+        )
 
     ci = {key: (math.nan, math.nan) for key in CRITERIA}
     summary = {"resamples": 0, "seed": seed, "failed": 0, "fell_back": 0, "models": {}}
@@ -195,6 +208,7 @@ def evaluate(metric_values: ArrayLike, scores: ArrayLike, score_std: ArrayLike |
     elif fit.model == "none":
         notes.append("bootstrap not run: no curve could be fitted to the full data")
     else:
+
         def assess(i):
             resample_fit, resample_criteria, _ = _assess(x[i], y[i], None if s is None else s[i])
             return (resample_fit.model,), resample_criteria
@@ -203,17 +217,27 @@ def evaluate(metric_values: ArrayLike, scores: ArrayLike, score_std: ArrayLike |
         ci, ci_notes = _intervals(samples, n_bootstrap)
         notes += ci_notes
         if summary["failed"] or summary["fell_back"]:
-            notes.append(f"bootstrap: {summary['failed']} of {n_bootstrap} resamples failed, "
-                         f"{summary['fell_back']} fell back from {fit.model} "
-                         f"(models {summary['models']})")
+            notes.append(
+                f"bootstrap: {summary['failed']} of {n_bootstrap} resamples failed, "
+                f"{summary['fell_back']} fell back from {fit.model} "
+                f"(models {summary['models']})"
+            )
     if s is None:
         ci["outlier_ratio"] = None
-    return {**criteria, "fit": fit, "ci": ci, "bootstrap": summary, "n": len(x),
-            "dropped": dropped, "notes": notes}
+    return {
+        **criteria,
+        "fit": fit,
+        "ci": ci,
+        "bootstrap": summary,
+        "n": len(x),
+        "dropped": dropped,
+        "notes": notes,
+    }
 
 
-def compare_correlations(x1: ArrayLike, x2: ArrayLike, y: ArrayLike, seed: int | None = 0,
-                         n_bootstrap: int = 1000) -> dict:
+def compare_correlations(
+    x1: ArrayLike, x2: ArrayLike, y: ArrayLike, seed: int | None = 0, n_bootstrap: int = 1000
+) -> dict:
     """Whether two metrics' PLCCs with the same scores differ (Williams' t, Steiger 1980).
 
     Each metric is fitted to the scores as in :func:`evaluate`; r1 = PLCC(Q1(x1), y),
@@ -249,9 +273,9 @@ def compare_correlations(x1: ArrayLike, x2: ArrayLike, y: ArrayLike, seed: int |
     """
     if n_bootstrap < 0:
         raise ValueError(f"n_bootstrap must be non-negative, got {n_bootstrap}")
-    (a, b, scores), _, dropped, notes = _clean([x1, x2, y], None,
-                                               ("first metric value", "second metric value",
-                                                "score"))
+    (a, b, scores), _, dropped, notes = _clean(
+        [x1, x2, y], None, ("first metric value", "second metric value", "score")
+    )
     n = len(scores)
     fit1, fit2, r1, r2, r12 = _paired(a, b, scores)
     difference = r1 - r2
@@ -264,22 +288,38 @@ def compare_correlations(x1: ArrayLike, x2: ArrayLike, y: ArrayLike, seed: int |
     elif not math.isfinite(difference):
         notes.append("bootstrap not run: the difference is undefined on the full data")
     else:
+
         def difference_of(i):
             first, second, c1, c2, _ = _paired(a[i], b[i], scores[i])
             return (first.model, second.model), {"difference": c1 - c2}
 
-        samples, summary = _bootstrap(difference_of, n, (fit1.model, fit2.model), seed,
-                                      n_bootstrap)
+        samples, summary = _bootstrap(difference_of, n, (fit1.model, fit2.model), seed, n_bootstrap)
         intervals, ci_notes = _intervals(samples, n_bootstrap)
         ci = intervals["difference"]
         notes += ci_notes
         if summary["failed"] or summary["fell_back"]:
-            notes.append(f"bootstrap: {summary['failed']} of {n_bootstrap} resamples failed, "
-                         f"{summary['fell_back']} fell back from the full data's models")
-    return {"criterion": "plcc", "test": "williams_t", "r1": r1, "r2": r2, "r12": r12,
-            "difference": difference, "statistic": statistic, "df": n - 3, "p_value": p_value,
-            "ci": ci, "bootstrap": summary, "fit1": fit1, "fit2": fit2, "n": n,
-            "dropped": dropped, "notes": notes}
+            notes.append(
+                f"bootstrap: {summary['failed']} of {n_bootstrap} resamples failed, "
+                f"{summary['fell_back']} fell back from the full data's models"
+            )
+    return {
+        "criterion": "plcc",
+        "test": "williams_t",
+        "r1": r1,
+        "r2": r2,
+        "r12": r12,
+        "difference": difference,
+        "statistic": statistic,
+        "df": n - 3,
+        "p_value": p_value,
+        "ci": ci,
+        "bootstrap": summary,
+        "fit1": fit1,
+        "fit2": fit2,
+        "n": n,
+        "dropped": dropped,
+        "notes": notes,
+    }
 
 
 def criteria_table(results: Mapping[str, dict]) -> pd.DataFrame:
@@ -297,17 +337,25 @@ def criteria_table(results: Mapping[str, dict]) -> pd.DataFrame:
         deviations is NaN. SROCC and KROCC keep their sign (negative for a metric that falls as
         DMOS rises); PLCC is that of the fitted curve and so normally positive.
     """
-    values = {name: [_as_float(result[key]) for key in CRITERIA]
-              for name, result in results.items()}
+    values = {
+        name: [_as_float(result[key]) for key in CRITERIA] for name, result in results.items()
+    }
     return pd.DataFrame(values, index=list(CRITERIA.values()), columns=list(results), dtype=float)
 
 
 def criteria_intervals(results: Mapping[str, dict]) -> tuple[pd.DataFrame, pd.DataFrame]:
     """Lower and upper ends of the 95 % bootstrap intervals, shaped as :func:`criteria_table`."""
-    ends = [{name: [_as_float((result["ci"][key] or (None, None))[end]) for key in CRITERIA]
-             for name, result in results.items()} for end in (0, 1)]
-    return tuple(pd.DataFrame(frame, index=list(CRITERIA.values()), columns=list(results),
-                              dtype=float) for frame in ends)
+    ends = [
+        {
+            name: [_as_float((result["ci"][key] or (None, None))[end]) for key in CRITERIA]
+            for name, result in results.items()
+        }
+        for end in (0, 1)
+    ]
+    return tuple(
+        pd.DataFrame(frame, index=list(CRITERIA.values()), columns=list(results), dtype=float)
+        for frame in ends
+    )
 
 
 def format_criteria_table(results: Mapping[str, dict], decimals: int = 3) -> pd.DataFrame:
@@ -327,24 +375,32 @@ def format_criteria_table(results: Mapping[str, dict], decimals: int = 3) -> pd.
         return text
 
     rows, columns = values.shape
-    return pd.DataFrame([[cell(values.iat[i, j], low.iat[i, j], high.iat[i, j])
-                          for j in range(columns)] for i in range(rows)],
-                        index=values.index, columns=values.columns)
+    return pd.DataFrame(
+        [
+            [cell(values.iat[i, j], low.iat[i, j], high.iat[i, j]) for j in range(columns)]
+            for i in range(rows)
+        ],
+        index=values.index,
+        columns=values.columns,
+    )
 
 
 def _as_float(value) -> float:
     return math.nan if value is None else float(value)
 
 
-def _clean(columns: list[ArrayLike], score_std: ArrayLike | None,
-           names: tuple[str, ...]) -> tuple[list[np.ndarray], np.ndarray | None, int, list[str]]:
+def _clean(
+    columns: list[ArrayLike], score_std: ArrayLike | None, names: tuple[str, ...]
+) -> tuple[list[np.ndarray], np.ndarray | None, int, list[str]]:
     """Float columns with the rows holding a non-finite value dropped, the std aligned."""
     arrays = [np.asarray(column, dtype=float) for column in columns]
     std = None if score_std is None else np.asarray(score_std, dtype=float)
     given = arrays + ([] if std is None else [std])
     if any(array.ndim != 1 or array.shape != arrays[0].shape for array in given):
-        raise ValueError("inputs must be one-dimensional and of equal length, got shapes "
-                         + ", ".join(str(array.shape) for array in given))
+        raise ValueError(
+            "inputs must be one-dimensional and of equal length, got shapes "
+            + ", ".join(str(array.shape) for array in given)
+        )
     if std is not None and (std < 0).any():
         raise ValueError("standard deviations must be non-negative")
     notes = []
@@ -365,28 +421,38 @@ def _assess(x: np.ndarray, y: np.ndarray, s: np.ndarray | None) -> tuple[Fit, di
     constant_x = n > 0 and np.ptp(x) == 0
     constant_y = n > 0 and np.ptp(y) == 0
     if n < MIN_POINTS:
-        notes.append(f"only {n} usable point(s): at least {MIN_POINTS} are needed, "
-                     "criteria are NaN")
+        notes.append(
+            f"only {n} usable point(s): at least {MIN_POINTS} are needed, criteria are NaN"
+        )
     elif constant_x:
-        notes.append(f"metric is constant (all {x[0]:g}): correlations and the fit are undefined, "
-                     "criteria are NaN")
+        notes.append(
+            f"metric is constant (all {x[0]:g}): correlations and the fit are undefined, "
+            "criteria are NaN"
+        )
     elif constant_y:
-        notes.append(f"scores are constant (all {y[0]:g}): correlations are undefined; the fit is "
-                     "the horizontal line through them")
+        notes.append(
+            f"scores are constant (all {y[0]:g}): correlations are undefined; the fit is "
+            "the horizontal line through them"
+        )
     fit = _fit_chain(x, y)
     notes += _fallback_notes(fit)
     if fit.model.startswith("logistic") and n <= len(fit.params):
-        notes.append(f"{fit.model} has as many parameters as points: it interpolates, so PLCC and "
-                     "RMSE say nothing about prediction")
+        notes.append(
+            f"{fit.model} has as many parameters as points: it interpolates, so PLCC and "
+            "RMSE say nothing about prediction"
+        )
     q = predict(fit, x)
 
     nan = math.nan
     usable = fit.model != "none"
     residual = np.abs(y - q)
-    criteria = {"plcc": _pearson(q, y) if usable else nan,
-                "srocc": nan, "krocc": nan,
-                "rmse": float(np.sqrt(np.mean(residual ** 2))) if usable else nan,
-                "outlier_ratio": None}
+    criteria = {
+        "plcc": _pearson(q, y) if usable else nan,
+        "srocc": nan,
+        "krocc": nan,
+        "rmse": float(np.sqrt(np.mean(residual**2))) if usable else nan,
+        "outlier_ratio": None,
+    }
     if usable and not constant_y and np.ptp(q) == 0:
         notes.append("the fitted curve is constant over the data: PLCC is undefined")
     if n >= MIN_POINTS and not constant_x and not constant_y:
@@ -409,7 +475,7 @@ def _fit_chain(x: np.ndarray, y: np.ndarray) -> Fit:
     n = len(x)
     distinct = np.unique(x).size
     if n < MIN_POINTS or distinct < 2:
-        reason = (f"fewer than {MIN_POINTS} points" if n < MIN_POINTS else "metric is constant")
+        reason = f"fewer than {MIN_POINTS} points" if n < MIN_POINTS else "metric is constant"
         return Fit("none", (), tuple(Attempt(model, "skipped", reason) for model in CHAIN), n)
 
     attempts = []
@@ -421,8 +487,9 @@ def _fit_chain(x: np.ndarray, y: np.ndarray) -> Fit:
         if constant_scores:
             attempts.append(Attempt(model, "skipped", "scores are constant"))
         elif distinct < size:
-            attempts.append(Attempt(model, "skipped", f"needs {size} distinct metric values, "
-                                                      f"got {distinct}"))
+            attempts.append(
+                Attempt(model, "skipped", f"needs {size} distinct metric values, got {distinct}")
+            )
         else:
             params, attempt = _fit_logistic(model, x, y, line_sse)
             attempts.append(attempt)
@@ -446,8 +513,9 @@ def _fit_line(x: np.ndarray, y: np.ndarray) -> Fit:
     return Fit("linear", (slope, float(y.mean() - slope * x.mean())), (), len(x))
 
 
-def _fit_logistic(model: str, x: np.ndarray, y: np.ndarray,
-                  line_sse: float) -> tuple[tuple[float, ...] | None, Attempt]:
+def _fit_logistic(
+    model: str, x: np.ndarray, y: np.ndarray, line_sse: float
+) -> tuple[tuple[float, ...] | None, Attempt]:
     """Bounded least squares of a logistic on standardised data; params in original units."""
     mx, sx, my, sy = x.mean(), x.std(), y.mean(), y.std()
     u, v = (x - mx) / sx, (y - my) / sy
@@ -481,9 +549,16 @@ def _fit_logistic(model: str, x: np.ndarray, y: np.ndarray,
     with np.errstate(all="ignore"), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
-            result = optimize.least_squares(residuals, start, jac=jacobian, bounds=(lower, upper),
-                                            method="trf", ftol=TOLERANCE, xtol=TOLERANCE,
-                                            max_nfev=EVALUATIONS_PER_PARAMETER * len(start))
+            result = optimize.least_squares(
+                residuals,
+                start,
+                jac=jacobian,
+                bounds=(lower, upper),
+                method="trf",
+                ftol=TOLERANCE,
+                xtol=TOLERANCE,
+                max_nfev=EVALUATIONS_PER_PARAMETER * len(start),
+            )
         except (ValueError, np.linalg.LinAlgError) as error:
             return None, Attempt(model, "failed", f"least_squares raised: {error}")
     if result.status <= 0 or not np.isfinite(result.x).all() or not np.isfinite(result.cost):
@@ -491,8 +566,12 @@ def _fit_logistic(model: str, x: np.ndarray, y: np.ndarray,
     sse = 2.0 * result.cost * sy * sy
     # the absolute term lets a 5PL match an exact line (line_sse = 0) to rounding
     if with_slope and sse > line_sse * (1.0 + NESTED_TOLERANCE) + NESTED_TOLERANCE * sy * sy:
-        return None, Attempt(model, "failed", "converged to a local minimum with a larger residual "
-                                              f"than the straight line ({result.message})")
+        return None, Attempt(
+            model,
+            "failed",
+            "converged to a local minimum with a larger residual "
+            f"than the straight line ({result.message})",
+        )
     a = result.x
     params = [sy * a[0], a[1] / sx, mx + sx * a[2]]
     if with_slope:
@@ -527,15 +606,16 @@ def _williams(r1: float, r2: float, r12: float, n: int, notes: list[str]) -> tup
         notes.append(f"Williams' t needs at least 4 points, got {n}")
         return math.nan, math.nan
     if not all(map(math.isfinite, (r1, r2, r12))):
-        notes.append("a correlation is undefined (constant metric, scores or fitted curve): "
-                     "no test")
+        notes.append(
+            "a correlation is undefined (constant metric, scores or fitted curve): no test"
+        )
         return math.nan, math.nan
     if r1 == r2:
         # identical correlations (e.g. the same metric twice): 0/0 in the formula when r12 = 1
         return 0.0, 1.0
-    determinant = max(0.0, 1 - r1 ** 2 - r2 ** 2 - r12 ** 2 + 2 * r1 * r2 * r12)
+    determinant = max(0.0, 1 - r1**2 - r2**2 - r12**2 + 2 * r1 * r2 * r12)
     mean_r = (r1 + r2) / 2
-    denominator = 2 * (n - 1) / (n - 3) * determinant + mean_r ** 2 * (1 - r12) ** 3
+    denominator = 2 * (n - 1) / (n - 3) * determinant + mean_r**2 * (1 - r12) ** 3
     if denominator <= 0:
         notes.append("Williams' t is undefined: the correlation matrix is singular")
         return math.nan, math.nan
@@ -543,8 +623,9 @@ def _williams(r1: float, r2: float, r12: float, n: int, notes: list[str]) -> tup
     return float(t), float(2 * stats.t.sf(abs(t), n - 3))
 
 
-def _bootstrap(assess, n: int, references: tuple[str, ...], seed: int | None,
-               n_bootstrap: int) -> tuple[dict, dict]:
+def _bootstrap(
+    assess, n: int, references: tuple[str, ...], seed: int | None, n_bootstrap: int
+) -> tuple[dict, dict]:
     """Criteria over resamples of the n images drawn with replacement.
 
     ``assess(indices) -> (models, criteria)``; a resample fails when a model is "none" or a
@@ -564,8 +645,13 @@ def _bootstrap(assess, n: int, references: tuple[str, ...], seed: int | None,
             fell_back += 1
         for key, value in values.items():
             samples.setdefault(key, []).append(value)
-    summary = {"resamples": n_bootstrap, "seed": seed, "failed": failed, "fell_back": fell_back,
-               "models": dict(models)}
+    summary = {
+        "resamples": n_bootstrap,
+        "seed": seed,
+        "failed": failed,
+        "fell_back": fell_back,
+        "models": dict(models),
+    }
     return {key: np.asarray(values) for key, values in samples.items()}, summary
 
 
@@ -578,8 +664,9 @@ def _intervals(samples: dict[str, np.ndarray], n_bootstrap: int) -> tuple[dict, 
         if len(finite) < n_bootstrap / 2:
             intervals[key] = (math.nan, math.nan)
             # an interval from the few resamples that happen to be defined would be biased
-            notes.append(f"no interval for {key}: only {len(finite)} of {n_bootstrap} resamples "
-                         "give a value")
+            notes.append(
+                f"no interval for {key}: only {len(finite)} of {n_bootstrap} resamples give a value"
+            )
         else:
             low, high = np.percentile(finite, [tail, 100 - tail])
             intervals[key] = (float(low), float(high))

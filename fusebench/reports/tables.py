@@ -6,8 +6,9 @@ every report format starts from the same :class:`DatasetTable`.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import dataclass
-from typing import Any, Mapping, TypeVar
+from typing import Any, TypeVar
 
 import numpy as np
 import pandas as pd
@@ -72,8 +73,11 @@ MetricRecords = Mapping[tuple[str, str], Mapping[str, Any]]
 direction, kind ...)."""
 
 
-def build_tables(results: pd.DataFrame, colour_notes: Mapping[str, str] | None = None,
-                 metrics: MetricRecords | None = None) -> list[DatasetTable]:
+def build_tables(
+    results: pd.DataFrame,
+    colour_notes: Mapping[str, str] | None = None,
+    metrics: MetricRecords | None = None,
+) -> list[DatasetTable]:
     """One :class:`DatasetTable` per dataset of a results table, in run order.
 
     Parameters
@@ -91,13 +95,21 @@ def build_tables(results: pd.DataFrame, colour_notes: Mapping[str, str] | None =
     tables = []
     for dataset, rows in labelled.groupby("dataset", sort=False):
         means = mean_table(rows)
-        row_directions = pd.Series({label: directions[label] for label in means.index}, dtype=object)
-        tables.append(DatasetTable(
-            dataset=str(dataset), samples=rows["sample"].nunique(), means=means,
-            directions=row_directions, best=best_marks(means, row_directions),
-            mean_ranks=mean_ranks(rows, row_directions), note=colour_notes.get(dataset, ""),
-            external=external_labels(rows),
-        ))
+        row_directions = pd.Series(
+            {label: directions[label] for label in means.index}, dtype=object
+        )
+        tables.append(
+            DatasetTable(
+                dataset=str(dataset),
+                samples=rows["sample"].nunique(),
+                means=means,
+                directions=row_directions,
+                best=best_marks(means, row_directions),
+                mean_ranks=mean_ranks(rows, row_directions),
+                note=colour_notes.get(dataset, ""),
+                external=external_labels(rows),
+            )
+        )
     return tables
 
 
@@ -108,8 +120,9 @@ def external_labels(results: pd.DataFrame) -> tuple[str, ...]:
     return tuple(pd.unique(results.loc[results["origin"] == "external", "algorithm"]).astype(str))
 
 
-def label_metrics(results: pd.DataFrame, metrics: MetricRecords | None = None
-                  ) -> tuple[pd.DataFrame, dict[str, str]]:
+def label_metrics(
+    results: pd.DataFrame, metrics: MetricRecords | None = None
+) -> tuple[pd.DataFrame, dict[str, str]]:
     """Results with metric labels in the metric column; label → direction.
 
     A metric the run recorded (``metrics``, from its suite.json) is labelled and oriented as it
@@ -118,10 +131,12 @@ def label_metrics(results: pd.DataFrame, metrics: MetricRecords | None = None
     :func:`metric_label`, and :func:`metric_direction`, from the registry.
     """
     metrics = metrics or {}
-    given = (results["metric_label"] if "metric_label" in results
-             else pd.Series("", index=results.index)).fillna("")
-    triples = pd.DataFrame({"metric": results["metric"], "variant": results["variant"],
-                            "label": given}).drop_duplicates()
+    given = (
+        results["metric_label"] if "metric_label" in results else pd.Series("", index=results.index)
+    ).fillna("")
+    triples = pd.DataFrame(
+        {"metric": results["metric"], "variant": results["variant"], "label": given}
+    ).drop_duplicates()
     labels, directions = {}, {}
     for name, variant, label in triples.itertuples(index=False):
         record = metrics.get((name, variant))
@@ -131,8 +146,9 @@ def label_metrics(results: pd.DataFrame, metrics: MetricRecords | None = None
         else:
             labels[name, variant, label] = label or metric_label(name, variant)
             directions[labels[name, variant, label]] = metric_direction(name, variant)
-    labelled = results.assign(metric=[labels[key] for key in
-                                      zip(results["metric"], results["variant"], given)])
+    labelled = results.assign(
+        metric=[labels[key] for key in zip(results["metric"], results["variant"], given)]
+    )
     return labelled, directions
 
 
@@ -141,10 +157,14 @@ def mean_table(results: pd.DataFrame) -> pd.DataFrame:
 
     A NaN (undefined) value makes its cell NaN rather than silently averaging fewer samples.
     """
-    means = (results.groupby(["metric", "algorithm"], sort=False)["value"]
-             .agg(lambda values: values.mean(skipna=False))
-             .unstack("algorithm"))
-    return means.reindex(index=pd.unique(results["metric"]), columns=pd.unique(results["algorithm"]))
+    means = (
+        results.groupby(["metric", "algorithm"], sort=False)["value"]
+        .agg(lambda values: values.mean(skipna=False))
+        .unstack("algorithm")
+    )
+    return means.reindex(
+        index=pd.unique(results["metric"]), columns=pd.unique(results["algorithm"])
+    )
 
 
 def badness(values: PandasT, direction: object) -> PandasT:
@@ -175,29 +195,47 @@ def mean_ranks(results: pd.DataFrame, directions: Mapping[str, str]) -> pd.Serie
     """
     turned = badness(results["value"], results["metric"].map(directions))
     ranks = turned.groupby([results["sample"], results["metric"]]).rank(method="average")
-    return ranks.groupby(results["algorithm"], sort=False).mean().reindex(pd.unique(results["algorithm"]))
+    return (
+        ranks.groupby(results["algorithm"], sort=False)
+        .mean()
+        .reindex(pd.unique(results["algorithm"]))
+    )
 
 
 def render_text(table: DatasetTable) -> str:
     """Plain-text rendering for the terminal: aligned columns, the best per row marked ``*``."""
     # algorithm labels get the width of a mark, so they line up with the digits below them
     header = ["metric", "better", *(f"{label} " for label in table.means.columns)]
-    body = [[label, table.directions[label], *_number_cells(table.means.loc[label], table.best.loc[label])]
-            for label in table.means.index]
+    body = [
+        [
+            label,
+            table.directions[label],
+            *_number_cells(table.means.loc[label], table.best.loc[label]),
+        ]
+        for label in table.means.index
+    ]
     ranks = table.mean_ranks
     footer = [MEAN_RANK_LABEL, "lower", *_number_cells(ranks, ranks.eq(ranks.min()))]
     widths = [max(len(row[i]) for row in [header, *body, footer]) for i in range(len(header))]
 
     def line(cells: list[str]) -> str:
         # labels left-aligned, numbers right-aligned; a marked cell keeps its digits in line
-        return "  ".join(cell.ljust(width) if i < 2 else cell.rjust(width)
-                         for i, (cell, width) in enumerate(zip(cells, widths))).rstrip()
+        return "  ".join(
+            cell.ljust(width) if i < 2 else cell.rjust(width)
+            for i, (cell, width) in enumerate(zip(cells, widths))
+        ).rstrip()
 
     plural = "" if table.samples == 1 else "s"
     rule = "-" * len(line(header))
-    lines = [f"{table.dataset} ({table.samples} sample{plural})", line(header), rule,
-             *map(line, body), rule, line(footer),
-             f"{BEST_MARK} best per row; mean rank over samples and metrics, 1 = best"]
+    lines = [
+        f"{table.dataset} ({table.samples} sample{plural})",
+        line(header),
+        rule,
+        *map(line, body),
+        rule,
+        line(footer),
+        f"{BEST_MARK} best per row; mean rank over samples and metrics, 1 = best",
+    ]
     if table.note:
         lines.append(f"colour: {table.note}")
     return "\n".join(lines)
@@ -209,8 +247,9 @@ def _number_cells(values: pd.Series, best: pd.Series) -> list[str]:
     return [cell + (BEST_MARK if is_best else " ") for cell, is_best in zip(cells, best)]
 
 
-def format_row(values: np.ndarray, best: pd.Series,
-                significant: int | None = SIGNIFICANT_DIGITS) -> list[str]:
+def format_row(
+    values: np.ndarray, best: pd.Series, significant: int | None = SIGNIFICANT_DIGITS
+) -> list[str]:
     """One number format per row, ``significant`` digits for its largest finite magnitude.
 
     Digits are added (up to MAX_EXTRA_DIGITS) while an unmarked cell would read exactly like a

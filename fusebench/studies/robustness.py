@@ -32,8 +32,9 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Mapping, Sequence
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -93,14 +94,21 @@ def misregister(image: np.ndarray, shift: float, scale: float) -> np.ndarray:
     dx, dy = cx * (1.0 - k) + shift, cy * (1.0 - k) + shift
     if image.ndim == 2:
         return _fill_nearest(warp(image, k, dx, dy, (rows, cols)))
-    return np.stack([_fill_nearest(warp(image[..., c], k, dx, dy, (rows, cols)))
-                     for c in range(image.shape[2])], axis=-1)
+    return np.stack(
+        [
+            _fill_nearest(warp(image[..., c], k, dx, dy, (rows, cols)))
+            for c in range(image.shape[2])
+        ],
+        axis=-1,
+    )
 
 
 def default_margin(shape: Sequence[int], shifts: Sequence[float], scales: Sequence[float]) -> int:
     """Pixels cropped from each side: the largest displacement any condition causes, plus one."""
-    largest = (max(abs(float(t)) for t in shifts)
-               + max(abs(float(s)) for s in scales) * max(shape[:2]) / 2.0)
+    largest = (
+        max(abs(float(t)) for t in shifts)
+        + max(abs(float(s)) for s in scales) * max(shape[:2]) / 2.0
+    )
     return int(math.ceil(largest)) + 1
 
 
@@ -131,28 +139,41 @@ def condition_of(sample_id: str) -> tuple[str, float, float]:
 
 def _base_dataset(base: str | Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     """(name, parameters) of ``base``: ``"name[:variant]"`` or a table with ``name`` and the
-    dataset's parameters."""
+    dataset's parameters.
+    """
     if isinstance(base, str):
         name, params = base, {}
     elif isinstance(base, Mapping):
         params = dict(base)
         name = params.pop("name", "")
     else:
-        raise ParameterError(f"misregistered: base must be a dataset name or a table with its name "
-                             f"and parameters, got {base!r}")
+        raise ParameterError(
+            f"misregistered: base must be a dataset name or a table with its name "
+            f"and parameters, got {base!r}"
+        )
     if not isinstance(name, str) or not name:
-        raise ParameterError("misregistered: base names no dataset (base = \"name\" or "
-                             "base = {name = \"...\", ...})")
+        raise ParameterError(
+            'misregistered: base names no dataset (base = "name" or base = {name = "...", ...})'
+        )
     if name.partition(":")[0] == "misregistered":
         raise ParameterError("misregistered: base cannot be misregistered itself")
     return name, params
 
 
-@register_dataset("misregistered", has_reference=False, modalities=("registered", "misregistered"),
-                  citation="Z. Liu, PhD thesis, University of Ottawa, 2007 (misregistration "
-                           "robustness of fusion metrics)")
-def misregistered(base: str = "", samples: tuple = (), shifts: tuple = DEFAULT_SHIFTS,
-                  scales: tuple = DEFAULT_SCALES, margin: int = AUTOMATIC_MARGIN) -> list[Sample]:
+@register_dataset(
+    "misregistered",
+    has_reference=False,
+    modalities=("registered", "misregistered"),
+    citation="Z. Liu, PhD thesis, University of Ottawa, 2007 (misregistration "
+    "robustness of fusion metrics)",
+)
+def misregistered(
+    base: str = "",
+    samples: tuple = (),
+    shifts: tuple = DEFAULT_SHIFTS,
+    scales: tuple = DEFAULT_SCALES,
+    margin: int = AUTOMATIC_MARGIN,
+) -> list[Sample]:
     """Each registered pair of ``base`` under every shift × scale change of its second source.
 
     One sample per pair and condition (id :func:`condition_id`): its algorithms fuse the
@@ -199,26 +220,45 @@ def misregistered(base: str = "", samples: tuple = (), shifts: tuple = DEFAULT_S
     conditions = []
     for pair in pairs:
         if len(pair.sources) < 2:
-            raise InputError(f"dataset {name}: sample {pair.id} has {len(pair.sources)} source(s); "
-                             f"the study misregisters the second source, so it needs a dataset of "
-                             f"registered pairs")
+            raise InputError(
+                f"dataset {name}: sample {pair.id} has {len(pair.sources)} source(s); "
+                f"the study misregisters the second source, so it needs a dataset of "
+                f"registered pairs"
+            )
         shape = pair.sources[0].shape[:2]
         cut = default_margin(shape, shifts, scales) if margin == AUTOMATIC_MARGIN else margin
         if 2 * cut >= min(shape):
-            raise InputError(f"dataset {name}: margin {cut} does not fit sample {pair.id} of size "
-                             f"{shape[0]} × {shape[1]}")
+            raise InputError(
+                f"dataset {name}: margin {cut} does not fit sample {pair.id} of size "
+                f"{shape[0]} × {shape[1]}"
+            )
         scored = [_crop(source, cut) for source in pair.sources]
         mask = pair.target_mask
         meta = {} if mask is None else {"target_mask": _crop(mask, cut)}
         for shift in shifts:
             for scale in scales:
-                moved = [pair.sources[0], misregister(pair.sources[1], shift, scale),
-                         *pair.sources[2:]]
-                conditions.append(Sample(
-                    condition_id(pair.id, shift, scale), scored, _crop(pair.reference, cut),
-                    pair.data_range, pair.source_names,
-                    {**meta, "fusion_sources": moved, "crop": cut, "pair": pair.id,
-                     "shift": shift, "scale": scale}))
+                moved = [
+                    pair.sources[0],
+                    misregister(pair.sources[1], shift, scale),
+                    *pair.sources[2:],
+                ]
+                conditions.append(
+                    Sample(
+                        condition_id(pair.id, shift, scale),
+                        scored,
+                        _crop(pair.reference, cut),
+                        pair.data_range,
+                        pair.source_names,
+                        {
+                            **meta,
+                            "fusion_sources": moved,
+                            "crop": cut,
+                            "pair": pair.id,
+                            "shift": shift,
+                            "scale": scale,
+                        },
+                    )
+                )
     return conditions
 
 
@@ -232,17 +272,28 @@ def _selected(pairs: list[Sample], ids: Sequence[str], dataset: str) -> list[Sam
     unknown = [pair_id for pair_id in ids if pair_id not in known]
     if unknown:
         shown = ", ".join(known[:10]) + (", …" if len(known) > 10 else "")
-        raise InputError(f"dataset {dataset} has no sample {', '.join(map(repr, unknown))}; its "
-                         f"{len(known)} sample id(s): {shown}")
+        raise InputError(
+            f"dataset {dataset} has no sample {', '.join(map(repr, unknown))}; its "
+            f"{len(known)} sample id(s): {shown}"
+        )
     return [pair for pair in pairs if pair.id in ids]
 
 
-def misregistration_study(dataset: str, algorithms: Sequence, metrics: Sequence, *,
-                          params: Mapping[str, Any] | None = None, root: str | Path | None = None,
-                          samples: Sequence[str] = (), shifts: Sequence[float] = DEFAULT_SHIFTS,
-                          scales: Sequence[float] = DEFAULT_SCALES, margin: int | None = None,
-                          run_dir: str | Path | None = None, workers: int | None = None,
-                          progress: bool = True) -> pd.DataFrame:
+def misregistration_study(
+    dataset: str,
+    algorithms: Sequence,
+    metrics: Sequence,
+    *,
+    params: Mapping[str, Any] | None = None,
+    root: str | Path | None = None,
+    samples: Sequence[str] = (),
+    shifts: Sequence[float] = DEFAULT_SHIFTS,
+    scales: Sequence[float] = DEFAULT_SCALES,
+    margin: int | None = None,
+    run_dir: str | Path | None = None,
+    workers: int | None = None,
+    progress: bool = True,
+) -> pd.DataFrame:
     """Scores of fused images as the second source of each pair is misregistered.
 
     Runs a suite of the ``misregistered`` dataset of ``dataset`` through the bench runner, so
@@ -302,18 +353,25 @@ def misregistration_study(dataset: str, algorithms: Sequence, metrics: Sequence,
             raise ParameterError(f"dataset {dataset} reads no data folder, so it takes no root")
         params["root"] = str(Path(root).expanduser().resolve())  # workers may run elsewhere
     name = "robustness-" + re.sub(r"[^A-Za-z0-9._-]", "-", dataset)
-    entry = {"name": "misregistered", "base": {**params, "name": dataset},
-             "samples": list(samples), "shifts": [float(t) for t in shifts],
-             "scales": [float(s) for s in scales],
-             "margin": AUTOMATIC_MARGIN if margin is None else margin}
+    entry = {
+        "name": "misregistered",
+        "base": {**params, "name": dataset},
+        "samples": list(samples),
+        "shifts": [float(t) for t in shifts],
+        "scales": [float(s) for s in scales],
+        "margin": AUTOMATIC_MARGIN if margin is None else margin,
+    }
     # scored as the algorithms return them (no clipping or rounding): the study measures the
     # metrics' response to misregistration, not to the output convention
-    document = {"suite": {"name": name, "metrics": list(metrics), "keep_fused": "none",
-                          "output": "raw"},
-                "datasets": [entry], "algorithms": [_algorithm_entry(a) for a in algorithms]}
+    document = {
+        "suite": {"name": name, "metrics": list(metrics), "keep_fused": "none", "output": "raw"},
+        "datasets": [entry],
+        "algorithms": [_algorithm_entry(a) for a in algorithms],
+    }
     try:
-        suite = parse_suite(document, source="fusebench robustness", default_name=name,
-                            run_dir=run_dir)
+        suite = parse_suite(
+            document, source="fusebench robustness", default_name=name, run_dir=run_dir
+        )
     except SuiteValidationError as exc:
         # the document is built here, so the suite's source and line numbers would only distract
         raise FuseBenchError("; ".join(problem.message for problem in exc.problems)) from None
@@ -331,8 +389,9 @@ def _algorithm_entry(algorithm: Any) -> Any:
     try:
         name, params = algorithm
     except (TypeError, ValueError):
-        raise InputError(f"algorithm must be 'name', a mapping or ('name', params), "
-                         f"got {algorithm!r}") from None
+        raise InputError(
+            f"algorithm must be 'name', a mapping or ('name', params), got {algorithm!r}"
+        ) from None
     return {"name": name, **dict(params or {})}
 
 
@@ -341,9 +400,11 @@ def _check_references(conditions: list[Sample], metrics: Sequence, dataset: str)
     reference_metrics = [m.label for m in metrics if METRICS.get(m.key).info.kind == "reference"]
     missing = [s.meta["pair"] for s in conditions if s.reference is None]
     if reference_metrics and missing:
-        raise InputError(f"dataset {dataset}: sample {missing[0]} has no reference, which the "
-                         f"reference metric(s) {', '.join(reference_metrics)} need; use blind "
-                         f"metrics (see 'fusebench list metrics')")
+        raise InputError(
+            f"dataset {dataset}: sample {missing[0]} has no reference, which the "
+            f"reference metric(s) {', '.join(reference_metrics)} need; use blind "
+            f"metrics (see 'fusebench list metrics')"
+        )
 
 
 def _study_frame(summary, suite, conditions: list[Sample], dataset: str) -> pd.DataFrame:
@@ -351,15 +412,18 @@ def _study_frame(summary, suite, conditions: list[Sample], dataset: str) -> pd.D
     results = summary.results
     labels = {(m.name, m.variant): m.label for m in suite.metrics}
     by_id = {sample.id: sample.meta for sample in conditions}
-    frame = pd.DataFrame({
-        "dataset": dataset,
-        "sample": [by_id[s]["pair"] for s in results["sample"]],
-        "shift": [by_id[s]["shift"] for s in results["sample"]],
-        "scale": [by_id[s]["scale"] for s in results["sample"]],
-        "algorithm": results["algorithm"],
-        "metric": [labels[key] for key in zip(results["metric"], results["variant"])],
-        "value": results["value"].where(results["status"] == "ok"),
-    }, columns=COLUMNS)
+    frame = pd.DataFrame(
+        {
+            "dataset": dataset,
+            "sample": [by_id[s]["pair"] for s in results["sample"]],
+            "shift": [by_id[s]["shift"] for s in results["sample"]],
+            "scale": [by_id[s]["scale"] for s in results["sample"]],
+            "algorithm": results["algorithm"],
+            "metric": [labels[key] for key in zip(results["metric"], results["variant"])],
+            "value": results["value"].where(results["status"] == "ok"),
+        },
+        columns=COLUMNS,
+    )
     frame.attrs["margins"] = {meta["pair"]: meta["crop"] for meta in by_id.values()}
     frame.attrs["directions"] = {m.label: METRICS.get(m.key).info.direction for m in suite.metrics}
     frame.attrs["run_dir"] = str(summary.run_dir)

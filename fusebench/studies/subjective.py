@@ -14,9 +14,10 @@ from __future__ import annotations
 import math
 import re
 import warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 import pandas as pd
@@ -82,11 +83,18 @@ class Validation:
         return bool(np.isfinite(self.data["score_std"].to_numpy(dtype=float)).any())
 
 
-def subjective_study(dataset: str, metrics: Sequence[str | Mapping[str, Any]], *,
-                     params: Mapping[str, Any] | None = None, root: str | Path | None = None,
-                     run_dir: str | Path | None = None, workers: int | None = None,
-                     seed: int | None = 0, n_bootstrap: int = 1000,
-                     progress: bool = True) -> Validation:
+def subjective_study(
+    dataset: str,
+    metrics: Sequence[str | Mapping[str, Any]],
+    *,
+    params: Mapping[str, Any] | None = None,
+    root: str | Path | None = None,
+    run_dir: str | Path | None = None,
+    workers: int | None = None,
+    seed: int | None = 0,
+    n_bootstrap: int = 1000,
+    progress: bool = True,
+) -> Validation:
     """Score a dataset with subjective scores and evaluate each metric against them.
 
     Parameters
@@ -142,8 +150,10 @@ def subjective_study(dataset: str, metrics: Sequence[str | Mapping[str, Any]], *
     if root is not None and "root" not in DATASETS.get(dataset).params:
         raise ParameterError(f"dataset {dataset} reads no data folder, so it takes no root")
     name = "subjective-" + re.sub(r"[^A-Za-z0-9._-]", "-", dataset)
-    document = {"suite": {"name": name, "metrics": list(metrics), "keep_fused": "none"},
-                "datasets": [{**params, "name": dataset}]}
+    document = {
+        "suite": {"name": name, "metrics": list(metrics), "keep_fused": "none"},
+        "datasets": [{**params, "name": dataset}],
+    }
     try:
         suite = parse_suite(document, source=SOURCE, default_name=name, run_dir=run_dir, root=root)
     except SuiteValidationError as exc:
@@ -160,21 +170,37 @@ def subjective_study(dataset: str, metrics: Sequence[str | Mapping[str, Any]], *
     for metric in suite.metrics:
         rows = (results["metric"] == metric.name) & (results["variant"] == metric.variant)
         by_sample = pd.Series(values[rows].to_numpy(), index=results.loc[rows, "sample"])
-        pairs = scores.assign(metric=metric.label,
-                              value=by_sample.reindex(scores["sample"]).to_numpy())
-        evaluations[metric.label] = evaluate(pairs["value"], pairs["score"],
-                                             pairs["score_std"] if has_std else None,
-                                             seed=seed, n_bootstrap=n_bootstrap)
+        pairs = scores.assign(
+            metric=metric.label, value=by_sample.reindex(scores["sample"]).to_numpy()
+        )
+        evaluations[metric.label] = evaluate(
+            pairs["value"],
+            pairs["score"],
+            pairs["score_std"] if has_std else None,
+            seed=seed,
+            n_bootstrap=n_bootstrap,
+        )
         frames.append(pairs[list(DATA_COLUMNS)])
-    return Validation(config.label, dict(config.params), evaluations,
-                      pd.concat(frames, ignore_index=True), synthetic, summary.run_dir, summary,
-                      seed, n_bootstrap)
+    return Validation(
+        config.label,
+        dict(config.params),
+        evaluations,
+        pd.concat(frames, ignore_index=True),
+        synthetic,
+        summary.run_dir,
+        summary,
+        seed,
+        n_bootstrap,
+    )
 
 
 def validate_metrics(*args: Any, **kwargs: Any) -> Validation:
     """Deprecated name of :func:`subjective_study` (same arguments)."""
-    warnings.warn("validate_metrics is now fusebench.studies.subjective.subjective_study",
-                  DeprecationWarning, stacklevel=2)
+    warnings.warn(
+        "validate_metrics is now fusebench.studies.subjective.subjective_study",
+        DeprecationWarning,
+        stacklevel=2,
+    )
     return subjective_study(*args, **kwargs)
 
 
@@ -192,27 +218,39 @@ def _scores(dataset: PluginConfig, metrics: Sequence[PluginConfig]) -> tuple[pd.
     if len(unscored) == len(samples):
         raise InputError(f"dataset {dataset.label} has no subjective scores (meta['score'])")
     if unscored:
-        raise InputError(f"dataset {dataset.label}: {len(unscored)} of {len(samples)} samples have "
-                         f"no subjective score (meta['score']), e.g. {unscored[0]}")
+        raise InputError(
+            f"dataset {dataset.label}: {len(unscored)} of {len(samples)} samples have "
+            f"no subjective score (meta['score']), e.g. {unscored[0]}"
+        )
     for sample in samples:
         count = len(sample.meta.get("candidates") or {})
         if count != 1:
-            raise InputError(f"dataset {dataset.label}: sample {sample.id} brings {count} candidate "
-                             "images; a subjective score belongs to one image, so each sample "
-                             "needs exactly one (meta['candidates'])")
+            raise InputError(
+                f"dataset {dataset.label}: sample {sample.id} brings {count} candidate "
+                "images; a subjective score belongs to one image, so each sample "
+                "needs exactly one (meta['candidates'])"
+            )
     for metric in metrics:
         plugin = METRICS.get(metric.key)
         if not any(is_applicable(plugin, sample) for sample in samples):
-            has = ("a reference" if samples[0].reference is not None else "no reference",
-                   "sources" if samples[0].sources else "no sources",
-                   "a target mask" if samples[0].target_mask is not None else "no target mask")
-            raise ParameterError(f"metric {metric.label} ({plugin.info.kind}) applies to no "
-                                 f"sample of {dataset.label}: reference metrics need a reference, "
-                                 f"blind metrics sources, target metrics a target mask, and its "
-                                 f"samples have {has[0]}, {has[1]} and {has[2]}")
-    frame = pd.DataFrame({"sample": [sample.id for sample in samples],
-                          "score": [_number(sample.meta["score"]) for sample in samples],
-                          "score_std": [_number(sample.meta.get("score_std")) for sample in samples]})
+            has = (
+                "a reference" if samples[0].reference is not None else "no reference",
+                "sources" if samples[0].sources else "no sources",
+                "a target mask" if samples[0].target_mask is not None else "no target mask",
+            )
+            raise ParameterError(
+                f"metric {metric.label} ({plugin.info.kind}) applies to no "
+                f"sample of {dataset.label}: reference metrics need a reference, "
+                f"blind metrics sources, target metrics a target mask, and its "
+                f"samples have {has[0]}, {has[1]} and {has[2]}"
+            )
+    frame = pd.DataFrame(
+        {
+            "sample": [sample.id for sample in samples],
+            "score": [_number(sample.meta["score"]) for sample in samples],
+            "score_std": [_number(sample.meta.get("score_std")) for sample in samples],
+        }
+    )
     return frame, any(bool(sample.meta.get("synthetic")) for sample in samples)
 
 

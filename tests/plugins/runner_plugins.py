@@ -37,8 +37,13 @@ def fault(sources, mode="raise"):
     return sources[0]
 
 
-@fusebench.register_metric("t_runner_error", direction="lower", kind="reference", range=(0, math.inf),
-                           variants={"plain": {"scale": 1.0}, "double": {"scale": 2.0}})
+@fusebench.register_metric(
+    "t_runner_error",
+    direction="lower",
+    kind="reference",
+    range=(0, math.inf),
+    variants={"plain": {"scale": 1.0}, "double": {"scale": 2.0}},
+)
 def mean_error(fused, reference, data_range, scale=1.0):
     """Mean absolute error relative to the data range."""
     return scale * float(np.mean(np.abs(fused - reference))) / data_range
@@ -62,11 +67,15 @@ def broken(fused, sources, nan=False):
 def pairs(count=3, size=16, bits=8, seed=0):
     """Random pairs; samples with an odd index have no reference."""
     rng = np.random.default_rng(count + 1000 * seed)
-    data_range = 2.0 ** bits - 1
+    data_range = 2.0**bits - 1
     for index in range(count):
         a, b = rng.integers(0, int(data_range) + 1, (2, size, size)).astype(float)
-        yield fusebench.Sample(f"scene/{index}", [a, b], np.maximum(a, b) if index % 2 == 0 else None,
-                               data_range=data_range)
+        yield fusebench.Sample(
+            f"scene/{index}",
+            [a, b],
+            np.maximum(a, b) if index % 2 == 0 else None,
+            data_range=data_range,
+        )
 
 
 @fusebench.register_dataset("t_runner_candidates", has_reference=True)
@@ -74,8 +83,12 @@ def candidates(size=16, shape_error=False):
     """One reference with two ready-made candidate images and no sources."""
     reference = np.tile(np.arange(size, dtype=float) * 10, (size, 1))
     shifted = reference[:-1] if shape_error else reference + 5
-    yield fusebench.Sample("ref", [], reference, meta={"candidates": {"shifted": shifted,
-                                                                      "flipped": reference[:, ::-1]}})
+    yield fusebench.Sample(
+        "ref",
+        [],
+        reference,
+        meta={"candidates": {"shifted": shifted, "flipped": reference[:, ::-1]}},
+    )
 
 
 @fusebench.register_algorithm("t_runner_flaky")

@@ -32,8 +32,13 @@ def local_variance_fusion(sources, *, window=5):
     return np.take_along_axis(stack, choice[None], axis=0)[0]
 
 
-@fusebench.register_metric("spatial_frequency", direction="higher", kind="fused", range=(0, np.inf),
-                           citation="Eskicioglu & Fisher 1995")
+@fusebench.register_metric(
+    "spatial_frequency",
+    direction="higher",
+    kind="fused",
+    range=(0, np.inf),
+    citation="Eskicioglu & Fisher 1995",
+)
 def spatial_frequency(fused, *, data_range=255):
     """Spatial frequency √(RF² + CF²) of the fused image, in units of the data range.
 
@@ -67,10 +72,15 @@ def squares(*, count=2, size=64, seed=0):
         reference = np.full((size, size), 40.0)
         for _ in range(4):
             top, left = rng.integers(0, size - size // 4, 2)
-            reference[top:top + size // 4, left:left + size // 4] = 200.0
+            reference[top : top + size // 4, left : left + size // 4] = 200.0
         blurred = np.round(ndimage.gaussian_filter(reference, 2))
         near, far = reference.copy(), reference.copy()
-        near[:, size // 2:] = blurred[:, size // 2:]
+        near[:, size // 2 :] = blurred[:, size // 2 :]
         far[:, : size // 2] = blurred[:, : size // 2]
-        yield fusebench.Sample(id=f"squares-{index}", sources=[near, far], reference=reference,
-                               data_range=255.0, source_names=("near", "far"))
+        yield fusebench.Sample(
+            id=f"squares-{index}",
+            sources=[near, far],
+            reference=reference,
+            data_range=255.0,
+            source_names=("near", "far"),
+        )

@@ -30,3 +30,9 @@ class SuiteError(FuseBenchError):
 
 class RegistrationError(FuseBenchError, TypeError):
     """A plugin registered inconsistently (e.g. a metric whose arguments contradict its kind)."""
+
+
+def first_of(items: list[str], *, shown: int = 10, separator: str = ", ") -> str:
+    """The first ``shown`` items joined, and how many more there are: a listing for one line."""
+    listed = separator.join(items[:shown])
+    return listed + (f" … and {len(items) - shown} more" if len(items) > shown else "")

@@ -5,14 +5,9 @@ from __future__ import annotations
 import argparse
 import json
 import math
-from collections.abc import Sequence
 from pathlib import Path
 
-import numpy as np
-
-from ..errors import FuseBenchError, ImageReadError, InputError
-from ..images import SUPPORTED_SUFFIXES, read_image, write_image
-from .common import FAILURES_SHOWN, add_command, write_output
+from .common import add_command, write_output
 
 FIGURE_STEM = "registration"
 
@@ -83,66 +78,52 @@ def add_parser(commands) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """``fusebench register``: register EO frames to IR frames, print and write the result."""
+    from ..applications.frames import read_frame_pairs, warped_names, write_warped_frames
     from ..applications.registration import register, registration_record
 
-    ir_paths = _frame_files(args.ir_dir, args.pattern_ir, "IR")
-    eo_paths = _frame_files(args.eo_dir, args.pattern_eo, "EO")
-    if len(ir_paths) != len(eo_paths):
-        raise InputError(
-            f"{len(ir_paths)} IR frame(s) in {args.ir_dir} but {len(eo_paths)} EO "
-            f"frame(s) in {args.eo_dir}; the frames are paired by sorted name, so "
-            f"the counts must match"
-        )
-    if len(ir_paths) < 2:
-        raise InputError(f"registration needs at least 2 frame pairs, found {len(ir_paths)}")
-    ir_frames, eo_frames, data_range = _read_frames(ir_paths, eo_paths)
-    warped_names = [path.stem + ".png" for path in eo_paths]
-    if args.output is not None and len(set(warped_names)) < len(warped_names):
-        raise InputError(
-            f"EO frames in {args.eo_dir} share a file name stem; their warped PNGs "
-            f"would overwrite each other"
-        )
+    pairs = read_frame_pairs(
+        args.ir_dir, args.eo_dir, pattern_ir=args.pattern_ir, pattern_eo=args.pattern_eo
+    )
+    names = [] if args.output is None else warped_names(pairs.eo_paths)
     result = register(
-        ir_frames,
-        eo_frames,
+        pairs.ir,
+        pairs.eo,
         refine=not args.no_refine,
         rotation=args.rotation,
-        data_range=data_range,
+        data_range=pairs.data_range,
         initial=args.initial,
     )
     warped_dir = None if args.output is None else args.output / "warped"
     frames = (
         []
         if warped_dir is None
-        else [(ir, eo, warped_dir / name) for ir, eo, name in zip(ir_paths, eo_paths, warped_names)]
+        else [
+            (ir, eo, warped_dir / name)
+            for ir, eo, name in zip(pairs.ir_paths, pairs.eo_paths, names)
+        ]
     )
     record = registration_record(
         result,
         frames,
-        data_range=data_range,
+        data_range=pairs.data_range,
         initial=args.initial,
         truth=args.truth,
         refined=not args.no_refine,
     )
-    _print_registration(record, args, len(ir_paths))
-    if args.output is None:
+    _print_registration(record, args, len(pairs.ir_paths))
+    if warped_dir is None:
         return 0
 
     from ..reports.figures import registration_figure
 
-    # warped pixels outside the EO field of view (NaN) are written as 0; float [0, 1] frames are
-    # written as 16-bit PNG (values × 65535)
-    out_range = 65535.0 if data_range == 1.0 else data_range
-    for (_, _, path), frame in zip(frames, result.warped):
-        write_image(path, np.nan_to_num(frame, nan=0.0) * (out_range / data_range), out_range)
+    write_warped_frames(warped_dir, names, result.warped, pairs.data_range)
     json_path = write_output(json.dumps(record, indent=2) + "\n", args.output / "transform.json")
     figures = registration_figure(
-        result, args.output / FIGURE_STEM, title=f"EO -> IR registration ({len(ir_paths)} frames)"
+        result,
+        args.output / FIGURE_STEM,
+        title=f"EO -> IR registration ({len(pairs.ir_paths)} frames)",
     )
-    print(
-        f"wrote {warped_dir} ({len(warped_names)} frames), {json_path}, "
-        + ", ".join(map(str, figures))
-    )
+    print(f"wrote {warped_dir} ({len(names)} frames), {json_path}, " + ", ".join(map(str, figures)))
     return 0
 
 
@@ -198,58 +179,3 @@ def _transform_triple(text: str) -> tuple[float, float, float]:
     if len(values) != 3 or not all(math.isfinite(v) for v in values) or not values[0] > 0:
         raise argparse.ArgumentTypeError(f"expected K,DX,DY (three numbers, K > 0), got {text!r}")
     return values
-
-
-def _frame_files(folder: Path, pattern: str | None, modality: str) -> list[Path]:
-    """The frame files of a folder, sorted by name: the glob's matches, or every image file."""
-    if not folder.is_dir():
-        raise InputError(f"{modality} folder {folder}: no such directory")
-    if pattern is None:
-        files = [path for path in folder.iterdir() if path.suffix.lower() in SUPPORTED_SUFFIXES]
-    else:
-        files = list(folder.glob(pattern))
-    files = sorted(
-        (path for path in files if path.is_file()),
-        key=lambda path: path.relative_to(folder).as_posix(),
-    )
-    if not files:
-        what = f"matching {pattern!r}" if pattern is not None else "with a supported image suffix"
-        raise InputError(f"{modality} folder {folder}: no frame file {what}")
-    return files
-
-
-def _read_frames(
-    ir_paths: Sequence[Path], eo_paths: Sequence[Path]
-) -> tuple[list[np.ndarray], list[np.ndarray], float]:
-    """Grey frames of both folders (colour: the channel mean) and their one data range."""
-    frames, ranges, problems = [], [], []
-    for path in [*ir_paths, *eo_paths]:
-        try:
-            image, data_range = read_image(path)
-        except FuseBenchError as exc:
-            problems.append(str(exc))
-            continue
-        frames.append(image.mean(axis=2) if image.ndim == 3 else image)
-        ranges.append(data_range)
-    if problems:
-        shown = "; ".join(problems[:FAILURES_SHOWN])
-        more = (
-            f"; … and {len(problems) - FAILURES_SHOWN} more"
-            if len(problems) > FAILURES_SHOWN
-            else ""
-        )
-        raise ImageReadError(f"{len(problems)} unreadable frame file(s): {shown}{more}")
-    if len(set(ranges)) > 1:
-        depths = sorted({f"{value:g}" for value in ranges})
-        raise InputError(
-            f"frames differ in data range ({', '.join(depths)}); convert them to one bit depth"
-        )
-    for paths, images in ((ir_paths, frames[: len(ir_paths)]), (eo_paths, frames[len(ir_paths) :])):
-        for path, image in zip(paths, images):
-            if image.shape != images[0].shape:
-                raise InputError(
-                    f"{path} is {image.shape[1]}x{image.shape[0]} but {paths[0]} is "
-                    f"{images[0].shape[1]}x{images[0].shape[0]}; the frames of one "
-                    f"folder must share a size"
-                )
-    return frames[: len(ir_paths)], frames[len(ir_paths) :], ranges[0]

@@ -37,7 +37,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import ImageReadError, InputError, ParameterError
+from ..errors import ImageReadError, InputError, ParameterError, first_of
 from .folder import glob_tokens, set_regex
 from .sample import Sample
 
@@ -169,7 +169,9 @@ class ResultsFound:
         if not self.labels:
             lines.append(f"{self.path}: matches no result file")
         for label, samples in self.missing.items():
-            lines.append(f"{label}: no file for {len(samples)} sample(s): {_listing(samples)}")
+            lines.append(
+                f"{label}: no file for {len(samples)} sample(s): {first_of(list(samples))}"
+            )
         for sample, label, paths in self.ambiguous:
             lines.append(
                 f"{label}: sample {sample} has several files "
@@ -178,14 +180,9 @@ class ResultsFound:
         if self.stray:
             lines.append(
                 f"{len(self.stray)} file(s) match no sample: "
-                f"{_listing([str(p) for p in self.stray])}"
+                f"{first_of([str(p) for p in self.stray])}"
             )
         return lines
-
-
-def _listing(items: Sequence[str], shown: int = 10) -> str:
-    listed = ", ".join(items[:shown])
-    return listed + (f" … and {len(items) - shown} more" if len(items) > shown else "")
 
 
 def find_results(

@@ -10,6 +10,7 @@ from __future__ import annotations
 import io
 import os
 import tempfile
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -19,6 +20,9 @@ from .color import has_equal_channels
 from .errors import ImageReadError, InputError
 
 SUPPORTED_SUFFIXES = (".png", ".bmp", ".jpg", ".jpeg", ".tif", ".tiff")
+# the largest image read, in pixels: 10⁸ (e.g. 10 000 × 10 000) is 2.4 GB as float64 RGB; a
+# larger header is refused before its pixels are decoded (FUSEBENCH_MAX_PIXELS overrides it)
+DEFAULT_MAX_PIXELS = 100_000_000
 INTEGER_RANGES = {255: np.uint8, 65535: np.uint16}
 
 
@@ -58,6 +62,7 @@ def read_image(path: str | os.PathLike, *, keep_channels: bool = False) -> tuple
         raise ImageReadError(f"{path}: no such file")
     try:
         kind = _format_of(path)
+        _check_size(path, _header_size(path, kind))
         raw = _read_png(path) if kind == "png" else _read_other(path, kind)
     except ImageReadError:
         raise
@@ -91,6 +96,54 @@ def _format_of(path: Path) -> str:
         head = handle.read(8)
     found = next((kind for signature, kind in SIGNATURES if head.startswith(signature)), None)
     return found or SUFFIX_FORMATS[path.suffix.lower()]
+
+
+def max_pixels() -> int:
+    """The largest image :func:`read_image` reads, in pixels (``FUSEBENCH_MAX_PIXELS`` or 10⁸)."""
+    setting = os.environ.get("FUSEBENCH_MAX_PIXELS", "").strip()
+    if not setting:
+        return DEFAULT_MAX_PIXELS
+    try:
+        limit = int(setting)
+    except ValueError:
+        limit = 0
+    if limit < 1:
+        raise ImageReadError(
+            f"FUSEBENCH_MAX_PIXELS must be a positive whole number of pixels, not {setting!r}"
+        )
+    return limit
+
+
+def _header_size(path: Path, kind: str) -> tuple[int, int]:
+    """(width, height) from the file's header, without decoding its pixels."""
+    if kind == "png":
+        import png
+
+        reader = png.Reader(filename=str(path))
+        reader.preamble()
+        return reader.width, reader.height
+    if kind == "tiff":
+        import tifffile
+
+        with tifffile.TiffFile(path) as tiff:
+            page = tiff.pages[0]
+            return int(page.imagewidth), int(page.imagelength)
+    from PIL import Image
+
+    with warnings.catch_warnings():  # Pillow's own bomb warning: the limit here is fusebench's
+        warnings.simplefilter("ignore", Image.DecompressionBombWarning)
+        with Image.open(path) as image:  # opening reads the header only
+            return image.size
+
+
+def _check_size(path: Path, size: tuple[int, int]) -> None:
+    width, height = size
+    limit = max_pixels()
+    if width * height > limit:
+        raise ImageReadError(
+            f"{path}: {width} x {height} pixels is more than fusebench reads ({limit:,} pixels; "
+            "set FUSEBENCH_MAX_PIXELS to raise the limit)"
+        )
 
 
 def _read_png(path: Path) -> np.ndarray:

@@ -150,3 +150,50 @@ def test_output_image_policy():
     np.testing.assert_allclose(output_image(np.array([[-0.1, 0.55]]), 1.0), [[0, 0.55]])
     with pytest.raises(InputError):
         output_image(raw, 255, "png")
+
+
+def _png_header_only(path, width, height):
+    """A PNG whose header claims width × height 8-bit grey pixels and whose pixel data is cut off."""
+    import struct
+    import zlib
+
+    def chunk(kind, data):
+        return (
+            struct.pack(">I", len(data)) + kind + data + struct.pack(">I", zlib.crc32(kind + data))
+        )
+
+    header = struct.pack(">IIBBBBB", width, height, 8, 0, 0, 0, 0)
+    path.write_bytes(
+        b"\x89PNG\r\n\x1a\n"
+        + chunk(b"IHDR", header)
+        + chunk(b"IDAT", b"x\x9c")
+        + chunk(b"IEND", b"")
+    )
+    return path
+
+
+def test_a_huge_header_is_refused_before_its_pixels_are_decoded(tmp_path):
+    path = _png_header_only(tmp_path / "huge.png", 30000, 30000)
+    with pytest.raises(
+        ImageReadError,
+        match=r"30000 x 30000 pixels is more than fusebench reads "
+        r"\(100,000,000 pixels; set FUSEBENCH_MAX_PIXELS",
+    ):
+        fusebench.read_image(path)
+    # within the limit the same file gets as far as its (missing) pixels
+    small = _png_header_only(tmp_path / "small.png", 300, 300)
+    with pytest.raises(ImageReadError, match="cannot read image"):
+        fusebench.read_image(small)
+
+
+@pytest.mark.parametrize("suffix", [".png", ".tif", ".bmp", ".jpg"])
+def test_the_pixel_limit_reads_every_format_s_header(tmp_path, monkeypatch, suffix):
+    path = fusebench.write_image(tmp_path / f"a{suffix}", np.zeros((10, 12)), 255)
+    monkeypatch.setenv("FUSEBENCH_MAX_PIXELS", "120")
+    assert fusebench.read_image(path)[0].shape == (10, 12)
+    monkeypatch.setenv("FUSEBENCH_MAX_PIXELS", "119")
+    with pytest.raises(ImageReadError, match="12 x 10 pixels is more than fusebench reads"):
+        fusebench.read_image(path)
+    monkeypatch.setenv("FUSEBENCH_MAX_PIXELS", "lots")
+    with pytest.raises(ImageReadError, match="FUSEBENCH_MAX_PIXELS must be a positive whole"):
+        fusebench.read_image(path)

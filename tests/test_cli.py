@@ -244,9 +244,10 @@ def test_bad_input_gives_one_error_line_and_no_output(
         [],
     ],
 )
-def test_usage_errors_exit_with_2(capsys, argv):
+def test_usage_errors_exit_with_2_and_one_line(capsys, argv):
     code, out, err = run_main(capsys, *argv)
-    assert code == 2 and out == "" and "usage: fusebench" in err
+    assert code == 2 and out == "" and len(err.splitlines()) == 1
+    assert re.fullmatch(r"fusebench( \w+)?: error: .+ \(see 'fusebench( \w+)? --help'\)\n", err)
 
 
 def test_help_exits_with_0(capsys):

@@ -182,7 +182,8 @@ def test_unreadable_frames_are_reported(cli, folders, tmp_path):
 def test_initial_parsing_errors_exit_2(cli, folders, value):
     code, out, err = cli("register", *folders, f"--initial={value}")
     assert code == 2 and out == ""
-    assert "usage: fusebench register" in err and "expected K,DX,DY" in err
+    assert err.startswith("fusebench register: error: argument --initial: expected K,DX,DY")
+    assert len(err.splitlines()) == 1
 
 
 def test_missing_folder_exits_2(cli, folders, tmp_path):

@@ -85,8 +85,9 @@ def main() -> None:
         spec = f"{metric['name']}:{metric['variant']}"
         if metric["kind"] == "blind":
             blind_specs.append(spec)
+        # median_seconds calls the lambda before the loop moves on; the default binds it anyway
         seconds = median_seconds(
-            lambda i: fusebench.score(
+            lambda i, spec=spec: fusebench.score(
                 spec,
                 fused_images[i],
                 sources=sample.sources,

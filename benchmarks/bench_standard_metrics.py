@@ -122,7 +122,9 @@ def time_set(sources, fused, variant: str, repeats: int, clock) -> None:
         features = FeatureCache()
         fusebench.score(spec, fused[-1], sources=sources, features=features)  # sources' features
         seconds = median_seconds(
-            lambda i: fusebench.score(spec, fused[i], sources=sources, features=features),
+            lambda i, spec=spec, features=features: fusebench.score(
+                spec, fused[i], sources=sources, features=features
+            ),
             repeats,
             clock,
         )
@@ -151,7 +153,9 @@ def compare_with_cddfuse(checkout: Path, sources, fused, repeats: int, clock) ->
         args = (lambda f: (f,)) if one_image else (lambda f: (f, a, b))
         try:
             theirs = median_seconds(
-                lambda i: getattr(evaluator, method)(*args(evaluated[i])), repeats, clock
+                lambda i, method=method, args=args: getattr(evaluator, method)(*args(evaluated[i])),
+                repeats,
+                clock,
             )
         except Exception as exc:  # e.g. its SSIM on today's scikit-image (float without data_range)
             print(f"  {method:5s} evaluator fails here: {type(exc).__name__}: {exc}")
@@ -159,7 +163,7 @@ def compare_with_cddfuse(checkout: Path, sources, fused, repeats: int, clock) ->
         features = FeatureCache()
         fusebench.score(f"{name}:cddfuse", fused[-1], sources=sources, features=features)
         ours = median_seconds(
-            lambda i: fusebench.score(
+            lambda i, name=name, features=features: fusebench.score(
                 f"{name}:cddfuse", fused[i], sources=sources, features=features
             ),
             repeats,

@@ -56,7 +56,7 @@ def test_optimal_partition_is_exact():
         groups = min(clusters, size)
         assert np.unique(labels).tolist() == list(range(groups)) and (np.diff(labels) >= 0).all()
 
-        def cost(labels):
+        def cost(labels, values=values, weights=weights, groups=groups):
             return sum(
                 np.cov(values[labels == g], aweights=weights[labels == g], bias=True)
                 * weights[labels == g].sum()

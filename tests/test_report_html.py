@@ -537,7 +537,7 @@ def test_escaped_page_in_chromium_runs_no_injected_script_and_sorts_nan_last(bro
     report, path = escape_page
     open_page(browser, path)
     with pytest.raises(NoAlertPresentException):
-        browser.switch_to.alert
+        _ = browser.switch_to.alert  # reading the property raises when no alert is open
     sections_found = browser.find_elements(By.CSS_SELECTOR, "section[data-dataset]")
     assert sections_found[0].get_attribute("data-dataset") == EVIL_DATASET
     assert browser.execute_script("return document.querySelectorAll('script').length") == 1

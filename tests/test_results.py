@@ -311,7 +311,8 @@ def test_evaluate_and_the_api_give_the_suite_numbers(pairs, monkeypatch, cli):
     loaded = fusebench.load_results(samples, "published/{id}_{method}.png")
     loaded_mynet = fusebench.load_results(samples, "mynet/{id}.png", "MyNet")
     for sample in samples:
-        for label, image in {**loaded[sample.id], **loaded_mynet[sample.id]}.items():
+        # label is used: the query string below reads it as @label, which B007 cannot see
+        for label, image in {**loaded[sample.id], **loaded_mynet[sample.id]}.items():  # noqa: B007
             for metric in ("qabf", "mi_qu"):
                 row = results.query(
                     "sample == @sample.id and algorithm == @label and metric == @metric"

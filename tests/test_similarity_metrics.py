@@ -71,7 +71,7 @@ def test_ssim_sources_takes_the_moments_from_the_cache():
     rng = np.random.default_rng(4)
     sources = [rng.uniform(0, 255, (24, 24)) for _ in range(2)]
     features = FeatureCache()
-    for k in range(3):
+    for _ in range(3):
         fused = rng.uniform(0, 255, (24, 24))
         for metric in ("ssim_sources", "qy"):
             score(metric, fused, sources=sources, features=features)

@@ -112,7 +112,7 @@ def test_gblur_subset_in_image_order_with_realigned_scores_and_references(live_r
         ]
     )
     position = {(e[0], e[1]): i for i, e in enumerate(live_entries())}
-    for sample, (kind, number, reference, _, dmos, realigned, std, parameter) in zip(
+    for sample, (kind, number, reference, _, _dmos, realigned, std, parameter) in zip(
         samples, wanted
     ):
         assert sample.sources == [] and sample.data_range == 255

@@ -467,7 +467,7 @@ def _refine(
             # a restart from the first optimum rebuilds a simplex that may have collapsed early
             simplex = np.vstack([params] + [params + np.diag(steps)[i] for i in range(len(params))])
             result = minimize(
-                lambda p: -similarity(p),
+                lambda p, similarity=similarity: -similarity(p),
                 params,
                 method="Nelder-Mead",
                 options={

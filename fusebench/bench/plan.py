@@ -260,7 +260,7 @@ def _find_results(
                     (dataset, samples)
                 )
         labels: set[str] = set()
-        for path, served in groups.items():
+        for served in groups.values():
             ids = [sample.id for _, samples in served for sample in samples]
             root = served[0][0].params.get("root") if config.pattern.uses_root else None
             result = find_results(ids, config.pattern, base=config.base, root=root)

@@ -549,7 +549,10 @@ class _Parser:
         for number, (entry, (line, header)) in enumerate(zip(entries, places), start=1):
             where = f"results #{number}"
 
-            def key_line(key: str) -> int | None:
+            # the defaults bind this entry's place (the closure is only called in this iteration)
+            def key_line(
+                key: str, header: int | None = header, line: int | None = line
+            ) -> int | None:
                 return (self.lines.key_line(key, header) if header is not None else None) or line
 
             if not isinstance(entry, Mapping):

@@ -94,6 +94,7 @@ class MetricInfo:
 
     @property
     def takes_sources(self) -> bool:
+        """True when the metric's function takes the sources."""
         return "sources" in self.inputs
 
 

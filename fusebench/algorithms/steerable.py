@@ -60,6 +60,7 @@ def pyramid_padding(
 
 
 def steerable_pyramid(image: np.ndarray, levels: int, transform: str):
+    """The pyrtools steerable pyramid of ``image``: ``levels`` levels, order 3, of ``transform``."""
     if transform == "spatial":
         return pyrtools.pyramids.SteerablePyramidSpace(image, height=levels, order=ORDER)
     return pyrtools.pyramids.SteerablePyramidFreq(image, height=levels, order=ORDER)

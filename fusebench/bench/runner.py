@@ -81,6 +81,7 @@ class RunSummary:
 
     @property
     def ok(self) -> bool:
+        """True when no score failed or was left unrun."""
         return self.failures.empty
 
 

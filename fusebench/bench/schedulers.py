@@ -99,6 +99,7 @@ class LocalScheduler:
         self.workers, self.timeout = workers, timeout
 
     def run(self, chunks: Sequence[Chunk], on_result: ResultCallback) -> None:
+        """Run ``chunks`` in the worker pool, handing each task's result to ``on_result``."""
         queue = deque(chunks)
         context = _start_context()
         pool = [_Worker(context) for _ in range(min(self.workers, len(queue)))]
@@ -197,6 +198,7 @@ class DaskScheduler:
         self.name = "dask" if address else "dask-local"
 
     def run(self, chunks: Sequence[Chunk], on_result: ResultCallback) -> None:
+        """Run ``chunks`` on the dask cluster, handing each task's result to ``on_result``."""
         from distributed import Client, LocalCluster, as_completed
 
         cluster = None

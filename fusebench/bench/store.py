@@ -79,6 +79,7 @@ CREATE TABLE IF NOT EXISTS registrations (
 
 
 def now_iso() -> str:
+    """The current UTC time in ISO 8601, to the second."""
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
@@ -128,6 +129,7 @@ class ResultStore:
                 self.db.execute(f"ALTER TABLE planned ADD COLUMN {column} TEXT")
 
     def close(self) -> None:
+        """Close the database connection."""
         self.db.close()
 
     def __enter__(self) -> ResultStore:
@@ -152,6 +154,7 @@ class ResultStore:
         return {key: (path, digest) for key, path, digest in rows}
 
     def latest_run(self) -> int | None:
+        """The id of the newest run, or None when the store has none."""
         row = self.db.execute("SELECT max(run_id) FROM runs").fetchone()
         return row[0]
 
@@ -296,6 +299,7 @@ class ResultStore:
             self.db.execute("UPDATE runs SET status = 'killed' WHERE status = 'running'")
 
     def finish_run(self, run_id: int, status: str) -> None:
+        """Record a run's end: its finishing time and final ``status``."""
         with self._transaction():
             self.db.execute(
                 "UPDATE runs SET finished_at = ?, status = ? WHERE run_id = ?",
@@ -337,6 +341,7 @@ class ResultStore:
         return table
 
     def runs(self) -> list[dict[str, Any]]:
+        """Every run's row of the ``runs`` table, as a dict, in run-id order."""
         cursor = self.db.execute("SELECT * FROM runs ORDER BY run_id")
         names = [d[0] for d in cursor.description]
         return [dict(zip(names, row)) for row in cursor]

@@ -161,6 +161,7 @@ class ResultsConfig:
     base: Path
 
     def serves(self, dataset: str) -> bool:
+        """True when these results serve the dataset labelled ``dataset``."""
         return not self.datasets or dataset in self.datasets
 
 

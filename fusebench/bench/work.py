@@ -34,6 +34,8 @@ OK, FAILED = "ok", "failed"
 
 @dataclass
 class ScoreResult:
+    """The outcome of one score: its value (None when failed), time, status and error."""
+
     key: str
     value: float | None
     seconds: float
@@ -63,10 +65,12 @@ class TaskResult:
 
     @property
     def failed(self) -> bool:
+        """True when the fused image could not be made or any score failed."""
         return self.error is not None or any(s.status != OK for s in self.scores)
 
     @property
     def seconds(self) -> float:
+        """Time spent on the task: fusion plus every score."""
         return self.fusion_seconds + sum(s.seconds for s in self.scores)
 
 

@@ -177,6 +177,7 @@ def _match(base: Path, pattern: _Pattern, problems: list[str]) -> dict[str, Path
 
 
 def show_path(base: Path, path: Path) -> str:
+    """``path`` relative to ``base``, with forward slashes, for messages."""
     return path.relative_to(base).as_posix()
 
 

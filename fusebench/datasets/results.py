@@ -66,6 +66,7 @@ class ResultsPattern:
 
     @property
     def has_method(self) -> bool:
+        """True when the pattern has a ``{method}`` placeholder."""
         return "{method}" in self.text
 
     def resolve(self, base: Path, root: str | None = None) -> Path:

@@ -533,10 +533,12 @@ class VifLevel:
 
     @functools.cached_property
     def mean(self) -> np.ndarray:
+        """Local Gaussian mean of the image over 'valid' windows."""
         return separable_filter(self.image, _vif_kernel(self.scale), "valid")
 
     @functools.cached_property
     def variance(self) -> np.ndarray:
+        """Local Gaussian variance of the image (biased, clipped at 0) over 'valid' windows."""
         variance = separable_filter(self.image * self.image, _vif_kernel(self.scale), "valid")
         mean = self.mean
         for rows in row_blocks(variance.shape):

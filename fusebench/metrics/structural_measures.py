@@ -208,6 +208,7 @@ class HaarDetails:
 
     @property
     def bands(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The horizontal, vertical and diagonal bands, in that order."""
         return self.horizontal, self.vertical, self.diagonal
 
 

@@ -266,10 +266,12 @@ class Window:
 
     @classmethod
     def gaussian(cls, shape: str = "valid") -> Window:
+        """The ``ssim`` Gaussian window (11×11, σ = 1.5), ``'valid'`` or ``'same'``."""
         return cls("gaussian", WINDOW_SIZE, shape)
 
     @classmethod
     def box(cls, size: int) -> Window:
+        """A uniform ``size``×``size`` window ('valid' only)."""
         return cls("box", size)
 
     def mean(self, image: np.ndarray) -> np.ndarray:

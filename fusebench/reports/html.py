@@ -610,6 +610,7 @@ def _figures(report: Report, index: int, dataset: DatasetReport, folder: Path) -
 
 
 def embedded_figure(caption: str, paths: Sequence[Path]) -> str:
+    """A ``<figure>`` with the PNG at ``paths[0]`` embedded as a data URI, and its caption."""
     data = base64.b64encode(Path(paths[0]).read_bytes()).decode("ascii")
     return (
         f'<figure><img src="data:image/png;base64,{data}" alt="{escape(caption)}">'
@@ -676,6 +677,7 @@ def _cell(
 
 
 def js_number(value: float) -> str:
+    """``value`` as a JavaScript number literal, ``NaN`` and ``±Infinity`` included."""
     value = float(value)
     return "NaN" if math.isnan(value) else JS_NUMBERS.get(value, repr(value))
 

@@ -42,6 +42,7 @@ def escape_markdown(text: str) -> str:
 
 
 def escape_latex(text: str) -> str:
+    """``text`` with LaTeX's special characters escaped and newlines made spaces."""
     return "".join(LATEX_SPECIAL.get(c, c) for c in str(text)).replace("\n", " ")
 
 
@@ -329,6 +330,7 @@ def provenance_text(report: Report, escape: Callable[[str], str]) -> str:
 
 
 def friedman_text(summary) -> str:
+    """A sentence on the summary's Friedman test and Nemenyi critical difference."""
     test = summary.friedman
     if test is None:
         return "Friedman test: not applicable (fewer than 2 algorithms or complete blocks)."
@@ -344,9 +346,9 @@ def friedman_text(summary) -> str:
 
 
 def render_latex(report: Report, digits: int | None = 4) -> str:
-    """One booktabs ``table`` per dataset: the thesis layout plus the mean-rank row.
+    r"""One booktabs ``table`` per dataset: the thesis layout plus the mean-rank row.
 
-    Needs ``\\usepackage{booktabs}`` in the preamble.
+    Needs ``\usepackage{booktabs}`` in the preamble.
     """
     parts = [
         f"% fusebench report: {escape_latex(provenance_text(report, str))}",

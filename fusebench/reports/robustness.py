@@ -65,6 +65,7 @@ def _slices(frame: pd.DataFrame) -> list[tuple[str, pd.DataFrame, float]]:
 
 
 def embedded_figure(frame: pd.DataFrame, title: str) -> Figure:
+    """The misregistration figure: one row of panels per one-axis slice, one column per metric."""
     metrics = list(dict.fromkeys(frame["metric"]))
     algorithms = list(dict.fromkeys(frame["algorithm"]))
     labels = {
@@ -329,7 +330,7 @@ def robustness_latex(
     margins: Sequence[int],
     directions: Mapping[str, str] | None = None,
 ) -> str:
-    """One booktabs table per metric and one of the relative drops (``\\usepackage{booktabs}``).
+    r"""One booktabs table per metric and one of the relative drops (``\usepackage{booktabs}``).
 
     Parameters as :func:`robustness_markdown`.
     """

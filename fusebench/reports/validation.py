@@ -221,7 +221,7 @@ def validation_markdown(
 
 
 def validation_latex(validation: Validation) -> str:
-    """Table B.1 and the fitted curves as two booktabs tables (needs ``\\usepackage{booktabs}``)."""
+    r"""Table B.1 and the fitted curves as two booktabs tables (needs ``\usepackage{booktabs}``)."""
     banner = SYNTHETIC_BANNER.replace("—", "---")
     rows = _rows(validation)
     columns = list(rows.columns)

@@ -9,8 +9,10 @@ from typing import Any
 
 
 def moved_names(old: str, new: str) -> Callable[[str], Any]:
-    """A module ``__getattr__`` (PEP 562) for module ``old``: names it no longer defines are
-    looked up in module ``new``, with a DeprecationWarning.
+    """A module ``__getattr__`` (PEP 562) for ``old`` that finds its moved names in ``new``.
+
+    Names module ``old`` no longer defines are looked up in module ``new``, with a
+    DeprecationWarning.
 
     Parameters
     ----------

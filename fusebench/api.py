@@ -228,8 +228,10 @@ def list_algorithms() -> list[dict[str, Any]]:
 
 
 def list_metrics() -> list[dict[str, Any]]:
-    """Every registered metric variant with its metadata (:class:`~fusebench.registry.MetricInfo`:
-    direction, kind, inputs, range, citation, colour, summary).
+    """Every registered metric variant with its metadata.
+
+    The metadata are those of :class:`~fusebench.registry.MetricInfo`: direction, kind, inputs,
+    range, citation, colour, summary.
     """
     return [_describe(p) for p in METRICS]
 

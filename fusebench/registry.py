@@ -484,8 +484,10 @@ def _distributions() -> Mapping[str, list[str]]:
 
 
 def provider(plugin: Plugin) -> dict[str, str | None]:
-    """Where a plugin comes from: its module, and the installed distribution and version that
-    provide it (None for a plugin file of a suite or a module outside any distribution).
+    """Where a plugin comes from: its module, and the distribution and version that provide it.
+
+    Those of the installed distribution; None for a plugin file of a suite or a module outside any
+    distribution.
     """
     module = getattr(plugin.func, "__module__", None) or ""
     names = _distributions().get(module.partition(".")[0], [])
@@ -571,8 +573,10 @@ def register_metric(
     choices: Mapping[str, tuple] | None = None,
     needs: Any = None,
 ):
-    """Register a metric ``func(fused, [sources | reference | target_mask], data_range, features,
-    **params)``; decorators stack to register one function under several variants.
+    """Register a metric; decorators stack to register one function under several variants.
+
+    The function is called as
+    ``func(fused, [sources | reference | target_mask], data_range, features, **params)``.
 
     Parameters
     ----------

@@ -159,8 +159,10 @@ def content_key(*parts: Any) -> str:
 
 
 def sample_digest(sample: Sample) -> str:
-    """Hash of what a sample's results depend on: its images, target mask, data range, and the
-    images fused in their place and the crop where a study gives them (not its id).
+    """Hash of what a sample's results depend on (not its id).
+
+    Its images, target mask and data range, and the images fused in their place and the crop where a
+    study gives them.
     """
     images = [image_digest(source) for source in sample.sources]
     reference = image_digest(sample.reference) if sample.reference is not None else None
@@ -231,8 +233,9 @@ def build_plan(suite: Suite) -> Plan:
 
 
 def score_key(fusion_key: str, suite: Suite, metric: PluginConfig) -> str:
-    """The key of one score (module docstring); the default colour mode adds nothing, so that
-    runs from before colour modes keep their keys.
+    """The key of one score (module docstring).
+
+    The default colour mode adds nothing, so that runs from before colour modes keep their keys.
     """
     colour = () if suite.colour == "luminance" else (suite.colour,)
     return content_key(
@@ -294,8 +297,9 @@ def _find_results(
 
 
 def _describe(result: ResultsFound, served, where: str, hashes: dict[str, str]) -> dict[str, Any]:
-    """What a pattern found, for the run's provenance: coverage, stray files, every file's
-    SHA-256.
+    """What a pattern found, for the run's provenance.
+
+    Coverage, stray files and every file's SHA-256.
     """
     total = sum(len(samples) for _, samples in served)
     return {
@@ -312,8 +316,9 @@ def _describe(result: ResultsFound, served, where: str, hashes: dict[str, str]) 
 def _fusions(
     sample: Sample, digest: str, suite: Suite, results: dict[str, tuple[str, str]]
 ) -> list[Task]:
-    """The tasks of a sample, without their scores: its candidates or the suite's algorithms,
-    then its result files.
+    """The tasks of a sample, without their scores.
+
+    Its candidates or the suite's algorithms, then its result files.
     """
     candidates = sample.meta.get("candidates")
     if candidates is not None:

@@ -315,11 +315,12 @@ class _Progress:
 def _write_manifest(
     suite: Suite, run_dir: Path, colour_notes: dict[str, str], results: list[dict[str, Any]]
 ) -> None:
-    """suite.json: what each label stands for (labels may be chosen freely) and, for every
-    configuration, what its plugin was when the run was made (a metric's direction, kind, range,
-    citation and summary; each plugin's module, distribution and version), so that reports
-    render the run as it was, without the registry; the colour mode and notes, and what the
-    ``[[results]]`` patterns found.
+    """suite.json: what each label stands for and what each configuration's plugin was.
+
+    What each label stands for (labels may be chosen freely) and, for every configuration, what its
+    plugin was when the run was made (a metric's direction, kind, range, citation and summary; each
+    plugin's module, distribution and version), so that reports render the run as it was, without
+    the registry; the colour mode and notes, and what the ``[[results]]`` patterns found.
     """
     manifest = {
         "suite": suite.name,
@@ -339,9 +340,11 @@ def _write_manifest(
 
 
 def describe_config(config: PluginConfig, registry: Registry) -> dict[str, Any]:
-    """A configuration as suite.json records it: label, name, variant, parameters, the plugin's
-    metadata (metrics: :class:`~fusebench.registry.MetricInfo` as a mapping; others: their
-    citation) and :func:`~fusebench.registry.provider`.
+    """A configuration as suite.json records it.
+
+    Label, name, variant, parameters, the plugin's metadata (metrics:
+    :class:`~fusebench.registry.MetricInfo` as a mapping; others: their citation) and
+    :func:`~fusebench.registry.provider`.
     """
     plugin = registry.get(config.name, config.variant)
     if plugin.info is not None:

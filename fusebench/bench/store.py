@@ -120,8 +120,9 @@ class ResultStore:
         self._labels: dict[str, PlannedScore] = {}
 
     def _add_missing_columns(self) -> None:
-        """Columns added since schema 1 (stores of earlier runs lack them; NULL reads as the
-        old meaning).
+        """Add the columns added since schema 1 to a store of an earlier run.
+
+        Stores of earlier runs lack them; NULL reads as the old meaning.
         """
         columns = {row[1] for row in self.db.execute("PRAGMA table_info(planned)")}
         for column in ("origin", "metric_label"):

@@ -515,8 +515,9 @@ class _Parser:
         ), []
 
     def plugins(self, value: Any, source: str, line: int | None) -> tuple[str, ...]:
-        """Import the suite's plugin modules (files relative to the suite file) before its names
-        are checked.
+        """Import the suite's plugin modules before its names are checked.
+
+        Plugins are module names or .py files, the files relative to the suite file.
         """
         if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
             self.problem(

@@ -128,8 +128,10 @@ def execute_chunk(chunk: Chunk) -> list[TaskResult]:
 
 
 def run_task(task: Task, sample: Sample, chunk: Chunk, features: FeatureCache) -> TaskResult:
-    """Fuse (or read back, or take the candidate or result file), encode if kept, and compute
-    each score.
+    """Make the task's fused image, encode it if kept, and compute each score.
+
+    The image is fused, or read back (kept by an earlier run), or taken from the candidate or result
+    file.
     """
     started = time.time()
     clock = time.perf_counter()

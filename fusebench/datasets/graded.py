@@ -1,5 +1,4 @@
-"""``graded_distortions``: graded distortions with SYNTHETIC opinion scores (for exercising the
-machinery only).
+"""``graded_distortions``: graded distortions, SYNTHETIC opinion scores (for the machinery only).
 
 Five levels of each distortion type on a few bundled reference images, each level scored with a
 made-up DMOS, so that ``fusebench subjective`` (docs/reports.md) runs fully offline, in tests and

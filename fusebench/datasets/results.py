@@ -286,8 +286,9 @@ def _regex(remainder: str, ids: Sequence[str] | None) -> re.Pattern:
 
 
 def _files(folder: Path, depth: int) -> list[str]:
-    """Relative '/'-joined paths of the files below ``folder``, at most ``depth`` folders down,
-    hidden names left out.
+    """Relative '/'-joined paths of the files at most ``depth`` folders below ``folder``.
+
+    Hidden names are left out.
     """
     listed = []
     for directory, subdirectories, names in os.walk(folder):
@@ -311,8 +312,9 @@ def file_hash(path: str | os.PathLike) -> str:
 
 
 def read_result(path: str | os.PathLike, sample: Sample) -> np.ndarray:
-    """A result file as an image of ``sample``: channels as stored, checked against its size and
-    data range.
+    """A result file as an image of ``sample``, checked against its size and data range.
+
+    Channels are kept as stored.
 
     Raises
     ------

@@ -35,8 +35,9 @@ PIXEL_BLOCK_SIZE = 16384
 
 
 def row_blocks(shape: tuple[int, ...]) -> Iterator[slice]:
-    """Consecutive slices of whole rows covering an array of ``shape``, about
-    :data:`PIXEL_BLOCK_SIZE` elements each (at least one row).
+    """Consecutive slices of whole rows covering an array of ``shape``.
+
+    Each covers about :data:`PIXEL_BLOCK_SIZE` elements (at least one row).
     """
     rows = shape[0]
     step = max(1, PIXEL_BLOCK_SIZE // max(1, int(np.prod(shape[1:]))))

@@ -1,5 +1,6 @@
-"""What the circulating copies of the metrics share: their citations, 8-bit grey levels, and the
-single precision of CDDFuse's evaluator.
+"""What the circulating copies of the metrics share.
+
+Their citations, 8-bit grey levels, and the single precision of CDDFuse's evaluator.
 
 Variant names: ``vifb`` (the VIFB benchmark's MATLAB ``metrics/metrics*.m``), ``mefb`` (the MEFB
 benchmark's ``metrics/*.m``, also MFIFB's), ``cddfuse`` (``utils/Evaluator.py`` of MMIF-CDDFuse,

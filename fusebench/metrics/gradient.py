@@ -170,9 +170,11 @@ def sobel_gradients(image: np.ndarray, scheme: str = "mirror") -> Gradients:
 def _padded_blocks(
     image: np.ndarray, boundary: str, precision: type = np.float64
 ) -> Iterator[tuple[slice, np.ndarray]]:
-    """Blocks of rows of ``image`` (:func:`.common.row_blocks`), each with the one-pixel border
-    its 3×3 derivatives read, from the image (as ``precision``) padded as ``numpy.pad`` mode
-    ``boundary``: the per-pixel arithmetic then runs on blocks that stay in cache.
+    """Blocks of rows of ``image``, each with the one-pixel border its 3×3 derivatives read.
+
+    The blocks are those of :func:`.common.row_blocks`, taken from the image (as ``precision``)
+    padded as ``numpy.pad`` mode ``boundary``: the per-pixel arithmetic then runs on blocks that
+    stay in cache.
     """
     padded = np.pad(np.asarray(image, dtype=precision), 1, mode=boundary)
     for rows in row_blocks(np.shape(image)):
@@ -180,8 +182,9 @@ def _padded_blocks(
 
 
 def _derivatives(padded: np.ndarray, centre_weight: float) -> tuple[np.ndarray, np.ndarray]:
-    """3×3 Sobel (centre weight 2) or Prewitt (1) derivatives s_x, s_y of the pixels inside
-    ``padded`` (an image or a block of its rows with a one-pixel border, :func:`_padded_blocks`).
+    """3×3 Sobel (centre weight 2) or Prewitt (1) derivatives s_x, s_y of ``padded``'s inner pixels.
+
+    ``padded`` is an image or a block of its rows with a one-pixel border (:func:`_padded_blocks`).
 
     s_x is the correlation with [[−1,0,1],[−c,0,c],[−1,0,1]] and s_y with its transpose, computed
     in separable form on slices of the padded image (about 4× faster than ``ndimage.sobel``).
@@ -452,8 +455,9 @@ LIU2012_QABF = QabfImplementation(
 def hong2007_implementation(
     intensity_scale: float = VIFB_INTENSITY_SCALE, scheme: str = "vifb"
 ) -> QabfImplementation:
-    """The ``hong2007`` implementation with VIFB's tie value G = ``intensity_scale`` · g_F
-    (``scheme`` ``"cddfuse"``: the same gradients in float32).
+    """The ``hong2007`` implementation with VIFB's tie value G = ``intensity_scale`` · g_F.
+
+    With ``scheme`` ``"cddfuse"``: the same gradients in float32.
     """
     return QabfImplementation(
         scheme,
@@ -607,11 +611,12 @@ CDDFUSE_QABF = hong2007_implementation(1.0, scheme="cddfuse")
     "unscaled (tie G = g_F, not 255 g_F), in float32 as the evaluator",
 )
 def qabf_cddfuse(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
-    """Q^AB/F as MMIF-CDDFuse's ``Evaluator.Qabf``: :func:`qabf_hong2007` with
-    ``intensity_scale=1``, computed in float32 as the evaluator computes on its float32 images:
-    gradients, strengths, orientations and each pixel's Q^{XF}; the sums in float64, where the
-    evaluator sums in float32. The two agree to ~3e-8 on integer grey levels and to ~5e-5 on
-    non-integer ones, where single precision decides the ties g_X = g_F and s_x = 0.
+    """Q^AB/F as MMIF-CDDFuse's ``Evaluator.Qabf``: :func:`qabf_hong2007`, ``intensity_scale=1``.
+
+    Computed in float32 as the evaluator computes on its float32 images: gradients, strengths,
+    orientations and each pixel's Q^{XF}; the sums in float64, where the evaluator sums in float32.
+    The two agree to ~3e-8 on integer grey levels and to ~5e-5 on non-integer ones, where single
+    precision decides the ties g_X = g_F and s_x = 0.
 
     Parameters
     ----------

@@ -535,8 +535,9 @@ _WINDOW_CHUNK = 4096
 
 
 def matlab_sobel_edges(image: np.ndarray) -> np.ndarray:
-    """MATLAB's ``edge(image)``: Sobel, automatic threshold, thinning (the Image Processing
-    Toolbox's default).
+    """MATLAB's ``edge(image)``: Sobel, automatic threshold, thinning.
+
+    The default method of the Image Processing Toolbox's ``edge``.
 
     Gradients g_x, g_y are the correlations with [[−1,0,1],[−2,0,2],[−1,0,1]]/8 and its
     transpose, borders replicated; g² = g_x² + g_y² is compared with 4 · mean(g²). A pixel above
@@ -618,8 +619,9 @@ def _feature_image(image: np.ndarray, kind: str) -> np.ndarray:
 
 
 def _window_rows(image: np.ndarray, size: int) -> np.ndarray:
-    """Every ``size`` × ``size`` window inside the image, one row each, read column by column
-    (MATLAB's ``sub(:)``: the order fixes the windows' CDFs).
+    """Every ``size`` × ``size`` window inside the image, one row each, read column by column.
+
+    As MATLAB's ``sub(:)``: the order fixes the windows' CDFs.
     """
     windows = np.lib.stride_tricks.sliding_window_view(image, (size, size))
     return windows.transpose(0, 1, 3, 2).reshape(-1, size * size)
@@ -749,8 +751,10 @@ LOOKUP_WINDOW = 3  # binary 3 × 3 windows have 2⁹ patterns: FMI by table look
 
 @functools.cache
 def _binary_window_table(window: int) -> np.ndarray:
-    """FMI of every pair of binary window patterns, flattened: entry source code · 2^(w²) + fused
-    code; equal patterns score 1 (the code's rule for equal windows).
+    """FMI of every pair of binary window patterns, flattened.
+
+    The entry of a pair is source code · 2^(w²) + fused code; equal patterns score 1 (the code's
+    rule for equal windows).
     """
     length = window * window
     codes = np.arange(2**length)

@@ -41,8 +41,10 @@ MATLAB_EPS = float(np.finfo(np.float64).eps)
 
 @dataclass(frozen=True)
 class DesiredPatches:
-    """The exposure stack's desired patch at every 11×11 window of one scale, in the form the
-    SSIM terms need: r = scale · Σ_k a_k (x_k − μ_k) over the window (μ_k the box mean).
+    """The exposure stack's desired patch at every 11×11 window of one scale.
+
+    In the form the SSIM terms need: r = scale · Σ_k a_k (x_k − μ_k) over the window (μ_k the box
+    mean).
 
     Attributes
     ----------
@@ -144,8 +146,9 @@ def mef_ssim_score(
     *,
     data_range: float = 255.0,
 ) -> float:
-    """MEF-SSIM: Π_l Q_l^β_l over three scales, Q_l the mean of (2σ_rf + C)/(σ_r² + σ_f² + C),
-    C = (0.03·L)², β = (0.0448, 0.2856, 0.3001)/Σ.
+    """MEF-SSIM: Π_l Q_l^β_l over three scales.
+
+    Q_l is the mean of (2σ_rf + C)/(σ_r² + σ_f² + C), C = (0.03·L)², β = (0.0448, 0.2856, 0.3001)/Σ.
     """
     stack = tuple(sources)
     levels = len(MEF_SSIM_SCALE_WEIGHTS)
@@ -229,8 +232,10 @@ def mef_ssim(
 def mef_ssim_mefb(
     fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache
 ) -> float:
-    """MEF-SSIM as MEFB's wrapper: every colour image reduced by MATLAB's ``rgb2gray`` on uint8
-    data, so rounded to integer grey levels (grey images as they are), then ``mef_ms_ssim``.
+    """MEF-SSIM as MEFB's wrapper: colour images through MATLAB's ``rgb2gray`` on uint8 data.
+
+    Every colour image is so rounded to integer grey levels (grey images stay as they are), then
+    ``mef_ms_ssim`` scores them.
     """
 
     def grey(image: np.ndarray) -> np.ndarray:

@@ -73,8 +73,9 @@ ZHAO_2007 = (
 
 
 def _pointwise_maximum(maps: Iterable[np.ndarray]) -> np.ndarray:
-    """The pointwise maximum of freshly computed maps, kept in the first one (one map in memory
-    at a time besides it, no stacked copy).
+    """The pointwise maximum of freshly computed maps, kept in the first one.
+
+    One map is in memory at a time besides it, no stacked copy.
     """
     return reduce(lambda best, other: np.maximum(best, other, out=best), maps)
 
@@ -139,8 +140,9 @@ def map_moments(image: np.ndarray, size: int = PREF_WINDOW) -> MapMoments:
 
 
 def correlate_windows(first: MapMoments, second: MapMoments) -> np.ndarray:
-    """The ``pref`` window rule between two maps' :func:`map_moments` (see
-    :func:`window_correlations`).
+    """The ``pref`` window rule between two maps' :func:`map_moments`.
+
+    See :func:`window_correlations`.
     """
     covariance = local_covariance(first.moments, second.moments)
     correlated = ~(first.empty | second.empty)
@@ -299,8 +301,10 @@ def _compute_fssim_side(features: FeatureCache, image: np.ndarray, preset: str) 
 def _fssim_map_between(
     features: FeatureCache, first: np.ndarray, second: np.ndarray, preset: str, data_range: float
 ) -> np.ndarray:
-    """:func:`fssim_map` of two images; each image's own moments come from the cache, so only
-    the two cross moments are filtered per pair.
+    """:func:`fssim_map` of two images.
+
+    Each image's own moments come from the cache, so only the two cross moments are filtered per
+    pair.
     """
     first_side, second_side = (
         features.get("fssim_moments", partial(_compute_fssim_side, features), image, preset=preset)
@@ -496,7 +500,8 @@ def _prepare_pblind_prime_sources(
 
 
 def _pc_map_moments(features: FeatureCache, image: np.ndarray, preset: str) -> MapMoments:
-    """:func:`map_moments` of an image's PC map, cached per image (``"pc_window_moments"``):
+    """:func:`map_moments` of an image's PC map, cached per image (``"pc_window_moments"``).
+
     ``pref`` and ``pblind`` share the fused image's.
     """
     return features.get(
@@ -510,8 +515,9 @@ def _pc_map_moments(features: FeatureCache, image: np.ndarray, preset: str) -> M
 def _pblind_candidates(
     features: FeatureCache, sources: Sequence[np.ndarray], preset: str
 ) -> list[MapMoments]:
-    """The maps ``pblind`` compares the fused PC with: each source's PC and their pointwise
-    maximum, cached per sample (``"pblind_candidates"``).
+    """The maps ``pblind`` compares the fused PC with: each source's PC and their pointwise maximum.
+
+    Cached per sample (``"pblind_candidates"``).
     """
 
     def compute(sources: tuple, preset: str) -> list[MapMoments]:

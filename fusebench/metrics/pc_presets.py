@@ -29,8 +29,9 @@ def _gaussian_spread(angular_distance: np.ndarray, params: Mapping[str, float]) 
 
 
 def _raised_cosine_spread(angular_distance: np.ndarray, params: Mapping[str, float]) -> np.ndarray:
-    """phasecong3: (1 + cos(min(Δθ·norient/2, π)))/2, one period over two orientation steps
-    (overwrites Δθ).
+    """phasecong3: (1 + cos(min(Δθ·norient/2, π)))/2, one period over two orientation steps.
+
+    Overwrites Δθ.
     """
     scaled = np.multiply(angular_distance, params["norient"] / 2, out=angular_distance)
     # cos(π) = −1 exactly; cos itself (slow in float64) only where the spread is not clipped

@@ -1,5 +1,6 @@
-"""Human-perception-inspired fusion metrics: ``qcb``, ``qcv`` and ``vif`` (``mef_ssim`` is in
-:mod:`.mef_ssim`).
+"""Human-perception-inspired fusion metrics: ``qcb``, ``qcv`` and ``vif``.
+
+``mef_ssim`` is in :mod:`.mef_ssim`.
 
 - ``qcb`` (Chen–Blum 2009): the sources and the fused image pass a contrast sensitivity function
   (CSF), then Peli's band-limited local contrast and a masking non-linearity; per pixel the
@@ -351,8 +352,9 @@ def qcb_liu2012(fused: np.ndarray, sources: Sequence[np.ndarray], features: Feat
     "rounding stretch; per channel, grey sources: the fused red channel",
 )
 def qcb_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
-    """Q_CB as MEFB's ``metricsQcb.m``: the images are uint8, so ``im2double`` divides by 255
-    before Liu's rounding stretch; colour handled by :func:`.mefb.mefb_score`.
+    """Q_CB as MEFB's ``metricsQcb.m``: ``im2double`` divides the uint8 images by 255.
+
+    That comes before Liu's rounding stretch; colour is handled by :func:`.mefb.mefb_score`.
     """
     return mefb_score(
         lambda f, s: chen_blum(f, s, features, divisor=255.0), fused, sources, features
@@ -364,8 +366,9 @@ def qcb_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: Feature
 
 @dataclass(frozen=True)
 class ChenVarshneyParameters:
-    """Constants of ``metricChen.m``: 16×16 regions, saliency exponent α = 5, Mannos–Sakrison
-    CSF 2.6·(0.0192 + 0.144 r)·exp(−(0.144 r)^1.1) with u = W/8·f_x, v = H/8·f_y.
+    """Constants of ``metricChen.m``: 16×16 regions, saliency exponent α = 5, Mannos–Sakrison CSF.
+
+    The CSF is 2.6·(0.0192 + 0.144 r)·exp(−(0.144 r)^1.1) with u = W/8·f_x, v = H/8·f_y.
     """
 
     window: int = 16
@@ -384,9 +387,10 @@ def _mannos_sakrison_csf(shape: tuple[int, int]) -> np.ndarray:
 
 @dataclass(frozen=True)
 class ChenVarshneySource:
-    """A source's share of Q_CV: its block saliency Σ g^α and the spectrum of its normalised
-    grey levels (the CSF is linear, so the difference with the fused image is filtered as a
-    difference of spectra).
+    """A source's share of Q_CV: its block saliency Σ g^α and the spectrum of its grey levels.
+
+    The grey levels are normalised; the CSF is linear, so the difference with the fused image is
+    filtered as a difference of spectra.
     """
 
     saliency: np.ndarray
@@ -492,8 +496,9 @@ def qcv_liu2012(fused: np.ndarray, sources: Sequence[np.ndarray], features: Feat
     "red channel alone",
 )
 def qcv_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
-    """Q_CV as MEFB's ``metricsQcv.m`` (``double`` first, so no ÷255); colour by
-    :func:`.mefb.mefb_score`.
+    """Q_CV as MEFB's ``metricsQcv.m`` (``double`` first, so no ÷255).
+
+    Colour is handled by :func:`.mefb.mefb_score`.
     """
     return mefb_score(lambda f, s: chen_varshney(f, s, features), fused, sources, features)
 
@@ -523,9 +528,11 @@ def _vif_kernel(scale: int) -> np.ndarray:
 
 @dataclass(frozen=True)
 class VifLevel:
-    """One scale of an image: the image at that scale and its local Gaussian mean and variance
-    (biased, σ² = E[x²] − μ², clipped at 0, over 'valid' windows). The moments are computed on
-    first use: Han's VIF never needs those of the fused image's second scale (weighted 0).
+    """One scale of an image: the image at that scale and its local Gaussian mean and variance.
+
+    Both over 'valid' windows, the variance biased (σ² = E[x²] − μ²) and clipped at 0. The moments
+    are computed on first use: Han's VIF never needs those of the fused image's second scale
+    (weighted 0).
     """
 
     image: np.ndarray
@@ -549,8 +556,10 @@ class VifLevel:
 
 
 def vif_levels(image: np.ndarray) -> tuple[VifLevel, ...]:
-    """The four scales of Sheikh's pixel-domain VIF: scale s > 1 is scale s − 1 filtered
-    ('valid') with scale s's Gaussian and subsampled by 2 from its first pixel.
+    """The four scales of Sheikh's pixel-domain VIF.
+
+    Scale s > 1 is scale s − 1 filtered ('valid') with scale s's Gaussian and subsampled by 2 from
+    its first pixel.
     """
     levels = [VifLevel(np.asarray(image, dtype=np.float64), 1)]
     for scale in range(2, VIF_SCALES + 1):
@@ -660,8 +669,9 @@ def _natural_log_sum(signal: np.ndarray) -> float:
 def information_available(
     levels: tuple[VifLevel, ...], visual_noise: float
 ) -> tuple[np.ndarray, ...]:
-    """VIND terms of every scale, log10(1 + σ_r²/σ_n²) with σ_r² < 1e-10 taken as 0: they
-    depend on the reference alone, so a source's are computed once.
+    """VIND terms of every scale, log10(1 + σ_r²/σ_n²) with σ_r² < 1e-10 taken as 0.
+
+    They depend on the reference alone, so a source's are computed once.
     """
     return tuple(
         np.log10(1 + np.where(level.variance < VIF_GUARD, 0.0, level.variance) / visual_noise)
@@ -685,8 +695,10 @@ def _cached_available(
 
 
 def han_vif(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
-    """Han et al.'s VIF: Σ_s w_s · Σ(VID_min + c)/Σ(VIND_min + c), per pixel the source of
-    smallest gain (ties: the last source, as MATLAB's ``M_G1 < M_G2``), c = 1e-7.
+    """Han et al.'s VIF: Σ_s w_s · Σ(VID_min + c)/Σ(VIND_min + c), c = 1e-7.
+
+    Per pixel the source of smallest gain is taken (ties: the last source, as MATLAB's
+    ``M_G1 < M_G2``).
 
     The selection comes first and the logarithm of VID is taken of the chosen source only: the
     same numbers as computing every source's VID and selecting, at a quarter of the logarithms.
@@ -814,7 +826,9 @@ def vif_pixel(
     "σ_n² = 2, no per-pixel source selection, equal scale weights",
 )
 def vif_cddfuse(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCache) -> float:
-    """The evaluator's ``VIFF(F, A, B)``: ``compare_viff(A, F) + compare_viff(B, F)``, each
-    Sheikh's VIF-P with σ_n² = 2 (a different measure from Han's; two sources give up to ~2).
+    """The evaluator's ``VIFF(F, A, B)``: ``compare_viff(A, F) + compare_viff(B, F)``.
+
+    Each is Sheikh's VIF-P with σ_n² = 2: a different measure from Han's (two sources give up
+    to ~2).
     """
     return float(sum(vif_pixel(source, fused, features) for source in sources))

@@ -179,8 +179,9 @@ IMPLEMENTATIONS = {
 def _moments(
     features: FeatureCache, image: np.ndarray, implementation: PiellaImplementation, of_edges: bool
 ) -> LocalMoments:
-    """The cached moments of an image or of its edge map (keyed by the image itself), flat
-    windows detected exactly.
+    """The cached moments of an image or of its edge map (keyed by the image itself).
+
+    Flat windows are detected exactly.
     """
     if not of_edges:
         return cached_moments(features, image, implementation.window, exact_flat=True)
@@ -297,8 +298,10 @@ def _indices(
     implementation: str,
     of_edges: bool = False,
 ) -> tuple[float, float]:
-    """Q and Q_W of the images (or of their edge maps), cached per fused image and sources
-    (``"piella_indices"``): ``piella_q``, ``piella_qw`` and ``piella_qe`` share one evaluation.
+    """Q and Q_W of the images (or of their edge maps), cached per fused image and sources.
+
+    Cached as ``"piella_indices"``: ``piella_q``, ``piella_qw`` and ``piella_qe`` share one
+    evaluation.
     """
 
     def compute(images: tuple, implementation: str, of_edges: bool, data_range: float):

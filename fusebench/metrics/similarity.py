@@ -1,5 +1,6 @@
-"""Similarity of the fused image to the sources: psnr_sources, mse_sources, rmse_sources,
-ssim_sources, cc, scd (kind ``"blind"``).
+"""Similarity of the fused image to the sources: six metrics of kind ``"blind"``.
+
+psnr_sources, mse_sources, rmse_sources, ssim_sources, cc and scd.
 
 F is the fused image, S_1 … S_n the sources, L the data range. The defaults combine the sources
 as their papers do or, where a paper defines a two-image measure only, by the mean over the

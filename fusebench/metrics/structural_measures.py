@@ -655,8 +655,10 @@ def yang_combination(
     second_ssim: np.ndarray,
     first_weight: np.ndarray,
 ) -> np.ndarray:
-    """Yang's per-window value: λ SSIM(A, F) + (1 − λ) SSIM(B, F) where SSIM(A, B) ≥ 0.75,
-    max(SSIM(A, F), SSIM(B, F)) elsewhere (the toolbox's Q1 + Q2: NaN in λ propagates).
+    """Yang's per-window value: the λ-weighted SSIM where the sources agree, else the larger SSIM.
+
+    λ SSIM(A, F) + (1 − λ) SSIM(B, F) where SSIM(A, B) ≥ 0.75, max(SSIM(A, F), SSIM(B, F)) elsewhere
+    (the toolbox's Q1 + Q2: NaN in λ propagates).
     """
     agree = source_ssim >= YANG_THRESHOLD
     # the same operations as the formula, with fewer temporaries

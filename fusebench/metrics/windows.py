@@ -56,9 +56,11 @@ _LONG_KERNEL_TAPS = 12
 
 
 def _band_matrix(kernel: np.ndarray, rows: int, step: int = 1) -> np.ndarray:
-    """The ``rows`` × ((``rows`` − 1)·``step`` + taps) matrix whose row i is ``kernel`` shifted
-    by i·``step``: its product with as many consecutive image rows correlates them with
-    ``kernel`` down the columns, keeping every ``step``-th output row.
+    """The banded matrix whose row i is ``kernel`` shifted by i·``step``.
+
+    Its shape is ``rows`` × ((``rows`` − 1)·``step`` + taps); its product with as many consecutive
+    image rows correlates them with ``kernel`` down the columns, keeping every ``step``-th output
+    row.
     """
     band = np.zeros((rows, (rows - 1) * step + kernel.size))
     for row in range(rows):

@@ -1,6 +1,7 @@
-"""Figures of benchmark results: metric bars, critical-difference diagrams, metric agreement,
-image grids, 3-D surface views of toy images, and scatter plots of subjective scores against a
-metric with the fitted curve.
+"""Figures of benchmark results.
+
+Metric bars, critical-difference diagrams, metric agreement, image grids, 3-D surface views of toy
+images, and scatter plots of subjective scores against a metric with the fitted curve.
 
 Every figure is drawn on a bare :class:`matplotlib.figure.Figure` (no pyplot, no global backend)
 and written as ``<stem>.png`` (150 dpi) and ``<stem>.pdf``. Labels come from users, so text is

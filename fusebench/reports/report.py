@@ -170,8 +170,9 @@ def _manifest(run_dir: Path) -> dict[str, Any]:
 
 
 def recorded_metrics(manifest: dict[str, Any]) -> dict[tuple[str, str], dict[str, Any]] | None:
-    """(name, variant) → the manifest's record of each metric, or None when the manifest does
-    not record their directions (runs made before it did).
+    """(name, variant) → the manifest's record of each metric; None if directions are missing.
+
+    The manifest does not record the metrics' directions for runs made before it did.
     """
     records = manifest.get("metrics", [])
     if not records or any("direction" not in record for record in records):

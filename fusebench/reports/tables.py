@@ -168,8 +168,10 @@ def mean_table(results: pd.DataFrame) -> pd.DataFrame:
 
 
 def badness(values: PandasT, direction: object) -> PandasT:
-    """Values turned so that smaller is better: as they are for a ``"lower"`` metric, negated for
-    ``"higher"``, their magnitude for ``"zero"`` (closest to 0 is best).
+    """Values turned so that smaller is better.
+
+    As they are for a ``"lower"`` metric, negated for ``"higher"``, their magnitude for ``"zero"``
+    (closest to 0 is best).
 
     ``direction`` broadcasts against ``values`` by position: one direction, one per value, or
     (for a metric × algorithm frame) one per row as a column of shape (n, 1).

@@ -138,8 +138,9 @@ def condition_of(sample_id: str) -> tuple[str, float, float]:
 
 
 def _base_dataset(base: str | Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
-    """(name, parameters) of ``base``: ``"name[:variant]"`` or a table with ``name`` and the
-    dataset's parameters.
+    """(name, parameters) of ``base``.
+
+    ``base`` is ``"name[:variant]"`` or a table with ``name`` and the dataset's parameters.
     """
     if isinstance(base, str):
         name, params = base, {}

@@ -131,7 +131,8 @@ def main() -> None:
         lambda i: fusebench.score("ssim", fused_images[i], reference=sample.reference), args.repeats
     )
     print(
-        f"baseline: scikit-image SSIM {skimage_ssim * 1e3:.1f} ms; fusebench ssim {ours * 1e3:.1f} ms "
+        f"baseline: scikit-image SSIM {skimage_ssim * 1e3:.1f} ms; "
+        f"fusebench ssim {ours * 1e3:.1f} ms "
         f"(ratio {skimage_ssim / ours:.2f}× faster)"
     )
 

@@ -12,11 +12,11 @@ already in the feature cache and a fused image the cache has not seen (its own i
 computed in the call) — what each further method of a benchmark costs — against the 50 ms budget,
 and their sum against the 0.5 s budget for the whole set.
 
-With ``--cddfuse`` (a checkout of github.com/Zhaozixiang1228/MMIF-CDDFuse; its ``utils/Evaluator.py``
-needs opencv-python, scikit-learn and scikit-image in this environment), the evaluator's metrics
-and fusebench's ``cddfuse`` variants run side by side on the same grey images, one call each per
-repeat, and the ratio of the totals is the speed-up (target ≥ 20×), with the largest difference
-of the values.
+With ``--cddfuse`` (a checkout of github.com/Zhaozixiang1228/MMIF-CDDFuse; its
+``utils/Evaluator.py`` needs opencv-python, scikit-learn and scikit-image in this environment), the
+evaluator's metrics and fusebench's ``cddfuse`` variants run side by side on the same grey images,
+one call each per repeat, and the ratio of the totals is the speed-up (target ≥ 20×), with the
+largest difference of the values.
 """
 
 from __future__ import annotations

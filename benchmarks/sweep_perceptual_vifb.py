@@ -6,8 +6,8 @@ Run from the project root (it needs ../shared/data/VIFB-checkout):
 
 Prints, per metric, how many of VIFB's values ``qcb:vifb`` / ``qcv:vifb`` (scored with
 ``colour="per-channel"``) reproduce to VIFB's 5 significant digits, the share within 1e-3
-relative, the median relative error, which methods the other values belong to (SwinFusion's and YDTR's files were
-re-saved after VIFB scored them) and the worst images.
+relative, the median relative error, which methods the other values belong to (SwinFusion's and
+YDTR's files were re-saved after VIFB scored them) and the worst images.
 """
 
 from __future__ import annotations

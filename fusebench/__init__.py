@@ -3,7 +3,9 @@
 >>> import fusebench
 >>> pair = fusebench.load_dataset("bars")[0]
 >>> fused = fusebench.fuse(pair.sources, "laplacian", levels=4)
->>> fusebench.score("ssim", fused, reference=pair.reference, data_range=pair.data_range)  # doctest: +SKIP
+>>> fusebench.score(  # doctest: +SKIP
+...     "ssim", fused, reference=pair.reference, data_range=pair.data_range
+... )
 """
 
 import importlib

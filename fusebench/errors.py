@@ -9,7 +9,7 @@ class FuseBenchError(Exception):
 
 
 class InputError(FuseBenchError, ValueError):
-    """Bad image data: wrong shape or dtype, NaN/Inf, mismatched sources, too small for the levels."""
+    """Bad image data: wrong shape/dtype, NaN/Inf, mismatched sources, too small for the levels."""
 
 
 class ImageReadError(FuseBenchError, OSError):

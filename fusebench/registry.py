@@ -8,9 +8,10 @@ defaults; the names the harness itself supplies (``sources``, ``fused``, ``data_
 not parameters.
 
 Every plugin has a *variant*. A variant is either a different function registered under the same
-name, or the same function with some parameters pinned (``variants={"toet": {"select": "ratio-1"}}``,
-or for metrics ``register_metric(name, variant="toet", pins={...})``). The first variant registered
-under a name is its default. Plugins are addressed as ``"name"`` or ``"name:variant"``.
+name, or the same function with some parameters pinned
+(``variants={"toet": {"select": "ratio-1"}}``, or for metrics
+``register_metric(name, variant="toet", pins={...})``). The first variant registered under a name
+is its default. Plugins are addressed as ``"name"`` or ``"name:variant"``.
 
 Metrics carry a typed :class:`MetricInfo` per variant (``plugin.info``): direction, kind, the
 harness inputs the function takes (read from its signature and checked against the kind when it is
@@ -454,7 +455,7 @@ class Registry:
         raise self._unknown(name)
 
     def get(self, spec: str, variant: str | None = None) -> Plugin:
-        """The plugin ``"name"`` or ``"name:variant"``; a clear error listing valid names otherwise."""
+        """The plugin ``"name"`` or ``"name:variant"``; else a clear error listing valid names."""
         self._ensure_loaded()
         name, variant = split_spec(spec, variant)
         default = self.default_variant(name)  # an unknown name fails here, whatever the variant
@@ -665,7 +666,8 @@ def metric_inputs(func: Callable[..., Any], kind: str, where: str) -> tuple[str,
                 None,
                 [
                     f"its function does not take {', '.join(missing)}" if missing else "",
-                    f"its function takes {', '.join(extra)}, which kind {kind!r} metrics are never given"
+                    f"its function takes {', '.join(extra)}, "
+                    f"which kind {kind!r} metrics are never given"
                     if extra
                     else "",
                 ],

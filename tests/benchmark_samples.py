@@ -1,4 +1,4 @@
-"""Published values of VIFB and MEFB against fusebench's vifb/mefb variants, for the statistics tests.
+"""Published VIFB and MEFB values against fusebench's vifb/mefb variants, for the statistics tests.
 
 Both benchmarks stored their numbers with 5 significant digits (VIFB's ``dlmwrite`` files; MEFB's
 table was assembled from the same kind of files), so a faithful variant rounds to the published

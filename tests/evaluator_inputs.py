@@ -69,7 +69,7 @@ def real_triple(shared_data: Path, pair: str, method: str):
 
 
 def matlab_case(kind: str, seed: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(F, VI, IR) uint8-valued inputs on which VIFB's MATLAB code was run (tests/data/vifb_octave.json).
+    """(F, VI, IR) uint8-valued inputs VIFB's MATLAB code ran on (tests/data/vifb_octave.json).
 
     ``narrow``: grey images spanning only part of 0…255 (VIFB's MI stretches them);
     ``colour``: colour F and VI, grey IR; ``grey-fused``: grey F, colour VI, grey IR.

@@ -390,8 +390,8 @@ def test_run_prints_tables_and_writes_results(fusebench_command, tmp_path):
     assert lines[1].split() == ["metric", "better", "average", "laplacian(levels=2)"]
     assert any(line.startswith("mean rank") for line in lines)
     assert (
-        f"results: {tmp_path / 'run' / 'results.csv'} (store: {tmp_path / 'run' / 'results.sqlite'})"
-        in lines
+        f"results: {tmp_path / 'run' / 'results.csv'} "
+        f"(store: {tmp_path / 'run' / 'results.sqlite'})" in lines
     )
     assert "2 task(s) computed, 0 already in the run directory" in out
     results = pd.read_csv(tmp_path / "run" / "results.csv")

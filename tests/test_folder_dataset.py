@@ -1,4 +1,4 @@
-"""The generic ``folder`` dataset: pairing files across glob patterns, and reporting every problem."""
+"""Generic ``folder`` dataset: pairing files across glob patterns, and reporting every problem."""
 
 import re
 

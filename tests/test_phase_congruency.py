@@ -141,8 +141,8 @@ def spec_filters(
     dThetaOnSigma=1.2,
     lowpass_grid="filters",
 ):
-    """Steps 1–2 of docs/metrics.md: the full-plane filters F_so, as filters[o][s] (with the toolbox's
-    low-pass for ``lowpass_grid="toolbox"``)."""
+    """Steps 1–2 of docs/metrics.md: the full-plane filters F_so, as filters[o][s] (with the
+    toolbox's low-pass for ``lowpass_grid="toolbox"``)."""
     rows, cols = shape
     x, y = np.meshgrid(*frequency_grid(rows, cols))
     radius = np.sqrt(x**2 + y**2)

@@ -56,7 +56,9 @@ def test_plugins_are_discovered_and_run(plugin_env):
             "algorithms": [a["name"] for a in fusebench.list_algorithms()],
             "ssim": fusebench.score("ssim", fused, reference=sample.reference),
             "sf_fused": fusebench.score("spatial_frequency", fused, sources=sample.sources),
-            "sf_blurred": fusebench.score("spatial_frequency", sample.sources[0], sources=sample.sources),
+            "sf_blurred": fusebench.score(
+                "spatial_frequency", sample.sources[0], sources=sample.sources
+            ),
         }))
     """,
         plugin_env,

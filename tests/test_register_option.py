@@ -1,4 +1,4 @@
-"""The suite option ``register = true``: sources aligned to the first, cropped to the common view."""
+"""Suite option ``register = true``: sources aligned to the first, cropped to the common view."""
 
 import re
 

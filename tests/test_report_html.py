@@ -213,7 +213,7 @@ def plural(count: int) -> str:
     return f"{count} sample{'' if count == 1 else 's'}"
 
 
-# --- static checks ---------------------------------------------------------------------------------
+# --- static checks --------------------------------------------------------------------------------
 
 
 @pytest.mark.parametrize("page", ["main_page", "escape_page"])
@@ -424,7 +424,7 @@ def test_image_grids_are_limited_and_say_so(escape_page):
     assert len(grids) == 1
 
 
-# --- in a browser -------------------------------------------------------------------------------------
+# --- in a browser ---------------------------------------------------------------------------------
 
 
 def ensure_chromium() -> str | None:
@@ -508,7 +508,8 @@ def test_the_page_in_headless_chromium(browser, main_page):
         assert len(section.find_elements(By.CSS_SELECTOR, "table.sample")) == len(dataset.samples)
         assert len(section.find_elements(By.TAG_NAME, "table")) == 7 + len(dataset.samples)
     widths = browser.execute_script(
-        "return Array.from(document.images).map(function (i) { return i.complete ? i.naturalWidth : 0; });"
+        "return Array.from(document.images)"
+        ".map(function (i) { return i.complete ? i.naturalWidth : 0; });"
     )
     assert len(widths) == sum(3 + len(dataset.samples) for dataset in report.datasets)
     assert all(width > 0 for width in widths), widths

@@ -1,4 +1,4 @@
-"""Scoring fused images that fusebench did not make: ``[[results]]``, ``evaluate``, ``load_results``."""
+"""Scoring fused images fusebench did not make: ``[[results]]``, ``evaluate``, ``load_results``."""
 
 import json
 import os

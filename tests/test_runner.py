@@ -1,4 +1,4 @@
-"""The runner: results equal to direct scores, files written, output modes, candidates, the store."""
+"""The runner: results equal to direct scores, files written, output modes, candidates, store."""
 
 import json
 import sqlite3

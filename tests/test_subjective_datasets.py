@@ -24,7 +24,7 @@ def colour(rng):
 
 
 def live_entries():
-    """(type, image number, reference name, orgs, dmos, realigned dmos, std, parameter) in .mat order."""
+    """(type, number, reference name, orgs, dmos, realigned dmos, std, parameter) in .mat order."""
     entries = []
     for t, kind in enumerate(LIVE_TYPES):
         for number in range(1, COUNTS[kind] + 1):
@@ -275,7 +275,7 @@ def test_live_parameters():
     )
 
 
-# ----------------------------------------------------------------------------------------------- CSV
+# ---------------------------------------------------------------------------------------------- CSV
 
 
 def write_csv_set(root, text):

@@ -198,7 +198,8 @@ def test_config_label_writes_a_configuration_as_suite_labels_do():
 
 def test_a_labelled_grid_names_the_grid_parameters_only(tmp_path):
     grid = (
-        '[[algorithms]]\nname = "laplacian"\n{label}levels = [3, 4]\nrule = ["max-abs", "consistency"]\n'
+        '[[algorithms]]\nname = "laplacian"\n{label}levels = [3, 4]\n'
+        'rule = ["max-abs", "consistency"]\n'
         'base_rule = "max-abs"\n'
     )
     text = (
@@ -406,14 +407,15 @@ name = "t_suite_blnd"
         (
             SUITE + "wieght = 0.3\n",
             14,
-            r"^algorithm #2 \(t_suite_blend\): unknown parameter\(s\) wieght; valid: offset, weight$",
+            r"^algorithm #2 \(t_suite_blend\): unknown parameter\(s\) wieght; "
+            r"valid: offset, weight$",
         ),
         (SUITE + 'offset = "heavy"\n', 14, r"offset='heavy' is not a valid float"),
         (
             SUITE.replace("t_suite_error:double", "t_suite_error:triple"),
             3,
-            r"^metric #2 \(t_suite_error:triple\): unknown variant 'triple' of metric 't_suite_error'; "
-            r"valid: double, plain$",
+            r"^metric #2 \(t_suite_error:triple\): "
+            r"unknown variant 'triple' of metric 't_suite_error'; valid: double, plain$",
         ),
         (
             SUITE.replace('name = "t_suite_pairs"', 'name = "t_suite_pears"'),
@@ -433,7 +435,8 @@ name = "t_suite_blnd"
         (
             SUITE.replace('"t_suite_error:double"', '"t_suite_error"'),
             3,
-            r"^metric #2 \(t_suite_error\): 't_suite_error' listed more than once; list each metric variant once",
+            r"^metric #2 \(t_suite_error\): 't_suite_error' listed more than once; "
+            r"list each metric variant once",
         ),
         (
             SUITE + '\n[[algorithm]]\nname = "t_suite_blend"\n',

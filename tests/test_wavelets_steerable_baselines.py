@@ -125,7 +125,7 @@ def _toolbox_filters(level):
 
 
 def _mirror_conv(x, filt, axis):
-    """Whole-sample mirror by len//2 along ``axis``, then 'valid' convolution (MATLAB es + conv2)."""
+    """Whole-sample mirror by len//2 along ``axis``, then 'valid' convolution (MATLAB es, conv2)."""
     half = len(filt) // 2
     widths = [(0, 0), (0, 0)]
     widths[axis] = (half, half)
@@ -134,7 +134,7 @@ def _mirror_conv(x, filt, axis):
 
 
 def toolbox_sih(a, b, levels):
-    """Independent Python statement of fuse_sih's definition: max-abs details (ties → B), mean base."""
+    """Independent statement of fuse_sih's definition: max-abs details (ties → B), mean base."""
 
     def pick(x, y):
         return np.where(np.abs(x) > np.abs(y), x, y)

@@ -226,7 +226,7 @@ GRADIENT = PyramidTransform(_gradient_bands, _gradient_synthesis)
 
 
 def ratio_transform(select: str = "ratio") -> PyramidTransform:
-    """The ratio-of-low-pass transform, its band R (``"ratio"``) or the contrast R − 1 (``"ratio-1"``).
+    """Ratio-of-low-pass transform, its band R (``"ratio"``) or the contrast R − 1 (``"ratio-1"``).
 
     The band is what the detail rule compares and combines; synthesis adds the offset back.
     """

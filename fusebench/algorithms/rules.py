@@ -61,7 +61,7 @@ def salience_match(coeffs: list[np.ndarray]) -> np.ndarray:
 
 
 def consistency(coeffs: list[np.ndarray]) -> np.ndarray:
-    """Li's rule: max-|c| over a 3×3 window decides, then a 3×3 majority vote smooths the decision."""
+    """Li's rule: max-|c| over a 3×3 window decides, then a 3×3 majority vote smooths the choice."""
     stack = np.stack(coeffs)
     local_max = np.stack(
         [ndimage.maximum_filter(np.abs(c), CONSISTENCY_WINDOW, mode="mirror") for c in coeffs]

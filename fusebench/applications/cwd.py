@@ -14,16 +14,17 @@ Given a visible image V and an infrared image R of the same scene:
    weapon, ``weapon="cold"``) is the weapon class. The threshold is the mean intensity of the
    pixels whose membership in it exceeds ``threshold_membership`` (0.1); the detection is
    R ≥ threshold (R ≤ threshold for a cold weapon; ≥ not >, so that a uniform weapon is found).
-3. **Mosaic.** V and R are decomposed (steerable pyramid as in :mod:`fusebench.algorithms.steerable`, or
-   the Laplacian pyramid of :mod:`fusebench.algorithms.pyramids`), the mask's Gaussian pyramid g_k gives per-level weights, each
-   band is combined as c = g_k·c_R + (1 − g_k)·c_V and the result is reconstructed: the infrared
-   image shows inside the detected region, the visible image elsewhere, blended over a width
-   that grows with the level, so the seams are smooth. docs/applications.md names no other one; the
-   thesis compares three ways of combining the region, which fusebench reads as ``combine`` =
-   ``"spline"`` (the formula above), ``"binary"`` (g_k thresholded at ½, a hard cut at every scale:
-   shows what the smooth weights buy) and ``"select"`` (inside the region the larger-magnitude
-   coefficient of the two in each detail band and R's low-pass: the weapon's brightness with the
-   visible texture kept on top of it).
+3. **Mosaic.** V and R are decomposed (steerable pyramid as in
+   :mod:`fusebench.algorithms.steerable`, or the Laplacian pyramid of
+   :mod:`fusebench.algorithms.pyramids`), the mask's Gaussian pyramid g_k gives per-level weights,
+   each band is combined as c = g_k·c_R + (1 − g_k)·c_V and the result is reconstructed: the
+   infrared image shows inside the detected region, the visible image elsewhere, blended over a
+   width that grows with the level, so the seams are smooth. docs/applications.md names no other
+   one; the thesis compares three ways of combining the region, which fusebench reads as ``combine``
+   = ``"spline"`` (the formula above), ``"binary"`` (g_k thresholded at ½, a hard cut at every
+   scale: shows what the smooth weights buy) and ``"select"`` (inside the region the
+   larger-magnitude coefficient of the two in each detail band and R's low-pass: the weapon's
+   brightness with the visible texture kept on top of it).
 
 The clustering runs on R's distinct values weighted by their counts (at most 256 for 8-bit data),
 which is exactly the pixel-wise clustering at a fraction of the cost. Images with more than

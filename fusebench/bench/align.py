@@ -1,10 +1,10 @@
 """The suite option ``register = true``: align each sample's sources before fusing.
 
 Every source after the first is registered to the first (the fixed image) from the identity by
-:func:`fusebench.applications.registration.align_pair` (scale and shift; its default similarity, the normalised
-gradient field, which noisy infrared/visible pairs need) and warped into its geometry. The warp
-leaves pixels without data near the border, so the sample (sources, reference, target mask) is
-cropped to the rectangle that every warped source covers: nothing is extrapolated, and fused
+:func:`fusebench.applications.registration.align_pair` (scale and shift; its default similarity, the
+normalised gradient field, which noisy infrared/visible pairs need) and warped into its geometry.
+The warp leaves pixels without data near the border, so the sample (sources, reference, target mask)
+is cropped to the rectangle that every warped source covers: nothing is extrapolated, and fused
 images of registered samples are smaller than their sources by the misregistration found.
 """
 

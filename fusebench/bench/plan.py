@@ -418,7 +418,8 @@ def pending_chunks(
         if left:
             per_sample.append((dataset, sample, digest, left))
     # split a sample only when there are fewer samples than workers, and then at most once per
-    # worker: each worker computes the sources' features once (no worker gets two parts of one sample)
+    # worker: each worker computes the sources' features once (no worker gets two parts of one
+    # sample)
     parts = max(1, -(-workers // max(1, len(per_sample))))
     chunks = []
     for dataset, sample, digest, tasks in per_sample:

@@ -5,7 +5,7 @@ Layout of a run directory::
     <run_dir>/results.sqlite          the store: runs, planned scores, tasks, fused images, scores
     <run_dir>/results.csv             the latest run's results, derived from the store
     <run_dir>/suite.json              the resolved configurations and colour notes
-    <run_dir>/fused/<dataset>/<sample>/<algorithm>.png   kept fused images (lossless; .tif for float)
+    <run_dir>/fused/<dataset>/<sample>/<algorithm>.png  kept fused images (lossless; .tif for float)
 
 Running a suite again into the same directory computes only the scores the store does not hold
 (see :mod:`fusebench.bench.plan` for what names a result). Path components are percent-encoded

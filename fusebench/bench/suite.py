@@ -4,7 +4,7 @@ A suite file::
 
     [suite]
     name = "quickstart"               # names the default run directory runs/<name>
-    run_dir = "runs/quickstart"       # optional; relative paths are relative to the current directory
+    run_dir = "runs/quickstart"       # optional; relative paths start from the current directory
     output = "image"                  # "image" (clip + round) or "raw", see docs/conventions.md
     keep_fused = "all"                # fused images written: "all" (the default; samples' own
                                       # candidate images too), "none" or a list of algorithm labels

@@ -1,9 +1,10 @@
-"""Reference images for the generators: those installed with scikit-image and PyWavelets, or a folder.
+"""Reference images for the generators: those shipped with scikit-image and PyWavelets, or a folder.
 
 Only images whose files ship inside the installed packages are offered, so nothing is ever
-downloaded (scikit-image fetches its other images with pooch). ``camera`` is scikit-image's (PyWavelets
-bundles the same picture); ``motorcycle`` is the left view of scikit-image's ``stereo_motorcycle``,
-whose disparity map drives the ``depth`` focus mask of :mod:`fusebench.datasets.multifocus`.
+downloaded (scikit-image fetches its other images with pooch). ``camera`` is scikit-image's
+(PyWavelets bundles the same picture); ``motorcycle`` is the left view of scikit-image's
+``stereo_motorcycle``, whose disparity map drives the ``depth`` focus mask of
+:mod:`fusebench.datasets.multifocus`.
 
 Every reference is returned 8-bit valued (see :mod:`fusebench.datasets.common`): grey (BT.601
 luminance of colour images, rounded) unless colour is asked for; user images of other bit depths

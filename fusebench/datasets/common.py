@@ -1,4 +1,4 @@
-"""Helpers shared by the generated datasets: seeded random streams, 8-bit quantisation, working size.
+"""Helpers shared by generated datasets: seeded random streams, 8-bit quantisation, working size.
 
 Every generated image is "8-bit valued": float64 holding integers in 0..255, with ``data_range``
 255, so that metrics see exactly what they would see on real 8-bit files.
@@ -34,13 +34,13 @@ def quantise(image: np.ndarray) -> np.ndarray:
 
 
 def spatial_gaussian(image: np.ndarray, sigma: float) -> np.ndarray:
-    """Gaussian blur over rows and columns only (colour channels stay separate); mirrored borders."""
+    """Gaussian blur over rows and columns only (channels stay separate); mirrored borders."""
     sigmas = (sigma, sigma) + (0,) * (image.ndim - 2)
     return ndimage.gaussian_filter(image, sigmas, mode="reflect")
 
 
 def smooth_field(rng: np.random.Generator, shape: tuple[int, int], smoothing: float) -> np.ndarray:
-    """Seeded white noise low-pass filtered with Gaussian ``smoothing`` (pixels), scaled to [0, 1]."""
+    """Seeded white noise low-pass filtered by Gaussian ``smoothing`` (pixels), scaled to [0, 1]."""
     field = ndimage.gaussian_filter(rng.standard_normal(shape), smoothing, mode="wrap")
     return (field - field.min()) / (np.ptp(field) or 1.0)
 

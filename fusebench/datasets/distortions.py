@@ -17,8 +17,8 @@ form the benchmark runner scores without fusing:
 - ``meta["rmse"]``: dict name → achieved RMSE; ``meta["parameter"]``: dict name →
   (parameter name, value); ``meta["target_rmse"]``.
 
-Distortions (x the reference, m its mean, L = 255; each is monotone in its parameter, with its random
-field drawn once from the seed, so that bisection applies):
+Distortions (x the reference, m its mean, L = 255; each is monotone in its parameter, with its
+random field drawn once from the seed, so that bisection applies):
 
 ``salt_pepper``
     density p: pixels whose fixed uniform draw u < p/2 become 0, u > 1 − p/2 become L.
@@ -39,11 +39,12 @@ field drawn once from the seed, so that bisection applies):
     every quality is tried and the nearest to the target is kept (the first on ties).
 
 The continuous parameters are bisected until the RMSE is within 0.1 % of the target (or the bracket
-has collapsed, for the stepwise salt & pepper); the value whose RMSE is nearest is kept. Salt & pepper
-moves the RMSE in whole pixels — a flip adds x² or (L − x)² divided by the pixel count to the MSE — so
-it stays within 2 % of the target only on large enough images: 256 × 256 at RMSE 11 lands within
-0.2 %, 128 × 128 suffices for RMSE 6, 96 × 96 at RMSE 4 may miss. A target that a distortion cannot
-reach on an image (blur on a nearly flat image, say) raises :class:`~fusebench.errors.InputError`.
+has collapsed, for the stepwise salt & pepper); the value whose RMSE is nearest is kept. Salt &
+pepper moves the RMSE in whole pixels — a flip adds x² or (L − x)² divided by the pixel count to the
+MSE — so it stays within 2 % of the target only on large enough images: 256 × 256 at RMSE 11 lands
+within 0.2 %, 128 × 128 suffices for RMSE 6, 96 × 96 at RMSE 4 may miss. A target that a distortion
+cannot reach on an image (blur on a nearly flat image, say) raises
+:class:`~fusebench.errors.InputError`.
 """
 
 from __future__ import annotations
@@ -71,7 +72,7 @@ Search = Callable[[Callable[[float], float], float], float | None]
 
 
 class Distortion(NamedTuple):
-    """A distortion: its parameter's name, how to build its renderer, how to search the parameter."""
+    """A distortion: its parameter's name, how to make its renderer, how to search the parameter."""
 
     parameter: str
     renderer: Callable[[np.ndarray, np.random.Generator], Render]
@@ -82,8 +83,8 @@ def bisection(initial_upper: float, max_upper: float) -> Search:
     """Search of a parameter in [0, ``max_upper``] whose error increases with it.
 
     The upper bracket doubles from ``initial_upper`` until its error reaches the target; the search
-    gives ``None`` when even ``max_upper`` falls short. It stops within ``RELATIVE_TOLERANCE`` of the
-    target, or returns the bracket end nearest the target once bisection is exhausted.
+    gives ``None`` when even ``max_upper`` falls short. It stops within ``RELATIVE_TOLERANCE`` of
+    the target, or returns the bracket end nearest the target once bisection is exhausted.
     """
 
     def search(error: Callable[[float], float], target: float) -> float | None:
@@ -104,7 +105,10 @@ def bisection(initial_upper: float, max_upper: float) -> Search:
 
 
 def nearest_of(values: Sequence[int]) -> Search:
-    """Search of the value (tried in order, the first kept on ties) whose error is nearest the target."""
+    """Search of the value whose error is nearest the target.
+
+    The values are tried in order, the first kept on ties.
+    """
     return lambda error, target: min(values, key=lambda value: abs(error(value) - target))
 
 
@@ -179,7 +183,7 @@ def rmse(image: np.ndarray, reference: np.ndarray) -> float:
 def tune(
     name: str, reference: np.ndarray, target: float, rng: np.random.Generator, image: str
 ) -> tuple[np.ndarray, float, float]:
-    """Distorted image, parameter value and achieved RMSE of distortion ``name`` on ``reference``."""
+    """Distorted image, parameter value, achieved RMSE of distortion ``name`` on ``reference``."""
     distortion = DISTORTIONS[name]
     render = distortion.renderer(reference, rng)
     value = distortion.search(lambda parameter: rmse(render(parameter), reference), target)

@@ -5,9 +5,9 @@ different patterns belong to one sample when they have the same *sample key*.
 
 Patterns
     Components are separated by ``/``. ``*`` matches any run of characters within one component,
-    ``?`` one character and ``[...]`` one character of a set (``[!...]`` outside it). As in the shell,
-    a wildcard does not match a leading ``.``, so hidden files are never picked up. ``**`` (any depth)
-    is not supported; use one ``*`` per directory level.
+    ``?`` one character and ``[...]`` one character of a set (``[!...]`` outside it). As in the
+    shell, a wildcard does not match a leading ``.``, so hidden files are never picked up. ``**``
+    (any depth) is not supported; use one ``*`` per directory level.
 
 Sample key
     The key is made of what the *capturing* stars matched, in order, joined by ``/``:
@@ -205,7 +205,7 @@ def _role_names(sources: tuple[str, ...], names: tuple[str, ...]) -> tuple[str, 
 def folder(
     *, root: str = "", sources: tuple = (), reference: str = "", mask: str = "", names: tuple = ()
 ):
-    """Image files from a folder, paired across glob patterns by file name; optional reference and mask.
+    """Image files from a folder, paired across glob patterns by name; optional reference and mask.
 
     The registry's ``has_reference`` is False because it depends on the parameters: samples carry
     a reference exactly when ``reference`` is given, and the runner looks at each sample's

@@ -64,7 +64,10 @@ LADDERS = {
     "jpeg": (75, 40, 20, 10, 5),
     "salt_pepper": (0.005, 0.01, 0.03, 0.06, 0.1),
 }
-"""Distortion type → its parameter at levels 1 … 5 (the renderer's parameter of :data:`DISTORTIONS`)."""
+"""Distortion type → its parameter at levels 1 … 5.
+
+The parameter is the renderer's parameter of :data:`DISTORTIONS`.
+"""
 
 TYPE_WEIGHTS = {"gaussian_blur": 0.85, "gaussian_noise": 0.75, "jpeg": 0.8, "salt_pepper": 0.65}
 TYPE_EXPONENTS = {"gaussian_blur": 0.9, "gaussian_noise": 0.8, "jpeg": 1.1, "salt_pepper": 1.0}
@@ -85,7 +88,7 @@ def synthetic_score(distortion: str, level: int, content: float) -> float:
 def graded_distortions(
     *, images: tuple = DEFAULT_IMAGES, size: int = 128, types: tuple = DEFAULT_TYPES, seed: int = 0
 ):
-    """Five graded levels per distortion type with SYNTHETIC scores (for exercising the machinery only).
+    """Five graded levels per distortion type, SYNTHETIC scores (for exercising the machinery only).
 
     The ladders and the score model are in the module docstring. Each distorted image is a
     candidate sample scored against its reference, as in ``live``.

@@ -1,8 +1,8 @@
 """``multifocus``: two differently focused views of a sharp reference image.
 
 A focus layout splits the image between the sources: source A is sharp where the ground-truth focus
-map ``meta["focus_map"]`` is True and defocused elsewhere, source B the other way round, so the sharp
-reference is recoverable pixel by pixel. Layouts (parameter ``mask``):
+map ``meta["focus_map"]`` is True and defocused elsewhere, source B the other way round, so the
+sharp reference is recoverable pixel by pixel. Layouts (parameter ``mask``):
 
 ``halves``
     A is sharp on the left half, B on the right half.
@@ -13,9 +13,9 @@ reference is recoverable pixel by pixel. Layouts (parameter ``mask``):
     A depth-dependent defocus driven by the disparity map of scikit-image's ``stereo_motorcycle``
     (its left view is the default image; other images get the map resampled to their frame, a
     synthetic depth layout). Disparity d is proportional to inverse depth, and a thin lens' circle
-    of confusion grows linearly with the inverse-depth distance from the focused plane, so blur grows
-    linearly with disparity: with d_split the median disparity, A (focused near) is sharp where
-    d ≥ d_split and its blur grows as d_split − d beyond that; B (focused far) is sharp where
+    of confusion grows linearly with the inverse-depth distance from the focused plane, so blur
+    grows linearly with disparity: with d_split the median disparity, A (focused near) is sharp
+    where d ≥ d_split and its blur grows as d_split − d beyond that; B (focused far) is sharp where
     d < d_split and its blur grows as d − d_split. Each source's depth of field thus ends where the
     other's begins (recorded as ``meta["focus_disparity"]``, the centres of the two in-focus
     disparity ranges). Both sources share one blur-per-disparity gain, set so that the pixel
@@ -73,7 +73,7 @@ def blobs_layout(shape: tuple[int, int], size: int, rng: np.random.Generator) ->
 
 
 def depth_layout(shape: tuple[int, int], size: int, rng: np.random.Generator) -> FocusLayout:
-    """Blur linear in the disparity distance from each source's in-focus range (module docstring)."""
+    """Blur linear in disparity distance from each source's in-focus range (module docstring)."""
     disparity = fit_to_size(motorcycle_disparity(), size)
     if disparity.shape != shape:
         disparity = resize(disparity, shape, order=1, mode="reflect", preserve_range=True)
@@ -121,7 +121,7 @@ def blurred(image: np.ndarray, blur: str, strength: float) -> np.ndarray:
 
 
 def defocus(image: np.ndarray, amount: np.ndarray, blur: str, strength: float) -> np.ndarray:
-    """Blur each pixel by ``amount`` × ``strength``, blending the two nearest quantised strengths."""
+    """Blur pixels by ``amount`` × ``strength``, blending the two nearest quantised strengths."""
     position = amount * BLUR_LEVELS
     lower = np.minimum(np.floor(position), BLUR_LEVELS - 1)
     weight = position - lower

@@ -222,7 +222,7 @@ def mefb(*, root: str = ""):
     'Connected Network for Image Fusion", AAAI 2020',
 )
 def roadscene(*, root: str = ""):
-    """RoadScene: 221 aligned visible/infrared road scenes (``crop_LR_visible/``, ``cropinfrared/``).
+    """RoadScene: 221 aligned visible/IR road scenes (``crop_LR_visible/``, ``cropinfrared/``).
 
     The aligned pair is the cropped low-resolution visible image and the cropped infrared image,
     which have one size; the repository's ``crop_HR_visible/`` (a larger visible crop) and
@@ -265,7 +265,7 @@ def roadscene(*, root: str = ""):
     "Information Fusion, 2022",
 )
 def msrs(*, root: str = "", split: str = "test"):
-    """MSRS: multi-spectral road scenarios, ``<split>/vi/<name>.png`` with ``<split>/ir/<name>.png``.
+    """MSRS: multispectral road scenarios, ``<split>/vi/<name>.png`` with ``<split>/ir/<name>.png``.
 
     Parameters
     ----------

@@ -2,9 +2,9 @@
 
 Each distorted image becomes one :class:`~fusebench.datasets.Sample` in the *candidate* form of
 :mod:`fusebench.datasets.distortions`: ``sources`` is empty, ``reference`` is the undistorted image,
-and ``meta["candidates"] = {"distorted": image}``. The runner therefore scores the distorted image as
-if it were a fused image against the reference (reference metrics only), one result row per image,
-with ``algorithm`` = ``distorted``. The subjective score travels in the metadata:
+and ``meta["candidates"] = {"distorted": image}``. The runner therefore scores the distorted image
+as if it were a fused image against the reference (reference metrics only), one result row per
+image, with ``algorithm`` = ``distorted``. The subjective score travels in the metadata:
 
 ``meta["score"]``
     The subjective score (LIVE: DMOS, larger = worse).
@@ -27,14 +27,14 @@ What the loader relies on, with where it was verified:
 - ``refimgs/<name>.bmp``: the 29 reference images; one folder per distortion type, ``jp2k``,
   ``jpeg``, ``wn`` (white noise), ``gblur`` (Gaussian blur), ``fastfading`` (JPEG2000 bit stream
   through a simulated Rayleigh fast-fading channel), holding ``img<i>.bmp`` and ``info.txt``.
-- ``info.txt``: one line per image of the folder, ``<source image> <destination image> <parameter>``;
-  the parameter is the bit rate (jp2k, jpeg: achieved rate), the noise or blur σ (wn, gblur) or the
-  receiver SNR (fastfading).
+- ``info.txt``: one line per image of the folder,
+  ``<source image> <destination image> <parameter>``; the parameter is the bit rate (jp2k, jpeg:
+  achieved rate), the noise or blur σ (wn, gblur) or the receiver SNR (fastfading).
 - ``dmos.mat``: ``dmos`` and ``orgs``, 982 entries each; ``orgs(i) == 1`` marks a copy of the
-  reference image (its DMOS is 0), ``orgs(i) == 0`` a valid distorted entry. The entries are the types
-  concatenated in the order jp2k (227), jpeg (233), wn (174), gblur (174), fastfading (174), entry k of
-  a type being ``<type>/img<k>.bmp``; 203 of the 982 are reference copies, leaving 779 distorted
-  images.
+  reference image (its DMOS is 0), ``orgs(i) == 0`` a valid distorted entry. The entries are the
+  types concatenated in the order jp2k (227), jpeg (233), wn (174), gblur (174), fastfading (174),
+  entry k of a type being ``<type>/img<k>.bmp``; 203 of the 982 are reference copies, leaving 779
+  distorted images.
 - ``refnames_all.mat``: ``refnames_all``, a 1 × 982 cell array; entry i is the file name in
   ``refimgs`` of image i's reference.
 - ``dmos_realigned.mat`` (published separately from the zip): ``dmos_new`` (the realigned DMOS),
@@ -45,26 +45,27 @@ searched for this module), which gives the file list, the ``info.txt`` line form
 the 982 = 227 + 233 + 174 + 174 + 174 concatenation, the ``orgs`` flag and ``refnames_all``, and
 "982 images, out of which 203 were the reference images"; QUALINET's database list
 (``QUALINET/databases``, ``_posts/2020-01-01-live_image_quality_assessment_database.md``: the
-``databaserelease2.zip`` download and the citation); and public loaders that read the same files, e.g.
-``ranjiewwen/IQA-paper`` ``Get_LIVE_Data.m`` (``dmos_realigned.mat`` with ``dmos_new`` and ``orgs``,
-1 × 982 ``refnames_all``, 779 entries with ``orgs == 0``) and several Python loaders with the
-``(jp2k, 227), (jpeg, 233), (wn, 174), (gblur, 174), (fastfading, 174)`` table and
+``databaserelease2.zip`` download and the citation); and public loaders that read the same files,
+e.g. ``ranjiewwen/IQA-paper`` ``Get_LIVE_Data.m`` (``dmos_realigned.mat`` with ``dmos_new`` and
+``orgs``, 1 × 982 ``refnames_all``, 779 entries with ``orgs == 0``) and several Python loaders with
+the ``(jp2k, 227), (jpeg, 233), (wn, 174), (gblur, 174), (fastfading, 174)`` table and
 ``dmos_realigned.mat['dmos_std']``. Not verified against a copy of the database itself.
 
 Counting rule
 -------------
 The loader does not hard-code the per-type counts: a type's count is the number of images its
-``info.txt`` lists, which must be exactly ``img1.bmp`` … ``img<n>.bmp``, each once. The types' entries
-are then placed in the ``.mat`` vectors in the release order (jp2k, jpeg, wn, gblur, fastfading), so
-the counts of all five must sum to the vectors' length, and ``dmos``/``orgs``/``refnames_all`` (and
-``dmos_std``) must have that one length. With 982 entries the counts must be the release's. The
-alignment is checked entry by entry for the selected types: the reference named by ``info.txt`` must
-be the one ``refnames_all`` names (compared ignoring case and a ``.bmp`` suffix).
+``info.txt`` lists, which must be exactly ``img1.bmp`` … ``img<n>.bmp``, each once. The types'
+entries are then placed in the ``.mat`` vectors in the release order (jp2k, jpeg, wn, gblur,
+fastfading), so the counts of all five must sum to the vectors' length, and
+``dmos``/``orgs``/``refnames_all`` (and ``dmos_std``) must have that one length. With 982 entries
+the counts must be the release's. The alignment is checked entry by entry for the selected types:
+the reference named by ``info.txt`` must be the one ``refnames_all`` names (compared ignoring case
+and a ``.bmp`` suffix).
 
 Problems are collected and raised together as one :class:`~fusebench.errors.InputError`, in two
 stages: first the structure (``info.txt`` and ``.mat`` files and their agreement), since it decides
-which images belong to the subset; then every image of the subset (missing, unreadable, sizes or data
-ranges that differ from the reference's).
+which images belong to the subset; then every image of the subset (missing, unreadable, sizes or
+data ranges that differ from the reference's).
 """
 
 from __future__ import annotations
@@ -180,7 +181,7 @@ def _number(text: str) -> float | str:
         return text
 
 
-# ---------------------------------------------------------------------------------------------- LIVE
+# --------------------------------------------------------------------------------------------- LIVE
 
 
 class _Entry:
@@ -252,7 +253,7 @@ def _load_mat(path: Path, problems: list[str]) -> dict[str, Any] | None:
 def _vector(
     content: dict[str, Any], file: str, name: str, problems: list[str], required: bool = True
 ) -> np.ndarray | None:
-    """Variable ``name`` as a 1-D array (from 1 × N or N × 1), or None (problem noted if required)."""
+    """Variable ``name`` as a 1-D array (1 × N or N × 1), or None (problem noted if required)."""
     if name not in content:
         if required:
             found = ", ".join(sorted(k for k in content if not k.startswith("__"))) or "none"
@@ -503,7 +504,7 @@ def live(
     return samples
 
 
-# ----------------------------------------------------------------------------------------------- CSV
+# ---------------------------------------------------------------------------------------------- CSV
 
 CSV_COLUMNS = ("distorted", "reference", "score")
 """Required columns of :func:`subjective_csv`; ``std`` is optional."""
@@ -542,7 +543,7 @@ def _score(text: str, what: str, where: str, problems: list[str], non_negative: 
 
 @register_dataset("subjective_csv", has_reference=True)
 def subjective_csv(*, root: str = "", file: str = "scores.csv"):
-    """Distorted images with subjective scores listed in a CSV file (distorted, reference, score[, std]).
+    """Distorted images with subjective scores listed in a CSV (distorted, reference, score[, std]).
 
     Parameters
     ----------

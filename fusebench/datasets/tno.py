@@ -167,7 +167,7 @@ def tno(
     bands: tuple = (),
     exclude: tuple = (),
 ):
-    """The TNO Image Fusion Dataset: visual, NIR and thermal night-time imagery of every camera system.
+    """The TNO Image Fusion Dataset: visual, NIR and thermal night imagery of every camera system.
 
     Layouts, how bands are recognised and what was verified are in the module docstring.
 

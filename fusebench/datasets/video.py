@@ -155,8 +155,8 @@ def video(
     Sample
         Id ``"frameNN"``; sources (visible = the raw, unregistered EO frame, infrared), no
         reference; ``meta["transform"]`` = (k, Δx, Δy) mapping EO to IR, ``meta["frame"]`` the
-        frame index. Register the sequence with :func:`fusebench.applications.registration.register` before
-        fusing.
+        frame index. Register the sequence with :func:`fusebench.applications.registration.register`
+        before fusing.
     """
     ir_frames, eo_frames, truth = video_sequence(frames, size, scale, dx, dy, seed)
     for index, (ir, eo) in enumerate(zip(ir_frames, eo_frames)):

@@ -1,8 +1,8 @@
 """Built-in fusion-quality metrics (docs/metrics.md). Importing this package registers them.
 
 Modules by family: :mod:`.error` (rmse, nlse, psnr, corr), :mod:`.information` (histograms,
-entropy, mutual information; de, mi), :mod:`.structural` (SSIM map; ssim), :mod:`.target` (target_contrast, background_ssim against a
-ground-truth target mask). Shared by the families:
+entropy, mutual information; de, mi), :mod:`.structural` (SSIM map; ssim), :mod:`.target`
+(target_contrast, background_ssim against a ground-truth target mask). Shared by the families:
 :mod:`.windows` (sliding-window filters and local moments), :mod:`.features` (the feature cache).
 """
 

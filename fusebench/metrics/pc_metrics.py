@@ -738,9 +738,9 @@ def pblind_prime(
     preset : {"liu2007", "kovesi2010"}
         Phase-congruency preset (the thesis': liu2007).
     lowpass_grid : {"filters", "toolbox"}
-        Grid of the phase congruency's low-pass filter (default ``"filters"``, as docs/metrics.md defines it; ``"toolbox"``:
-        ``myphasecong3.m``'s, see :func:`.phase_congruency.lowpass_filter`). The two differ on
-        images with an odd side only.
+        Grid of the phase congruency's low-pass filter (default ``"filters"``, as docs/metrics.md
+        defines it; ``"toolbox"``: ``myphasecong3.m``'s, see
+        :func:`.phase_congruency.lowpass_filter`). The two differ on images with an odd side only.
     threshold : float
         Feature threshold on PC (0.1).
 

@@ -16,8 +16,8 @@
   sum over the sources of pixel-domain VIF-P of the fused image against each.
 
 Every FFT goes through :mod:`scipy.fft` (one worker; a faster backend plugs in there), and every
-per-source intermediate (masked contrast, spectra, saliency, VIF pyramids and moments) goes through the feature cache, so a sample's sources are filtered once
-however many fused images are scored.
+per-source intermediate (masked contrast, spectra, saliency, VIF pyramids and moments) goes through
+the feature cache, so a sample's sources are filtered once however many fused images are scored.
 
 MATLAB details reproduced everywhere (the MATLAB copies are the reference implementations):
 ``freqspace`` grids (DC at index ⌊n/2⌋ of the shifted grid), ``filter2`` 'same' with zero

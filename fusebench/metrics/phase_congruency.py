@@ -375,8 +375,8 @@ def phase_congruency(
         phasecong3.
     lowpass_grid : {"filters", "toolbox"}
         Where the low-pass filter is evaluated (:func:`lowpass_filter`): ``"filters"``, the
-        log-Gabor filters' grid (docs/metrics.md); ``"toolbox"``, the grid of ``lowpassfilter`` in Liu's
-        ``myphasecong3.m``, which differs for odd sizes only.
+        log-Gabor filters' grid (docs/metrics.md); ``"toolbox"``, the grid of ``lowpassfilter`` in
+        Liu's ``myphasecong3.m``, which differs for odd sizes only.
     workers : int, optional
         Threads (default: the environment variable ``FUSEBENCH_THREADS`` if set, else the CPUs
         available to the process; fewer for large images, to bound memory). ``pc_orient``,

@@ -1,4 +1,6 @@
-"""Target visibility against a ground-truth target mask (thesis ch. 3: night-vision context enhancement).
+"""Target visibility against a ground-truth target mask (thesis ch. 3).
+
+The thesis' chapter 3 is on night-vision context enhancement.
 
 Context enhancement must make warm targets stand out while leaving the visible scene as it was.
 These metrics measure the two halves on samples that carry ``meta["target_mask"]`` (the

@@ -710,10 +710,10 @@ def registration_figure(registration, stem: Path, title: str = "", pdf: bool = T
     """The spread of per-frame registration estimates and the head-top trajectories.
 
     As the thesis' figs. 2.6–2.8: top row, histograms of the per-frame-pair estimates of k, Δx
-    and Δy (:attr:`~fusebench.applications.registration.Registration.per_frame`, ``"estimate"``) with the final
-    (refined) transform marked by a solid line and the least-squares estimate by a dashed one;
-    bottom, the IR head-tops and the EO head-tops mapped into IR coordinates by the final
-    transform (image coordinates: y grows downwards).
+    and Δy (:attr:`~fusebench.applications.registration.Registration.per_frame`, ``"estimate"``)
+    with the final (refined) transform marked by a solid line and the least-squares estimate by a
+    dashed one; bottom, the IR head-tops and the EO head-tops mapped into IR coordinates by the
+    final transform (image coordinates: y grows downwards).
 
     Parameters
     ----------

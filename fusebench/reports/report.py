@@ -222,8 +222,8 @@ def dataset_figures(
 
     Kinds: ``"plot"`` (bar chart, CD diagram when the Friedman test applies, agreement heat map)
     and ``"images"`` (a grid of sources and fused images for each of the first
-    :data:`GRID_SAMPLES` samples, and their surface views when ``report.surfaces``). File names come from ``index`` only, since labels may hold
-    any character.
+    :data:`GRID_SAMPLES` samples, and their surface views when ``report.surfaces``). File names come
+    from ``index`` only, since labels may hold any character.
     """
     name, summary = dataset.dataset, dataset.summary
     stem = Path(folder) / f"dataset-{index}"

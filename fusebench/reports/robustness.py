@@ -170,7 +170,7 @@ def relative_drops(mean: pd.DataFrame) -> pd.DataFrame:
 
 
 def condition_table(mean: pd.DataFrame, metric: str) -> pd.DataFrame:
-    """One metric's mean values: rows ``(shift, scale)``, columns algorithms, in the study's order."""
+    """One metric's means: rows ``(shift, scale)``, columns algorithms, in the study's order."""
     rows = mean[mean["metric"] == metric]
     conditions = pd.MultiIndex.from_tuples(
         list(dict.fromkeys(zip(rows["shift"], rows["scale"]))), names=["shift", "scale"]

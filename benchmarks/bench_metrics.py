@@ -85,8 +85,9 @@ def main() -> None:
         spec = f"{metric['name']}:{metric['variant']}"
         if metric["kind"] == "blind":
             blind_specs.append(spec)
+        # median_seconds calls the lambda before the loop moves on; the default binds it anyway
         seconds = median_seconds(
-            lambda i: fusebench.score(
+            lambda i, spec=spec: fusebench.score(
                 spec,
                 fused_images[i],
                 sources=sample.sources,
@@ -130,7 +131,8 @@ def main() -> None:
         lambda i: fusebench.score("ssim", fused_images[i], reference=sample.reference), args.repeats
     )
     print(
-        f"baseline: scikit-image SSIM {skimage_ssim * 1e3:.1f} ms; fusebench ssim {ours * 1e3:.1f} ms "
+        f"baseline: scikit-image SSIM {skimage_ssim * 1e3:.1f} ms; "
+        f"fusebench ssim {ours * 1e3:.1f} ms "
         f"(ratio {skimage_ssim / ours:.2f}× faster)"
     )
 

@@ -12,11 +12,11 @@ already in the feature cache and a fused image the cache has not seen (its own i
 computed in the call) — what each further method of a benchmark costs — against the 50 ms budget,
 and their sum against the 0.5 s budget for the whole set.
 
-With ``--cddfuse`` (a checkout of github.com/Zhaozixiang1228/MMIF-CDDFuse; its ``utils/Evaluator.py``
-needs opencv-python, scikit-learn and scikit-image in this environment), the evaluator's metrics
-and fusebench's ``cddfuse`` variants run side by side on the same grey images, one call each per
-repeat, and the ratio of the totals is the speed-up (target ≥ 20×), with the largest difference
-of the values.
+With ``--cddfuse`` (a checkout of github.com/Zhaozixiang1228/MMIF-CDDFuse; its
+``utils/Evaluator.py`` needs opencv-python, scikit-learn and scikit-image in this environment), the
+evaluator's metrics and fusebench's ``cddfuse`` variants run side by side on the same grey images,
+one call each per repeat, and the ratio of the totals is the speed-up (target ≥ 20×), with the
+largest difference of the values.
 """
 
 from __future__ import annotations
@@ -122,7 +122,9 @@ def time_set(sources, fused, variant: str, repeats: int, clock) -> None:
         features = FeatureCache()
         fusebench.score(spec, fused[-1], sources=sources, features=features)  # sources' features
         seconds = median_seconds(
-            lambda i: fusebench.score(spec, fused[i], sources=sources, features=features),
+            lambda i, spec=spec, features=features: fusebench.score(
+                spec, fused[i], sources=sources, features=features
+            ),
             repeats,
             clock,
         )
@@ -151,7 +153,9 @@ def compare_with_cddfuse(checkout: Path, sources, fused, repeats: int, clock) ->
         args = (lambda f: (f,)) if one_image else (lambda f: (f, a, b))
         try:
             theirs = median_seconds(
-                lambda i: getattr(evaluator, method)(*args(evaluated[i])), repeats, clock
+                lambda i, method=method, args=args: getattr(evaluator, method)(*args(evaluated[i])),
+                repeats,
+                clock,
             )
         except Exception as exc:  # e.g. its SSIM on today's scikit-image (float without data_range)
             print(f"  {method:5s} evaluator fails here: {type(exc).__name__}: {exc}")
@@ -159,7 +163,7 @@ def compare_with_cddfuse(checkout: Path, sources, fused, repeats: int, clock) ->
         features = FeatureCache()
         fusebench.score(f"{name}:cddfuse", fused[-1], sources=sources, features=features)
         ours = median_seconds(
-            lambda i: fusebench.score(
+            lambda i, name=name, features=features: fusebench.score(
                 f"{name}:cddfuse", fused[i], sources=sources, features=features
             ),
             repeats,

@@ -24,7 +24,7 @@ def colour(rng):
 
 
 def live_entries():
-    """(type, image number, reference name, orgs, dmos, realigned dmos, std, parameter) in .mat order."""
+    """(type, number, reference name, orgs, dmos, realigned dmos, std, parameter) in .mat order."""
     entries = []
     for t, kind in enumerate(LIVE_TYPES):
         for number in range(1, COUNTS[kind] + 1):
@@ -112,7 +112,7 @@ def test_gblur_subset_in_image_order_with_realigned_scores_and_references(live_r
         ]
     )
     position = {(e[0], e[1]): i for i, e in enumerate(live_entries())}
-    for sample, (kind, number, reference, _, dmos, realigned, std, parameter) in zip(
+    for sample, (kind, number, reference, _, _dmos, realigned, std, parameter) in zip(
         samples, wanted
     ):
         assert sample.sources == [] and sample.data_range == 255
@@ -275,7 +275,7 @@ def test_live_parameters():
     )
 
 
-# ----------------------------------------------------------------------------------------------- CSV
+# ---------------------------------------------------------------------------------------------- CSV
 
 
 def write_csv_set(root, text):

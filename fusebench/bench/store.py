@@ -79,6 +79,7 @@ CREATE TABLE IF NOT EXISTS registrations (
 
 
 def now_iso() -> str:
+    """The current UTC time in ISO 8601, to the second."""
     return datetime.now(timezone.utc).isoformat(timespec="seconds")
 
 
@@ -119,8 +120,9 @@ class ResultStore:
         self._labels: dict[str, PlannedScore] = {}
 
     def _add_missing_columns(self) -> None:
-        """Columns added since schema 1 (stores of earlier runs lack them; NULL reads as the
-        old meaning).
+        """Add the columns added since schema 1 to a store of an earlier run.
+
+        Stores of earlier runs lack them; NULL reads as the old meaning.
         """
         columns = {row[1] for row in self.db.execute("PRAGMA table_info(planned)")}
         for column in ("origin", "metric_label"):
@@ -128,6 +130,7 @@ class ResultStore:
                 self.db.execute(f"ALTER TABLE planned ADD COLUMN {column} TEXT")
 
     def close(self) -> None:
+        """Close the database connection."""
         self.db.close()
 
     def __enter__(self) -> ResultStore:
@@ -152,6 +155,7 @@ class ResultStore:
         return {key: (path, digest) for key, path, digest in rows}
 
     def latest_run(self) -> int | None:
+        """The id of the newest run, or None when the store has none."""
         row = self.db.execute("SELECT max(run_id) FROM runs").fetchone()
         return row[0]
 
@@ -296,6 +300,7 @@ class ResultStore:
             self.db.execute("UPDATE runs SET status = 'killed' WHERE status = 'running'")
 
     def finish_run(self, run_id: int, status: str) -> None:
+        """Record a run's end: its finishing time and final ``status``."""
         with self._transaction():
             self.db.execute(
                 "UPDATE runs SET finished_at = ?, status = ? WHERE run_id = ?",
@@ -337,6 +342,7 @@ class ResultStore:
         return table
 
     def runs(self) -> list[dict[str, Any]]:
+        """Every run's row of the ``runs`` table, as a dict, in run-id order."""
         cursor = self.db.execute("SELECT * FROM runs ORDER BY run_id")
         names = [d[0] for d in cursor.description]
         return [dict(zip(names, row)) for row in cursor]

@@ -4,7 +4,7 @@ A suite file::
 
     [suite]
     name = "quickstart"               # names the default run directory runs/<name>
-    run_dir = "runs/quickstart"       # optional; relative paths are relative to the current directory
+    run_dir = "runs/quickstart"       # optional; relative paths start from the current directory
     output = "image"                  # "image" (clip + round) or "raw", see docs/conventions.md
     keep_fused = "all"                # fused images written: "all" (the default; samples' own
                                       # candidate images too), "none" or a list of algorithm labels
@@ -161,6 +161,7 @@ class ResultsConfig:
     base: Path
 
     def serves(self, dataset: str) -> bool:
+        """True when these results serve the dataset labelled ``dataset``."""
         return not self.datasets or dataset in self.datasets
 
 
@@ -514,8 +515,9 @@ class _Parser:
         ), []
 
     def plugins(self, value: Any, source: str, line: int | None) -> tuple[str, ...]:
-        """Import the suite's plugin modules (files relative to the suite file) before its names
-        are checked.
+        """Import the suite's plugin modules before its names are checked.
+
+        Plugins are module names or .py files, the files relative to the suite file.
         """
         if not isinstance(value, list) or not all(isinstance(v, str) and v for v in value):
             self.problem(
@@ -549,7 +551,10 @@ class _Parser:
         for number, (entry, (line, header)) in enumerate(zip(entries, places), start=1):
             where = f"results #{number}"
 
-            def key_line(key: str) -> int | None:
+            # the defaults bind this entry's place (the closure is only called in this iteration)
+            def key_line(
+                key: str, header: int | None = header, line: int | None = line
+            ) -> int | None:
                 return (self.lines.key_line(key, header) if header is not None else None) or line
 
             if not isinstance(entry, Mapping):

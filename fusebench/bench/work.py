@@ -34,6 +34,8 @@ OK, FAILED = "ok", "failed"
 
 @dataclass
 class ScoreResult:
+    """The outcome of one score: its value (None when failed), time, status and error."""
+
     key: str
     value: float | None
     seconds: float
@@ -63,10 +65,12 @@ class TaskResult:
 
     @property
     def failed(self) -> bool:
+        """True when the fused image could not be made or any score failed."""
         return self.error is not None or any(s.status != OK for s in self.scores)
 
     @property
     def seconds(self) -> float:
+        """Time spent on the task: fusion plus every score."""
         return self.fusion_seconds + sum(s.seconds for s in self.scores)
 
 
@@ -124,8 +128,10 @@ def execute_chunk(chunk: Chunk) -> list[TaskResult]:
 
 
 def run_task(task: Task, sample: Sample, chunk: Chunk, features: FeatureCache) -> TaskResult:
-    """Fuse (or read back, or take the candidate or result file), encode if kept, and compute
-    each score.
+    """Make the task's fused image, encode it if kept, and compute each score.
+
+    The image is fused, or read back (kept by an earlier run), or taken from the candidate or result
+    file.
     """
     started = time.time()
     clock = time.perf_counter()

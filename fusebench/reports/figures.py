@@ -1,6 +1,7 @@
-"""Figures of benchmark results: metric bars, critical-difference diagrams, metric agreement,
-image grids, 3-D surface views of toy images, and scatter plots of subjective scores against a
-metric with the fitted curve.
+"""Figures of benchmark results.
+
+Metric bars, critical-difference diagrams, metric agreement, image grids, 3-D surface views of toy
+images, and scatter plots of subjective scores against a metric with the fitted curve.
 
 Every figure is drawn on a bare :class:`matplotlib.figure.Figure` (no pyplot, no global backend)
 and written as ``<stem>.png`` (150 dpi) and ``<stem>.pdf``. Labels come from users, so text is
@@ -709,10 +710,10 @@ def registration_figure(registration, stem: Path, title: str = "", pdf: bool = T
     """The spread of per-frame registration estimates and the head-top trajectories.
 
     As the thesis' figs. 2.6–2.8: top row, histograms of the per-frame-pair estimates of k, Δx
-    and Δy (:attr:`~fusebench.applications.registration.Registration.per_frame`, ``"estimate"``) with the final
-    (refined) transform marked by a solid line and the least-squares estimate by a dashed one;
-    bottom, the IR head-tops and the EO head-tops mapped into IR coordinates by the final
-    transform (image coordinates: y grows downwards).
+    and Δy (:attr:`~fusebench.applications.registration.Registration.per_frame`, ``"estimate"``)
+    with the final (refined) transform marked by a solid line and the least-squares estimate by a
+    dashed one; bottom, the IR head-tops and the EO head-tops mapped into IR coordinates by the
+    final transform (image coordinates: y grows downwards).
 
     Parameters
     ----------

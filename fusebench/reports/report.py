@@ -170,8 +170,9 @@ def _manifest(run_dir: Path) -> dict[str, Any]:
 
 
 def recorded_metrics(manifest: dict[str, Any]) -> dict[tuple[str, str], dict[str, Any]] | None:
-    """(name, variant) → the manifest's record of each metric, or None when the manifest does
-    not record their directions (runs made before it did).
+    """(name, variant) → the manifest's record of each metric; None if directions are missing.
+
+    The manifest does not record the metrics' directions for runs made before it did.
     """
     records = manifest.get("metrics", [])
     if not records or any("direction" not in record for record in records):
@@ -221,8 +222,8 @@ def dataset_figures(
 
     Kinds: ``"plot"`` (bar chart, CD diagram when the Friedman test applies, agreement heat map)
     and ``"images"`` (a grid of sources and fused images for each of the first
-    :data:`GRID_SAMPLES` samples, and their surface views when ``report.surfaces``). File names come from ``index`` only, since labels may hold
-    any character.
+    :data:`GRID_SAMPLES` samples, and their surface views when ``report.surfaces``). File names come
+    from ``index`` only, since labels may hold any character.
     """
     name, summary = dataset.dataset, dataset.summary
     stem = Path(folder) / f"dataset-{index}"

@@ -65,6 +65,7 @@ def _slices(frame: pd.DataFrame) -> list[tuple[str, pd.DataFrame, float]]:
 
 
 def embedded_figure(frame: pd.DataFrame, title: str) -> Figure:
+    """The misregistration figure: one row of panels per one-axis slice, one column per metric."""
     metrics = list(dict.fromkeys(frame["metric"]))
     algorithms = list(dict.fromkeys(frame["algorithm"]))
     labels = {
@@ -169,7 +170,7 @@ def relative_drops(mean: pd.DataFrame) -> pd.DataFrame:
 
 
 def condition_table(mean: pd.DataFrame, metric: str) -> pd.DataFrame:
-    """One metric's mean values: rows ``(shift, scale)``, columns algorithms, in the study's order."""
+    """One metric's means: rows ``(shift, scale)``, columns algorithms, in the study's order."""
     rows = mean[mean["metric"] == metric]
     conditions = pd.MultiIndex.from_tuples(
         list(dict.fromkeys(zip(rows["shift"], rows["scale"]))), names=["shift", "scale"]
@@ -329,7 +330,7 @@ def robustness_latex(
     margins: Sequence[int],
     directions: Mapping[str, str] | None = None,
 ) -> str:
-    """One booktabs table per metric and one of the relative drops (``\\usepackage{booktabs}``).
+    r"""One booktabs table per metric and one of the relative drops (``\usepackage{booktabs}``).
 
     Parameters as :func:`robustness_markdown`.
     """

@@ -153,7 +153,7 @@ def test_output_image_policy():
 
 
 def _png_header_only(path, width, height):
-    """A PNG whose header claims width × height 8-bit grey pixels and whose pixel data is cut off."""
+    """A PNG whose header claims width × height 8-bit grey pixels but whose pixel data is cut."""
     import struct
     import zlib
 

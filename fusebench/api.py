@@ -2,9 +2,9 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from functools import partial
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -16,10 +16,13 @@ from .color import (
     matlab_grey,
     with_chroma_of,
 )
-from .errors import FuseBenchError, InputError
+from .errors import FuseBenchError, InputError, RegistrationError
 from .images import check_image, check_sources
 from .metrics.features import FeatureCache
-from .registry import ALGORITHMS, DATASETS, METRICS, Plugin
+from .registry import ALGORITHMS, DATASETS, METRICS, MetricInfo, Plugin
+
+if TYPE_CHECKING:  # importing fusebench.datasets loads every built-in dataset: not here
+    from .datasets.sample import Sample
 
 
 def fuse(
@@ -134,12 +137,13 @@ def score(
         raise InputError(f"data_range must be positive, got {data_range!r}")
     fused = check_image(fused, "fused image")
     features = features if features is not None else FeatureCache()
-    kind = plugin.info.kind
+    info = _metric_info(plugin)
+    kind = info.kind
     if kind == "reference":
         if reference is None:
             raise InputError(f"metric {plugin.key} needs a reference image")
         reference = features.checked_image(reference, "reference image")
-        compared = slice(None) if plugin.info.colour else slice(0, 2)
+        compared = slice(None) if info.colour else slice(0, 2)
         if reference.shape[compared] != fused.shape[compared]:
             raise InputError(
                 f"reference {reference.shape} and fused image {fused.shape} differ in shape"
@@ -165,14 +169,15 @@ def score(
             )
         target_mask = target_mask.astype(bool, copy=False)
 
-    if plugin.info.colour:
+    views: list[Callable[[np.ndarray], np.ndarray]]
+    if info.colour:
         views = [lambda image: image]
     elif colour == "per-channel" and is_colour(fused):
         views = [partial(_channel_view, features, index=k) for k in range(3)]
     else:
         reduce = grey_luminance if colour == "luminance" else matlab_grey
         views = [partial(_grey_view, features, reduce)]
-    accepted = plugin.info.inputs
+    accepted = info.inputs
     values = []
     for view in views:
         supplied: dict[str, Any] = {
@@ -204,7 +209,9 @@ def _take_channel(image: np.ndarray, index: int) -> np.ndarray:
     return image[..., index]
 
 
-def _grey_view(features: FeatureCache, reduce, image: np.ndarray) -> np.ndarray:
+def _grey_view(
+    features: FeatureCache, reduce: Callable[[np.ndarray], np.ndarray], image: np.ndarray
+) -> np.ndarray:
     """``reduce(image)`` of a colour image (a grey one as it is), one cached array per content."""
     if not is_colour(image):
         return image
@@ -239,7 +246,7 @@ def list_datasets() -> list[dict[str, Any]]:
     return [_describe(p) for p in DATASETS]
 
 
-def load_dataset(name: str, **params: Any):
+def load_dataset(name: str, **params: Any) -> list[Sample]:
     """Samples of a registered dataset (see :class:`fusebench.datasets.Sample`).
 
     Parameters
@@ -257,13 +264,13 @@ def load_dataset(name: str, **params: Any):
     return list(plugin.func(**plugin.bind(params)))
 
 
-def is_applicable(metric: Plugin, sample) -> bool:
+def is_applicable(metric: Plugin, sample: Sample) -> bool:
     """Whether a metric can score a :class:`~fusebench.datasets.sample.Sample`.
 
     Reference metrics need a ground truth, blind ones sources, target ones a target mask (and the
     sources too when the function takes them); metrics of the fused image alone apply everywhere.
     """
-    kind = metric.info.kind
+    kind = _metric_info(metric).kind
     if kind == "reference":
         return sample.reference is not None
     if kind == "target" and sample.target_mask is None:
@@ -273,7 +280,17 @@ def is_applicable(metric: Plugin, sample) -> bool:
 
 def needs_sources(metric: Plugin) -> bool:
     """Whether the metric's function takes the sources (blind metrics, some target ones)."""
-    return metric.info.takes_sources
+    return _metric_info(metric).takes_sources
+
+
+def _metric_info(metric: Plugin) -> MetricInfo:
+    """The metric's :class:`~fusebench.registry.MetricInfo` (every metric registered has one)."""
+    if metric.info is None:
+        raise RegistrationError(
+            f"{metric.kind} {metric.key} has no metric information (not registered by "
+            f"register_metric)"
+        )
+    return metric.info
 
 
 def colour_note(sources: Sequence[np.ndarray]) -> str:

@@ -30,13 +30,13 @@ import inspect
 import math
 import sys
 import warnings
-from collections.abc import Callable, Iterator, Mapping
+from collections.abc import Callable, Iterable, Iterator, Mapping
 from dataclasses import asdict, dataclass, field
 from importlib import metadata
 from importlib.metadata import entry_points, packages_distributions
 from pathlib import Path
 from types import MappingProxyType
-from typing import Any
+from typing import Any, TypeVar
 
 from .errors import FuseBenchError, ParameterError, RegistrationError, UnknownNameError
 
@@ -58,6 +58,8 @@ KIND_IMAGES = {
     "target": (("target_mask",), ("reference",)),
     "fused": ((), ("sources", "reference", "target_mask")),
 }
+# a plugin function; the registration decorators return it unchanged
+_PluginFunc = TypeVar("_PluginFunc", bound=Callable[..., Any])
 
 
 @dataclass(frozen=True)
@@ -107,7 +109,7 @@ class Plugin:
     func: Callable[..., Any]
     defaults: Mapping[str, Any]
     fixed: Mapping[str, Any] = field(default_factory=dict)
-    choices: Mapping[str, tuple] = field(default_factory=dict)
+    choices: Mapping[str, tuple[Any, ...]] = field(default_factory=dict)
     meta: Mapping[str, Any] = field(default_factory=dict)
     info: MetricInfo | None = None  # metrics only; ``meta`` then mirrors it as a mapping
 
@@ -266,12 +268,12 @@ class Registry:
         name: str,
         *,
         variants: Mapping[str, Mapping[str, Any]] | None = None,
-        choices: Mapping[str, tuple] | None = None,
+        choices: Mapping[str, tuple[Any, ...]] | None = None,
         **meta: Any,
-    ) -> Callable[[Callable[..., Any]], Callable[..., Any]]:
+    ) -> Callable[[_PluginFunc], _PluginFunc]:
         """Decorator registering ``func`` under ``name`` (one entry per variant)."""
 
-        def decorator(func: Callable[..., Any]) -> Callable[..., Any]:
+        def decorator(func: _PluginFunc) -> _PluginFunc:
             defaults = self._defaults_of(name, func)
             for variant, fixed in (variants or {DEFAULT_VARIANT: {}}).items():
                 unknown = set(fixed) - set(defaults)
@@ -299,7 +301,7 @@ class Registry:
         variant: str | None,
         func: Callable[..., Any],
         fixed: Mapping[str, Any],
-        choices: Mapping[str, tuple],
+        choices: Mapping[str, tuple[Any, ...]],
         given: Mapping[str, Any],
     ) -> Plugin:
         """Register one metric variant; unset fields of ``given`` come from the name's default.
@@ -514,6 +516,8 @@ def import_plugins(specs: tuple[str, ...]) -> None:
                 loader_spec = importlib.util.spec_from_file_location(module_name, path)
                 if loader_spec is None or not path.is_file():
                     raise FuseBenchError(f"plugin file {spec} does not exist")
+                if loader_spec.loader is None:  # not for a .py file, but the spec allows it
+                    raise FuseBenchError(f"cannot import plugin {spec}: no loader for it")
                 module = importlib.util.module_from_spec(loader_spec)
                 sys.modules[module_name] = module
                 try:
@@ -546,7 +550,13 @@ DATASETS = Registry(
 )
 
 
-def register_algorithm(name: str, *, variants=None, choices=None, citation: str = ""):
+def register_algorithm(
+    name: str,
+    *,
+    variants: Mapping[str, Mapping[str, Any]] | None = None,
+    choices: Mapping[str, tuple[Any, ...]] | None = None,
+    citation: str = "",
+) -> Callable[[_PluginFunc], _PluginFunc]:
     """Register a fusion algorithm ``func(sources, **params) -> fused``.
 
     ``sources`` is a list of 2-D float64 arrays of one shape (luminance; the harness applies the
@@ -567,9 +577,9 @@ def register_metric(
     summary: str | None = None,
     pins: Mapping[str, Any] | None = None,
     variants: Mapping[str, Mapping[str, Any]] | None = None,
-    choices: Mapping[str, tuple] | None = None,
+    choices: Mapping[str, tuple[Any, ...]] | None = None,
     needs: Any = None,
-):
+) -> Callable[[_PluginFunc], _PluginFunc]:
     """Register a metric ``func(fused, [sources | reference | target_mask], data_range, features,
     **params)``; decorators stack to register one function under several variants.
 
@@ -633,8 +643,11 @@ def register_metric(
         "summary": summary,
     }
 
-    def decorator(func: Callable[..., Any]) -> Callable[..., Any]:
-        for each, fixed in (variants or {variant: pins or {}}).items():
+    def decorator(func: _PluginFunc) -> _PluginFunc:
+        registrations: Iterable[tuple[str | None, Mapping[str, Any]]] = (
+            variants.items() if variants else [(variant, pins or {})]
+        )
+        for each, fixed in registrations:
             METRICS.add_metric(name, each, func, fixed, choices or {}, given)
         return func
 
@@ -680,8 +693,8 @@ def register_dataset(
     has_reference: bool,
     modalities: tuple[str, ...] = (),
     citation: str = "",
-    choices=None,
-):
+    choices: Mapping[str, tuple[Any, ...]] | None = None,
+) -> Callable[[_PluginFunc], _PluginFunc]:
     """Register a dataset ``func(**params) -> iterable of Sample``."""
     return DATASETS.register(
         name,

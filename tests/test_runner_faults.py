@@ -774,3 +774,17 @@ delay = 60
     # the lock went with its process
     assert main(["run", str(quick), "--run-dir", str(run_dir), "--quiet"]) == 0
     assert "1 task(s) computed, 0 already" in capsys.readouterr().out
+
+
+def test_a_suite_that_stops_keeping_images_fuses_again_instead_of_failing(tmp_path):
+    # the store knows the kept images of the first run, but the second keeps none: its tasks have
+    # no path to read them back from, so they fuse again (they failed with a TypeError once)
+    log, run_dir = tmp_path / "fusions.log", tmp_path / "run"
+    before = run(write_suite(tmp_path, resume_suite(log, keep="all")), run_dir)
+    added = write_suite(tmp_path, resume_suite(log, keep="none", extra_metric="qabf"), "added.toml")
+    after = run(added, run_dir)
+    assert after.ok and after.tasks_computed == RESUME_TASKS
+    assert len(log_lines(log)) == 2 * RESUME_TASKS
+    old = after.results["metric"] != "qabf"
+    assert_same_results(after.results[old], before.results)
+    assert_same_results(after.results, run(added, tmp_path / "fresh").results)

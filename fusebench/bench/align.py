@@ -11,6 +11,7 @@ images of registered samples are smaller than their sources by the misregistrati
 from __future__ import annotations
 
 from dataclasses import replace
+from typing import Any
 
 import numpy as np
 
@@ -24,7 +25,7 @@ from ..errors import FuseBenchError
 MINIMUM_KEPT = 0.9
 
 
-def align_sample(sample: Sample) -> tuple[Sample, list[dict]]:
+def align_sample(sample: Sample) -> tuple[Sample, list[dict[str, Any]]]:
     """Register the sources after the first to it, warp them and crop to the common view.
 
     Parameters
@@ -49,7 +50,7 @@ def align_sample(sample: Sample) -> tuple[Sample, list[dict]]:
     fixed = luminance(sample.sources[0])
     shape = fixed.shape
     aligned = [sample.sources[0]]
-    transforms = []
+    transforms: list[dict[str, Any]] = []
     covered = np.ones(shape, bool)
     for name, source in zip(sample.source_names[1:], sample.sources[1:]):
         found = registration.align_pair(fixed, luminance(source), data_range=sample.data_range)
@@ -63,17 +64,17 @@ def align_sample(sample: Sample) -> tuple[Sample, list[dict]]:
         transforms.append({"source": name, "scale": found.scale, "dx": found.dx, "dy": found.dy})
     top, bottom, left, right = _common_view(covered)
     if min((bottom - top) / shape[0], (right - left) / shape[1]) < MINIMUM_KEPT:
-        found = "; ".join(
+        found_text = "; ".join(
             f"{t['source']}: scale {t['scale']:.4f}, dx {t['dx']:.2f}, dy {t['dy']:.2f}"
             for t in transforms
         )
         raise FuseBenchError(
             f"registration of sample {sample.id} leaves only rows {top}–{bottom} "
             f"and columns {left}–{right} of {shape[0]} × {shape[1]} in common "
-            f"({found}); the sources do not look like views of one scene"
+            f"({found_text}); the sources do not look like views of one scene"
         )
-    for transform in transforms:
-        transform["crop"] = (top, bottom, left, right)
+    for record in transforms:
+        record["crop"] = (top, bottom, left, right)
     window = (slice(top, bottom), slice(left, right))
     target = sample.target_mask
     meta = {**sample.meta, "registration": transforms}

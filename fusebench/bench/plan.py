@@ -25,7 +25,7 @@ import hashlib
 import json
 from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
-from typing import Any
+from typing import Any, TypeVar
 from urllib.parse import quote
 
 import numpy as np
@@ -44,6 +44,7 @@ SAFE_CHARACTERS = "-_.,=+()[]@"
 # where a scored image comes from: a fusebench algorithm, the dataset's own candidate images, or
 # a result file of the suite's [[results]] (made elsewhere)
 FUSED, CANDIDATE, EXTERNAL = "fused", "candidate", "external"
+_T = TypeVar("_T")
 
 
 @dataclass(frozen=True)
@@ -293,7 +294,12 @@ def _find_results(
     return found
 
 
-def _describe(result: ResultsFound, served, where: str, hashes: dict[str, str]) -> dict[str, Any]:
+def _describe(
+    result: ResultsFound,
+    served: list[tuple[PluginConfig, list[Sample]]],
+    where: str,
+    hashes: dict[str, str],
+) -> dict[str, Any]:
     """What a pattern found, for the run's provenance: coverage, stray files, every file's
     SHA-256.
     """
@@ -435,7 +441,7 @@ def pending_chunks(
     return chunks
 
 
-def _split(items: Sequence, parts: int) -> list[Sequence]:
+def _split(items: Sequence[_T], parts: int) -> list[Sequence[_T]]:
     """``items`` in at most ``parts`` contiguous runs of near-equal length."""
     parts = min(parts, len(items))
     size, extra = divmod(len(items), parts)

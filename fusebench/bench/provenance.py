@@ -7,6 +7,7 @@ import platform
 import socket
 import sys
 from importlib import metadata
+from typing import Any
 
 from .. import __version__
 
@@ -26,9 +27,9 @@ DEPENDENCIES = (
 )
 
 
-def provenance() -> dict:
+def provenance() -> dict[str, Any]:
     """Fusebench and dependency versions, Python, platform, host and CPU count."""
-    versions = {}
+    versions: dict[str, str | None] = {}
     for name in DEPENDENCIES:
         try:
             versions[name] = metadata.version(name)

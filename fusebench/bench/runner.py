@@ -21,7 +21,7 @@ import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import pandas as pd
 from tqdm import tqdm
@@ -29,14 +29,15 @@ from tqdm import tqdm
 from .. import __version__
 from ..api import colour_note, scoring_note
 from ..color import is_colour
+from ..datasets.sample import Sample
 from ..errors import FuseBenchError, ParameterError
 from ..images import write_bytes
 from ..registry import ALGORITHMS, DATASETS, METRICS, Registry, provider
-from .plan import EXTERNAL, FUSED, PluginConfig, Task, build_plan, pending_chunks
+from .plan import EXTERNAL, FUSED, Task, build_plan, pending_chunks
 from .provenance import provenance
 from .schedulers import make_scheduler
 from .store import ResultStore
-from .suite import Suite
+from .suite import PluginConfig, Suite
 from .work import TaskResult
 
 LOCK_NAME = ".lock"
@@ -81,7 +82,7 @@ class RunSummary:
 
     @property
     def ok(self) -> bool:
-        return self.failures.empty
+        return bool(self.failures.empty)
 
 
 def default_workers() -> int:
@@ -190,9 +191,16 @@ def run_suite(
                     task = tasks[result.key]
                     kept = None
                     if result.image is not None:
+                        # a worker encodes an image only for a task with a path, and hashes it
+                        if task.image_path is None or result.image_hash is None:
+                            raise RuntimeError(
+                                f"{task.label}: an image came back without path or hash"
+                            )
                         write_bytes(run_dir / task.image_path, result.image)
                         kept = (task.image_path, result.image_hash)
                     elif task.result_file is not None:  # read in place: recorded, not copied
+                        if task.result_hash is None:  # planned with its file (plan._fusions)
+                            raise RuntimeError(f"{task.result_file}: no hash was planned")
                         kept = (task.result_file, task.result_hash)
                     store.record(run_id, result, kept)
                     bar.update(task, result)
@@ -221,7 +229,9 @@ def run_suite(
     )
 
 
-def _colour_notes(samples, colour: str) -> dict[str, str]:
+def _colour_notes(
+    samples: list[tuple[PluginConfig, Sample, str, list[Task]]], colour: str
+) -> dict[str, str]:
     """Per dataset, how colour was fused (only where fusebench fused) and how it was scored."""
     notes: dict[str, dict[str, None]] = {}
     for dataset, sample, _, tasks in samples:
@@ -250,24 +260,25 @@ class _RunLock:
 
     def __init__(self, run_dir: Path):
         self.path = run_dir / LOCK_NAME
-        self.handle = None
+        self.handle: IO[str] | None = None
 
     def __enter__(self) -> _RunLock:
         self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.handle = open(self.path, "a+")
+        self.handle = handle = open(self.path, "a+")
         try:
             import fcntl
         except ImportError:  # pragma: no cover - not POSIX: no lock
             return self
         try:
-            fcntl.flock(self.handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            fcntl.flock(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except OSError:
-            self.handle.close()
+            handle.close()
             raise FuseBenchError(f"{self.path.parent} is in use by another fusebench run") from None
         return self
 
     def __exit__(self, *exc: Any) -> None:
-        self.handle.close()
+        if self.handle is not None:  # None only if __enter__ failed, and then no __exit__
+            self.handle.close()
 
 
 class _Progress:

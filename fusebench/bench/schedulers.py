@@ -20,11 +20,17 @@ import time
 from collections import deque
 from collections.abc import Callable, Sequence
 from dataclasses import replace
-from multiprocessing.connection import wait
+from multiprocessing.connection import Connection, wait
+from typing import TYPE_CHECKING, TypeAlias
 
 from ..errors import FuseBenchError
-from .plan import Chunk
+from .plan import Chunk, Task
 from .work import TaskResult, execute_chunk, failed_task, run_chunk
+
+if TYPE_CHECKING:  # the fork contexts exist on POSIX only
+    from multiprocessing.context import ForkContext, ForkServerContext, SpawnContext
+
+    _Context: TypeAlias = ForkContext | ForkServerContext | SpawnContext
 
 SCHEDULERS = ("local", "dask-local", "dask")
 ResultCallback = Callable[[TaskResult], None]
@@ -33,7 +39,7 @@ STOP_GRACE_SECONDS = 2.0
 PRELOADED = ("fusebench.algorithms", "fusebench.metrics", "fusebench.datasets")
 
 
-def _worker_main(connection) -> None:
+def _worker_main(connection: Connection) -> None:
     """A local worker: run the chunks it receives until told to stop or the driver is gone."""
     threading.Thread(target=_exit_with_the_driver, daemon=True).start()
     try:
@@ -62,13 +68,13 @@ def _exit_with_the_driver() -> None:
 class _Worker:
     """The driver's handle on one worker process and the chunk it is running."""
 
-    def __init__(self, context):
+    def __init__(self, context: _Context) -> None:
         self.connection, child = context.Pipe()
         self.process = context.Process(target=_worker_main, args=(child,), daemon=True)
         self.process.start()
         child.close()
         self.chunk: Chunk | None = None
-        self.left: list = []  # tasks of the chunk without a result yet; the first runs
+        self.left: list[Task] = []  # tasks of the chunk without a result yet; the first runs
         self.deadline = 0.0  # when the running task times out
 
     def assign(self, chunk: Chunk) -> None:
@@ -137,13 +143,18 @@ class LocalScheduler:
             for worker in pool:
                 worker.stop()
 
-    def _assign(self, worker: _Worker, queue: deque) -> None:
+    def _assign(self, worker: _Worker, queue: deque[Chunk]) -> None:
         if queue:
             worker.assign(queue.popleft())
             worker.deadline = time.monotonic() + self.timeout
 
     def _replace(
-        self, worker: _Worker, reason: str, queue: deque, on_result: ResultCallback, context
+        self,
+        worker: _Worker,
+        reason: str,
+        queue: deque[Chunk],
+        on_result: ResultCallback,
+        context: _Context,
     ) -> _Worker:
         """Fail the worker's current task, requeue the rest of its chunk, start a new worker.
 
@@ -157,11 +168,12 @@ class LocalScheduler:
         failed, *rest = worker.left
         on_result(failed_task(failed, f"{failed.label}: {reason}"))
         if rest:
+            assert worker.chunk is not None  # tasks are left only of an assigned chunk
             queue.appendleft(replace(worker.chunk, tasks=tuple(rest)))
         return _Worker(context)
 
 
-def _start_context():
+def _start_context() -> _Context:
     """How worker processes start.
 
     ``fork`` where it is safe — on Linux, from a process with a single thread — starts a worker
@@ -212,7 +224,7 @@ class DaskScheduler:
                 for future in as_completed(futures):
                     chunk = futures[future]
                     try:
-                        results = future.result()
+                        results: list[TaskResult] = future.result()
                     except Exception as exc:  # noqa: BLE001 - e.g. KilledWorker
                         results = [
                             failed_task(t, f"{t.label}: dask: {type(exc).__name__}: {exc}")
@@ -229,7 +241,9 @@ class DaskScheduler:
                 cluster.close()
 
 
-def make_scheduler(kind: str, workers: int, timeout: float, address: str | None):
+def make_scheduler(
+    kind: str, workers: int, timeout: float, address: str | None
+) -> LocalScheduler | DaskScheduler:
     """The scheduler for ``--scheduler kind`` (see :data:`SCHEDULERS`)."""
     if kind == "local":
         if address:

@@ -153,7 +153,7 @@ class ResultStore:
 
     def latest_run(self) -> int | None:
         row = self.db.execute("SELECT max(run_id) FROM runs").fetchone()
-        return row[0]
+        return None if row[0] is None else int(row[0])
 
     # --- writing -------------------------------------------------------------------------------
 
@@ -188,6 +188,8 @@ class ResultStore:
                 ),
             )
             run_id = cursor.lastrowid
+            if run_id is None:  # sqlite3 sets it after every successful INSERT
+                raise RuntimeError(f"{self.path}: the new run got no run id")
             self.db.executemany(
                 "INSERT INTO planned (run_id, position, score_key, fusion_key, dataset, sample, "
                 "algorithm, params, metric, variant, metric_params, origin, metric_label) "
@@ -302,7 +304,7 @@ class ResultStore:
                 (now_iso(), status, run_id),
             )
 
-    def _transaction(self):
+    def _transaction(self) -> _Transaction:
         return _Transaction(self.db)
 
     # --- reading -------------------------------------------------------------------------------
@@ -383,5 +385,5 @@ class _Transaction:
     def __enter__(self) -> None:
         self.db.execute("BEGIN IMMEDIATE")
 
-    def __exit__(self, kind, *exc: Any) -> None:
+    def __exit__(self, kind: type[BaseException] | None, *exc: object) -> None:
         self.db.execute("ROLLBACK" if kind else "COMMIT")

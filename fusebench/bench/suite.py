@@ -286,6 +286,8 @@ def load_suite(
     suite, problems = _load(Path(path), run_dir, root)
     if problems:
         raise SuiteValidationError(str(path), problems)
+    if suite is None:  # a suite is missing only with problems
+        raise RuntimeError(f"{path}: neither a suite nor a problem found")
     return suite
 
 
@@ -347,10 +349,14 @@ def parse_suite(
     )
     if problems:
         raise SuiteValidationError(source, problems)
+    if suite is None:  # a suite is missing only with problems
+        raise RuntimeError(f"{source}: neither a suite nor a problem found")
     return suite
 
 
-def _load(path: Path, run_dir, root) -> tuple[Suite | None, list[SuiteProblem]]:
+def _load(
+    path: Path, run_dir: str | Path | None, root: str | Path | None
+) -> tuple[Suite | None, list[SuiteProblem]]:
     try:
         data = path.read_bytes()
         text = data.decode("utf-8")
@@ -375,7 +381,13 @@ def _load(path: Path, run_dir, root) -> tuple[Suite | None, list[SuiteProblem]]:
 class _Parser:
     """Validates one suite document, collecting problems instead of stopping at the first."""
 
-    def __init__(self, document: Mapping[str, Any], text: str | None, run_dir, root):
+    def __init__(
+        self,
+        document: Mapping[str, Any],
+        text: str | None,
+        run_dir: str | Path | None,
+        root: str | Path | None,
+    ):
         self.document = document
         self.lines = _Lines(text)
         self.run_dir = run_dir
@@ -900,7 +912,8 @@ class _Lines:
         start = self.key_line(section, header)
         if start is None:
             return [(None, None)] * len(entries)
-        places, cursor = [], self.starts[start - 1]
+        places: list[tuple[int | None, int | None]] = []
+        cursor = self.starts[start - 1]
         for entry in entries:
             name = _entry_name(entry)
             found = (

@@ -14,6 +14,7 @@ import time
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from threadpoolctl import threadpool_limits
@@ -59,7 +60,7 @@ class TaskResult:
     reused: bool = False
     error: str | None = None
     started: float = field(default_factory=time.time)
-    registration: list[dict] | None = None
+    registration: list[dict[str, Any]] | None = None
 
     @property
     def failed(self) -> bool:
@@ -183,7 +184,8 @@ def run_task(task: Task, sample: Sample, chunk: Chunk, features: FeatureCache) -
 
 def _fused(task: Task, sample: Sample, chunk: Chunk) -> tuple[np.ndarray, bool]:
     """The task's image and whether it is the kept file of an earlier run."""
-    if task.stored_hash is not None:
+    # a task that keeps no image (keep_fused changed since) has no path to read it back from
+    if task.stored_hash is not None and task.image_path is not None:
         path = Path(chunk.run_dir, task.image_path)
         try:
             intact = hashlib.sha256(path.read_bytes()).hexdigest() == task.stored_hash

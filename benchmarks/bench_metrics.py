@@ -30,7 +30,9 @@ import time  # noqa: E402
 import numpy as np  # noqa: E402
 
 import fusebench  # noqa: E402
+from fusebench.api import is_applicable  # noqa: E402
 from fusebench.metrics.features import FeatureCache  # noqa: E402
+from fusebench.registry import METRICS  # noqa: E402
 
 METRIC_BUDGET = 0.050
 BLIND_SET_BUDGET = 0.5
@@ -62,7 +64,12 @@ def main() -> None:
         for _ in range(args.repeats + 1)
     ]
 
-    metrics = [m for m in fusebench.list_metrics()]
+    # the pair has no target mask: the target metrics have nothing to score
+    metrics = [
+        m
+        for m in fusebench.list_metrics()
+        if is_applicable(METRICS.get(m["name"], m["variant"]), sample)
+    ]
     cache = FeatureCache()
     for metric in metrics:  # warm the cache with the sources' and the reference's features
         spec = f"{metric['name']}:{metric['variant']}"
@@ -96,7 +103,7 @@ def main() -> None:
             ),
             args.repeats,
         )
-        uses_pc = "phase_congruency" in metric["needs"]
+        uses_pc = METRICS.get(spec).func.__module__ == "fusebench.metrics.pc_metrics"
         ratio = "(PC metric)" if uses_pc else f"{seconds / METRIC_BUDGET:.2f}"
         print(f"{spec:<24}{seconds * 1e3:>9.1f}{ratio:>16}")
     print(f"{'phase congruency (fused)':<24}{pc_seconds * 1e3:>9.1f}")

@@ -15,6 +15,8 @@ MOVED = [
     ("fusebench.reports.robustness", "fusebench.studies.robustness", "default_margin"),
     ("fusebench.reports.validation", "fusebench.studies.subjective", "validate_metrics"),
     ("fusebench.reports", "fusebench.studies.subjective", "Validation"),
+    ("fusebench.reports.cwd_tables", "fusebench.studies.cwd", "cwd_tables"),
+    ("fusebench.reports.cwd_tables", "fusebench.studies.cwd", "SCORE_COLUMNS"),
 ]
 
 

@@ -1,3 +1,5 @@
+"""The misregistration study (the concealed-weapon tables moved to tests/test_cwd_study.py)."""
+
 import json
 
 import numpy as np
@@ -5,10 +7,7 @@ import pandas as pd
 import pytest
 
 import fusebench
-from fusebench.applications.cwd import accuracy_reliability, detect_weapon
 from fusebench.bench import ResultStore
-from fusebench.reports.cwd_tables import cwd_tables
-from fusebench.reports.render import detection_markdown
 from fusebench.reports.robustness import mean_study, misregistration_figure, relative_drops
 from fusebench.studies.robustness import (
     condition_id,
@@ -262,54 +261,3 @@ def test_figure_written(study, tmp_path):
     paths = misregistration_figure(study, tmp_path / "misreg", title="multifocus")
     assert [p.name for p in paths] == ["misreg.png", "misreg.pdf"]
     assert all(p.stat().st_size > 0 for p in paths)
-
-
-@pytest.fixture(scope="module")
-def cwd_samples():
-    return fusebench.load_dataset("cwd", count=2, size=96)
-
-
-@pytest.fixture(scope="module")
-def tables(cwd_samples):
-    return cwd_tables(cwd_samples)
-
-
-@pytest.mark.slow
-def test_cwd_tables_shapes_and_ranges(tables):
-    sweep, schemes = tables
-    assert sweep.shape == (7, 2) and list(sweep.index) == list(range(2, 9))
-    assert schemes.shape == (3, 2) and list(schemes.index) == ["fcm", "kmeans", "gmm"]
-    for table in tables:
-        assert list(table.columns) == ["accuracy", "reliability"]
-        values = table.to_numpy()
-        assert np.all((values >= 0) & (values <= 1))
-    assert schemes.attrs["K"] == 8
-
-
-def test_cwd_k8_fcm_row_matches_by_hand(cwd_samples, tables):
-    sweep, schemes = tables
-    scores = [
-        accuracy_reliability(
-            s.meta["weapon_mask"],
-            detect_weapon(s.sources[0], s.sources[1], clusters=8, clustering="fcm").mask,
-        )
-        for s in cwd_samples
-    ]
-    expected = np.mean(scores, axis=0)
-    assert np.allclose(sweep.loc[8].to_numpy(), expected, atol=1e-12)
-    assert np.allclose(schemes.loc["fcm"].to_numpy(), expected, atol=1e-12)
-
-
-@pytest.mark.slow
-def test_cwd_best_k_and_markdown(cwd_samples, tables):
-    sweep, _ = tables
-    _, best = cwd_tables(cwd_samples, clusters=(4, 8), schemes=("fcm",), scheme_clusters="best")
-    assert best.attrs["K"] in (4, 8)
-    text = detection_markdown(*tables)
-    assert "Table 4.2" in text and "Table 4.3" in text and "K = 8" in text
-    assert "| kmeans |" in text and text.count("\n| 8 |") == 1
-
-
-def test_cwd_tables_rejects_reserved_options(cwd_samples):
-    with pytest.raises(fusebench.errors.ParameterError):
-        cwd_tables(cwd_samples, clustering="gmm")

@@ -1,27 +1,59 @@
-"""The ``cwd`` algorithm: the concealed-weapon mosaic of :mod:`fusebench.applications.cwd`."""
+"""The concealed-weapon algorithms of :mod:`fusebench.applications.cwd` (thesis ch. 4).
+
+- ``cwd``: the mosaic, infrared where the weapon is detected and visible elsewhere;
+- ``cwd_detection``: the detection itself, as an image (1 inside the detected region, 0
+  elsewhere), which the target metrics ``detection_accuracy`` and ``detection_reliability`` score
+  against the sample's ground-truth mask (:mod:`fusebench.studies.cwd`, thesis tables 4.2/4.3).
+
+A 0/1 image is a fixed point of the suite option ``output = "image"`` (clip to [0, L], round for
+integer L) for every data range fusebench reads (255, 65535, 1.0), and of the lossless files kept
+fused images are written to, so grey samples score alike under either option. Colour sources are
+another matter: :func:`fusebench.fuse` restores the sources' chrominance to a grey fused image,
+and clipping each channel of that would move its luminance off 0 and 1. The detection suite and
+study therefore use ``output = "raw"``, which scores the luminance of the restored colour image —
+the 0/1 mask again, to rounding.
+"""
 
 from __future__ import annotations
+
+from typing import Any
 
 import numpy as np
 
 from .._moved import moved_names
-from ..applications.cwd import CLUSTERINGS, COMBINATIONS, PYRAMIDS, WEAPONS, detect_weapon
+from ..applications.cwd import (
+    CLUSTERINGS,
+    COMBINATIONS,
+    PYRAMIDS,
+    WEAPONS,
+    Detection,
+    detect_weapon,
+)
 from ..errors import InputError
 from ..registry import register_algorithm
 
-
-@register_algorithm(
-    "cwd",
-    choices={
-        "clustering": CLUSTERINGS,
-        "pyramid": PYRAMIDS,
-        "combine": COMBINATIONS,
-        "weapon": WEAPONS,
-    },
-    citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 4; Z. Xue, "
-    "R. S. Blum, Concealed weapon detection using color image fusion, "
-    "Proc. Fusion 2003",
+CHOICES = {
+    "clustering": CLUSTERINGS,
+    "pyramid": PYRAMIDS,
+    "combine": COMBINATIONS,
+    "weapon": WEAPONS,
+}
+CITATION = (
+    "Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 4; Z. Xue, R. S. Blum, Concealed "
+    "weapon detection using color image fusion, Proc. Fusion 2003"
 )
+
+
+def _detection(sources: list[np.ndarray], name: str, **params: Any) -> Detection:
+    """:func:`detect_weapon` of (visible, infrared) = ``sources``."""
+    if len(sources) != 2:
+        raise InputError(
+            f"{name}: needs exactly two sources (visible, infrared), got {len(sources)}"
+        )
+    return detect_weapon(sources[0], sources[1], **params)
+
+
+@register_algorithm("cwd", choices=CHOICES, citation=CITATION)
 def cwd(
     sources: list[np.ndarray],
     clusters: int = 8,
@@ -48,11 +80,9 @@ def cwd(
     ndarray
         The mosaic, same shape as the sources.
     """
-    if len(sources) != 2:
-        raise InputError(f"cwd: needs exactly two sources (visible, infrared), got {len(sources)}")
-    return detect_weapon(
-        sources[0],
-        sources[1],
+    return _detection(
+        sources,
+        "cwd",
         clusters=clusters,
         m=m,
         threshold_membership=threshold_membership,
@@ -63,6 +93,54 @@ def cwd(
         seed=seed,
         weapon=weapon,
     ).mosaic
+
+
+@register_algorithm("cwd_detection", choices=CHOICES, citation=CITATION)
+def cwd_detection(
+    sources: list[np.ndarray],
+    clusters: int = 8,
+    m: float = 2.0,
+    threshold_membership: float = 0.1,
+    clustering: str = "fcm",
+    pyramid: str = "steerable",
+    levels: int = 2,
+    combine: str = "spline",
+    seed: int = 0,
+    weapon: str = "hot",
+) -> np.ndarray:
+    """Concealed-weapon detection as an image: 1 where the weapon is detected, 0 elsewhere.
+
+    The target metrics ``detection_accuracy`` and ``detection_reliability`` read it as a mask
+    (pixels above 0.5) against the sample's ground truth.
+
+    Parameters
+    ----------
+    sources : list of ndarray
+        Exactly two images: visible, then infrared.
+    clusters, m, threshold_membership, clustering, pyramid, levels, combine, seed, weapon
+        As in :func:`detect_weapon` (and the algorithm ``cwd``). ``pyramid``, ``levels`` and
+        ``combine`` shape the mosaic only, not the detection; they are accepted so that a ``cwd``
+        configuration carries over unchanged.
+
+    Returns
+    -------
+    ndarray of float64
+        :func:`detect_weapon`'s mask as 0.0 / 1.0, same shape as the sources.
+    """
+    detection = _detection(
+        sources,
+        "cwd_detection",
+        clusters=clusters,
+        m=m,
+        threshold_membership=threshold_membership,
+        clustering=clustering,
+        pyramid=pyramid,
+        levels=levels,
+        combine=combine,
+        seed=seed,
+        weapon=weapon,
+    )
+    return detection.mask.astype(np.float64)
 
 
 # the detection pipeline lived here before it moved to fusebench.applications.cwd

@@ -32,7 +32,9 @@ which is exactly the pixel-wise clustering at a fraction of the cost. Images wit
 ``MAX_VALUES`` pixels; every pixel's membership is then computed from the fitted centres.
 
 :func:`accuracy_reliability` scores a detection against a ground-truth mask. The registered
-algorithm ``cwd`` (:mod:`fusebench.algorithms.cwd`) returns :func:`detect_weapon`'s mosaic.
+algorithm ``cwd`` (:mod:`fusebench.algorithms.cwd`) returns :func:`detect_weapon`'s mosaic, and
+``cwd_detection`` its mask, which the metrics ``detection_accuracy`` and ``detection_reliability``
+score (the thesis' tables 4.2 and 4.3: :mod:`fusebench.studies.cwd`).
 """
 
 from __future__ import annotations

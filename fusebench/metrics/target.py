@@ -1,6 +1,6 @@
-"""Target visibility against a ground-truth target mask (thesis ch. 3).
+"""Target visibility and detection against a ground-truth target mask (thesis chs. 3 and 4).
 
-The thesis' chapter 3 is on night-vision context enhancement.
+The thesis' chapter 3 is on night-vision context enhancement, chapter 4 on concealed weapons.
 
 Context enhancement must make warm targets stand out while leaving the visible scene as it was.
 These metrics measure the two halves on samples that carry ``meta["target_mask"]`` (the
@@ -15,7 +15,18 @@ generated ``irvis`` pairs):
   target — how well the fused image keeps the visible appearance where there is nothing to
   enhance.
 
-Both are ``kind="target"`` metrics: the harness supplies ``target_mask``.
+Concealed-weapon detection (thesis ch. 4) is scored on the same footing: the algorithm
+``cwd_detection`` returns its detection as a 0/1 image, and
+
+- ``detection_accuracy``: |A∩B|/|A|, the share of the ground-truth target A that is detected;
+- ``detection_reliability``: |A∩B|/|B|, the share of the detection B that is target (1 − the
+  false-alarm fraction),
+
+with B the fused image's pixels above 0.5, as
+:func:`fusebench.applications.cwd.accuracy_reliability` computes them. Their means over samples
+are the thesis' tables 4.2 and 4.3 (:mod:`fusebench.reports.detection`).
+
+All four are ``kind="target"`` metrics: the harness supplies ``target_mask``.
 """
 
 from __future__ import annotations
@@ -128,3 +139,66 @@ def background_ssim(
     if not away.any():
         raise InputError("background_ssim: every SSIM window touches a target")
     return float(similarity[away].mean())
+
+
+DETECTED = 0.5  # a detection image's pixels above this are the detected region
+
+
+def _accuracy_reliability(fused: np.ndarray, target_mask: np.ndarray) -> tuple[float, float]:
+    # the detection pipeline pulls in every algorithm: imported when a detection is first scored
+    from ..applications.cwd import accuracy_reliability
+
+    return accuracy_reliability(target_mask, fused > DETECTED)
+
+
+@register_metric(
+    "detection_accuracy",
+    direction="higher",
+    kind="target",
+    range=(0.0, 1.0),
+    citation=LIU_2007_THESIS,
+)
+def detection_accuracy(fused: np.ndarray, target_mask: np.ndarray) -> float:
+    """Detection accuracy |A∩B|/|A| of a detection image (thesis ch. 4).
+
+    Parameters
+    ----------
+    fused : ndarray, shape (H, W)
+        A detection as an image, 1 inside the detected region B and 0 elsewhere (the algorithm
+        ``cwd_detection``); pixels above 0.5 are B.
+    target_mask : ndarray of bool, shape (H, W)
+        Ground-truth target A.
+
+    Returns
+    -------
+    float
+        In [0, 1]; 1 for an empty A (nothing to find, nothing missed).
+    """
+    return _accuracy_reliability(fused, target_mask)[0]
+
+
+@register_metric(
+    "detection_reliability",
+    direction="higher",
+    kind="target",
+    range=(0.0, 1.0),
+    citation=LIU_2007_THESIS,
+)
+def detection_reliability(fused: np.ndarray, target_mask: np.ndarray) -> float:
+    """Detection reliability |A∩B|/|B| of a detection image (thesis ch. 4).
+
+    Parameters
+    ----------
+    fused : ndarray, shape (H, W)
+        A detection as an image, 1 inside the detected region B and 0 elsewhere (the algorithm
+        ``cwd_detection``); pixels above 0.5 are B.
+    target_mask : ndarray of bool, shape (H, W)
+        Ground-truth target A.
+
+    Returns
+    -------
+    float
+        In [0, 1]; 1 − reliability is the false-alarm fraction; 1 for an empty B (no false alarm
+        raised).
+    """
+    return _accuracy_reliability(fused, target_mask)[1]

@@ -20,7 +20,7 @@ from pathlib import Path
 import pandas as pd
 
 from ..images import write_bytes
-from .cwd_tables import SCORE_COLUMNS
+from .detection import SCORE_COLUMNS
 from .render import number_cells
 from .report import GRID_SAMPLES, MISSING, DatasetReport, Report, dataset_figures
 from .stats import Friedman, Summary

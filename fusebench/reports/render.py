@@ -15,7 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
-from .cwd_tables import SCORE_COLUMNS
+from .detection import SCORE_COLUMNS
 from .report import GRID_SAMPLES, MISSING, DatasetReport, Report, dataset_figures
 from .tables import MEAN_RANK_LABEL, DatasetTable, format_row
 
@@ -250,7 +250,7 @@ def _markdown_thesis_table(table: DatasetTable, digits: int | None) -> str:
 
 
 def detection_markdown(sweep: pd.DataFrame, schemes: pd.DataFrame, digits: int | None = 3) -> str:
-    """Markdown of :func:`~fusebench.reports.cwd_tables.cwd_tables`' two tables, under captions."""
+    """Markdown of :func:`~fusebench.reports.detection.detection_tables`' tables, with captions."""
 
     def rows(table: pd.DataFrame) -> list[list[str]]:
         columns = [number_cells(table[name], None, digits) for name in SCORE_COLUMNS]

@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import json
+import warnings
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -15,7 +17,7 @@ from ..bench.store import ResultStore
 from ..errors import FuseBenchError
 from ..images import read_image
 from ..registry import import_plugins
-from .cwd_tables import cwd_tables
+from .detection import DETECTION_ALGORITHM, DETECTION_METRICS, detection_tables
 from .figures import agreement_heatmap, bar_chart, cd_diagram, image_grid, surface_views
 from .stats import Summary, summarise
 from .tables import DatasetTable, MetricRecords, build_tables
@@ -39,8 +41,8 @@ class DatasetReport:
         Mean ± std, ranks, wins, Friedman/Nemenyi, spread, metric agreement, over the
         configurations with at least one successful score.
     detection : tuple of DataFrame, optional
-        The thesis' tables 4.2 and 4.3 (:func:`~fusebench.reports.cwd_tables.cwd_tables`) when the
-        suite runs the ``cwd`` algorithm on samples with a ground-truth ``meta["target_mask"]``.
+        The thesis' tables 4.2 and 4.3 of the run's ``cwd_detection`` scores
+        (:func:`~fusebench.reports.detection.detection_tables`), when it holds some.
     """
 
     dataset: str
@@ -127,7 +129,6 @@ def build_report(run_dir: str | Path, alpha: float = 0.05, surfaces: bool = Fals
     datasets = []
     tables = {table.dataset: table for table in build_tables(results, metrics=metrics)}
     loaded: dict[str, dict] = {}
-    detects = any(a.get("name") == "cwd" for a in manifest.get("algorithms", ()))
     for dataset, rows in results.groupby("dataset", sort=False):
         if not (rows["status"] == "ok").any():
             continue
@@ -139,19 +140,13 @@ def build_report(run_dir: str | Path, alpha: float = 0.05, surfaces: bool = Fals
         scored = rows.groupby("algorithm", sort=False)["status"].transform(
             lambda s: (s == "ok").any()
         )
-        detection = None
-        if detects:
-            loaded[dataset] = _dataset_samples(run_dir, str(dataset))
-            with_truth = [s for s in loaded[dataset].values() if s.target_mask is not None]
-            if with_truth:
-                detection = cwd_tables(with_truth)
         datasets.append(
             DatasetReport(
                 str(dataset),
                 tables[dataset],
                 samples,
                 summarise(rows[scored], alpha=alpha, metrics=metrics),
-                detection,
+                _detection(rows, manifest.get("algorithms", ())),
             )
         )
     fused: dict[tuple[str, str], list[tuple[str, Path]]] = {}
@@ -159,6 +154,26 @@ def build_report(run_dir: str | Path, alpha: float = 0.05, surfaces: bool = Fals
         if key in kept and (run_dir / kept[key][0]).is_file():
             fused.setdefault((dataset, sample), []).append((algorithm, run_dir / kept[key][0]))
     return Report(run_dir, run, provenance, results, datasets, fused, surfaces, metrics, loaded)
+
+
+def _detection(
+    rows: pd.DataFrame, algorithms: Sequence[Mapping[str, Any]]
+) -> tuple[pd.DataFrame, pd.DataFrame] | None:
+    """Tables 4.2 and 4.3 of a dataset's stored ``cwd_detection`` scores, None without any.
+
+    Configurations that the tables cannot tell apart leave them out, with a warning.
+    """
+    labels = [a.get("label") for a in algorithms if a.get("name") == DETECTION_ALGORITHM]
+    scores = rows["algorithm"].isin(labels) & rows["metric"].isin(list(DETECTION_METRICS.values()))
+    if not scores.any():
+        return None
+    try:
+        return detection_tables(rows, algorithms)
+    except FuseBenchError as exc:
+        warnings.warn(
+            f"dataset {rows['dataset'].iloc[0]}: no detection tables: {exc}", stacklevel=3
+        )
+        return None
 
 
 def _manifest(run_dir: Path) -> dict[str, Any]:

@@ -2,7 +2,8 @@
 
 Modules by family: :mod:`.error` (rmse, nlse, psnr, corr), :mod:`.information` (histograms,
 entropy, mutual information; de, mi), :mod:`.structural` (SSIM map; ssim), :mod:`.target`
-(target_contrast, background_ssim against a ground-truth target mask). Shared by the families:
+(target_contrast, background_ssim, detection_accuracy, detection_reliability against a
+ground-truth target mask). Shared by the families:
 :mod:`.windows` (sliding-window filters and local moments), :mod:`.features` (the feature cache).
 """
 
@@ -19,5 +20,5 @@ from . import (  # noqa: F401  (registration)  # noqa: F401  (registration: qabf
     statistics,  # noqa: F401  (registration: en, sd, sf, ag, ei)
     structural,
     structural_measures,  # noqa: F401  (registration: qsf, qm, qc, qy)
-    target,  # noqa: F401  (registration: target_contrast, background_ssim)
+    target,  # noqa: F401  (registration: target_contrast, background_ssim, detection_*)
 )

@@ -1,4 +1,4 @@
-"""The misregistration study (the concealed-weapon tables moved to tests/test_cwd_study.py)."""
+"""The misregistration study (fusebench.studies.robustness) and its report."""
 
 import json
 

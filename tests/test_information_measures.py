@@ -16,6 +16,7 @@ import pytest
 from published import mefb_table
 
 import fusebench
+import fusebench.metrics.fmi
 import fusebench.metrics.information_measures
 from fusebench.color import matlab_grey
 from fusebench.errors import InputError, ParameterError
@@ -223,7 +224,7 @@ def test_mefb_wrapper_scores_the_first_channel_against_grey_sources():
 def test_matlab_sobel_edges_marks_one_column_of_a_step():
     step = np.zeros((6, 16))
     step[:, 8:] = 255.0
-    edges = fusebench.metrics.information_measures.matlab_sobel_edges(step)
+    edges = fusebench.metrics.fmi.matlab_sobel_edges(step)
     # columns 7 and 8 have equal strength: thinning keeps the one whose right neighbour is weaker
     assert np.array_equal(np.flatnonzero(edges.any(axis=0)), [8]) and edges[:, 8].all()
 
@@ -250,11 +251,11 @@ def test_fmi_mefb_reproduces_the_published_table(shared_data):
 
 
 def test_fmi_edge_table_equals_the_direct_computation(monkeypatch):
-    from fusebench.metrics import information_measures
+    from fusebench.metrics import fmi as fmi_module
 
     a, b, f = make_case("flat-regions", 5)
     by_table = score("fmi", f, [a, b], feature="edge")
-    monkeypatch.setattr(information_measures, "LOOKUP_WINDOW", 0)
+    monkeypatch.setattr(fmi_module, "LOOKUP_WINDOW", 0)
     assert score("fmi", f, [a, b], feature="edge") == pytest.approx(by_table, abs=1e-15)
 
 
@@ -276,7 +277,7 @@ def test_fmi_definition_invariants():
 def _direct_window_fmi(source, fused):
     """The cell-by-cell Fast-FMI of window PDF rows (the L × L joint table formed explicitly):
     the reference the module's segment form is checked against."""
-    from fusebench.metrics.information_measures import _entropy_terms, _sequential_sum
+    from fusebench.metrics.fmi import _entropy_terms, _sequential_sum
 
     length = source.shape[1]
     positions = np.arange(1.0, length + 1)
@@ -325,7 +326,7 @@ def _direct_window_fmi(source, fused):
 
 def _direct_fmi(fused, sources, feature, window=3):
     """The metric window by window through :func:`_direct_window_fmi` (no table, no chunks)."""
-    from fusebench.metrics import information_measures as im
+    from fusebench.metrics import fmi as im
 
     fused_rows = im._window_rows(im.fmi_feature(fused, feature), window)
     total = np.zeros(fused_rows.shape[0])
@@ -360,7 +361,7 @@ def test_fmi_fast_path_equals_the_direct_computation(feature):
             )
     # the edge table over every pair of binary 3 × 3 patterns, against the direct values
     if feature == "edge":
-        from fusebench.metrics import information_measures as im
+        from fusebench.metrics import fmi as im
 
         table = im._binary_window_table(3).reshape(512, 512)
         codes = np.arange(512)

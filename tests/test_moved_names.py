@@ -17,6 +17,7 @@ MOVED = [
     ("fusebench.reports", "fusebench.studies.subjective", "Validation"),
     ("fusebench.reports.cwd_tables", "fusebench.studies.cwd", "cwd_tables"),
     ("fusebench.reports.cwd_tables", "fusebench.studies.cwd", "SCORE_COLUMNS"),
+    ("fusebench.reports.figures", "fusebench.reports.registration", "registration_figure"),
 ]
 
 

@@ -114,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
     if warped_dir is None:
         return 0
 
-    from ..reports.figures import registration_figure
+    from ..reports.registration import registration_figure
 
     write_warped_frames(warped_dir, names, result.warped, pairs.data_range)
     json_path = write_output(json.dumps(record, indent=2) + "\n", args.output / "transform.json")

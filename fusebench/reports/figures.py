@@ -1,7 +1,8 @@
 """Figures of benchmark results.
 
 Metric bars, critical-difference diagrams, metric agreement, image grids, 3-D surface views of toy
-images, and scatter plots of subjective scores against a metric with the fitted curve.
+images, and scatter plots of subjective scores against a metric with the fitted curve (the
+registration figure is in :mod:`.registration`).
 
 Every figure is drawn on a bare :class:`matplotlib.figure.Figure` (no pyplot, no global backend)
 and written as ``<stem>.png`` (150 dpi) and ``<stem>.pdf``. Labels come from users, so text is
@@ -20,6 +21,7 @@ import numpy as np
 import pandas as pd
 from matplotlib.figure import Figure
 
+from .._moved import moved_names
 from ..errors import InputError, ParameterError
 from ..registry import DIRECTION_PHRASES
 from .subjective import Fit, predict
@@ -29,7 +31,7 @@ MAX_COLUMNS = 4
 DIRECTION_NOTES = {direction: f"({phrase})" for direction, phrase in DIRECTION_PHRASES.items()}
 # set for building *and* saving: tick labels are created lazily at draw time
 LITERAL_TEXT = {"text.usetex": False, "text.parse_math": False}
-_NOTE_SIZE = 8
+NOTE_SIZE = 8
 
 
 def bar_chart(
@@ -392,10 +394,10 @@ def _bar_panel(
                     text,
                     ha="center",
                     va=align,
-                    fontsize=_NOTE_SIZE,
+                    fontsize=NOTE_SIZE,
                 )
     for x in positions[np.isnan(values)]:
-        ax.text(x, 0.0, "n/a", ha="center", va="bottom", fontsize=_NOTE_SIZE, color="dimgrey")
+        ax.text(x, 0.0, "n/a", ha="center", va="bottom", fontsize=NOTE_SIZE, color="dimgrey")
     ax.axhline(0.0, color="black", linewidth=0.6)
 
 
@@ -687,7 +689,7 @@ def _scatter_figure(
             ha="center",
             va="center",
             transform=ax.transAxes,
-            fontsize=_NOTE_SIZE,
+            fontsize=NOTE_SIZE,
             color="dimgrey",
         )
     elif fit.model == "none":
@@ -700,140 +702,11 @@ def _scatter_figure(
     ax.set_xlabel(xlabel)
     ax.set_ylabel(ylabel)
     ax.grid(True, linewidth=0.4, alpha=0.5)
-    ax.legend(fontsize=_NOTE_SIZE, loc="best")
+    ax.legend(fontsize=NOTE_SIZE, loc="best")
     if title:
         ax.set_title(title, fontsize=10)
     return fig
 
 
-def registration_figure(registration, stem: Path, title: str = "", pdf: bool = True) -> list[Path]:
-    """The spread of per-frame registration estimates and the head-top trajectories.
-
-    As the thesis' figs. 2.6–2.8: top row, histograms of the per-frame-pair estimates of k, Δx
-    and Δy (:attr:`~fusebench.applications.registration.Registration.per_frame`, ``"estimate"``)
-    with the final (refined) transform marked by a solid line and the least-squares estimate by a
-    dashed one; bottom, the IR head-tops and the EO head-tops mapped into IR coordinates by the
-    final transform (image coordinates: y grows downwards).
-
-    Parameters
-    ----------
-    registration : fusebench.applications.registration.Registration
-        Result of :func:`fusebench.applications.registration.register`.
-    stem : pathlib.Path
-        Output path without suffix; ``<stem>.png`` and ``<stem>.pdf`` are written.
-    title : str
-        Figure title ('' for none).
-
-    Returns
-    -------
-    list of pathlib.Path
-        ``[png_path, pdf_path]`` (``[png_path]`` with ``pdf=False``, which skips the slower PDF).
-    """
-    with matplotlib.rc_context(LITERAL_TEXT):
-        return save_figure(_registration_figure(registration, title), stem, pdf)
-
-
-def _registration_figure(registration, title: str) -> Figure:
-    """The figure of :func:`registration_figure`."""
-    from matplotlib.ticker import MaxNLocator
-
-    per_frame = list(registration.per_frame)
-    estimates = np.array(
-        [entry["estimate"] for entry in per_frame if entry.get("estimate")], dtype=float
-    ).reshape(-1, 3)
-    final = (registration.scale, registration.dx, registration.dy)
-    least = tuple(registration.least_squares)
-
-    fig = Figure(figsize=(9.0, 6.4), layout="constrained")
-    axes = fig.subplot_mosaic(
-        [["k", "dx", "dy"], ["path", "path", "path"]], height_ratios=[1.0, 1.3]
-    )
-    labels = {"k": "scale k", "dx": "Δx (px)", "dy": "Δy (px)"}
-    for column, key in enumerate(("k", "dx", "dy")):
-        ax = axes[key]
-        values = estimates[:, column]
-        values = values[np.isfinite(values)]
-        if values.size:
-            ax.hist(
-                values,
-                bins=min(10, max(3, values.size)),
-                color="tab:blue",
-                alpha=0.7,
-                label=f"per frame pair (n = {values.size})",
-            )
-        else:
-            ax.text(
-                0.5,
-                0.5,
-                "no per-frame estimate",
-                ha="center",
-                va="center",
-                transform=ax.transAxes,
-                fontsize=_NOTE_SIZE,
-                color="dimgrey",
-            )
-        ax.axvline(
-            final[column], color="tab:red", linewidth=1.5, label=f"final {final[column]:.4g}"
-        )
-        ax.axvline(
-            least[column],
-            color="black",
-            linewidth=1.0,
-            linestyle="--",
-            label=f"least squares {least[column]:.4g}",
-        )
-        ax.set_xlabel(labels[key])
-        ax.set_ylabel("frame pairs")
-        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
-        ax.legend(fontsize=_NOTE_SIZE - 1, loc="best")
-
-    ax = axes["path"]
-    cos, sin = math.cos(registration.rotation), math.sin(registration.rotation)
-    ir_points = np.array(
-        [entry["ir_head"] for entry in per_frame if entry.get("ir_head")], dtype=float
-    ).reshape(-1, 2)
-    eo_points = np.array(
-        [entry["eo_head"] for entry in per_frame if entry.get("eo_head")], dtype=float
-    ).reshape(-1, 2)
-    mapped = np.column_stack(
-        [
-            registration.scale * (cos * eo_points[:, 0] - sin * eo_points[:, 1]) + registration.dx,
-            registration.scale * (sin * eo_points[:, 0] + cos * eo_points[:, 1]) + registration.dy,
-        ]
-    )
-    ax.plot(
-        ir_points[:, 0],
-        ir_points[:, 1],
-        "o-",
-        color="tab:orange",
-        markersize=5,
-        label="IR head-top",
-    )
-    ax.plot(
-        mapped[:, 0],
-        mapped[:, 1],
-        "x--",
-        color="tab:blue",
-        markersize=6,
-        label="EO head-top mapped to IR",
-    )
-    if not len(ir_points) and not len(eo_points):
-        ax.text(
-            0.5,
-            0.5,
-            "no head-top found",
-            ha="center",
-            va="center",
-            transform=ax.transAxes,
-            fontsize=_NOTE_SIZE,
-            color="dimgrey",
-        )
-    ax.invert_yaxis()
-    ax.set_aspect("equal", adjustable="datalim")
-    ax.set_xlabel("x (IR column, px)")
-    ax.set_ylabel("y (IR row, px)")
-    ax.grid(True, linewidth=0.4, alpha=0.5)
-    ax.legend(fontsize=_NOTE_SIZE, loc="best")
-    if title:
-        fig.suptitle(title, fontsize=10)
-    return fig
+# the registration figure lived here before it moved to fusebench.reports.registration
+__getattr__ = moved_names(__name__, "fusebench.reports.registration")

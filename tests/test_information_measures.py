@@ -21,7 +21,7 @@ import fusebench.metrics.information_measures
 from fusebench.color import matlab_grey
 from fusebench.errors import InputError, ParameterError
 from fusebench.metrics.features import FeatureCache
-from fusebench.metrics.information_measures import liu_normalise, matlab_round
+from fusebench.metrics.matlab import liu_normalise, matlab_round
 
 ORACLE = json.loads(
     (Path(__file__).parent / "data" / "information_measures_oracle.json").read_text()

@@ -11,10 +11,10 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..color import matlab_grey
 from ..errors import InputError
 from .features import FeatureCache
 from .gradient import VIFB_2020
+from .matlab import matlab_rgb2gray_uint8, matlab_round
 from .mefb import MEFB_2021  # noqa: F401 - re-exported: the copies' citations in one place
 
 __all__ = [
@@ -68,7 +68,7 @@ def grey_levels(image: np.ndarray, rounding: str) -> np.ndarray:
     elif rounding == "half-even":
         levels = np.round(values)
     else:
-        levels = np.floor(values + 0.5)
+        levels = matlab_round(values)
     if levels.size and (levels.min() < 0 or levels.max() > EIGHT_BIT_LEVELS - 1):
         raise InputError(
             f"grey levels must lie in 0…{EIGHT_BIT_LEVELS - 1} for this 8-bit copy, "
@@ -102,7 +102,9 @@ def matlab_channel_views(
         (
             fused,
             [
-                features.view("uint8_rgb2gray", _uint8_rgb2gray, s) if s.ndim == 3 else s
+                features.view("matlab_rgb2gray_uint8", matlab_rgb2gray_uint8, s)
+                if s.ndim == 3
+                else s
                 for s in sources
             ],
         )
@@ -114,8 +116,3 @@ def _channel(features: FeatureCache, image: np.ndarray, index: int) -> np.ndarra
         return image
     # the key of fusebench.score's own channel views, so both share one array per channel
     return features.view("channel", lambda array, index: array[..., index], image, index=index)
-
-
-def _uint8_rgb2gray(image: np.ndarray) -> np.ndarray:
-    """MATLAB's ``rgb2gray`` of uint8 data: the weighted sum rounded half away from zero."""
-    return np.floor(matlab_grey(image) + 0.5)

@@ -28,6 +28,7 @@ from .copies import (
     matlab_channel_views,
 )
 from .features import FeatureCache
+from .matlab import matlab_round
 
 HISTOGRAM_BINS = 256
 
@@ -392,7 +393,7 @@ def _vifb_mi_levels(image: np.ndarray) -> np.ndarray:
     low, high = image.min(), image.max()
     if low == high:
         return np.zeros(image.shape, dtype=np.intp)
-    return np.floor((image - low) / (high - low) * 255 + 0.5).astype(np.intp)
+    return matlab_round((image - low) / (high - low) * 255).astype(np.intp)
 
 
 # label pairs beyond this many are counted by sorting (np.unique) rather than in a dense array

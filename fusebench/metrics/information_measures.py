@@ -32,6 +32,7 @@ from .information import (
     joint_histogram_of_bins,
     mutual_information_of,
 )
+from .matlab import liu_normalise
 from .mefb import MEFB_2021, mefb_score
 
 HOSSNY_2008 = (
@@ -53,43 +54,6 @@ LIU_LEVELS = 255.0
 
 
 # --- shared pieces --------------------------------------------------------------------------------
-
-
-def matlab_round(values: np.ndarray) -> np.ndarray:
-    """MATLAB's ``round``: halves away from zero (``np.round`` rounds them to even)."""
-    whole = np.trunc(values)
-    # values − whole is exact, so this never rounds 0.49999999999999994 up as floor(v + 0.5) does
-    fraction = np.subtract(values, whole)
-    step = np.sign(values)
-    step *= np.abs(fraction, out=fraction) >= 0.5
-    whole += step
-    return whole
-
-
-def liu_normalise(image: np.ndarray) -> np.ndarray:
-    """Liu's ``normalize1.m``: stretch to ``[0, 255]`` by the image's min and max, then round.
-
-    Parameters
-    ----------
-    image : ndarray
-        Any shape (MEFB applies it to one channel, Liu to the whole image).
-
-    Returns
-    -------
-    ndarray of float64
-        Integer grey levels 0…255. An all-zero image is returned unchanged; any other constant
-        image gives NaN everywhere (0/0: MATLAB then fails indexing its histogram), which makes
-        the metrics using it return NaN.
-    """
-    image = np.asarray(image, dtype=np.float64)
-    high, low = image.max(), image.min()
-    if high == 0 and low == 0:
-        return image
-    with np.errstate(invalid="ignore", divide="ignore"):
-        scaled = image - low
-        scaled /= high - low
-        scaled *= LIU_LEVELS
-        return matlab_round(scaled)
 
 
 def _liu_normalised(features: FeatureCache, image: np.ndarray) -> np.ndarray:

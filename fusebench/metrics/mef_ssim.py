@@ -20,8 +20,8 @@ from ..color import is_colour
 from ..registry import register_metric
 from .common import row_blocks
 from .features import FeatureCache
+from .matlab import matlab_rgb2gray_uint8
 from .mefb import MEFB_2021
-from .perceptual import matlab_rgb2gray_uint8
 from .windows import WINDOW_SIZE, box_sums, flat_windows, gaussian_filter
 
 MA_2015 = (

@@ -14,7 +14,7 @@ Case 3 is fusebench's ``colour="per-channel"``; cases 1 and 2 are not. Inside
 ``Q`` a colour image is reduced by MATLAB's ``rgb2gray``, either of the ``double`` image
 (``metricsQabf.m``, ``metricsQp.m``: unrounded, :func:`fusebench.color.matlab_grey`) or of the
 ``uint8`` image before ``double`` (``metricsQc.m``, ``metricsQw.m``, ``metricsQy.m``: rounded to
-integers, :func:`rounded_matlab_grey`); the information measures (``metricsNMI.m``,
+integers, :func:`.matlab.matlab_rgb2gray_uint8`); the information measures (``metricsNMI.m``,
 ``metricsTE.m``, ``metricsQncie.m``, ``metricsFMI.m``) take grey images only.
 """
 
@@ -32,21 +32,6 @@ MEFB_2021 = (
     "X. Zhang, Benchmarking and comparing multi-exposure image fusion algorithms, "
     "Information Fusion 74, 111–131, 2021"
 )
-
-
-def rounded_matlab_grey(image: np.ndarray) -> np.ndarray:
-    """MATLAB's ``rgb2gray`` of 8-bit data: the weighted sum rounded half away from zero.
-
-    Parameters
-    ----------
-    image : ndarray, shape (H, W, 3)
-        Integer grey levels (as read from an 8-bit file).
-
-    Returns
-    -------
-    ndarray of float64, shape (H, W)
-    """
-    return np.floor(matlab_grey(image) + 0.5)  # levels are non-negative: floor(x + ½) rounds
 
 
 def _channel(image: np.ndarray, index: int) -> np.ndarray:
@@ -90,7 +75,7 @@ def mefb_score(
         Keeps the channel and grey views (one array object per content).
     grey : callable or None
         How the metric's own function reduces a colour image: :func:`matlab_grey` or
-        :func:`rounded_matlab_grey`; None for functions that take grey images only.
+        :func:`.matlab.matlab_rgb2gray_uint8`; None for functions that take grey images only.
 
     Returns
     -------

@@ -35,12 +35,12 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.fft
 
-from ..color import MATLAB_GREY_WEIGHTS
 from ..registry import register_metric
 from .common import row_blocks
 from .copies import CDDFUSE_2023
 from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI, VIFB_2020, gradients
+from .matlab import liu_normalise
 from .mefb import MEFB_2021, mefb_score
 from .windows import separable_filter
 
@@ -62,51 +62,6 @@ HAN_2013 = (
 
 
 # --- MATLAB arithmetic ----------------------------------------------------------------------------
-
-
-def matlab_round(values: np.ndarray) -> np.ndarray:
-    """MATLAB's ``round``: halves away from zero (numpy rounds them to even)."""
-    magnitude = np.abs(values)
-    whole = np.floor(magnitude)
-    whole += (magnitude - whole) >= 0.5  # exact: x − ⌊x⌋ is representable
-    return np.copysign(whole, values)
-
-
-def liu_normalise(image: np.ndarray, *, divisor: float = 1.0) -> np.ndarray:
-    """Liu's ``normalize1``: stretch to 0..255 and round (an all-zero image stays as it is).
-
-    Parameters
-    ----------
-    image : ndarray
-    divisor : float
-        Divide by this first: 255 reproduces ``im2double`` of uint8 data. It changes which
-        values land exactly on a rounding half: with max − min = 170, say, every odd offset
-        is a half (1.5, 4.5, …) in exact arithmetic and falls either side after the division.
-
-    Returns
-    -------
-    ndarray of float64
-        Integers 0..255; NaN for a constant non-zero image (0/0, as MATLAB).
-    """
-    data = np.asarray(image, dtype=np.float64)
-    # dividing by a positive number keeps the order: the bounds are the image's, divided
-    high, low = data.max() / divisor, data.min() / divisor
-    if high == 0 and low == 0:
-        return data / divisor
-    normalised = np.empty(data.shape)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        for rows in row_blocks(data.shape):
-            normalised[rows] = matlab_round((data[rows] / divisor - low) / (high - low) * 255)
-    return normalised
-
-
-def matlab_rgb2gray_uint8(image: np.ndarray) -> np.ndarray:
-    """MATLAB's ``rgb2gray`` of uint8 data, as float64 grey levels (rounded; grey passes)."""
-    if image.ndim == 2:
-        return image
-    w = MATLAB_GREY_WEIGHTS
-    grey = image[..., 0] * w[0] + image[..., 1] * w[1] + image[..., 2] * w[2]
-    return np.clip(matlab_round(grey), 0, 255)
 
 
 def _freqspace(n: int) -> np.ndarray:

@@ -65,7 +65,8 @@ import numpy as np
 from ..registry import first_line, register_metric
 from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI, gradients, prewitt_magnitude
-from .mefb import MEFB_2021, mefb_score, rounded_matlab_grey
+from .matlab import matlab_rgb2gray_uint8
+from .mefb import MEFB_2021, mefb_score
 from .structural import WindowStatistics, ssim_map
 from .windows import (
     LocalMoments,
@@ -480,4 +481,4 @@ def piella_qw_mefb(
         _, of_edges = _indices(channel, pair, MEFB_SSIM_RANGE, features, "liu2012", of_edges=True)
         return of_edges
 
-    return mefb_score(single, fused, sources, features, grey=rounded_matlab_grey)
+    return mefb_score(single, fused, sources, features, grey=matlab_rgb2gray_uint8)

@@ -45,7 +45,8 @@ from ..errors import InputError
 from ..registry import register_metric
 from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI
-from .mefb import MEFB_2021, mefb_score, rounded_matlab_grey
+from .matlab import matlab_rgb2gray_uint8
+from .mefb import MEFB_2021, mefb_score
 from .piella import uiqi_map
 from .structural import WindowStatistics, ssim_map
 from .windows import (
@@ -643,7 +644,7 @@ def qc_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureC
     def single(fused_channel, source_channels):
         return np.nanmean(liu_cvejic_map(fused_channel, source_channels, features))
 
-    return mefb_score(single, fused, sources, features, grey=rounded_matlab_grey)
+    return mefb_score(single, fused, sources, features, grey=matlab_rgb2gray_uint8)
 
 
 # --- qy ------------------------------------------------------------------------------------------
@@ -823,4 +824,4 @@ def qy_mefb(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureC
     def single(fused_channel, source_channels):
         return np.nanmean(liu_yang_map(fused_channel, source_channels, features))
 
-    return mefb_score(single, fused, sources, features, grey=rounded_matlab_grey)
+    return mefb_score(single, fused, sources, features, grey=matlab_rgb2gray_uint8)

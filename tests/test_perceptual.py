@@ -14,8 +14,8 @@ from published import MEFB_TABLE_METHODS, mefb_table, vifb_values
 
 import fusebench
 from fusebench.metrics.features import FeatureCache
-from fusebench.metrics.mef_ssim import _downsample
 from fusebench.metrics.matlab import liu_normalise, matlab_rgb2gray_uint8, matlab_round
+from fusebench.metrics.mef_ssim import _downsample
 from fusebench.metrics.perceptual import _block_sums, _freqspace
 
 ORACLES = json.loads((Path(__file__).parent / "data" / "perceptual_oracles.json").read_text())

@@ -43,6 +43,8 @@ from .errors import FuseBenchError, ParameterError, RegistrationError, UnknownNa
 
 DEFAULT_VARIANT = "default"
 PLUGIN_FILE_MODULE = "fusebench_suite_plugin_"  # prefix of the module names of plugin files
+# attribute of a plugin file's module: the SHA-256 of the file it was imported from
+PLUGIN_FILE_HASH = "__fusebench_sha256__"
 DIRECTIONS = ("higher", "lower", "zero")  # which value is best; "zero": closest to 0
 DIRECTION_PHRASES = {
     "higher": "higher is better",
@@ -423,16 +425,26 @@ class Registry:
         """
         self._ensure_loaded()
         saved = dict(self._plugins)
-        imported = {name for name in sys.modules if name.startswith(PLUGIN_FILE_MODULE)}
+        imported = {n: m for n, m in sys.modules.items() if n.startswith(PLUGIN_FILE_MODULE)}
         try:
             yield self
         finally:
             self._plugins = saved
             # plugin files imported in the block registered only there: forget the modules too,
-            # so that the next suite naming them imports (and registers) them again
+            # so that the next suite naming them imports (and registers) them again; a file
+            # imported again in the block (edited) gets back the module of the plugins restored
             for name in [n for n in sys.modules if n.startswith(PLUGIN_FILE_MODULE)]:
                 if name not in imported:
                     del sys.modules[name]
+            sys.modules.update(imported)
+
+    def forget_module(self, module: str) -> None:
+        """Forget the plugins whose function is defined in ``module`` (to import it anew)."""
+        self._plugins = {
+            key: plugin
+            for key, plugin in self._plugins.items()
+            if getattr(plugin.func, "__module__", None) != module
+        }
 
     def __iter__(self) -> Iterator[Plugin]:
         self._ensure_loaded()
@@ -508,24 +520,35 @@ def import_plugins(specs: tuple[str, ...]) -> None:
     """Import plugin modules named by a suite: dotted module names or paths of ``.py`` files.
 
     A file is imported once per process under a name derived from its absolute path, so a suite
-    read twice, or by several worker processes, registers its plugins once in each.
+    read twice, or by several worker processes, registers its plugins once in each. A file edited
+    since it was imported is imported again, its plugins registered anew: the code that runs is
+    the code its results are keyed by (:mod:`fusebench.bench.identity`).
     """
     for spec in specs:
         try:
             if spec.endswith(".py"):
                 path = Path(spec).resolve()
                 module_name = PLUGIN_FILE_MODULE + hashlib.sha1(str(path).encode()).hexdigest()[:12]
-                if module_name in sys.modules:
-                    continue
+                loaded = sys.modules.get(module_name)
+                if loaded is not None:
+                    now = _file_sha256(path)
+                    if now is None or now == getattr(loaded, PLUGIN_FILE_HASH, None):
+                        continue  # unchanged, or unreadable now: the code imported stays
+                    for registry in (ALGORITHMS, METRICS, DATASETS):
+                        registry.forget_module(module_name)
+                    del sys.modules[module_name]
                 loader_spec = importlib.util.spec_from_file_location(module_name, path)
                 if loader_spec is None or not path.is_file():
                     raise FuseBenchError(f"plugin file {spec} does not exist")
-                if loader_spec.loader is None:  # not for a .py file, but the spec allows it
-                    raise FuseBenchError(f"cannot import plugin {spec}: no loader for it")
+                source = path.read_bytes()
+                digest = hashlib.sha256(source).hexdigest()
                 module = importlib.util.module_from_spec(loader_spec)
+                setattr(module, PLUGIN_FILE_HASH, digest)
                 sys.modules[module_name] = module
                 try:
-                    loader_spec.loader.exec_module(module)
+                    # the bytes hashed, not a cached .pyc of an earlier version of the same size
+                    # and second
+                    exec(compile(source, str(path), "exec"), module.__dict__)
                 except BaseException:
                     del sys.modules[module_name]
                     raise
@@ -537,6 +560,14 @@ def import_plugins(specs: tuple[str, ...]) -> None:
             raise FuseBenchError(
                 f"cannot import plugin {spec}: {type(exc).__name__}: {exc}"
             ) from None
+
+
+def _file_sha256(path: Path) -> str | None:
+    """SHA-256 of a file's bytes; None when it cannot be read."""
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return None
 
 
 ALGORITHMS = Registry(

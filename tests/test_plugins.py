@@ -2,6 +2,8 @@
 
 import json
 import os
+import re
+import shutil
 import subprocess
 import sys
 import textwrap
@@ -155,3 +157,49 @@ def test_a_suite_can_name_plugins(plugin_env, tmp_path):
     means = results.groupby(["metric", "algorithm"])["value"].mean()
     assert means["ssim", "local_variance"] > means["ssim", "average"]
     assert "local_variance" in done.stdout and "spatial_frequency" in done.stdout
+
+
+def test_a_new_version_of_an_installed_plugin_is_recomputed(plugin_env, tmp_path):
+    # a copy of the installed plugin, whose version is bumped as an upgrade would
+    site = tmp_path / "site"
+    shutil.copytree(plugin_env["PYTHONPATH"], site)
+    env = {**plugin_env, "PYTHONPATH": str(site)}
+    suite = tmp_path / "suite.toml"
+    suite.write_text(
+        textwrap.dedent(f"""
+        [suite]
+        run_dir = "{(tmp_path / "run").as_posix()}"
+        metrics = ["ssim"]
+        [[datasets]]
+        name = "multifocus"
+        size = 48
+        [[algorithms]]
+        name = "local_variance"
+        [[algorithms]]
+        name = "average"
+    """)
+    )
+
+    def fusebench(*argv):
+        done = subprocess.run(
+            [sys.executable, "-m", "fusebench", *map(str, argv)],
+            env=env,
+            capture_output=True,
+            text=True,
+        )
+        assert done.returncode == 0, done.stderr
+        return done.stdout
+
+    def computed():
+        out = fusebench("run", suite, "-q", "-j", 1)
+        return re.search(r"(\d+) task\(s\) computed, (\d+) already", out).groups()
+
+    samples = int(computed()[0]) // 2
+    assert computed() == ("0", str(2 * samples))
+    metadata = next(site.glob("fusebench_example_plugin-*.dist-info")) / "METADATA"
+    metadata.write_text(metadata.read_text().replace("Version: 0.1.0", "Version: 0.2.0"))
+    # the plugin's configuration only: the average is fusebench's own
+    assert computed() == (str(samples), str(samples))
+    info = fusebench("info", tmp_path / "run")
+    for version in ("0.1.0", "0.2.0"):
+        assert f"algorithm local_variance:default: fusebench-example-plugin=={version}" in info

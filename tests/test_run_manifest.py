@@ -1,6 +1,7 @@
 """A run directory describes itself: suite.json records every configuration's plugin as it was,
 and reports read that, so they do not change with the code or need the run's plugins."""
 
+import hashlib
 import json
 import subprocess
 import sys
@@ -82,7 +83,7 @@ def made_run(tmp_path_factory):
 
 
 def test_suite_json_records_each_plugin_as_it_was(made_run):
-    run_dir, _ = made_run
+    run_dir, plugin = made_run
     manifest = json.loads((run_dir / "suite.json").read_text())
     metrics = {record["label"]: record for record in manifest["metrics"]}
     assert metrics["t_manifest_gap"] == {
@@ -100,10 +101,12 @@ def test_suite_json_records_each_plugin_as_it_was(made_run):
         "module": metrics["t_manifest_gap"]["module"],
         "distribution": None,
         "version": None,
+        "identity": "sha256:" + hashlib.sha256(plugin.read_bytes()).hexdigest(),
     }
     assert metrics["rSFe"]["name"] == "qsf" and metrics["rSFe"]["direction"] == "zero"
     assert metrics["en"]["distribution"] == "fusebench"
     assert metrics["en"]["version"] == fusebench.__version__
+    assert metrics["en"]["identity"] == f"fusebench=={fusebench.__version__}"
     laplacian = manifest["algorithms"][1]
     assert (laplacian["label"], laplacian["params"]) == ("laplacian(levels=2)", {"levels": 2})
     assert laplacian["module"] == "fusebench.algorithms.pyramids"

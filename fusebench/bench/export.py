@@ -9,6 +9,7 @@ import pandas as pd
 
 from ..errors import FuseBenchError
 from ..images import write_bytes
+from .identity import identity_line
 from .store import ResultStore
 
 EXPORT_FORMATS = ("csv", "json", "parquet")
@@ -95,6 +96,14 @@ def run_info(run_dir: str | Path) -> str:
             ]
             if details.get("colour"):
                 lines.append(f"  colour: {details['colour']}")
+            plugins = details.get("plugins") or []
+            if plugins:
+                lines.append("  plugins that are not fusebench's own (identity, source):")
+                lines += [f"    {identity_line(record)}" for record in plugins]
+            recompute = details.get("recompute")
+            if recompute:
+                forced = "everything" if recompute is True else ", ".join(recompute)
+                lines.append(f"  recomputed (--recompute): {forced}")
             for found in details.get("results", []):
                 complete = sum(count == total for count, total in found["coverage"].values())
                 lines.append(

@@ -11,19 +11,23 @@ determines a result, never of labels or paths:
 - with the suite's ``register = true``, the sample's content is marked as registered (the
   alignment is a deterministic function of the content and the fusebench version);
 - score key: the fusion key, the suite's ``output`` mode, its ``colour`` mode when it is not
-  the default, and the metric's name, variant and parameters.
+  the default, and the metric's name, variant and parameters;
+- for a plugin that is not fusebench's own, its identity (:mod:`fusebench.bench.identity`:
+  distribution and version, or a hash of its source) is appended: an algorithm's to the fusion
+  key, a metric's to the score key, a dataset's to the content of its samples.
 
-So a changed parameter, metric variant, input file or fusebench version gives new keys for
-exactly the affected results, and the store already holds every result whose key is unchanged.
-A renamed label or a moved dataset or results folder recomputes nothing; a re-saved result file
-is scored again.
+So a changed parameter, metric variant, input file, plugin code or fusebench version gives new
+keys for exactly the affected results, and the store already holds every result whose key is
+unchanged. A renamed label or a moved dataset or results folder recomputes nothing; a re-saved
+result file is scored again.
 """
 
 from __future__ import annotations
 
+import difflib
 import hashlib
 import json
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, TypeVar
 from urllib.parse import quote
@@ -34,10 +38,11 @@ from .. import __version__
 from ..api import is_applicable, load_dataset
 from ..datasets.results import ResultsFound, file_hash, find_results, probe_result
 from ..datasets.sample import Sample
-from ..errors import FuseBenchError
+from ..errors import FuseBenchError, ParameterError, UnknownNameError, first_of
 from ..images import is_integer_range
 from ..metrics.features import image_digest
-from ..registry import METRICS
+from ..registry import ALGORITHMS, DATASETS, METRICS
+from .identity import Identities
 from .suite import PluginConfig, Suite
 
 SAFE_CHARACTERS = "-_.,=+()[]@"
@@ -145,12 +150,16 @@ class Plan:
 
     ``results`` describes what each ``[[results]]`` pattern found (for provenance and
     ``fusebench validate``), ``problems`` lists its missing, stray and ambiguous files.
+    ``identities`` maps ``(kind, "name:variant")`` to the identity of every plugin of the suite,
+    and ``plugins`` records those that are not fusebench's own (for the run's provenance).
     """
 
     rows: list[PlannedScore]
     samples: list[tuple[PluginConfig, Sample, str, list[Task]]]  # dataset, sample, digest, tasks
     results: list[dict[str, Any]] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
+    identities: dict[tuple[str, str], str] = field(default_factory=dict)
+    plugins: list[dict[str, Any]] = field(default_factory=list)
 
 
 def content_key(*parts: Any) -> str:
@@ -187,6 +196,14 @@ def build_plan(suite: Suite) -> Plan:
         to fuse nor candidate images, or a result label is also another column's label.
     """
     metrics = [(config, METRICS.get(config.key)) for config in suite.metrics]
+    identities = Identities()
+    # appended to the keys only for plugins that are not fusebench's own, so that built-in
+    # results keep their keys
+    metric_parts = {config.label: identities.key_parts(plugin) for config, plugin in metrics}
+    algorithm_parts = {
+        config.label: identities.key_parts(ALGORITHMS.get(config.key))
+        for config in suite.algorithms
+    }
     loaded = []
     for dataset in suite.datasets:
         try:
@@ -196,16 +213,26 @@ def build_plan(suite: Suite) -> Plan:
     plan = Plan([], [])
     external = _find_results(suite, loaded, plan)
     for dataset, samples in loaded:
+        dataset_parts = identities.key_parts(DATASETS.get(dataset.key))
         for sample in samples:
             digest = sample_digest(sample)
             # registered sources are other images: their results get other keys
             content = content_key("registered", digest) if suite.register else digest
+            if dataset_parts:  # the worker still checks the sample against its bare digest
+                content = content_key("dataset", content, *dataset_parts)
             applicable = [config for config, plugin in metrics if is_applicable(plugin, sample)]
             tasks = []
             for task in _fusions(
-                sample, content, suite, external.get((dataset.label, sample.id), {})
+                sample,
+                content,
+                suite,
+                external.get((dataset.label, sample.id), {}),
+                algorithm_parts,
             ):
-                jobs = tuple(ScoreJob(score_key(task.key, suite, m), m) for m in applicable)
+                jobs = tuple(
+                    ScoreJob(score_key(task.key, suite, m, identity=metric_parts[m.label]), m)
+                    for m in applicable
+                )
                 image_path = (
                     _image_path(dataset.label, sample, task.label)
                     if task.origin != EXTERNAL and suite.keeps(task.label)
@@ -230,17 +257,102 @@ def build_plan(suite: Suite) -> Plan:
                     for job in jobs
                 )
             plan.samples.append((dataset, sample, digest, tasks))
+    plan.identities = dict(identities.found)
+    plan.plugins = identities.records()
     return plan
 
 
-def score_key(fusion_key: str, suite: Suite, metric: PluginConfig) -> str:
+def score_key(
+    fusion_key: str, suite: Suite, metric: PluginConfig, *, identity: tuple[str, ...] = ()
+) -> str:
     """The key of one score (module docstring).
 
-    The default colour mode adds nothing, so that runs from before colour modes keep their keys.
+    The default colour mode adds nothing, so that runs from before colour modes keep their keys;
+    ``identity`` is the metric plugin's part (:meth:`Identities.key_parts`).
     """
     colour = () if suite.colour == "luminance" else (suite.colour,)
     return content_key(
-        "score", fusion_key, suite.output, *colour, metric.name, metric.variant, metric.params_json
+        "score",
+        fusion_key,
+        suite.output,
+        *colour,
+        metric.name,
+        metric.variant,
+        metric.params_json,
+        *identity,
+    )
+
+
+def recompute_option(recompute: object) -> bool | list[str]:
+    """The ``recompute`` option of a run as True, False or a list of labels.
+
+    Raises
+    ------
+    ParameterError
+        Neither a bool, a label nor an iterable of labels.
+    """
+    if isinstance(recompute, bool):
+        return recompute
+    if isinstance(recompute, str):
+        return [recompute]
+    given = list(recompute) if isinstance(recompute, Iterable) else [recompute]
+    labels = [label for label in given if isinstance(label, str)]
+    if len(labels) != len(given):
+        raise ParameterError(f"recompute must be True, False or labels, got {recompute!r}")
+    return labels
+
+
+def recomputed(plan: Plan, suite: Suite, recompute: bool | list[str]) -> tuple[set[str], set[str]]:
+    """The score keys and fusion keys to compute again, whatever the store holds.
+
+    Parameters
+    ----------
+    plan : Plan
+        The plan of ``suite``.
+    suite : Suite
+    recompute : bool or list of str
+        True: everything; False: nothing; labels (:func:`recompute_option`): the algorithm
+        configurations, candidates and result files (columns) and the metrics (rows) labelled
+        so. An algorithm's images are fused again and all their scores computed; a metric's
+        scores are computed again, of the images kept.
+
+    Returns
+    -------
+    (set of str, set of str)
+        Score keys to compute, and fusion keys whose kept images must not be read back.
+
+    Raises
+    ------
+    UnknownNameError
+        A label that is no column or metric of the suite.
+    """
+    if isinstance(recompute, bool):
+        rows = plan.rows if recompute else []
+        return {row.score_key for row in rows}, {row.fusion_key for row in rows}
+    labels = recompute
+    # a configuration that applies to no sample has no rows, and its label is still valid
+    columns = {row.algorithm for row in plan.rows} | {c.label for c in suite.algorithms}
+    metrics = {row.metric_label or row.metric for row in plan.rows} | {
+        c.label for c in suite.metrics
+    }
+    unknown = [label for label in labels if label not in columns | metrics]
+    if unknown:
+        raise _unknown_labels(unknown, sorted(columns) + sorted(metrics - columns))
+    wanted = set(labels)
+    scores = {
+        row.score_key
+        for row in plan.rows
+        if row.algorithm in wanted or (row.metric_label or row.metric) in wanted
+    }
+    return scores, {row.fusion_key for row in plan.rows if row.algorithm in wanted}
+
+
+def _unknown_labels(unknown: list[str], valid: list[str]) -> UnknownNameError:
+    close = difflib.get_close_matches(unknown[0], valid, n=1)
+    hint = f"did you mean {close[0]!r}? " if close else ""
+    return UnknownNameError(
+        f"recompute: unknown label(s) {', '.join(map(repr, unknown))}; {hint}"
+        f"labels of the suite: {first_of(valid, shown=20) or 'none'}"
     )
 
 
@@ -320,11 +432,16 @@ def _describe(
 
 
 def _fusions(
-    sample: Sample, digest: str, suite: Suite, results: dict[str, tuple[str, str]]
+    sample: Sample,
+    digest: str,
+    suite: Suite,
+    results: dict[str, tuple[str, str]],
+    identities: dict[str, tuple[str, ...]],
 ) -> list[Task]:
     """The tasks of a sample, without their scores.
 
-    Its candidates or the suite's algorithms, then its result files.
+    Its candidates or the suite's algorithms, then its result files; ``identities`` maps each
+    algorithm label to its plugin's part of the key.
     """
     candidates = sample.meta.get("candidates")
     if candidates is not None:
@@ -354,7 +471,13 @@ def _fusions(
         tasks = [
             Task(
                 content_key(
-                    "fusion", __version__, digest, config.name, config.variant, config.params_json
+                    "fusion",
+                    __version__,
+                    digest,
+                    config.name,
+                    config.variant,
+                    config.params_json,
+                    *identities[config.label],
                 ),
                 config.label,
                 config,

@@ -8,8 +8,9 @@ Layout of a run directory::
     <run_dir>/fused/<dataset>/<sample>/<algorithm>.png  kept fused images (lossless; .tif for float)
 
 Running a suite again into the same directory computes only the scores the store does not hold
-(see :mod:`fusebench.bench.plan` for what names a result). Path components are percent-encoded
-(``camera/halves`` → ``camera%2Fhalves``).
+(see :mod:`fusebench.bench.plan` for what names a result, and :mod:`fusebench.bench.identity` for
+how a plugin's code is named), and what ``recompute`` asks for. Path components are
+percent-encoded (``camera/halves`` → ``camera%2Fhalves``).
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ import math
 import os
 import sys
 import time
+from collections.abc import Iterable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import IO, Any
@@ -33,7 +35,15 @@ from ..datasets.sample import Sample
 from ..errors import FuseBenchError, ParameterError
 from ..images import write_bytes
 from ..registry import ALGORITHMS, DATASETS, METRICS, Registry, provider
-from .plan import EXTERNAL, FUSED, Task, build_plan, pending_chunks
+from .plan import (
+    EXTERNAL,
+    FUSED,
+    Task,
+    build_plan,
+    pending_chunks,
+    recompute_option,
+    recomputed,
+)
 from .provenance import provenance
 from .schedulers import make_scheduler
 from .store import ResultStore
@@ -102,6 +112,7 @@ def run_suite(
     address: str | None = None,
     timeout: float | None = None,
     progress: bool = True,
+    recompute: bool | str | Iterable[str] = False,
 ) -> RunSummary:
     """Run a benchmark suite into a run directory, skipping what the directory already holds.
 
@@ -128,6 +139,10 @@ def run_suite(
         Seconds a task may take (local scheduler), default the suite's ``timeout``.
     progress : bool
         Progress on stderr: a bar on a terminal, else a line every 30 s.
+    recompute : bool, str or iterable of str
+        Compute again what the store holds already: True, everything; labels (one as a
+        string), the algorithm configurations, candidates and result files (columns) and the
+        metrics labelled so (:func:`~fusebench.bench.plan.recomputed`). Default: nothing.
 
     Returns
     -------
@@ -137,7 +152,8 @@ def run_suite(
     Raises
     ------
     FuseBenchError
-        Bad arguments, a dataset that cannot be loaded, a run directory in use by another run.
+        Bad arguments, a dataset that cannot be loaded, a run directory in use by another run,
+        a ``recompute`` label that is not the suite's.
     """
     run_dir = Path(run_dir if run_dir is not None else suite.run_dir)
     workers = default_workers() if workers is None else workers
@@ -146,13 +162,19 @@ def run_suite(
     timeout = suite.timeout if timeout is None else timeout
     if not timeout > 0:
         raise ParameterError(f"timeout must be a positive number of seconds, got {timeout!r}")
+    forced = recompute_option(recompute)
     executor = make_scheduler(scheduler, workers, timeout, address)
     started = time.perf_counter()
     with _RunLock(run_dir), ResultStore(run_dir) as store:
         store.mark_abandoned_runs()
         plan = build_plan(suite)
-        done = store.done_scores(row.score_key for row in plan.rows)
-        stored = {key: digest for key, (_, digest) in store.kept_images().items()}
+        forced_scores, forced_fusions = recomputed(plan, suite, forced)
+        done = store.done_scores(row.score_key for row in plan.rows) - forced_scores
+        stored = {
+            key: digest
+            for key, (_, digest) in store.kept_images().items()
+            if key not in forced_fusions
+        }
         chunks = pending_chunks(
             plan,
             suite,
@@ -172,6 +194,8 @@ def run_suite(
             "colour": suite.colour,
             "results": plan.results,
             "result_problems": plan.problems,
+            "plugins": plan.plugins,
+            "recompute": forced,
         }
         run_id = store.begin_run(
             suite.name,
@@ -215,7 +239,7 @@ def run_suite(
             store.finish_run(run_id, status)
         results = store.results(run_id)
     results.attrs["colour_notes"] = colour_notes
-    _write_manifest(suite, run_dir, colour_notes, plan.results)
+    _write_manifest(suite, run_dir, colour_notes, plan.results, plan.identities)
     write_results(results, run_dir / "results.csv")
     total = len({task.key for *_, sample_tasks in plan.samples for task in sample_tasks})
     return RunSummary(
@@ -324,24 +348,35 @@ class _Progress:
 
 
 def _write_manifest(
-    suite: Suite, run_dir: Path, colour_notes: dict[str, str], results: list[dict[str, Any]]
+    suite: Suite,
+    run_dir: Path,
+    colour_notes: dict[str, str],
+    results: list[dict[str, Any]],
+    identities: dict[tuple[str, str], str],
 ) -> None:
     """suite.json: what each label stands for and what each configuration's plugin was.
 
     What each label stands for (labels may be chosen freely) and, for every configuration, what its
     plugin was when the run was made (a metric's direction, kind, range, citation and summary; each
-    plugin's module, distribution and version), so that reports render the run as it was, without
-    the registry; the colour mode and notes, and what the ``[[results]]`` patterns found.
+    plugin's module, distribution, version and identity), so that reports render the run as it
+    was, without the registry; the colour mode and notes, and what the ``[[results]]`` patterns
+    found.
     """
+
+    def described(config: PluginConfig, registry: Registry) -> dict[str, Any]:
+        record = describe_config(config, registry)
+        record["identity"] = identities.get((registry.kind, config.key))
+        return record
+
     manifest = {
         "suite": suite.name,
         "source": suite.source,
         "output": suite.output,
         "plugins": list(suite.plugins),
         "fusebench": __version__,
-        "datasets": [describe_config(c, DATASETS) for c in suite.datasets],
-        "algorithms": [describe_config(c, ALGORITHMS) for c in suite.algorithms],
-        "metrics": [describe_config(c, METRICS) for c in suite.metrics],
+        "datasets": [described(c, DATASETS) for c in suite.datasets],
+        "algorithms": [described(c, ALGORITHMS) for c in suite.algorithms],
+        "metrics": [described(c, METRICS) for c in suite.metrics],
         "colour": suite.colour,
         "colour_notes": colour_notes,
         "results": results,

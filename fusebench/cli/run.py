@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..errors import ParameterError
 from .common import (
     DEFAULT_SUITE,
     EXIT_TASKS_FAILED,
@@ -27,12 +28,13 @@ def add_parser(commands) -> None:
         "applicable metric and print per dataset a table (rows metrics, columns algorithms, best "
         "per row marked) and the mean ranks. Results go to an SQLite store in the run directory "
         "as they arrive; running the same suite into the same directory again computes only what "
-        "is missing (after a crash or kill, or for a changed parameter, metric, input file or "
-        "fusebench version). A task that fails or runs past the timeout is recorded as failed "
-        "and the run goes on. Exit code: 0 all scored, 1 some task failed, 2 bad usage or "
-        "input, 130 interrupted.",
+        "is missing (after a crash or kill, or for a changed parameter, metric, input file, "
+        "plugin version or code, or fusebench version; --recompute forces the rest). A task "
+        "that fails or runs past the timeout is recorded as failed and the run goes on. Exit "
+        "code: 0 all scored, 1 some task failed, 2 bad usage or input, 130 interrupted.",
         "examples:\n  fusebench run                      # suites/quickstart.toml, generated data\n"
         "  fusebench run my-suite.toml --run-dir runs/today --workers 2\n"
+        "  fusebench run my-suite.toml --recompute 'laplacian(levels=3)' ssim\n"
         "  fusebench run suites/thesis-night-vision.toml --root ~/data/TNO\n"
         "  fusebench run my-suite.toml --scheduler dask --address tcp://10.0.0.5:8786",
     )
@@ -84,6 +86,14 @@ def add_parser(commands) -> None:
         "default: the suite's timeout (900)",
     )
     parser.add_argument(
+        "--recompute",
+        nargs="*",
+        metavar="LABEL",
+        help="compute again what the run directory holds already: everything, or the "
+        "algorithm configurations and metrics with these labels (as results name them); "
+        "put it after the suite file",
+    )
+    parser.add_argument(
         "--quiet",
         "-q",
         action="store_true",
@@ -96,6 +106,11 @@ def run(args: argparse.Namespace) -> int:
     # pandas and tqdm load only for these commands, keeping fuse/score/list quick to start
     from ..bench import load_suite, run_suite
 
+    if args.suite is None and any(label.endswith(".toml") for label in args.recompute or ()):
+        raise ParameterError(
+            "--recompute takes labels; put the suite file before it "
+            "(fusebench run SUITE --recompute LABEL ...)"
+        )
     suite = load_suite(args.suite or find_default_suite(), run_dir=args.run_dir, root=args.root)
     summary = run_suite(
         suite,
@@ -104,6 +119,8 @@ def run(args: argparse.Namespace) -> int:
         address=args.address,
         timeout=args.timeout,
         progress=not args.quiet,
+        # a bare --recompute: everything
+        recompute=True if args.recompute == [] else (args.recompute or False),
     )
     return print_run(suite, summary)
 

@@ -19,6 +19,7 @@ from pathlib import Path
 
 import pandas as pd
 
+from ..bench.identity import identity_text
 from ..images import write_bytes
 from .detection import SCORE_COLUMNS
 from .render import number_cells
@@ -206,6 +207,11 @@ def _provenance_section(report: Report) -> str:
         ("run directory", report.run_dir),
     ]
     versions = details.get("dependencies") or {}
+    # plugins that are not fusebench's own, by the identity that keyed their results
+    plugins = [
+        (f"{record.get('kind')} {record.get('plugin')}", identity_text(record))
+        for record in details.get("plugins") or ()
+    ]
     return "\n".join(
         [
             '<section id="provenance"><h2>Provenance</h2>',
@@ -215,6 +221,7 @@ def _provenance_section(report: Report) -> str:
                 [(name, version or "not installed") for name, version in versions.items()],
                 "dependencies",
             ),
+            *([_key_value_table("plugins", plugins, "plugins")] if plugins else []),
             "</section>",
         ]
     )

@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 import pandas as pd
 
+from ..bench.identity import identity_line
 from .detection import SCORE_COLUMNS
 from .report import GRID_SAMPLES, MISSING, DatasetReport, Report, dataset_figures
 from .tables import MEAN_RANK_LABEL, DatasetTable, format_row
@@ -319,13 +320,17 @@ def provenance_text(report: Report, escape: Callable[[str], str]) -> str:
     versions = ", ".join(
         f"{name} {version}" for name, version in details.get("dependencies", {}).items() if version
     )
+    # plugins that are not fusebench's own, for runs that record them
+    plugins = "".join(
+        f" · plugin {identity_line(record)}" for record in details.get("plugins") or ()
+    )
     return escape(
         f"Run {run['run_id']} of {report.run_dir} · suite {run.get('suite_name')} "
         f"({run.get('suite_source')}, sha256 {run.get('suite_hash')}) · {run['status']}, "
         f"{run['started_at']} → {run.get('finished_at') or 'not finished'} · fusebench "
         f"{run.get('fusebench_version')} · Python {details.get('python', '?')} on "
         f"{details.get('platform', '?')} ({details.get('cpus', '?')} CPUs) · scheduler "
-        f"{run.get('scheduler')}, {run.get('workers')} worker(s) · {versions}"
+        f"{run.get('scheduler')}, {run.get('workers')} worker(s) · {versions}{plugins}"
     )
 
 

@@ -3,6 +3,14 @@
 The CLI turns any :class:`FuseBenchError` into a single line on stderr and exit code 2.
 """
 
+from __future__ import annotations
+
+import errno
+import os
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+
 
 class FuseBenchError(Exception):
     """Base class of every error fusebench raises for bad input or usage."""
@@ -14,6 +22,14 @@ class InputError(FuseBenchError, ValueError):
 
 class ImageReadError(FuseBenchError, OSError):
     """A file that cannot be read as an image (missing, unreadable, truncated, unsupported)."""
+
+
+class OutputError(FuseBenchError, OSError):
+    """A file or folder that cannot be written (permission, a file in the way, no space left)."""
+
+
+class StoreError(FuseBenchError):
+    """A run directory's result store that cannot be read: damaged, or of another schema."""
 
 
 class UnknownNameError(FuseBenchError, LookupError):
@@ -36,3 +52,55 @@ def first_of(items: list[str], *, shown: int = 10, separator: str = ", ") -> str
     """The first ``shown`` items joined, and how many more there are: a listing for one line."""
     listed = separator.join(items[:shown])
     return listed + (f" … and {len(items) - shown} more" if len(items) > shown else "")
+
+
+# why a write failed, by errno: the words of the one-line message
+WRITE_REASONS = {
+    getattr(errno, name): reason
+    for name, reason in (
+        ("EACCES", "permission denied"),
+        ("EPERM", "permission denied"),
+        ("EROFS", "read-only file system"),
+        ("ENOSPC", "no space left on device"),
+        ("EDQUOT", "disk quota exceeded"),
+        ("EFBIG", "file too large"),
+        ("EISDIR", "it is a directory"),
+    )
+    if hasattr(errno, name)  # EDQUOT is POSIX only
+}
+
+
+@contextmanager
+def writing(path: str | os.PathLike[str]) -> Iterator[None]:
+    """Turn an :class:`OSError` raised inside into an :class:`OutputError` that names ``path``.
+
+    Every writer of fusebench (files, folders, the run directory) writes inside it, so that
+    permission, a file or folder in the way and a full disk are one line: ``cannot write
+    report.md: permission denied``. Wrap writes only: a failure to read the user's inputs is
+    another error.
+
+    Parameters
+    ----------
+    path : str or path-like
+        What is being written, as the user named it.
+    """
+    try:
+        yield
+    except (OutputError, BrokenPipeError):  # a reader that left ends the command quietly
+        raise
+    except OSError as exc:
+        raise OutputError(f"cannot write {path}: {write_reason(Path(path), exc)}") from exc
+
+
+def write_reason(path: Path, exc: OSError) -> str:
+    """Why writing ``path`` failed with ``exc``, in a few words."""
+    if exc.errno in (errno.ENOTDIR, errno.EEXIST):
+        # a file where a folder should be, on the way or at the end (mkdir and open end here)
+        on_the_way = [*reversed(path.parents), path]
+        blocking = next((p for p in on_the_way if p.exists() and not p.is_dir()), None)
+        if blocking is not None:
+            return f"{blocking} is a file, not a directory"
+    if exc.errno in WRITE_REASONS:
+        return WRITE_REASONS[exc.errno]
+    reason = exc.strerror or str(exc)
+    return reason[:1].lower() + reason[1:]

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import io
 import os
+import stat
 import tempfile
 import warnings
 from collections.abc import Callable, Sequence
@@ -17,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from .color import has_equal_channels
-from .errors import ImageReadError, InputError
+from .errors import ImageReadError, InputError, writing
 
 SUPPORTED_SUFFIXES = (".png", ".bmp", ".jpg", ".jpeg", ".tif", ".tiff")
 # the largest image read, in pixels: 10⁸ (e.g. 10 000 × 10 000) is 2.4 GB as float64 RGB; a
@@ -201,7 +202,7 @@ def write_image(path: str | os.PathLike, image: np.ndarray, data_range: float = 
 
     Values are clipped to ``[0, data_range]`` and rounded for integer ranges (255 → 8-bit,
     65535 → 16-bit). ``data_range=1.0`` writes a float32 TIFF (use a ``.tif`` name). The file
-    is written to a temporary name and renamed, so a failure leaves nothing half-written.
+    is written by :func:`write_bytes`: a failure leaves nothing half-written.
 
     Parameters
     ----------
@@ -248,18 +249,68 @@ def encode_image(
 
 
 def write_bytes(path: str | os.PathLike, content: bytes) -> Path:
-    """Write ``content`` to a temporary file beside ``path``, then rename it to ``path``."""
+    """Write ``content`` to ``path`` whole or not at all; its folder is made when missing.
+
+    A regular file is written to a temporary file beside it and renamed, so that neither a
+    reader nor a failure ever sees half of it. A new file gets the mode the umask leaves of
+    0666 (0644 under umask 022); a replaced one keeps its mode, and a symbolic link stays, its
+    target replaced. A target that is neither a regular file nor a folder (``/dev/full``, a
+    FIFO: see :func:`is_stream`) is written to as it is.
+
+    Parameters
+    ----------
+    path : str or path-like
+        The file.
+    content : bytes
+        All of it.
+
+    Returns
+    -------
+    Path
+        ``path``.
+
+    Raises
+    ------
+    OutputError
+        ``path`` cannot be written (permission, a folder or file in the way, no space): one
+        line naming it; nothing is left behind.
+    """
     path = Path(path)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=path.suffix, dir=path.parent)
-    try:
-        with os.fdopen(fd, "wb") as handle:
-            handle.write(content)
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    with writing(path):
+        if is_stream(path):
+            with open(path, "wb") as handle:
+                handle.write(content)
+            return path
+        # replace a link's target, not the link (on a link, stat() describes the target)
+        target = Path(os.path.realpath(path)) if path.is_symlink() else path
+        mode = stat.S_IMODE(target.stat().st_mode) if target.is_file() else 0o666 & ~_umask()
+        target.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=target.suffix, dir=target.parent)
+        try:
+            with os.fdopen(fd, "wb") as handle:
+                handle.write(content)
+            os.chmod(tmp, mode)  # mkstemp makes 0600
+            os.replace(tmp, target)
+        except BaseException:
+            Path(tmp).unlink(missing_ok=True)
+            raise
     return path
+
+
+def is_stream(path: str | os.PathLike) -> bool:
+    """True when ``path`` exists and is neither a regular file nor a folder (a device, a FIFO)."""
+    try:
+        mode = os.stat(path).st_mode
+    except OSError:  # missing, or a path through a file: a regular file would be made there
+        return False
+    return not (stat.S_ISREG(mode) or stat.S_ISDIR(mode))
+
+
+def _umask() -> int:
+    """The process' umask (read by setting it: 022 meanwhile, a safe value for other threads)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
 
 
 def _encode(handle: io.BytesIO, data: np.ndarray, suffix: str) -> None:

@@ -268,7 +268,7 @@ def test_reading_a_directory_without_a_run_is_a_clear_error(tmp_path):
     with pytest.raises(FuseBenchError, match="no run here"):
         run_info(tmp_path)
     (tmp_path / "results.sqlite").write_bytes(b"not a database at all" * 100)
-    with pytest.raises(FuseBenchError, match="not a readable fusebench store"):
+    with pytest.raises(FuseBenchError, match=r"results.sqlite is damaged \(file is not a data"):
         load_results(tmp_path)
 
 

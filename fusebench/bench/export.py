@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import io
 import json
 from pathlib import Path
 
@@ -27,33 +28,35 @@ def export_results(run_dir: str | Path, format: str, path: str | Path) -> Path:
 
     Missing values (failed or pending scores) are ``nan`` in CSV and ``null`` in JSON; values
     round-trip exactly (shortest repr); an infinite value (PSNR of identical images) is ``inf``
-    in CSV and ``Infinity`` in JSON, as Python's ``json`` writes and reads it.
+    in CSV and ``Infinity`` in JSON, as Python's ``json`` writes and reads it. The file is
+    written whole or not at all (:func:`~fusebench.images.write_bytes`).
     """
+    return write_bytes(Path(path), exported(run_dir, format))
+
+
+def exported(run_dir: str | Path, format: str) -> bytes:
+    """The file :func:`export_results` writes, as bytes."""
     if format not in EXPORT_FORMATS:
         raise FuseBenchError(
             f"unknown export format {format!r}; valid: {', '.join(EXPORT_FORMATS)}"
         )
     results = load_results(run_dir)
-    path = Path(path)
     if format == "csv":
-        return write_bytes(path, results.to_csv(index=False, na_rep="nan").encode())
+        text: str = results.to_csv(index=False, na_rep="nan")
+        return text.encode()
     if format == "json":
         # pandas' to_json rounds to 10 digits; the records keep every bit
         records = results.astype(object).where(results.notna(), None).to_dict(orient="records")
-        return write_bytes(path, (json.dumps(records, indent=1) + "\n").encode())
+        return (json.dumps(records, indent=1) + "\n").encode()
     try:
         import pyarrow  # noqa: F401
     except ImportError:
         raise FuseBenchError(
             "Parquet export needs pyarrow: pip install 'fusebench[parquet]'"
         ) from None
-    temporary = path.with_name(f".tmp-{path.name}")
-    try:
-        results.to_parquet(temporary, index=False)
-        temporary.replace(path)
-    finally:
-        temporary.unlink(missing_ok=True)
-    return path
+    buffer = io.BytesIO()
+    results.to_parquet(buffer, index=False)
+    return buffer.getvalue()
 
 
 def run_info(run_dir: str | Path) -> str:

@@ -17,11 +17,12 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import sys
 import time
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import IO, Any
 
 import pandas as pd
 from tqdm import tqdm
@@ -29,7 +30,7 @@ from tqdm import tqdm
 from .. import __version__
 from ..api import colour_note, scoring_note
 from ..color import is_colour
-from ..errors import FuseBenchError, ParameterError
+from ..errors import FuseBenchError, OutputError, ParameterError, writing
 from ..images import write_bytes
 from ..registry import ALGORITHMS, DATASETS, METRICS, Registry, provider
 from .plan import EXTERNAL, FUSED, PluginConfig, Task, build_plan, pending_chunks
@@ -63,6 +64,9 @@ class RunSummary:
         Dataset label → how colour was fused and scored.
     problems : list of str
         Missing, stray and ambiguous files of the suite's ``[[results]]``.
+    unkept : list of str
+        Why each fused image that could not be written was not kept (one line each); their
+        scores are recorded all the same.
     """
 
     run_dir: Path
@@ -73,6 +77,7 @@ class RunSummary:
     seconds: float
     colour_notes: dict[str, str] = field(default_factory=dict)
     problems: list[str] = field(default_factory=list)
+    unkept: list[str] = field(default_factory=list)
 
     @property
     def failures(self) -> pd.DataFrame:
@@ -131,12 +136,16 @@ def run_suite(
     Returns
     -------
     RunSummary
-        Failed tasks do not raise: they are in ``summary.failures``.
+        Failed tasks do not raise: they are in ``summary.failures``; fused images that could
+        not be written are in ``summary.unkept``, their scores in the store.
 
     Raises
     ------
     FuseBenchError
-        Bad arguments, a dataset that cannot be loaded, a run directory in use by another run.
+        Bad arguments, a dataset that cannot be loaded (the run directory is not made), a run
+        directory in use by another run, a damaged store, or a run directory, store or results
+        file that cannot be written (:class:`~fusebench.errors.OutputError`; the scores
+        computed until then are in the store).
     """
     run_dir = Path(run_dir if run_dir is not None else suite.run_dir)
     workers = default_workers() if workers is None else workers
@@ -147,9 +156,9 @@ def run_suite(
         raise ParameterError(f"timeout must be a positive number of seconds, got {timeout!r}")
     executor = make_scheduler(scheduler, workers, timeout, address)
     started = time.perf_counter()
-    with _RunLock(run_dir), ResultStore(run_dir) as store:
+    plan = build_plan(suite)  # before the run directory is made: a rejected run leaves none
+    with _RunLock(run_dir) as lock, ResultStore(run_dir) as store:
         store.mark_abandoned_runs()
-        plan = build_plan(suite)
         done = store.done_scores(row.score_key for row in plan.rows)
         stored = {key: digest for key, (_, digest) in store.kept_images().items()}
         chunks = pending_chunks(
@@ -183,6 +192,8 @@ def run_suite(
             record_of_run,
             plan.rows,
         )
+        lock.keep = True
+        unkept: list[str] = []
         status = "failed"
         try:
             with _Progress(len(tasks), progress) as bar:
@@ -191,8 +202,7 @@ def run_suite(
                     task = tasks[result.key]
                     kept = None
                     if result.image is not None:
-                        write_bytes(run_dir / task.image_path, result.image)
-                        kept = (task.image_path, result.image_hash)
+                        kept = _keep_image(run_dir, task, result, unkept)
                     elif task.result_file is not None:  # read in place: recorded, not copied
                         kept = (task.result_file, task.result_hash)
                     store.record(run_id, result, kept)
@@ -219,7 +229,25 @@ def run_suite(
         time.perf_counter() - started,
         colour_notes,
         plan.problems,
+        unkept,
     )
+
+
+def _keep_image(
+    run_dir: Path, task: Task, result: TaskResult, unkept: list[str]
+) -> tuple[str, str] | None:
+    """Write a task's fused image into the run directory: its (path, hash), None if not written.
+
+    An image that cannot be written is only not kept (why goes to ``unkept``): its scores are
+    recorded all the same, since they are what the run is for.
+    """
+    assert task.image_path and result.image is not None and result.image_hash is not None
+    try:
+        write_bytes(run_dir / task.image_path, result.image)
+    except OutputError as exc:
+        unkept.append(str(exc))
+        return None
+    return task.image_path, result.image_hash
 
 
 def _colour_notes(samples, colour: str) -> dict[str, str]:
@@ -247,15 +275,30 @@ def _suite_text(suite: Suite) -> str:
 
 
 class _RunLock:
-    """An exclusive lock on a run directory (released by the OS if the process is killed)."""
+    """An exclusive lock on a run directory (released by the OS if the process is killed).
+
+    The directory is made if needed, and removed again when the run fails before it began
+    (before ``keep`` is set): a run that records nothing leaves no directory behind. A
+    directory that was there stays, whatever happens.
+    """
 
     def __init__(self, run_dir: Path):
         self.path = run_dir / LOCK_NAME
-        self.handle = None
+        self.handle: IO[str] | None = None
+        self.made: Path | None = None  # the topmost folder made here
+        self.keep = False
 
     def __enter__(self) -> _RunLock:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.handle = open(self.path, "a+")
+        directory = self.path.parent
+        with writing(directory):
+            missing = [folder for folder in (directory, *directory.parents) if not folder.exists()]
+            self.made = missing[-1] if missing else None
+            directory.mkdir(parents=True, exist_ok=True)
+            try:
+                self.handle = open(self.path, "a+")
+            except BaseException:
+                self._remove_made()
+                raise
         try:
             import fcntl
         except ImportError:  # pragma: no cover - not POSIX: no lock
@@ -267,8 +310,15 @@ class _RunLock:
             raise FuseBenchError(f"{self.path.parent} is in use by another fusebench run") from None
         return self
 
-    def __exit__(self, *exc: Any) -> None:
-        self.handle.close()
+    def __exit__(self, kind: type[BaseException] | None, *exc: Any) -> None:
+        if self.handle is not None:
+            self.handle.close()
+        if kind is not None and not self.keep:
+            self._remove_made()
+
+    def _remove_made(self) -> None:
+        if self.made is not None:
+            shutil.rmtree(self.made, ignore_errors=True)
 
 
 class _Progress:

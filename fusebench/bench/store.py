@@ -17,21 +17,28 @@ scores    score records by score key: value, seconds, status (``ok`` | ``failed`
 A task's fused-image record, its scores and its ``tasks`` row are written in one transaction as
 the task's result arrives, so a killed run loses only the tasks in flight, and a store left by a
 kill opens cleanly (SQLite rolls back an unfinished transaction).
+
+A run opens the store to write; ``info``, ``report`` and ``export`` only read it, so that a
+store on a read-only file system can be read. A store whose file is damaged (not a database, a
+malformed page, a table or column missing) raises :class:`~fusebench.errors.StoreError`, one that
+cannot be written :class:`~fusebench.errors.OutputError`.
 """
 
 from __future__ import annotations
 
+import functools
 import json
 import sqlite3
 import time
 from collections.abc import Iterable, Sequence
 from datetime import datetime, timezone
 from pathlib import Path
+from types import TracebackType
 from typing import Any
 
 import pandas as pd
 
-from ..errors import FuseBenchError
+from ..errors import FuseBenchError, OutputError, StoreError, writing
 from .plan import PlannedScore
 from .work import OK, TaskResult
 
@@ -76,6 +83,18 @@ CREATE TABLE IF NOT EXISTS registrations (
     dataset TEXT NOT NULL, sample TEXT NOT NULL, source TEXT NOT NULL, scale REAL, dx REAL,
     dy REAL, crop TEXT, run_id INTEGER, PRIMARY KEY (dataset, sample, source));
 """
+# added to schema 1 since: stores of earlier runs lack them; a run adds them, a reader reads
+# them as empty
+ADDED_TABLES = ("registrations",)
+ADDED_COLUMNS = (("planned", "origin"), ("planned", "metric_label"))
+# SQLite's messages that tell of the file system or another process, not of a damaged store
+STORE_FAULTS = (
+    ("readonly database", "read-only"),
+    ("disk is full", "no space left on device"),
+    ("unable to open", "unable to open the database or its -wal and -shm files"),
+    ("disk I/O error", "disk I/O error"),
+    ("database is locked", "locked by another process"),
+)
 
 
 def now_iso() -> str:
@@ -89,45 +108,73 @@ class ResultStore:
     Parameters
     ----------
     directory : str or Path
-        The run directory (created if needed).
+        The run directory.
     create : bool
-        Create the database if it does not exist; with False a missing store is an error.
+        True (a run): create the store (and the directory) if needed, and write to it. False
+        (reading: ``info``, ``report``, ``export``): open an existing store and only read it,
+        which works on a read-only file system too; a missing store is an error.
+
+    Raises
+    ------
+    StoreError
+        The store is damaged or of another schema.
+    OutputError
+        The store cannot be written (with ``create``): read-only, no space left.
+
+    Notes
+    -----
+    An :mod:`sqlite3` error raised in a ``with ResultStore(...)`` block leaves it as one of
+    these as well.
     """
 
     def __init__(self, directory: str | Path, create: bool = True):
         self.path = Path(directory) / STORE_NAME
-        if not create and not self.path.is_file():
+        self.read_only = not create
+        if self.read_only and not self.path.is_file():
             raise FuseBenchError(f"{directory}: no run here (no {STORE_NAME})")
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        try:
-            # isolation_level=None: transactions are opened explicitly (BEGIN ... COMMIT)
-            self.db = sqlite3.connect(self.path, isolation_level=None, timeout=30)
-            self.db.execute("PRAGMA journal_mode=WAL")
-            self.db.execute("PRAGMA synchronous=NORMAL")  # durable against a killed process
-            self.db.executescript(SCHEMA)
-            self._add_missing_columns()
-            version = self.db.execute("SELECT value FROM meta WHERE key = 'schema'").fetchone()
-            if version is None:
-                self.db.execute("INSERT INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
-            elif int(version[0]) != SCHEMA_VERSION:
-                raise FuseBenchError(
-                    f"{self.path}: store schema {version[0]}, this fusebench "
-                    f"reads {SCHEMA_VERSION}; use a new run directory"
-                )
-        except sqlite3.DatabaseError as exc:
-            raise FuseBenchError(f"{self.path}: not a readable fusebench store ({exc})") from None
         # the labels recorded with each score (for people reading the database), from begin_run
         self._labels: dict[str, PlannedScore] = {}
+        try:
+            self.db = _connect(self.path, self.read_only)
+            try:
+                self.columns = self._open_schema()
+            except BaseException:
+                self.db.close()
+                raise
+        except sqlite3.DatabaseError as exc:
+            raise store_error(self.path, exc, self.read_only) from None
 
-    def _add_missing_columns(self) -> None:
-        """Add the columns added since schema 1 to a store of an earlier run.
-
-        Stores of earlier runs lack them; NULL reads as the old meaning.
-        """
-        columns = {row[1] for row in self.db.execute("PRAGMA table_info(planned)")}
-        for column in ("origin", "metric_label"):
-            if column not in columns:
-                self.db.execute(f"ALTER TABLE planned ADD COLUMN {column} TEXT")
+    def _open_schema(self) -> dict[str, set[str]]:
+        """Check the store's tables (a run creates or completes them); table → its columns."""
+        found = _tables(self.db)
+        if not found:
+            if self.read_only:
+                raise FuseBenchError(f"{self.path.parent}: the store holds no run yet")
+            self.db.executescript(SCHEMA)
+            self.db.execute("INSERT INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
+            return _tables(self.db)
+        version = (
+            self.db.execute("SELECT value FROM meta WHERE key = 'schema'").fetchone()
+            if "meta" in found
+            else None
+        )
+        if version is not None and version[0] != str(SCHEMA_VERSION):
+            raise StoreError(
+                f"{self.path}: store schema {version[0]}, this fusebench "
+                f"reads {SCHEMA_VERSION}; use a new run directory"
+            )
+        problem = _schema_problem(found) or _integrity_problem(self.db)
+        if problem:
+            raise StoreError(f"{self.path} is damaged ({problem})")
+        if self.read_only:
+            return found
+        self.db.executescript(SCHEMA)  # the tables added since
+        for table, column in ADDED_COLUMNS:
+            if column not in found[table]:  # NULL reads as the old meaning
+                self.db.execute(f"ALTER TABLE {table} ADD COLUMN {column} TEXT")
+        if version is None:
+            self.db.execute("INSERT INTO meta VALUES ('schema', ?)", (str(SCHEMA_VERSION),))
+        return _tables(self.db)
 
     def close(self) -> None:
         """Close the database connection."""
@@ -136,8 +183,15 @@ class ResultStore:
     def __enter__(self) -> ResultStore:
         return self
 
-    def __exit__(self, *exc: Any) -> None:
+    def __exit__(
+        self,
+        kind: type[BaseException] | None,
+        exc: BaseException | None,
+        traceback: TracebackType | None,
+    ) -> None:
         self.close()
+        if isinstance(exc, sqlite3.DatabaseError):
+            raise store_error(self.path, exc, self.read_only) from None
 
     # --- what is there -------------------------------------------------------------------------
 
@@ -319,10 +373,13 @@ class ResultStore:
         ``origin`` and ``metric_label`` are ``""`` for runs recorded before they were.
         """
         run_id = self.latest_run() if run_id is None else run_id
+        origin, label = (
+            f"coalesce(p.{column}, '')" if column in self.columns["planned"] else "''"
+            for column in ("origin", "metric_label")
+        )
         rows = self.db.execute(
             "SELECT p.dataset, p.sample, p.algorithm, p.params, p.metric, p.variant, s.value, "
-            "coalesce(s.status, 'pending'), s.error, s.seconds, coalesce(p.origin, ''), "
-            "coalesce(p.metric_label, '') FROM planned p "
+            f"coalesce(s.status, 'pending'), s.error, s.seconds, {origin}, {label} FROM planned p "
             "LEFT JOIN scores s ON s.score_key = p.score_key WHERE p.run_id = ? "
             "ORDER BY p.position",
             (run_id,),
@@ -336,6 +393,10 @@ class ResultStore:
         Columns dataset, sample, source, scale, dx, dy (x_first = scale·x_source + dx), crop
         ([top, bottom, left, right] kept), run_id.
         """
+        if "registrations" not in self.columns:  # a store of an earlier run, read-only
+            return pd.DataFrame(
+                columns=["dataset", "sample", "source", "scale", "dx", "dy", "crop"]
+            )
         rows = self.db.execute("SELECT * FROM registrations ORDER BY dataset, sample, source")
         table = pd.DataFrame(rows.fetchall(), columns=[d[0] for d in rows.description])
         table["crop"] = [json.loads(crop) for crop in table["crop"]]
@@ -378,6 +439,101 @@ class ResultStore:
             "scores": scores,
             "slowest": slowest,
         }
+
+
+def _connect(path: Path, read_only: bool) -> sqlite3.Connection:
+    """A connection to the store at ``path``: to write (WAL mode), or read-only."""
+    if read_only:
+        return _connect_read_only(path)
+    with writing(path):
+        path.parent.mkdir(parents=True, exist_ok=True)
+    # isolation_level=None: transactions are opened explicitly (BEGIN ... COMMIT)
+    db = sqlite3.connect(path, isolation_level=None, timeout=30)
+    try:
+        db.execute("PRAGMA journal_mode=WAL")
+        db.execute("PRAGMA synchronous=NORMAL")  # durable against a killed process
+    except BaseException:
+        db.close()
+        raise
+    return db
+
+
+def _connect_read_only(path: Path) -> sqlite3.Connection:
+    """A connection that reads the store at ``path``, even on a read-only file system.
+
+    Opened without ``mode=ro``, which would leave the WAL's ``-shm`` and ``-wal`` files behind
+    (SQLite reads a write-protected file all the same); nothing is written through it. In a
+    read-only folder, where SQLite cannot make the ``-shm`` index, a store with no ``-wal``
+    file to read is opened as immutable.
+    """
+    uri = path.resolve().as_uri()
+    db = sqlite3.connect(f"{uri}?mode=rw", uri=True, isolation_level=None, timeout=30)
+    try:
+        db.execute("SELECT count(*) FROM sqlite_master").fetchone()
+        return db
+    except sqlite3.OperationalError as exc:
+        db.close()
+        if "unable to open" not in str(exc) or Path(f"{path}-wal").exists():
+            raise
+    return sqlite3.connect(f"{uri}?immutable=1", uri=True, isolation_level=None)
+
+
+def _tables(db: sqlite3.Connection) -> dict[str, set[str]]:
+    """Table name → its column names, for every table of ``db``."""
+    names = [row[0] for row in db.execute("SELECT name FROM sqlite_master WHERE type = 'table'")]
+    quoted = {name: '"' + name.replace('"', '""') + '"' for name in names}
+    return {
+        name: {row[1] for row in db.execute(f"PRAGMA table_info({quoted[name]})")} for name in names
+    }
+
+
+@functools.cache
+def _schema_tables() -> dict[str, set[str]]:
+    """The tables and columns :data:`SCHEMA` makes."""
+    db = sqlite3.connect(":memory:")
+    try:
+        db.executescript(SCHEMA)
+        return _tables(db)
+    finally:
+        db.close()
+
+
+def _schema_problem(found: dict[str, set[str]]) -> str | None:
+    """The first table or column of :data:`SCHEMA` missing from ``found`` (none added since)."""
+    for table, columns in _schema_tables().items():
+        if table not in found:
+            if table not in ADDED_TABLES:
+                return f"it has no table {table}"
+            continue
+        missing = sorted(c for c in columns - found[table] if (table, c) not in ADDED_COLUMNS)
+        if missing:
+            return f"table {table} has no column {missing[0]}"
+    return None
+
+
+def _integrity_problem(db: sqlite3.Connection) -> str | None:
+    """SQLite's first complaint about the pages of ``db`` (``PRAGMA quick_check``), if any."""
+    found = db.execute("PRAGMA quick_check(1)").fetchone()[0]
+    if found == "ok":
+        return None
+    # the first line names the schema ("*** in database main ***"): the second says what
+    return " ".join(line for line in found.splitlines() if not line.startswith("***"))
+
+
+def store_error(path: Path, exc: sqlite3.DatabaseError, read_only: bool) -> FuseBenchError:
+    """The one-line error of an :mod:`sqlite3` error on the store at ``path``.
+
+    The file system refusing (read-only, full) or another process holding the store is an
+    :class:`~fusebench.errors.OutputError` (a plain error when reading); anything else means
+    the file is damaged: :class:`~fusebench.errors.StoreError`.
+    """
+    message = " ".join(str(exc).split())
+    for fragment, reason in STORE_FAULTS:
+        if fragment in message:
+            if read_only:
+                return FuseBenchError(f"cannot read {path}: {reason}")
+            return OutputError(f"cannot write {path}: {reason}")
+    return StoreError(f"{path} is damaged ({message})")
 
 
 class _Transaction:

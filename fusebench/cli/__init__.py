@@ -1,7 +1,8 @@
 """The ``fusebench`` command: run suites, list plugins, fuse and score image files.
 
 Every error a user can cause (a :class:`~fusebench.FuseBenchError`) ends the command with one line
-``fusebench: error: <message>`` on stderr and exit code 2; usage errors exit with 2 as well.
+``fusebench: error: <message>`` on stderr and exit code 2; usage errors exit with 2 as well, and
+so does an operating-system error no writer named (standard output on a full disk).
 
 One module per command, each with ``add_parser(commands)`` (its sub-parser) and ``run(args)``
 (its handler, returning the exit code); :mod:`.common` holds what several of them share. A
@@ -14,11 +15,12 @@ import argparse
 import os
 import sys
 from collections.abc import Sequence
+from pathlib import Path
 from typing import NoReturn
 
 import fusebench
 
-from ..errors import FuseBenchError
+from ..errors import FuseBenchError, OutputError, write_reason
 from . import (
     datasets,
     evaluate,
@@ -65,7 +67,7 @@ def main(argv: Sequence[str] | None = None) -> int:
         return exc.code if isinstance(exc.code, int) else EXIT_USER_ERROR
     try:
         code = args.command(args)
-        sys.stdout.flush()  # inside the try: a reader that left shows up here, not at exit
+        _flush_stdout()
         return code
     except FuseBenchError as exc:
         message = " ".join(str(exc).split())  # exactly one line, whatever the message holds
@@ -77,8 +79,41 @@ def main(argv: Sequence[str] | None = None) -> int:
     except BrokenPipeError:
         # the reader went away (`fusebench list | head`): stop quietly, as Unix tools do, and
         # keep Python from failing again when it flushes stdout at exit
-        os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+        _discard_stdout()
         return EXIT_BROKEN_PIPE
+    except OSError as exc:  # the writers name their files (errors.writing): not these
+        print(f"fusebench: error: {_os_error(exc)}", file=sys.stderr)
+        return EXIT_USER_ERROR
+
+
+def _flush_stdout() -> None:
+    """Flush standard output while :func:`main` still handles errors (not at exit).
+
+    A reader that left, or a full disk, then shows up as such, not as a traceback.
+    """
+    try:
+        sys.stdout.flush()
+    except BrokenPipeError:
+        raise
+    except OSError as exc:
+        _discard_stdout()  # what is left in the buffer would fail again at exit
+        raise OutputError(f"cannot write standard output: {write_reason(Path(), exc)}") from None
+
+
+def _discard_stdout() -> None:
+    """Send what is left of standard output to the null device."""
+    os.dup2(os.open(os.devnull, os.O_WRONLY), sys.stdout.fileno())
+
+
+def _os_error(exc: OSError) -> str:
+    """The one line of an operating-system error that reached :func:`main`.
+
+    A write to standard output that failed before the end (``fusebench list > /dev/full``)
+    has no file name.
+    """
+    if exc.filename is None:
+        return write_reason(Path(), exc)
+    return f"{exc.filename}: {write_reason(Path(exc.filename), exc)}"
 
 
 class OneLineErrorParser(argparse.ArgumentParser):

@@ -3,8 +3,12 @@
 from __future__ import annotations
 
 import argparse
+import errno
 import math
+import os
+import shutil
 import sys
+import tempfile
 import textwrap
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -13,8 +17,8 @@ import numpy as np
 
 import fusebench
 
-from ..errors import InputError, ParameterError, SuiteError
-from ..images import read_image, write_bytes
+from ..errors import InputError, ParameterError, SuiteError, writing
+from ..images import is_stream, read_image, write_bytes
 
 EXIT_TASKS_FAILED = 1
 EXIT_USER_ERROR = 2
@@ -23,6 +27,8 @@ EXIT_BROKEN_PIPE = 141  # 128 + SIGPIPE, what a shell reports for a tool whose r
 FAILURES_SHOWN = 10
 DEFAULT_SUITE = Path("suites") / "quickstart.toml"
 REPORT_FORMATS = ("md", "latex", "csv", "json", "html")
+STDOUT = "-"  # -o -: standard output
+WORK_PREFIX = ".tmp-"  # the hidden folders reports with figures are drawn in (write_markdown)
 
 
 def add_command(
@@ -153,29 +159,113 @@ def check_report_format(format: str, output: Path | None) -> None:
             f"unknown report format {format!r}; valid: {', '.join(REPORT_FORMATS)}"
         )
     if format == "html" and output is None:
-        raise ParameterError("--format html needs -o FILE (it writes one file with its images)")
+        raise ParameterError(
+            "--format html needs -o FILE, or -o - for standard output (it is one file with its "
+            "images)"
+        )
 
 
-def write_output(text: str, path: Path | None) -> Path | None:
-    """Write ``text`` to ``path``, or to standard output when there is no path.
+def to_stdout(path: Path | None) -> bool:
+    """Whether output named ``path`` goes to standard output: no path, or ``-``."""
+    return path is None or str(path) == STDOUT
+
+
+def write_output(content: str | bytes, path: Path | None) -> Path | None:
+    """Write ``content`` to ``path``, or to standard output for no path or ``-``.
 
     Parameters
     ----------
-    text : str
-        What to write (UTF-8 in a file).
+    content : str or bytes
+        What to write (text as UTF-8).
     path : Path, optional
-        The file, written through a temporary file beside it so that a reader never sees half
-        of it; its folder is made.
+        The file, written whole or not at all (:func:`~fusebench.images.write_bytes`); its
+        folder is made.
 
     Returns
     -------
     Path or None
         The file written; None for standard output.
     """
-    if path is None:
-        sys.stdout.write(text)
-        return None
-    return write_bytes(path, text.encode())
+    if not to_stdout(path):
+        assert path is not None
+        return write_bytes(path, content.encode() if isinstance(content, str) else content)
+    if isinstance(content, str):
+        sys.stdout.write(content)
+    else:
+        sys.stdout.flush()  # the text written before goes first
+        sys.stdout.buffer.write(content)
+    return None
+
+
+def write_markdown(
+    render: Callable[[Path | None, Path | None], str], path: Path | None, figures: bool = True
+) -> Path | None:
+    """Write the Markdown ``render(figures_dir, link_base)`` with its figures beside it.
+
+    The figures go to ``<stem>_figures/`` next to the file, and are drawn in a hidden folder
+    beside it first (``.tmp-<name>-<pid>-…``); the report is written, then the figure folder
+    takes the place of the old one. So a killed process leaves no figure folder without its
+    report: at most the hidden folder, which the next report to ``path`` removes.
+
+    Parameters
+    ----------
+    render : callable
+        ``render(figures_dir, link_base)``: the Markdown, drawing its figures into
+        ``figures_dir`` and linking them relative to ``link_base`` (both None: no figures).
+    path : Path, optional
+        The file; standard output for None or ``-``.
+    figures : bool
+        Draw the figures (never on standard output or a device).
+
+    Returns
+    -------
+    Path or None
+        The file written; None for standard output.
+    """
+    if not figures or to_stdout(path) or is_stream(path):
+        return write_output(render(None, None), path)
+    assert path is not None
+    folder = path.with_name(path.stem + "_figures")
+    prefix = f"{WORK_PREFIX}{path.name}-"
+    with writing(path):
+        if path.is_dir():  # said before the figures are drawn in vain
+            raise IsADirectoryError(errno.EISDIR, os.strerror(errno.EISDIR), str(path))
+        path.parent.mkdir(parents=True, exist_ok=True)
+        _remove_abandoned(path.parent, prefix)
+        work = Path(tempfile.mkdtemp(prefix=f"{prefix}{os.getpid()}-", dir=path.parent))
+    try:
+        # drawn as <work>/<stem>_figures, linked relative to <work>: the links of the final place
+        text = render(work / folder.name, work)
+        write_bytes(path, text.encode())
+        with writing(folder):
+            if folder.is_dir() and not folder.is_symlink():
+                os.replace(folder, work / "previous")
+            if (work / folder.name).is_dir():
+                os.replace(work / folder.name, folder)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return path
+
+
+def _remove_abandoned(folder: Path, prefix: str) -> None:
+    """Remove the hidden folders of :func:`write_markdown` in ``folder`` whose process is gone."""
+    for found in folder.iterdir():
+        pid = found.name[len(prefix) :].partition("-")[0]
+        if found.name.startswith(prefix) and pid.isdigit() and not _alive(int(pid)):
+            shutil.rmtree(found, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (where that cannot be told: True)."""
+    if os.name != "posix":
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except OSError:  # another user's process
+        return True
+    return True
 
 
 def read_images(

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import add_command
+from .common import add_command, write_output
 
 
 def add_parser(commands) -> None:
@@ -29,13 +29,20 @@ def add_parser(commands) -> None:
         help="file format (default csv; parquet needs pyarrow)",
     )
     parser.add_argument(
-        "--output", "-o", type=Path, metavar="FILE", required=True, help="file to write"
+        "--output",
+        "-o",
+        type=Path,
+        metavar="FILE",
+        required=True,
+        help="file to write, - for standard output",
     )
 
 
 def run(args: argparse.Namespace) -> int:
     """``fusebench export``: the latest run's results to a file."""
-    from ..bench import export_results
+    from ..bench.export import exported
 
-    print(f"wrote {export_results(args.run_dir, args.format, args.output)}")
+    written = write_output(exported(args.run_dir, args.format), args.output)
+    if written is not None:
+        print(f"wrote {written}")
     return 0

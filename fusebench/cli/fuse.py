@@ -6,8 +6,8 @@ import argparse
 from pathlib import Path
 
 from ..api import fuse
-from ..images import check_sources, output_image, write_image
-from .common import add_command, add_param_option, params, read_images
+from ..images import check_sources, encode_image, is_stream, output_image
+from .common import add_command, add_param_option, params, read_images, to_stdout, write_output
 
 
 def add_parser(commands) -> None:
@@ -39,7 +39,8 @@ def add_parser(commands) -> None:
         required=True,
         type=Path,
         metavar="OUT",
-        help="output image; the suffix selects the format (.png is lossless)",
+        help="output image; the suffix selects the format (.png is lossless); - for standard "
+        "output (PNG, or TIFF for float sources)",
     )
 
 
@@ -48,6 +49,11 @@ def run(args: argparse.Namespace) -> int:
     sources, data_range = read_images(args.sources)
     check_sources(sources, names=[str(path) for path in args.sources])
     fused = fuse(sources, args.algorithm, **params(args.param))
-    written = write_image(args.output, output_image(fused, data_range), data_range)
-    print(f"wrote {written}")
+    # a stream has no suffix to say the format: PNG, or TIFF for float images
+    stream = to_stdout(args.output) or is_stream(args.output)
+    suffix = (".tif" if data_range == 1.0 else ".png") if stream else args.output.suffix
+    content = encode_image(output_image(fused, data_range), data_range, suffix, str(args.output))
+    written = write_output(content, args.output)
+    if written is not None:
+        print(f"wrote {written}")
     return 0

@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
-from .common import add_command, check_report_format, number, write_output
+from .common import add_command, check_report_format, number, write_markdown, write_output
 
 
 def add_parser(commands) -> None:
@@ -42,7 +42,7 @@ def add_parser(commands) -> None:
         "-o",
         type=Path,
         metavar="PATH",
-        help="file to write (default: standard output, except for html)",
+        help="file to write, - for standard output (the default, except for html)",
     )
     parser.add_argument(
         "--digits",
@@ -97,7 +97,8 @@ def write_report(
     format : {"md", "latex", "csv", "json", "html"}
         The report format (checked by :func:`~fusebench.cli.common.check_report_format`).
     output : Path, optional
-        The file; Markdown writes its figures to ``<stem>_figures/`` beside it.
+        The file (None or ``-``: standard output); Markdown writes its figures to
+        ``<stem>_figures/`` beside it (:func:`~fusebench.cli.common.write_markdown`).
     digits : int, optional
         Significant digits in md, latex and html tables; None for every digit.
     figures : bool
@@ -105,32 +106,25 @@ def write_report(
     surfaces : bool
         Add 3-D surface views of toy samples.
     """
-    from ..reports import (
-        build_report,
-        render_csv,
-        render_html,
-        render_json,
-        render_latex,
-        render_markdown,
-    )
+    from ..reports import build_report, render_csv, render_json, render_latex, render_markdown
+    from ..reports.html import html_document
 
     report = build_report(run_dir, surfaces=surfaces)
-    if format == "html":
-        print(f"wrote {render_html(report, output, digits=digits)}")
-        return
     if format == "md":
-        folder = (
-            output.with_name(output.stem + "_figures") if output is not None and figures else None
-        )
-        text = render_markdown(
-            report, digits, figures_dir=folder, link_base=output.parent if output else None
+        written = write_markdown(
+            lambda folder, base: render_markdown(
+                report, digits, figures_dir=folder, link_base=base
+            ),
+            output,
+            figures,
         )
     else:
         text = {
             "latex": lambda: render_latex(report, digits),
             "csv": lambda: render_csv(report),
             "json": lambda: render_json(report),
+            "html": lambda: html_document(report, digits),
         }[format]()
-    written = write_output(text, output)
+        written = write_output(text, output)
     if written is not None:
         print(f"wrote {written}")

@@ -9,6 +9,7 @@ from pathlib import Path
 from .common import (
     DEFAULT_SUITE,
     EXIT_TASKS_FAILED,
+    EXIT_USER_ERROR,
     FAILURES_SHOWN,
     add_command,
     find_default_suite,
@@ -30,7 +31,8 @@ def add_parser(commands) -> None:
         "is missing (after a crash or kill, or for a changed parameter, metric, input file or "
         "fusebench version). A task that fails or runs past the timeout is recorded as failed "
         "and the run goes on. Exit code: 0 all scored, 1 some task failed, 2 bad usage or "
-        "input, 130 interrupted.",
+        "input or a file that cannot be written (fused images that cannot be kept are left "
+        "out; their scores are kept), 130 interrupted.",
         "examples:\n  fusebench run                      # suites/quickstart.toml, generated data\n"
         "  fusebench run my-suite.toml --run-dir runs/today --workers 2\n"
         "  fusebench run suites/thesis-night-vision.toml --root ~/data/TNO\n"
@@ -121,7 +123,8 @@ def print_run(suite, summary) -> int:
     Returns
     -------
     int
-        0 when every score is there, 1 when some failed.
+        0 when every score is there, 1 when some failed, 2 when fused images could not be
+        kept (their scores are there).
     """
     from ..reports import build_tables, render_text
 
@@ -148,8 +151,20 @@ def print_run(suite, summary) -> int:
         for problem in summary.problems:
             print(f"  {problem}", file=sys.stderr)
     failures = summary.failures
-    if failures.empty:
-        return 0
+    if not failures.empty:
+        _print_failures(summary, failures)
+    if summary.unkept:
+        print(
+            f"fusebench: error: {len(summary.unkept)} fused image(s) not kept (their scores "
+            f"are): {summary.unkept[0]}",
+            file=sys.stderr,
+        )
+        return EXIT_USER_ERROR
+    return 0 if failures.empty else EXIT_TASKS_FAILED
+
+
+def _print_failures(summary, failures) -> None:
+    """The failed scores on stderr, the first :data:`FAILURES_SHOWN` of them."""
     print(f"\n{len(failures)} score(s) failed:", file=sys.stderr)
     for row in failures.head(FAILURES_SHOWN).itertuples():
         print(
@@ -161,4 +176,3 @@ def print_run(suite, summary) -> int:
             f"  … and {len(failures) - FAILURES_SHOWN} more ('fusebench info {summary.run_dir}')",
             file=sys.stderr,
         )
-    return EXIT_TASKS_FAILED

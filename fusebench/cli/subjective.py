@@ -13,6 +13,7 @@ from .common import (
     check_report_format,
     number,
     params,
+    write_markdown,
     write_output,
 )
 
@@ -82,7 +83,7 @@ def add_parser(commands) -> None:
         "-o",
         type=Path,
         metavar="PATH",
-        help="file to write (default: standard output, except for html); "
+        help="file to write, - for standard output (the default, except for html); "
         "Markdown writes its scatter plots to <stem>_figures/",
     )
     parser.add_argument(
@@ -106,7 +107,7 @@ def run(args: argparse.Namespace) -> int:
     """``fusebench subjective``: metrics against a dataset's subjective scores, in one format."""
     from ..reports.validation import (
         validation_csv,
-        validation_html,
+        validation_html_document,
         validation_json,
         validation_latex,
         validation_markdown,
@@ -125,27 +126,23 @@ def run(args: argparse.Namespace) -> int:
         n_bootstrap=args.bootstrap,
         progress=not args.quiet,
     )
-    if args.format == "html":
-        print(f"wrote {validation_html(validation, args.output)}")
+    if args.format == "md":
+        written = write_markdown(
+            lambda folder, base: validation_markdown(
+                validation, figures_dir=folder, link_base=base
+            ),
+            args.output,
+        )
     else:
-        if args.format == "md":
-            figures = (
-                None
-                if args.output is None
-                else args.output.with_name(args.output.stem + "_figures")
-            )
-            text = validation_markdown(
-                validation,
-                figures_dir=figures,
-                link_base=args.output.parent if args.output else None,
-            )
-        else:
-            text = {"latex": validation_latex, "csv": validation_csv, "json": validation_json}[
-                args.format
-            ](validation)
-        written = write_output(text, args.output)
-        if written is not None:
-            print(f"wrote {written}")
+        render = {
+            "latex": validation_latex,
+            "csv": validation_csv,
+            "json": validation_json,
+            "html": validation_html_document,
+        }[args.format]
+        written = write_output(render(validation), args.output)
+    if written is not None:
+        print(f"wrote {written}")
     failures = validation.summary.failures
     if failures.empty:
         return 0

@@ -18,7 +18,7 @@ import hashlib
 import json
 import os
 import pickle
-import tempfile
+import warnings
 import weakref
 from collections import Counter
 from collections.abc import Callable
@@ -27,7 +27,8 @@ from typing import Any
 
 import numpy as np
 
-from ..images import check_image
+from ..errors import OutputError
+from ..images import check_image, write_bytes
 
 # The feature cache's content hash: SHA-1 hashes a 768 × 576 float64 image 2–2.5× faster than
 # BLAKE2b where the processor has SHA instructions (x86 since about 2017–2021, ARMv8) and about as
@@ -59,7 +60,8 @@ class FeatureCache:
     ----------
     directory : str or path-like, optional
         Also store features on disk here (pickles named by a hash of image, feature, parameters
-        and fusebench version), so later runs reuse them.
+        and fusebench version), so later runs reuse them. A feature that cannot be written
+        there is computed all the same, with a :class:`RuntimeWarning`.
 
     Attributes
     ----------
@@ -235,8 +237,8 @@ class FeatureCache:
     def _store(self, key: str, value: Any) -> None:
         if self.directory is None:
             return
-        self.directory.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(prefix=".tmp-", suffix=".pkl", dir=self.directory)
-        with os.fdopen(fd, "wb") as handle:
-            pickle.dump(value, handle, protocol=pickle.HIGHEST_PROTOCOL)
-        os.replace(tmp, self.directory / f"{key}.pkl")
+        content = pickle.dumps(value, protocol=pickle.HIGHEST_PROTOCOL)
+        try:
+            write_bytes(self.directory / f"{key}.pkl", content)
+        except OutputError as exc:  # a cache that cannot be written only saves nothing
+            warnings.warn(f"feature cache: {exc}", RuntimeWarning, stacklevel=2)

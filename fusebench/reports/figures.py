@@ -11,9 +11,11 @@ Output is byte-for-byte reproducible (no timestamps in the metadata).
 
 from __future__ import annotations
 
+import io
 import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 import numpy as np
@@ -21,6 +23,7 @@ import pandas as pd
 from matplotlib.figure import Figure
 
 from ..errors import InputError, ParameterError
+from ..images import write_bytes
 from ..registry import DIRECTION_PHRASES
 from .subjective import Fit, predict
 
@@ -273,17 +276,25 @@ def surface_views(
 
 
 def save_figure(fig: Figure, stem: Path, pdf: bool = True) -> list[Path]:
-    """Write ``fig`` as ``<stem>.png`` (and ``<stem>.pdf``) without timestamps."""
+    """Write ``fig`` as ``<stem>.png`` (and ``<stem>.pdf``) without timestamps.
+
+    Each file is written whole or not at all (:func:`~fusebench.images.write_bytes`).
+    """
     stem = Path(stem)
-    stem.parent.mkdir(parents=True, exist_ok=True)
     # appended rather than Path.with_suffix, which would eat a dotted stem's tail ("fig.v2")
-    png = stem.with_name(stem.name + ".png")
-    fig.savefig(png, dpi=PNG_DPI, metadata={"Software": None})
+    png = write_bytes(stem.with_name(stem.name + ".png"), _figure_bytes(fig, "png", dpi=PNG_DPI))
     if not pdf:
         return [png]
-    pdf_path = stem.with_name(stem.name + ".pdf")
-    fig.savefig(pdf_path, metadata={"CreationDate": None})
+    pdf_path = write_bytes(stem.with_name(stem.name + ".pdf"), _figure_bytes(fig, "pdf"))
     return [png, pdf_path]
+
+
+def _figure_bytes(fig: Figure, format: str, **options: Any) -> bytes:
+    """The file of ``fig`` in ``format`` ("png" or "pdf"), without its timestamp."""
+    buffer = io.BytesIO()
+    metadata = {"Software": None} if format == "png" else {"CreationDate": None}
+    fig.savefig(buffer, format=format, metadata=metadata, **options)
+    return buffer.getvalue()
 
 
 def _grid_shape(count: int, columns: int) -> tuple[int, int]:

@@ -107,7 +107,7 @@ SCRIPT = """
 
 
 def render_html(report: Report, path: str | Path, digits: int | None = SIGNIFICANT_DIGITS) -> Path:
-    """Write the whole report as one self-contained HTML file.
+    """Write the whole report as one self-contained HTML file (:func:`html_document`).
 
     Parameters
     ----------
@@ -123,6 +123,12 @@ def render_html(report: Report, path: str | Path, digits: int | None = SIGNIFICA
     -------
     Path
         ``path``.
+    """
+    return write_bytes(path, html_document(report, digits).encode("utf-8"))
+
+
+def html_document(report: Report, digits: int | None = SIGNIFICANT_DIGITS) -> str:
+    """The whole report as one self-contained HTML document (see :func:`render_html`).
 
     Notes
     -----
@@ -132,7 +138,6 @@ def render_html(report: Report, path: str | Path, digits: int | None = SIGNIFICA
     figures (bar chart, critical-difference diagram, agreement heat map, image grids of the first
     :data:`GRID_SAMPLES` samples) and every sample's own table.
     """
-    path = Path(path)
     keys = _metric_keys(report.results, report.metrics)
     title = (
         f"fusebench report: {report.run.get('suite_name') or 'run'} (run {report.run['run_id']})"
@@ -149,7 +154,7 @@ def render_html(report: Report, path: str | Path, digits: int | None = SIGNIFICA
         _failures_section(report),
         *sections,
     ]
-    document = "\n".join(
+    return "\n".join(
         [
             "<!DOCTYPE html>",
             '<html lang="en">',
@@ -167,7 +172,6 @@ def render_html(report: Report, path: str | Path, digits: int | None = SIGNIFICA
             "",
         ]
     )
-    return write_bytes(path, document.encode("utf-8"))
 
 
 # --- run-level sections ----------------------------------------------------------------------

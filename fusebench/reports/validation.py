@@ -403,14 +403,22 @@ BANNER_STYLE = """
 def validation_html(validation: Validation, path: str | Path) -> Path:
     """Write table B.1, the fits, the notes and the scatter plots as one self-contained HTML file.
 
-    The scatter plots are embedded PNGs; every text from the dataset or the metrics is escaped.
-    Value cells hold the full-precision value and interval in ``data-value``, ``data-low`` and
-    ``data-high``.
+    See :func:`validation_html_document`.
 
     Returns
     -------
     Path
         ``path``.
+    """
+    return write_bytes(Path(path), validation_html_document(validation).encode("utf-8"))
+
+
+def validation_html_document(validation: Validation) -> str:
+    """Table B.1, the fits, the notes and the scatter plots as one self-contained HTML document.
+
+    The scatter plots are embedded PNGs; every text from the dataset or the metrics is escaped.
+    Value cells hold the full-precision value and interval in ``data-value``, ``data-low`` and
+    ``data-high``.
     """
     title = _title(validation)
     rows = _rows(validation)
@@ -454,7 +462,7 @@ def validation_html(validation: Validation, path: str | Path) -> Path:
         if validation.synthetic
         else []
     )
-    document = "\n".join(
+    return "\n".join(
         [
             "<!DOCTYPE html>",
             '<html lang="en">',
@@ -479,7 +487,6 @@ def validation_html(validation: Validation, path: str | Path) -> Path:
             "",
         ]
     )
-    return write_bytes(Path(path), document.encode("utf-8"))
 
 
 def _header(labels: Sequence[str]) -> str:

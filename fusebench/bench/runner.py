@@ -18,6 +18,7 @@ from __future__ import annotations
 import json
 import math
 import os
+import shutil
 import sys
 import time
 from collections.abc import Iterable
@@ -32,7 +33,7 @@ from .. import __version__
 from ..api import colour_note, scoring_note
 from ..color import is_colour
 from ..datasets.sample import Sample
-from ..errors import FuseBenchError, ParameterError
+from ..errors import FuseBenchError, OutputError, ParameterError, writing
 from ..images import write_bytes
 from ..registry import ALGORITHMS, DATASETS, METRICS, Registry, provider
 from .plan import (
@@ -74,6 +75,9 @@ class RunSummary:
         Dataset label → how colour was fused and scored.
     problems : list of str
         Missing, stray and ambiguous files of the suite's ``[[results]]``.
+    unkept : list of str
+        Why each fused image that could not be written was not kept (one line each); their
+        scores are recorded all the same.
     """
 
     run_dir: Path
@@ -84,6 +88,7 @@ class RunSummary:
     seconds: float
     colour_notes: dict[str, str] = field(default_factory=dict)
     problems: list[str] = field(default_factory=list)
+    unkept: list[str] = field(default_factory=list)
 
     @property
     def failures(self) -> pd.DataFrame:
@@ -147,13 +152,17 @@ def run_suite(
     Returns
     -------
     RunSummary
-        Failed tasks do not raise: they are in ``summary.failures``.
+        Failed tasks do not raise: they are in ``summary.failures``; fused images that could
+        not be written are in ``summary.unkept``, their scores in the store.
 
     Raises
     ------
     FuseBenchError
-        Bad arguments, a dataset that cannot be loaded, a run directory in use by another run,
-        a ``recompute`` label that is not the suite's.
+        Bad arguments, a dataset that cannot be loaded (the run directory is not made), a
+        ``recompute`` label that is not the suite's, a run directory in use by another run, a
+        damaged store, or a run directory, store or results file that cannot be written
+        (:class:`~fusebench.errors.OutputError`; the scores computed until then are in the
+        store).
     """
     run_dir = Path(run_dir if run_dir is not None else suite.run_dir)
     workers = default_workers() if workers is None else workers
@@ -165,10 +174,10 @@ def run_suite(
     forced = recompute_option(recompute)
     executor = make_scheduler(scheduler, workers, timeout, address)
     started = time.perf_counter()
-    with _RunLock(run_dir), ResultStore(run_dir) as store:
+    plan = build_plan(suite)  # before the run directory is made: a rejected run leaves none
+    forced_scores, forced_fusions = recomputed(plan, suite, forced)
+    with _RunLock(run_dir) as lock, ResultStore(run_dir) as store:
         store.mark_abandoned_runs()
-        plan = build_plan(suite)
-        forced_scores, forced_fusions = recomputed(plan, suite, forced)
         done = store.done_scores(row.score_key for row in plan.rows) - forced_scores
         stored = {
             key: digest
@@ -208,6 +217,8 @@ def run_suite(
             record_of_run,
             plan.rows,
         )
+        lock.keep = True
+        unkept: list[str] = []
         status = "failed"
         try:
             with _Progress(len(tasks), progress) as bar:
@@ -216,13 +227,7 @@ def run_suite(
                     task = tasks[result.key]
                     kept = None
                     if result.image is not None:
-                        # a worker encodes an image only for a task with a path, and hashes it
-                        if task.image_path is None or result.image_hash is None:
-                            raise RuntimeError(
-                                f"{task.label}: an image came back without path or hash"
-                            )
-                        write_bytes(run_dir / task.image_path, result.image)
-                        kept = (task.image_path, result.image_hash)
+                        kept = _keep_image(run_dir, task, result, unkept)
                     elif task.result_file is not None:  # read in place: recorded, not copied
                         if task.result_hash is None:  # planned with its file (plan._fusions)
                             raise RuntimeError(f"{task.result_file}: no hash was planned")
@@ -251,7 +256,27 @@ def run_suite(
         time.perf_counter() - started,
         colour_notes,
         plan.problems,
+        unkept,
     )
+
+
+def _keep_image(
+    run_dir: Path, task: Task, result: TaskResult, unkept: list[str]
+) -> tuple[str, str] | None:
+    """Write a task's fused image into the run directory: its (path, hash), None if not written.
+
+    An image that cannot be written is only not kept (why goes to ``unkept``): its scores are
+    recorded all the same, since they are what the run is for.
+    """
+    # a worker encodes an image only for a task with a path, and hashes it
+    if task.image_path is None or result.image is None or result.image_hash is None:
+        raise RuntimeError(f"{task.label}: an image came back without path or hash")
+    try:
+        write_bytes(run_dir / task.image_path, result.image)
+    except OutputError as exc:
+        unkept.append(str(exc))
+        return None
+    return task.image_path, result.image_hash
 
 
 def _colour_notes(
@@ -281,15 +306,30 @@ def _suite_text(suite: Suite) -> str:
 
 
 class _RunLock:
-    """An exclusive lock on a run directory (released by the OS if the process is killed)."""
+    """An exclusive lock on a run directory (released by the OS if the process is killed).
+
+    The directory is made if needed, and removed again when the run fails before it began
+    (before ``keep`` is set): a run that records nothing leaves no directory behind. A
+    directory that was there stays, whatever happens.
+    """
 
     def __init__(self, run_dir: Path):
         self.path = run_dir / LOCK_NAME
         self.handle: IO[str] | None = None
+        self.made: Path | None = None  # the topmost folder made here
+        self.keep = False
 
     def __enter__(self) -> _RunLock:
-        self.path.parent.mkdir(parents=True, exist_ok=True)
-        self.handle = handle = open(self.path, "a+")
+        directory = self.path.parent
+        with writing(directory):
+            missing = [folder for folder in (directory, *directory.parents) if not folder.exists()]
+            self.made = missing[-1] if missing else None
+            directory.mkdir(parents=True, exist_ok=True)
+            try:
+                self.handle = handle = open(self.path, "a+")
+            except BaseException:
+                self._remove_made()
+                raise
         try:
             import fcntl
         except ImportError:  # pragma: no cover - not POSIX: no lock
@@ -301,9 +341,15 @@ class _RunLock:
             raise FuseBenchError(f"{self.path.parent} is in use by another fusebench run") from None
         return self
 
-    def __exit__(self, *exc: Any) -> None:
-        if self.handle is not None:  # None only if __enter__ failed, and then no __exit__
+    def __exit__(self, kind: type[BaseException] | None, *exc: Any) -> None:
+        if self.handle is not None:
             self.handle.close()
+        if kind is not None and not self.keep:
+            self._remove_made()
+
+    def _remove_made(self) -> None:
+        if self.made is not None:
+            shutil.rmtree(self.made, ignore_errors=True)
 
 
 class _Progress:

@@ -13,6 +13,12 @@ name, or the same function with some parameters pinned
 ``register_metric(name, variant="toet", pins={...})``). The first variant registered under a name
 is its default. Plugins are addressed as ``"name"`` or ``"name:variant"``.
 
+Numeric parameters are checked before a plugin is called (:meth:`Plugin.bind`, the one place the
+API, the CLI and suites go through): against the range the plugin declares
+(``ranges={"levels": (1, 16)}``, a :class:`~fusebench.ranges.Range`), else as any finite number;
+a plugin's ``check`` then sees the parameters together. Both are checked against the defaults when
+the plugin registers.
+
 Metrics carry a typed :class:`MetricInfo` per variant (``plugin.info``): direction, kind, the
 harness inputs the function takes (read from its signature and checked against the kind when it is
 registered, so a contradiction fails at import, not at scoring), range, citation, colour behaviour
@@ -29,6 +35,7 @@ import importlib
 import importlib.util
 import inspect
 import math
+import numbers
 import sys
 import warnings
 from collections.abc import Callable, Iterable, Iterator, Mapping
@@ -40,6 +47,7 @@ from types import MappingProxyType
 from typing import Any, TypeVar
 
 from .errors import FuseBenchError, ParameterError, RegistrationError, UnknownNameError
+from .ranges import Range, shown
 
 DEFAULT_VARIANT = "default"
 PLUGIN_FILE_MODULE = "fusebench_suite_plugin_"  # prefix of the module names of plugin files
@@ -61,6 +69,36 @@ KIND_IMAGES = {
 }
 # a plugin function; the registration decorators return it unchanged
 _PluginFunc = TypeVar("_PluginFunc", bound=Callable[..., Any])
+# a plugin's check of its bound parameters together (inner < outer …); raises FuseBenchError
+ParamCheck = Callable[[Mapping[str, Any]], None]
+# what register_*(ranges=...) takes per parameter: a Range, or (low, high) with both ends included
+RangeSpec = Range | tuple[float, float]
+
+
+@dataclass(frozen=True)
+class Numeric:
+    """How the values of one numeric parameter are checked.
+
+    Attributes
+    ----------
+    range : Range
+        The values allowed (each value of a list parameter).
+    integer : bool
+        Integers only (the default is an int), else any real number.
+    sequence : bool
+        A list of such numbers (the default is a tuple of numbers).
+    declared : bool
+        The plugin declared the range (else it is every finite number, or int64).
+    """
+
+    range: Range
+    integer: bool
+    sequence: bool = False
+    declared: bool = False
+
+    def describe(self) -> str:
+        """What one value must be, in words."""
+        return self.range.describe(integer=self.integer)
 
 
 @dataclass(frozen=True)
@@ -114,6 +152,8 @@ class Plugin:
     choices: Mapping[str, tuple[Any, ...]] = field(default_factory=dict)
     meta: Mapping[str, Any] = field(default_factory=dict)
     info: MetricInfo | None = None  # metrics only; ``meta`` then mirrors it as a mapping
+    numbers: Mapping[str, Numeric] = field(default_factory=dict)  # every numeric parameter
+    check: ParamCheck | None = None  # the parameters' check together, after each one's
 
     @property
     def key(self) -> str:
@@ -132,10 +172,29 @@ class Plugin:
         """Parameters a user may set, with their defaults (those pinned by the variant excluded)."""
         return {k: v for k, v in self.defaults.items() if k not in self.fixed}
 
-    def bind(self, params: Mapping[str, Any] | None = None) -> dict[str, Any]:
+    def bind(
+        self, params: Mapping[str, Any] | None = None, *, partial: bool = False
+    ) -> dict[str, Any]:
         """Validate user parameters and return the full keyword set for the function.
 
         String values (from the CLI or a suite file) are converted to the type of the default.
+        Numbers are checked against their range (:attr:`numbers`) before anything uses them.
+
+        Parameters
+        ----------
+        params : mapping, optional
+            Parameter name → value.
+        partial : bool
+            ``params`` are some of a configuration's: each is checked, but not the plugin's
+            :attr:`check` of all of them together (a suite checks its entries key by key).
+
+        Raises
+        ------
+        ParameterError
+            A value of the wrong type, outside its range or its choices, a pinned parameter, or
+            parameters that the plugin's check rejects together.
+        UnknownNameError
+            An unknown parameter.
         """
         params = dict(params or {})
         pinned = sorted(set(params) & set(self.fixed))
@@ -151,14 +210,31 @@ class Plugin:
             )
         bound = {**self.defaults, **self.fixed}
         for name, value in params.items():
-            bound[name] = _coerce(self, name, value)
+            spec = self.numbers.get(name)
+            bound[name] = (
+                _coerce(self, name, value) if spec is None else _number(self, name, value, spec)
+            )
         for name, allowed in self.choices.items():
             if bound[name] not in allowed:
                 raise ParameterError(
                     f"{self.kind} {self.key}: {name}={bound[name]!r} is not one of "
                     f"{', '.join(map(repr, allowed))}"
                 )
+        if self.check is not None and not partial:
+            try:
+                self.check(MappingProxyType(bound))
+            except FuseBenchError as exc:
+                # checks shared with the function name it ("folder: ..."): named once here
+                message = str(exc).removeprefix(f"{self.name}: ")
+                raise type(exc)(f"{self.kind} {self.key}: {message}") from None
         return bound
+
+    def param_range(self, name: str) -> str | None:
+        """The declared range of parameter ``name`` in interval notation (``[1, 16]``), if any."""
+        spec = self.numbers.get(name)
+        if spec is None or not spec.declared:
+            return None
+        return spec.range.interval(integer=spec.integer)
 
 
 _cited: set[int] = set()  # functions whose References section the registry wrote
@@ -193,8 +269,38 @@ def first_line(func: Callable[..., Any]) -> str:
     return doc.splitlines()[0] if doc else ""
 
 
+def _number(plugin: Plugin, name: str, value: Any, spec: Numeric) -> Any:
+    """A numeric parameter's value, converted from text and checked against its range.
+
+    A list parameter takes a list, comma-separated text, or one number (a list of one).
+    """
+    if not spec.sequence:
+        parsed = spec.range.parse(value, integer=spec.integer)
+        if parsed is None:
+            raise ParameterError(
+                f"{plugin.kind} {plugin.key}: {name}={shown(value)} is not {spec.describe()}"
+            )
+        return parsed
+    if isinstance(value, str):
+        items: list[Any] = [part for part in value.split(",") if part.strip()]
+    elif isinstance(value, (tuple, list)):
+        items = list(value)
+    else:
+        items = [value]
+    checked = []
+    for item in items:
+        parsed = spec.range.parse(item, integer=spec.integer)
+        if parsed is None:
+            raise ParameterError(
+                f"{plugin.kind} {plugin.key}: {name}={shown(value)}: {shown(item)} is not "
+                f"{spec.describe()}"
+            )
+        checked.append(parsed)
+    return tuple(checked)
+
+
 def _coerce(plugin: Plugin, name: str, value: Any) -> Any:
-    """Convert a string parameter value to the type of its default."""
+    """Convert a string value of a parameter that is no number to the type of its default."""
     default = plugin.defaults[name]
     if not isinstance(value, str) or isinstance(default, str):
         return value
@@ -207,10 +313,6 @@ def _coerce(plugin: Plugin, name: str, value: Any) -> Any:
             if lowered in ("0", "false", "no", "off"):
                 return False
             raise ValueError(text)
-        if isinstance(default, int):
-            return int(text)
-        if isinstance(default, float):
-            return float(text)
         if isinstance(default, (tuple, list)):
             # elements take the type of the default's elements; names stay text ("01" is not 1)
             parts = [part.strip() for part in text.split(",") if part.strip()]
@@ -221,6 +323,90 @@ def _coerce(plugin: Plugin, name: str, value: Any) -> Any:
             f"{plugin.kind} {plugin.key}: {name}={value!r} is not a valid {type(default).__name__}"
         ) from None
     return _literal(text)
+
+
+def numbers_of(
+    where: str,
+    func: Callable[..., Any],
+    defaults: Mapping[str, Any],
+    ranges: Mapping[str, RangeSpec] | None,
+) -> dict[str, Numeric]:
+    """How each numeric parameter of ``func`` is checked: declared ranges, else every finite value.
+
+    A parameter is numeric when its default is a number (an int is an integer unless annotated
+    ``float``) or a non-empty tuple of numbers. A non-finite default without a declared range
+    allows NaN and ±inf (the plugin evidently takes them).
+
+    Raises
+    ------
+    RegistrationError
+        ``ranges`` names an unknown or non-numeric parameter, or a range is malformed.
+    """
+    declared = dict(ranges or {})
+    unknown = sorted(set(declared) - set(defaults))
+    if unknown:
+        raise RegistrationError(f"{where}: ranges for unknown parameter(s) {', '.join(unknown)}")
+    annotations = {p.name: p.annotation for p in inspect.signature(func).parameters.values()}
+    specs = {}
+    for name, default in defaults.items():
+        kind = _numeric_kind(default, annotations.get(name))
+        if kind is None:
+            if name in declared:
+                raise RegistrationError(
+                    f"{where}: a range for {name}, whose default {default!r} is no number"
+                )
+            continue
+        integer, sequence = kind
+        if name in declared:
+            specs[name] = Numeric(_as_range(declared[name], where, name), integer, sequence, True)
+        else:
+            values = default if sequence else (default,)
+            finite = all(math.isfinite(value) for value in values)
+            specs[name] = Numeric(Range(nonfinite=not finite), integer, sequence)
+    return specs
+
+
+def _numeric_kind(default: Any, annotation: Any) -> tuple[bool, bool] | None:
+    """(integer, sequence) for a numeric default, None for any other."""
+
+    def is_number(value: Any) -> bool:
+        return isinstance(value, numbers.Real) and not isinstance(value, bool)
+
+    if is_number(default):
+        floating = annotation in (float, "float") or not isinstance(default, numbers.Integral)
+        return not floating, False
+    if isinstance(default, (tuple, list)) and default and all(map(is_number, default)):
+        return all(isinstance(value, numbers.Integral) for value in default), True
+    return None
+
+
+def _as_range(spec: Any, where: str, name: str) -> Range:
+    """A declared range: a :class:`Range`, or ``(low, high)``."""
+    if isinstance(spec, Range):
+        return spec
+    if not (
+        isinstance(spec, tuple)
+        and len(spec) == 2
+        and all(isinstance(end, numbers.Real) and not isinstance(end, bool) for end in spec)
+    ):
+        raise RegistrationError(
+            f"{where}: the range of {name} must be (low, high) or a Range, got {spec!r}"
+        )
+    try:
+        return Range(*spec)
+    except ValueError as exc:
+        raise RegistrationError(f"{where}: {name}: {exc}") from None
+
+
+def _check_defaults(plugin: Plugin) -> None:
+    """A default or pinned value outside its range is a registration error."""
+    for name, spec in plugin.numbers.items():
+        try:
+            _number(plugin, name, plugin.fixed.get(name, plugin.defaults[name]), spec)
+        except ParameterError as exc:
+            raise RegistrationError(
+                f"{exc} (the default or pinned value must lie in its range)"
+            ) from None
 
 
 def _coerce_element(element: type, text: str) -> Any:
@@ -271,12 +457,22 @@ class Registry:
         *,
         variants: Mapping[str, Mapping[str, Any]] | None = None,
         choices: Mapping[str, tuple[Any, ...]] | None = None,
+        ranges: Mapping[str, RangeSpec] | None = None,
+        check: ParamCheck | None = None,
         **meta: Any,
     ) -> Callable[[_PluginFunc], _PluginFunc]:
-        """Decorator registering ``func`` under ``name`` (one entry per variant)."""
+        """Decorator registering ``func`` under ``name`` (one entry per variant).
+
+        Raises
+        ------
+        RegistrationError
+            ``ranges`` naming an unknown or non-numeric parameter, or a default or pinned value
+            outside its range.
+        """
 
         def decorator(func: _PluginFunc) -> _PluginFunc:
             defaults = self._defaults_of(name, func)
+            numbers = numbers_of(f"{self.kind} {name}", func, defaults, ranges)
             for variant, fixed in (variants or {DEFAULT_VARIANT: {}}).items():
                 unknown = set(fixed) - set(defaults)
                 if unknown:
@@ -291,6 +487,8 @@ class Registry:
                         dict(fixed),
                         dict(choices or {}),
                         dict(meta),
+                        numbers=numbers,
+                        check=check,
                     )
                 )
             return func
@@ -305,14 +503,18 @@ class Registry:
         fixed: Mapping[str, Any],
         choices: Mapping[str, tuple[Any, ...]],
         given: Mapping[str, Any],
+        *,
+        ranges: Mapping[str, RangeSpec] | None = None,
+        check: ParamCheck | None = None,
     ) -> Plugin:
         """Register one metric variant; unset fields of ``given`` come from the name's default.
 
         Raises
         ------
         RegistrationError
-            Missing direction/kind on a name's first variant, values outside their choices, or
-            a function whose images contradict the kind.
+            Missing direction/kind on a name's first variant, values outside their choices, a
+            function whose images contradict the kind, or ranges that do not fit (see
+            :meth:`register`).
         """
         first = next((p for (n, _), p in self._plugins.items() if n == name), None)
         inherited = asdict(first.info) if first is not None and first.info is not None else {}
@@ -346,6 +548,10 @@ class Registry:
         unknown = set(fixed) - set(defaults)
         if unknown:
             raise RegistrationError(f"{where} pins unknown parameters {sorted(unknown)}")
+        if ranges is None and check is None and first is not None and first.func is func:
+            numbers, check = first.numbers, first.check  # another variant of the same function
+        else:
+            numbers = numbers_of(where, func, defaults, ranges)
         plugin = Plugin(
             self.kind,
             name,
@@ -356,6 +562,8 @@ class Registry:
             dict(choices),
             MappingProxyType(asdict(info)),
             info,
+            numbers=numbers,
+            check=check,
         )
         self._add(plugin)
         return plugin
@@ -377,6 +585,7 @@ class Registry:
         return defaults
 
     def _add(self, plugin: Plugin) -> None:
+        _check_defaults(plugin)
         existing = self._plugins.get((plugin.name, plugin.variant))
         if existing is not None and existing.func is not plugin.func:
             raise FuseBenchError(
@@ -560,13 +769,22 @@ def register_algorithm(
     variants: Mapping[str, Mapping[str, Any]] | None = None,
     choices: Mapping[str, tuple[Any, ...]] | None = None,
     citation: str = "",
+    ranges: Mapping[str, RangeSpec] | None = None,
+    check: ParamCheck | None = None,
 ) -> Callable[[_PluginFunc], _PluginFunc]:
     """Register a fusion algorithm ``func(sources, **params) -> fused``.
 
     ``sources`` is a list of 2-D float64 arrays of one shape (luminance; the harness applies the
     colour policy); the result is a 2-D float array of the same shape.
+
+    ``ranges`` maps numeric parameters to their allowed values, ``(low, high)`` (both included)
+    or a :class:`~fusebench.ranges.Range`; ``check(params)`` checks the bound parameters together
+    and raises :class:`~fusebench.errors.ParameterError`. Both run before the function is called,
+    for :func:`fusebench.fuse`, the CLI and suites alike (see :meth:`Plugin.bind`).
     """
-    return ALGORITHMS.register(name, variants=variants, choices=choices, citation=citation)
+    return ALGORITHMS.register(
+        name, variants=variants, choices=choices, citation=citation, ranges=ranges, check=check
+    )
 
 
 def register_metric(
@@ -583,6 +801,8 @@ def register_metric(
     variants: Mapping[str, Mapping[str, Any]] | None = None,
     choices: Mapping[str, tuple[Any, ...]] | None = None,
     needs: Any = None,
+    ranges: Mapping[str, RangeSpec] | None = None,
+    check: ParamCheck | None = None,
 ) -> Callable[[_PluginFunc], _PluginFunc]:
     """Register a metric; decorators stack to register one function under several variants.
 
@@ -620,6 +840,13 @@ def register_metric(
         Parameter → allowed values.
     needs : optional
         Accepted and ignored (features are taken from the cache by the function itself).
+    ranges : mapping, optional
+        Numeric parameter → allowed values: ``(low, high)``, both included, or a
+        :class:`~fusebench.ranges.Range`. Without one, a numeric parameter takes any finite
+        value (an integer one any int64).
+    check : callable, optional
+        ``check(params)``: checks the bound parameters together (``inner < outer``), raising
+        :class:`~fusebench.errors.ParameterError`.
 
     Raises
     ------
@@ -654,7 +881,9 @@ def register_metric(
             variants.items() if variants else [(variant, pins or {})]
         )
         for each, fixed in registrations:
-            METRICS.add_metric(name, each, func, fixed, choices or {}, given)
+            METRICS.add_metric(
+                name, each, func, fixed, choices or {}, given, ranges=ranges, check=check
+            )
         return func
 
     return decorator
@@ -701,11 +930,20 @@ def register_dataset(
     modalities: tuple[str, ...] = (),
     citation: str = "",
     choices: Mapping[str, tuple[Any, ...]] | None = None,
+    ranges: Mapping[str, RangeSpec] | None = None,
+    check: ParamCheck | None = None,
 ) -> Callable[[_PluginFunc], _PluginFunc]:
-    """Register a dataset ``func(**params) -> iterable of Sample``."""
+    """Register a dataset ``func(**params) -> iterable of Sample``.
+
+    ``ranges`` and ``check`` as for :func:`register_algorithm`. ``check`` is the place for what
+    loading would reject without reading data (unknown image names, a missing folder), so that
+    ``fusebench validate`` finds it.
+    """
     return DATASETS.register(
         name,
         choices=choices,
+        ranges=ranges,
+        check=check,
         has_reference=has_reference,
         modalities=tuple(modalities),
         citation=citation,

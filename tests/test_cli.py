@@ -2,7 +2,6 @@
 
 import argparse
 import json
-import math
 import os
 import re
 import subprocess
@@ -204,7 +203,7 @@ def test_score_of_a_blind_metric_with_parameters(capsys, images):
         (
             "bad parameter value",
             ["fuse", "{a}", "{b}", "-a", "laplacian", "--param", "levels=two"],
-            ["levels='two' is not a valid int"],
+            ["levels='two' is not an integer from 1 to 16"],
         ),
         ("mixed bit depths", ["fuse", "{a}", "{deep}", "-a", "average"], ["differ in data range"]),
         ("one source", ["fuse", "{a}", "-a", "average"], ["at least 2 source images"]),
@@ -304,20 +303,18 @@ def test_building_the_parser_imports_no_heavy_library():
 
 
 @pytest.mark.parametrize(
-    "kind, allow_zero, finite, accepted, rejected, expected",
+    "kind, allow_zero, accepted, rejected, expected",
     [
         (
             int,
             False,
-            False,
             {"1": 1, "12": 12, " 3 ": 3},
-            ["0", "-1", "1.5", "x", ""],
+            ["0", "-1", "1.5", "x", "", "9" * 5000],
             "expected a positive integer",
         ),
         (
             int,
             True,
-            False,
             {"0": 0, "7": 7},
             ["-1", "0.0", "nan"],
             "expected a non-negative integer",
@@ -325,14 +322,12 @@ def test_building_the_parser_imports_no_heavy_library():
         (
             float,
             False,
-            False,
-            {"0.5": 0.5, "2": 2.0, "inf": math.inf},
-            ["0", "-0.1", "nan", "x"],
+            {"0.5": 0.5, "2": 2.0},
+            ["0", "-0.1", "nan", "inf", "1e400", "x"],
             "expected a positive number",
         ),
         (
             float,
-            True,
             True,
             {"0": 0.0, "1.5": 1.5},
             ["-0.5", "inf", "nan", "x"],
@@ -341,9 +336,9 @@ def test_building_the_parser_imports_no_heavy_library():
     ],
 )
 def test_number_accepts_and_rejects_at_the_boundaries(
-    kind, allow_zero, finite, accepted, rejected, expected
+    kind, allow_zero, accepted, rejected, expected
 ):
-    convert = number(kind, allow_zero=allow_zero, finite=finite)
+    convert = number(kind, allow_zero=allow_zero)
     for text, value in accepted.items():
         assert convert(text) == value and type(convert(text)) is kind
     for text in rejected:

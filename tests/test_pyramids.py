@@ -277,8 +277,11 @@ def test_bad_parameters_give_clear_errors():
         fusebench.fuse([image, image], "gradient", base_rule="median")
     with pytest.raises(InputError, match="gradient: a 64×64 image is too small for 6 levels"):
         fusebench.fuse([image, image], "gradient", levels=6)
-    with pytest.raises(ParameterError, match="levels must be a positive integer"):
+    with pytest.raises(ParameterError, match="levels=0 is not an integer from 1 to 16"):
         fusebench.fuse([image, image], "rolp", levels=0)
+    # checked before 2**levels is formed: a huge depth fails at once instead of hanging
+    with pytest.raises(ParameterError, match="levels=99999999999999999999999 is not an integer"):
+        fusebench.fuse([image, image], "laplacian", levels=99999999999999999999999)
     with pytest.raises(UnknownNameError, match="unknown variant 'burt' of algorithm 'rolp'"):
         fusebench.fuse([image, image], "rolp:burt")
     with pytest.raises(ParameterError, match="fixed by the variant"):

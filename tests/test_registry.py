@@ -54,7 +54,7 @@ def test_bind_coerces_strings_to_the_default_type(registry):
         "sizes": (7, 9),
         "names": ("01", "b"),
     }
-    with pytest.raises(ParameterError, match="levels='three' is not a valid int"):
+    with pytest.raises(ParameterError, match="levels='three' is not an integer from"):
         registry.get("blend").bind({"levels": "three"})
 
 

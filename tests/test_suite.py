@@ -85,6 +85,9 @@ def with_settings(text, settings):
     return text.replace('name = "tiny"\n', f'name = "tiny"\n{settings}\n', 1)
 
 
+TIMEOUT_MUST = "[suite] timeout must be a number of seconds > 0 and ≤ 1000000"
+
+
 def problems_of(tmp_path, text, **options):
     return [(p.line, p.message) for p in validate_suite(write_suite(tmp_path, text), **options)]
 
@@ -320,11 +323,14 @@ def test_keep_fused_resolves_to_labels(tmp_path, setting, kept, candidates_kept)
             'keep_fused = "some"',
             '[suite] keep_fused must be "all", "none" or a list of algorithm labels, got \'some\'',
         ),
-        ("timeout = 0", "[suite] timeout must be a positive number of seconds, got 0"),
-        ("timeout = -1.5", "[suite] timeout must be a positive number of seconds, got -1.5"),
-        ('timeout = "10"', "[suite] timeout must be a positive number of seconds, got '10'"),
-        ("timeout = true", "[suite] timeout must be a positive number of seconds, got True"),
-        ("timeout = inf", "[suite] timeout must be a positive number of seconds, got inf"),
+        ("timeout = 0", f"{TIMEOUT_MUST}, got 0"),
+        ("timeout = -1.5", f"{TIMEOUT_MUST}, got -1.5"),
+        ('timeout = "10"', f"{TIMEOUT_MUST}, got '10'"),
+        ("timeout = true", f"{TIMEOUT_MUST}, got True"),
+        ("timeout = inf", f"{TIMEOUT_MUST}, got inf"),
+        ("timeout = nan", f"{TIMEOUT_MUST}, got nan"),
+        # finite, but past what the worker pool can wait for (it overflowed there)
+        ("timeout = 1e300", f"{TIMEOUT_MUST}, got 1e+300"),
         ('output_mode = "raw"', 'output_mode was renamed output ("image" or "raw")'),
         (
             'output = "runs/x"',
@@ -371,7 +377,7 @@ name = "t_suite_blnd"
             5,
             "metric #2 (t_suite_eror): unknown metric 't_suite_eror'; did you mean t_suite_error? ",
         ),
-        (13, "algorithm #1 (t_suite_blend): offset='much' is not a valid float"),
+        (13, "algorithm #1 (t_suite_blend): offset='much' is not a finite number"),
         (
             15,
             "algorithm #2 (t_suite_blnd): unknown algorithm 't_suite_blnd'; did you mean "
@@ -410,7 +416,7 @@ name = "t_suite_blnd"
             r"^algorithm #2 \(t_suite_blend\): unknown parameter\(s\) wieght; "
             r"valid: offset, weight$",
         ),
-        (SUITE + 'offset = "heavy"\n', 14, r"offset='heavy' is not a valid float"),
+        (SUITE + 'offset = "heavy"\n', 14, r"offset='heavy' is not a finite number"),
         (
             SUITE.replace("t_suite_error:double", "t_suite_error:triple"),
             3,

@@ -341,7 +341,7 @@ def test_too_many_levels(algorithm):
     image = textured((40, 70), 1)
     with pytest.raises(InputError, match=r"40×70 image is too small for 5 levels"):
         fusebench.fuse([image, image], algorithm, levels=5)
-    with pytest.raises(ParameterError, match="levels must be a positive integer"):
+    with pytest.raises(ParameterError, match="levels=0 is not an integer from 1 to 16"):
         fusebench.fuse([image, image], algorithm, levels=0)
 
 
@@ -354,10 +354,19 @@ def test_unknown_rule(algorithm):
         fusebench.fuse([image, image], algorithm, base_rule="median")
 
 
-@pytest.mark.parametrize("index", [2, -1, 1.5, True])
-def test_select_bad_index(index):
+@pytest.mark.parametrize(
+    "index, message",
+    [
+        (2, r"select: index must be an integer from 0 to 1 \(one of the 2 sources\), got 2"),
+        # no index of any sample: refused by its declared range, before the sources are seen
+        (-1, r"index=-1 is not an integer from 0 to 255"),
+        (1.5, r"index=1.5 is not an integer from 0 to 255"),
+        (True, r"index=True is not an integer from 0 to 255"),
+    ],
+)
+def test_select_bad_index(index, message):
     image = textured((8, 8), 1)
-    with pytest.raises(ParameterError, match=r"select: index must be an integer from 0 to 1"):
+    with pytest.raises(ParameterError, match=message):
         fusebench.fuse([image, image], "select", index=index)
 
 

@@ -13,6 +13,7 @@ from ..registry import register_algorithm
 
 # Relative gap under which the two largest covariance eigenvalues count as equal.
 EIGENVALUE_TIE = 1e-12
+MAX_SOURCES = 255  # the largest source index ``select`` takes (its call checks the count)
 
 
 @register_algorithm("average", citation="pixel-wise mean, the basic fusion baseline")
@@ -95,7 +96,9 @@ def pca(sources: list[np.ndarray]) -> np.ndarray:
     return np.tensordot(pca_weights(sources), np.stack(sources), axes=1)
 
 
-@register_algorithm("select", citation="copy of one source, a sanity baseline")
+@register_algorithm(
+    "select", citation="copy of one source, a sanity baseline", ranges={"index": (0, MAX_SOURCES)}
+)
 def select(sources: list[np.ndarray], index: int = 0) -> np.ndarray:
     """Copy of source ``index`` (0-based), a sanity baseline.
 

@@ -5,6 +5,11 @@ from __future__ import annotations
 import numbers
 
 from ..errors import InputError, ParameterError
+from ..ranges import Range
+
+MAX_LEVELS = 16  # 2·2^16 pixels per side: deeper than any image, and 2**levels stays cheap
+# the registered range of every algorithm's levels; images set their own limit (check_levels)
+LEVELS_RANGE = {"levels": Range(1, MAX_LEVELS)}
 
 
 def check_levels(shape: tuple[int, ...], levels: int, algorithm: str, coarsest: int = 2) -> None:
@@ -23,6 +28,10 @@ def check_levels(shape: tuple[int, ...], levels: int, algorithm: str, coarsest: 
     """
     if isinstance(levels, bool) or not isinstance(levels, numbers.Integral) or levels < 1:
         raise ParameterError(f"{algorithm}: levels must be a positive integer, got {levels!r}")
+    if levels > MAX_LEVELS:  # before 2**levels, which a huge value would never finish
+        raise ParameterError(
+            f"{algorithm}: levels must be an integer from 1 to {MAX_LEVELS}, got {levels}"
+        )
     smallest = min(shape[:2])
     if smallest < coarsest * 2**levels:
         raise InputError(

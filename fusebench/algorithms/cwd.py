@@ -7,7 +7,11 @@ import numpy as np
 from .._moved import moved_names
 from ..applications.cwd import CLUSTERINGS, COMBINATIONS, PYRAMIDS, WEAPONS, detect_weapon
 from ..errors import InputError
+from ..ranges import SEED, Range
 from ..registry import register_algorithm
+from .common import LEVELS_RANGE
+
+MAX_CLUSTERS = 64  # the clustering keeps a membership per pixel and cluster
 
 
 @register_algorithm(
@@ -17,6 +21,13 @@ from ..registry import register_algorithm
         "pyramid": PYRAMIDS,
         "combine": COMBINATIONS,
         "weapon": WEAPONS,
+    },
+    ranges={
+        **LEVELS_RANGE,
+        "clusters": (2, MAX_CLUSTERS),
+        "m": Range(1, 100, open_low=True),  # the fuzzifier: m → 1 is k-means, large m uniform
+        "threshold_membership": (0, 1),
+        "seed": SEED,
     },
     citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 4; Z. Xue, "
     "R. S. Blum, Concealed weapon detection using color image fusion, "

@@ -26,7 +26,12 @@ from ..applications.enhancement import (
     context_enhancement,
 )
 from ..errors import InputError
+from ..ranges import POSITIVE, Range
 from ..registry import register_algorithm
+from .common import LEVELS_RANGE
+
+MAX_SURROUND = 1000.0  # pixels; the Gaussian's cost grows with it (240 is the widest published)
+MAX_BINS = 2**20  # histogram bins: 16-bit data needs 65536, a million is 8 MB
 
 
 def _visible_infrared(sources: list[np.ndarray], algorithm: str) -> tuple[np.ndarray, np.ndarray]:
@@ -37,7 +42,7 @@ def _visible_infrared(sources: list[np.ndarray], algorithm: str) -> tuple[np.nda
     return sources[0], sources[1]
 
 
-@register_algorithm("context_enhance", citation=LIU_2007)
+@register_algorithm("context_enhance", citation=LIU_2007, ranges=LEVELS_RANGE)
 def context_enhance(sources: list[np.ndarray], levels: int = 4) -> np.ndarray:
     """Context enhancement: the visible image fused with its infrared-brightened copy.
 
@@ -59,7 +64,11 @@ def context_enhance(sources: list[np.ndarray], levels: int = 4) -> np.ndarray:
     return context_enhancement(visible, infrared, levels)
 
 
-@register_algorithm("aindane", citation=TAO_ASARI_2005)
+@register_algorithm(
+    "aindane",
+    citation=TAO_ASARI_2005,
+    ranges={"peak": POSITIVE, "scales": Range(0, MAX_SURROUND, open_low=True)},
+)
 def aindane(
     sources: list[np.ndarray], peak: float = EIGHT_BIT_PEAK, scales: tuple = AINDANE_SCALES
 ) -> np.ndarray:
@@ -84,7 +93,11 @@ def aindane(
     return aindane_enhancement(sources[0], peak, scales)
 
 
-@register_algorithm("histeq", citation="histogram equalisation (skimage.exposure.equalize_hist)")
+@register_algorithm(
+    "histeq",
+    citation="histogram equalisation (skimage.exposure.equalize_hist)",
+    ranges={"peak": POSITIVE, "nbins": (2, MAX_BINS)},
+)
 def histeq(sources: list[np.ndarray], peak: float = EIGHT_BIT_PEAK, nbins: int = 256) -> np.ndarray:
     """Histogram equalisation of the visible image (uses ``sources[0]`` only).
 

@@ -50,7 +50,7 @@ from scipy import ndimage, signal
 
 from ..errors import ParameterError
 from ..registry import register_algorithm
-from .common import check_levels
+from .common import LEVELS_RANGE, check_levels
 from .rules import BASE_RULES, DETAIL_RULES, combine_base, combine_details
 
 LOWPASS_TAPS = np.array([1.0, 4.0, 6.0, 4.0, 1.0]) / 16
@@ -282,6 +282,7 @@ _RULE_CHOICES = {"rule": DETAIL_RULES, "base_rule": BASE_RULES}
 @register_algorithm(
     "laplacian",
     choices=_RULE_CHOICES,
+    ranges=LEVELS_RANGE,
     citation="P. J. Burt, E. H. Adelson, IEEE Trans. Commun. 31(4), 1983",
 )
 def laplacian(sources, levels=4, rule="max-abs", base_rule="mean"):
@@ -292,6 +293,7 @@ def laplacian(sources, levels=4, rule="max-abs", base_rule="mean"):
 @register_algorithm(
     "gradient",
     choices=_RULE_CHOICES,
+    ranges=LEVELS_RANGE,
     citation="P. J. Burt, R. J. Kolczynski, Proc. ICCV 1993, pp. 173-182",
 )
 def gradient(sources, levels=4, rule="max-abs", base_rule="mean"):
@@ -303,6 +305,7 @@ def gradient(sources, levels=4, rule="max-abs", base_rule="mean"):
     "rolp",
     variants={"rockinger": {"select": "ratio"}, "toet": {"select": "ratio-1"}},
     choices={**_RULE_CHOICES, "select": RATIO_SELECTIONS},
+    ranges=LEVELS_RANGE,
     citation="A. Toet, Pattern Recognit. Lett. 9(4), 1989, pp. 245-253",
 )
 def rolp(sources, levels=4, rule="max-abs", base_rule="mean", select="ratio"):

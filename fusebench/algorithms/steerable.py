@@ -32,7 +32,7 @@ import numpy as np
 import pyrtools
 
 from ..registry import register_algorithm
-from .common import check_levels
+from .common import LEVELS_RANGE, check_levels
 from .wavelets import RULE_CHOICES, fuse_bands
 
 ORDER = 3  # 4 orientations, the sp3 filters
@@ -69,6 +69,7 @@ def steerable_pyramid(image: np.ndarray, levels: int, transform: str):
 @register_algorithm(
     "steerable",
     choices={**RULE_CHOICES, "transform": TRANSFORMS},
+    ranges=LEVELS_RANGE,
     variants={"spatial": {"transform": "spatial"}, "frequency": {"transform": "frequency"}},
     citation="E. P. Simoncelli, W. T. Freeman, The steerable pyramid: a flexible "
     "architecture for multi-scale derivative computation, ICIP 1995; "

@@ -44,7 +44,7 @@ import pywt
 
 from ..errors import ParameterError
 from ..registry import register_algorithm
-from .common import check_levels
+from .common import LEVELS_RANGE, check_levels
 from .rules import BASE_RULES, DETAIL_RULES, combine_base, combine_details
 
 RULE_CHOICES = {"rule": DETAIL_RULES, "base_rule": BASE_RULES}
@@ -99,6 +99,7 @@ def _discrete_wavelet(name: str) -> pywt.Wavelet:
 @register_algorithm(
     "dwt",
     choices=RULE_CHOICES,
+    ranges=LEVELS_RANGE,
     citation="H. Li, B. S. Manjunath, S. K. Mitra, Multisensor image fusion using "
     "the wavelet transform, Graphical Models and Image Processing 57(3), 1995",
 )
@@ -226,6 +227,7 @@ def sidwt_reconstruct(bands: Mapping[Hashable, np.ndarray], levels: int) -> np.n
 @register_algorithm(
     "sidwt",
     choices=RULE_CHOICES,
+    ranges=LEVELS_RANGE,
     citation="O. Rockinger, Image sequence fusion using a shift-invariant wavelet "
     "transform, ICIP 1997; Rockinger's fusion toolbox, fuse_sih.m",
 )

@@ -32,6 +32,7 @@ from ..color import is_colour
 from ..datasets.sample import Sample
 from ..errors import FuseBenchError, ParameterError
 from ..images import write_bytes
+from ..ranges import check_timeout
 from ..registry import ALGORITHMS, DATASETS, METRICS, Registry, provider
 from .plan import EXTERNAL, FUSED, Task, build_plan, pending_chunks
 from .provenance import provenance
@@ -143,9 +144,7 @@ def run_suite(
     workers = default_workers() if workers is None else workers
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ParameterError(f"workers must be a positive integer, got {workers!r}")
-    timeout = suite.timeout if timeout is None else timeout
-    if not timeout > 0:
-        raise ParameterError(f"timeout must be a positive number of seconds, got {timeout!r}")
+    timeout = check_timeout(suite.timeout if timeout is None else timeout)
     executor = make_scheduler(scheduler, workers, timeout, address)
     started = time.perf_counter()
     with _RunLock(run_dir), ResultStore(run_dir) as store:

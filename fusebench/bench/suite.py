@@ -9,7 +9,7 @@ A suite file::
     keep_fused = "all"                # fused images written: "all" (the default; samples' own
                                       # candidate images too), "none" or a list of algorithm labels
     timeout = 900                     # seconds per task (fusing one sample with one configuration
-                                      # and scoring it); a positive number, 900 by default
+                                      # and scoring it); > 0 and ≤ 1000000, 900 by default
     plugins = ["my_plugins.py"]       # modules to import first (dotted names, or .py files
                                       # relative to the suite file); workers import them too
     register = false                  # true: register each sample's sources to its first by
@@ -61,7 +61,10 @@ A dataset with a parameter ``root`` reads a folder: ``root`` must name an existi
 :func:`load_suite` (the CLI's ``--root``) replaces it for every such dataset.
 
 Every name and parameter is checked against the registries when the suite is read, so a typo
-fails before any computation. All problems are reported together, each with its line in the file.
+fails before any computation: by :meth:`fusebench.registry.Plugin.bind`, the rule the plugins are
+called with (declared ranges, choices, each plugin's check of its parameters together), so that
+what is valid here is not rejected for its values when the datasets are loaded. All problems are
+reported together, each with its line in the file.
 """
 
 from __future__ import annotations
@@ -70,7 +73,6 @@ import bisect
 import hashlib
 import itertools
 import json
-import math
 import os
 import re
 import sys
@@ -82,6 +84,7 @@ from typing import Any
 from ..color import COLOUR_MODES
 from ..datasets.results import ResultsPattern, parse_pattern, split_static
 from ..errors import FuseBenchError, SuiteError
+from ..ranges import check_timeout
 from ..registry import ALGORITHMS, DATASETS, METRICS, Plugin, Registry, import_plugins
 
 if sys.version_info >= (3, 11):
@@ -374,6 +377,9 @@ def _load(
             return None, [SuiteProblem(None, f"invalid TOML ({exc})")]
         message = TOML_POSITION.sub(f" (column {position[2]})", str(exc))
         return None, [SuiteProblem(int(position[1]), f"invalid TOML: {message}")]
+    except ValueError:  # tomllib converts digits with int(), which refuses thousands of them
+        limit = sys.get_int_max_str_digits()
+        return None, [SuiteProblem(None, f"invalid TOML: an integer of more than {limit} digits")]
     return _Parser(document, text, run_dir, root).parse(
         str(path), path.stem, hashlib.sha256(data).hexdigest()
     )
@@ -446,16 +452,10 @@ class _Parser:
                 f"[suite] run_dir must be a directory path, got {run_dir!r}",
             )
         timeout = settings.get("timeout", DEFAULT_TIMEOUT)
-        if (
-            isinstance(timeout, bool)
-            or not isinstance(timeout, (int, float))
-            or not math.isfinite(timeout)
-            or timeout <= 0
-        ):
-            self.problem(
-                setting_line("timeout"),
-                f"[suite] timeout must be a positive number of seconds, got {timeout!r}",
-            )
+        try:
+            timeout = check_timeout(timeout, "[suite] timeout")
+        except FuseBenchError as exc:
+            self.problem(setting_line("timeout"), str(exc))
         register = settings.get("register", False)
         if not isinstance(register, bool):
             self.problem(
@@ -746,8 +746,8 @@ class _Parser:
                 values[key] = _from_toml(value)
                 tries = [values[key]]
             for candidate in tries:
-                try:
-                    plugin.bind({key: candidate})
+                try:  # each value alone; the plugin's check of them together comes below
+                    plugin.bind({key: candidate}, partial=True)
                 except FuseBenchError as exc:
                     # the entry is named already; drop the plugin prefix the registry adds
                     message = str(exc).removeprefix(f"{plugin.kind} {plugin.key}: ")
@@ -757,9 +757,16 @@ class _Parser:
         if len(self.problems) > before:
             return []
 
-        configs = []
+        configs, rejected = [], set()
         for combination in itertools.product(*grids.values()):
-            bound = plugin.bind({**values, **dict(zip(grids, combination))})
+            try:  # the plugin's check of the values together (inner < outer, a dataset's names)
+                bound = plugin.bind({**values, **dict(zip(grids, combination))})
+            except FuseBenchError as exc:
+                message = str(exc).removeprefix(f"{plugin.kind} {plugin.key}: ")
+                if message not in rejected:  # once, however many grid points it rejects
+                    self.problem(line, f"{where}: {message}")
+                rejected.add(message)
+                continue
             params = {k: bound[k] for k in given if bound[k] != plugin.params[k]}
             if registry is DATASETS and params.get("root"):
                 # absolute, so that workers, reports and exports run elsewhere find the same folder
@@ -777,8 +784,8 @@ class _Parser:
                 text = config_label(label, {k: bound[k] for k in grids})
             configs.append(PluginConfig(text, plugin.name, plugin.variant, params))
         if registry is DATASETS and "root" in plugin.params:
-            self.check_root(bound["root"], where, root_line)
-        return configs
+            self.check_root(plugin.bind(values, partial=True)["root"], where, root_line)
+        return [] if rejected else configs
 
     def check_root(self, root: Any, where: str, line: int | None) -> None:
         if not str(root):

@@ -15,6 +15,7 @@ import fusebench
 
 from ..errors import InputError, ParameterError, SuiteError
 from ..images import read_image, write_bytes
+from ..ranges import Range
 
 EXIT_TASKS_FAILED = 1
 EXIT_USER_ERROR = 2
@@ -67,8 +68,14 @@ def add_command(
     return command
 
 
-def number(kind: type = int, *, allow_zero: bool = False, finite: bool = False):
-    """A converter of option values to positive (or, with ``allow_zero``, non-negative) numbers.
+def number(
+    kind: type = int,
+    *,
+    allow_zero: bool = False,
+    within: Range | None = None,
+    noun: str | None = None,
+):
+    """A converter of option values to finite positive (or non-negative) numbers, or a range.
 
     Parameters
     ----------
@@ -76,8 +83,9 @@ def number(kind: type = int, *, allow_zero: bool = False, finite: bool = False):
         The type of the value: ``"1.5"`` is no integer.
     allow_zero : bool
         Accept 0 as well.
-    finite : bool
-        Reject ``inf`` too (``nan`` is always rejected).
+    within : Range, optional
+        The values allowed instead of the positive ones, described with ``noun`` in the
+        message (:data:`fusebench.ranges.TIMEOUT` for ``--timeout``).
 
     Returns
     -------
@@ -87,19 +95,21 @@ def number(kind: type = int, *, allow_zero: bool = False, finite: bool = False):
         usage), or, when ``option`` is given, :class:`ParameterError` naming it (for a value a
         command converts itself).
     """
-    sign = "non-negative" if allow_zero else "positive"
-    expected = f"expected a {sign} {'integer' if kind is int else 'number'}"
+    integer = kind is int
+    if within is None:
+        within = Range(0, math.inf, open_low=not allow_zero)
+        sign = "non-negative" if allow_zero else "positive"
+        expected = f"expected a {sign} {'integer' if integer else 'number'}"
+    else:
+        expected = f"expected {within.describe(integer=integer, noun=noun)}"
 
     def convert(text: str, option: str | None = None):
-        try:
-            value = kind(text)
-        except ValueError:
-            value = math.nan  # fails every comparison below
-        if not (value >= 0 if allow_zero else value > 0) or (finite and not math.isfinite(value)):
+        value = within.parse(text, integer=integer)
+        if value is None:
             if option is None:
                 raise argparse.ArgumentTypeError(f"{expected}, got {text!r}")
             raise ParameterError(f"{option}: {expected}, got {text!r}")
-        return value
+        return float(value) if kind is float else value
 
     return convert
 

@@ -30,8 +30,9 @@ def add_parser(commands) -> None:
         run,
         "list algorithms, metrics and datasets",
         "List the registered plugins (built-in and third-party) with their variants, parameters "
-        "and defaults; metrics with direction (which is better), kind (reference or blind) and "
-        "range. A plugin is addressed as NAME or NAME:VARIANT.",
+        "and defaults, each with its choices {a|b} or allowed range [low, high]; metrics with "
+        "direction (which is better), kind (reference or blind) and range. A plugin is "
+        "addressed as NAME or NAME:VARIANT.",
     )
     parser.add_argument(
         "kind",
@@ -105,17 +106,20 @@ def _details(plugin: Plugin) -> list[str]:
     if plugin.kind == "dataset":
         details.append("with reference" if meta["has_reference"] else "no reference")
     params = [
-        f"{name}={_cli_value(default)}"
-        + (
-            f" {{{'|'.join(map(_cli_value, plugin.choices[name]))}}}"
-            if name in plugin.choices
-            else ""
-        )
+        f"{name}={_cli_value(default)}" + _allowed(plugin, name)
         for name, default in plugin.params.items()
     ]
     if params:
         details.append("params: " + ", ".join(params))
     return details
+
+
+def _allowed(plugin: Plugin, name: str) -> str:
+    """`` {a|b}`` for a parameter with choices, `` [1, 16]`` for one with a declared range."""
+    if name in plugin.choices:
+        return f" {{{'|'.join(map(_cli_value, plugin.choices[name]))}}}"
+    interval = plugin.param_range(name)
+    return f" {interval}" if interval else ""
 
 
 def _cli_value(value: Any) -> str:

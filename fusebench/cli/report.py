@@ -5,7 +5,10 @@ from __future__ import annotations
 import argparse
 from pathlib import Path
 
+from ..ranges import Range
 from .common import add_command, check_report_format, number, write_output
+
+DIGITS = Range(1, 17)  # significant digits: 17 tell every float64 apart
 
 
 def add_parser(commands) -> None:
@@ -68,7 +71,11 @@ def run(args: argparse.Namespace) -> int:
     """``fusebench report``: a run's report in one format."""
     check_report_format(args.format, args.output)
     # converted here rather than by argparse, so that a bad value is one error line
-    digits = None if args.digits == "full" else number(int)(args.digits, option="--digits")
+    digits = (
+        None
+        if args.digits == "full"
+        else number(int, within=DIGITS)(args.digits, option="--digits")
+    )
     write_report(
         args.run_dir,
         args.format,

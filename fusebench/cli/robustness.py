@@ -79,7 +79,7 @@ def add_parser(commands) -> None:
         help="metrics NAME[:VARIANT]; reference metrics need a dataset with a reference",
     )
     # an infinite shift or scale change means nothing
-    amount = number(float, allow_zero=True, finite=True)
+    amount = number(float, allow_zero=True)
     parser.add_argument(
         "--shifts",
         nargs="+",

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..ranges import TIMEOUT, TIMEOUT_NOUN
 from .common import (
     DEFAULT_SUITE,
     EXIT_TASKS_FAILED,
@@ -78,10 +79,10 @@ def add_parser(commands) -> None:
     )
     parser.add_argument(
         "--timeout",
-        type=number(float),
+        type=number(float, within=TIMEOUT, noun=TIMEOUT_NOUN),
         metavar="SECONDS",
-        help="seconds one task (one sample, one algorithm, its scores) may take; "
-        "default: the suite's timeout (900)",
+        help="seconds one task (one sample, one algorithm, its scores) may take, at most "
+        f"{int(TIMEOUT.high)}; default: the suite's timeout (900)",
     )
     parser.add_argument(
         "--quiet",

@@ -6,6 +6,7 @@ import argparse
 import sys
 from pathlib import Path
 
+from ..ranges import SEED, Range
 from .common import (
     EXIT_TASKS_FAILED,
     add_command,
@@ -15,6 +16,8 @@ from .common import (
     params,
     write_output,
 )
+
+BOOTSTRAP = Range(0, 10**6)  # resamples per metric: a million is minutes, more never ends
 
 
 def add_parser(commands) -> None:
@@ -87,14 +90,14 @@ def add_parser(commands) -> None:
     )
     parser.add_argument(
         "--seed",
-        type=number(int, allow_zero=True),
+        type=number(int, within=SEED),
         default=0,
         metavar="N",
         help="seed of the bootstrap (default 0)",
     )
     parser.add_argument(
         "--bootstrap",
-        type=number(int, allow_zero=True),
+        type=number(int, within=BOOTSTRAP),
         default=1000,
         metavar="N",
         help="bootstrap resamples per metric (default 1000; 0: no intervals)",

@@ -16,8 +16,9 @@ def add_parser(commands) -> None:
         "validate",
         run,
         "check a suite file without running it",
-        "Read a suite and report every problem at once (unknown names, bad parameters, missing "
-        "data folders), each with the line it comes from. Exit code 0 when the suite is valid, "
+        "Read a suite and report every problem at once (unknown names, bad parameters, values "
+        "outside their ranges, missing data folders), each with the line it comes from: what "
+        "'fusebench run' would reject before computing. Exit code 0 when the suite is valid, "
         "2 otherwise.",
     )
     parser.add_argument("suite", type=Path, metavar="SUITE", help="suite file (TOML)")

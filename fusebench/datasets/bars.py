@@ -12,7 +12,7 @@ import numpy as np
 
 from ..errors import ParameterError
 from ..registry import register_dataset
-from .common import DATA_RANGE, quantise, random_stream
+from .common import DATA_RANGE, MAX_SIZE, NOISE, SEED_RANGE, quantise, random_stream
 from .sample import Sample
 
 BACKGROUND = 0.0
@@ -36,6 +36,7 @@ def bar_pair(size: int) -> tuple[np.ndarray, np.ndarray]:
     has_reference=True,
     modalities=("horizontal", "vertical"),
     citation="Z. Liu, PhD thesis, University of Ottawa, 2007, fig. 3.2",
+    ranges={"size": (8, MAX_SIZE), "noise": NOISE, **SEED_RANGE},
 )
 def bars(*, size: int = 128, noise: float = 0.0, seed: int = 0):
     """Toy pair: a horizontal bar (A) and a vertical bar (B); reference = their pointwise maximum.

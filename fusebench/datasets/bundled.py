@@ -14,8 +14,9 @@ are rescaled to 0..255.
 from __future__ import annotations
 
 import functools
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from scipy import ndimage
@@ -81,16 +82,19 @@ BUNDLED_IMAGES: dict[str, Callable[[], np.ndarray]] = {
 """Name → loader of every usable bundled 8-bit image (grey or RGB, uint8)."""
 
 
-@functools.cache
-def bundled_image(name: str) -> np.ndarray:
-    """The bundled image ``name`` as read-only uint8 (cached: suites reuse the same few images)."""
+def _bundled_loader(name: str) -> Callable[[], np.ndarray]:
     try:
-        loader = BUNDLED_IMAGES[name]
+        return BUNDLED_IMAGES[name]
     except KeyError:
         raise UnknownNameError(
             f"unknown bundled image {name!r}; valid: {', '.join(sorted(BUNDLED_IMAGES))}"
         ) from None
-    image = np.asarray(loader())
+
+
+@functools.cache
+def bundled_image(name: str) -> np.ndarray:
+    """The bundled image ``name`` as read-only uint8 (cached: suites reuse the same few images)."""
+    image = np.asarray(_bundled_loader(name)())
     image.setflags(write=False)
     return image
 
@@ -157,13 +161,7 @@ def reference_images(
     """
     names = tuple(str(name) for name in images)
     if folder:
-        files = _folder_files(folder)
-        unknown = [name for name in names if name not in files]
-        if unknown:
-            raise UnknownNameError(
-                f"{folder}: no image named {', '.join(map(repr, unknown))}; "
-                f"valid: {', '.join(files)}"
-            )
+        files = _named_files(names, folder)
         loaded = []
         for name in names or tuple(files):
             image, data_range = read_image(files[name])
@@ -171,6 +169,37 @@ def reference_images(
     else:
         loaded = [(name, bundled_image(name)) for name in names or tuple(default)]
     return [(name, _working_image(image, size, colour)) for name, image in loaded]
+
+
+def _named_files(names: Sequence[str], folder: str) -> dict[str, Path]:
+    """The image files of ``folder``, by stem, every name of ``names`` among them."""
+    files = _folder_files(folder)
+    unknown = [name for name in names if name not in files]
+    if unknown:
+        raise UnknownNameError(
+            f"{folder}: no image named {', '.join(map(repr, unknown))}; valid: {', '.join(files)}"
+        )
+    return files
+
+
+def check_reference_images(params: Mapping[str, Any]) -> None:
+    """What :func:`reference_images` rejects, found without reading an image.
+
+    A dataset's registered check: ``params["images"]`` must name bundled images, or with
+    ``params["folder"]`` images of that folder, which must exist (it is listed, not read).
+
+    Raises
+    ------
+    UnknownNameError, ImageReadError, InputError
+        As :func:`reference_images` would.
+    """
+    names = tuple(str(name) for name in params["images"])
+    folder = params.get("folder", "")
+    if folder:
+        _named_files(names, folder)
+    else:
+        for name in names:
+            _bundled_loader(name)
 
 
 def _working_image(image: np.ndarray, size: int, colour: bool) -> np.ndarray:

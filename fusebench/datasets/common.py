@@ -13,8 +13,15 @@ from scipy import ndimage
 from skimage.transform import resize
 
 from ..errors import ParameterError
+from ..ranges import SEED, Range
 
 DATA_RANGE = 255.0
+MAX_SIZE = 4096  # pixels per side of a generated image: a 4096² float64 image is 128 MB
+MAX_NOISE = 1000.0  # grey levels of noise (standard deviation); 8-bit values are clipped anyway
+# the registered ranges shared by the generated datasets
+WORKING_SIZE = Range(0, MAX_SIZE)  # the working size of bundled or user images; 0 = native
+NOISE = Range(0, MAX_NOISE)
+SEED_RANGE = {"seed": SEED}
 
 
 def random_stream(seed: int, *keys: str) -> np.random.Generator:

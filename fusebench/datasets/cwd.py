@@ -41,10 +41,20 @@ from ..color import luminance
 from ..errors import ParameterError
 from ..registry import register_dataset
 from .bundled import bundled_image
-from .common import DATA_RANGE, fit_to_size, quantise, random_stream, smooth_field, spatial_gaussian
+from .common import (
+    DATA_RANGE,
+    MAX_SIZE,
+    SEED_RANGE,
+    fit_to_size,
+    quantise,
+    random_stream,
+    smooth_field,
+    spatial_gaussian,
+)
 from .sample import Sample
 
 WEAPONS = ("hot", "cold")
+MAX_SCENES = 1000
 HEAD_AXES, HEAD_CENTRE = (0.09, 0.12), 0.22  # (columns, rows) and centre row, of the side
 TORSO_AXES, TORSO_CENTRE = (0.25, 0.45), 0.80
 NECK_HALF_WIDTH = 0.04
@@ -156,6 +166,7 @@ def infrared_band(
     modalities=("visible", "infrared"),
     choices={"weapon": WEAPONS},
     citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 4 (concealed weapon detection)",
+    ranges={"count": (1, MAX_SCENES), "size": (32, MAX_SIZE), **SEED_RANGE},
 )
 def cwd(*, count: int = 4, size: int = 128, seed: int = 0, weapon: str = "hot"):
     """Concealed-weapon scenes: a person whose clothing hides a weapon seen only in infrared.

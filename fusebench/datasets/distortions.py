@@ -57,9 +57,10 @@ import numpy as np
 from PIL import Image
 
 from ..errors import InputError, ParameterError
+from ..ranges import Range
 from ..registry import register_dataset
-from .bundled import reference_images
-from .common import DATA_RANGE, quantise, random_stream, spatial_gaussian
+from .bundled import check_reference_images, reference_images
+from .common import DATA_RANGE, SEED_RANGE, WORKING_SIZE, quantise, random_stream, spatial_gaussian
 from .sample import Sample
 
 DEFAULT_IMAGES = ("camera", "ascent", "astronaut")
@@ -201,6 +202,9 @@ def tune(
     has_reference=True,
     modalities=(),
     citation="Z. Liu, PhD thesis, University of Ottawa, 2007, tables 5.2 and 5.3",
+    # an RMSE above the grey-level range is no distortion of 8-bit values
+    ranges={"size": WORKING_SIZE, "target_rmse": Range(0, DATA_RANGE, open_low=True), **SEED_RANGE},
+    check=check_reference_images,
 )
 def distortions(
     *,

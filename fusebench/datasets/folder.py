@@ -32,8 +32,10 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -201,7 +203,36 @@ def _role_names(sources: tuple[str, ...], names: tuple[str, ...]) -> tuple[str, 
     )
 
 
-@register_dataset("folder", has_reference=False)
+def _patterns(
+    sources: Any, reference: str, mask: str, names: Any
+) -> tuple[tuple[str, ...], tuple[str, ...], list[str], list[_Pattern]]:
+    """The source patterns, their role names, and every pattern's role and parsed form.
+
+    Raises
+    ------
+    ParameterError
+        Fewer than two source patterns, ``names`` of the wrong length, a pattern's syntax.
+    """
+    sources = (sources,) if isinstance(sources, str) else tuple(sources)
+    names = (names,) if isinstance(names, str) else tuple(names)
+    if len(sources) < 2:
+        raise ParameterError(f"folder: sources needs two or more glob patterns, got {sources!r}")
+    names = _role_names(sources, names)
+    syntax: list[str] = []
+    extras = [(role, text) for role, text in (("reference", reference), ("mask", mask)) if text]
+    roles = ["source"] * len(sources) + [role for role, _ in extras]
+    patterns = [_parse(text, syntax) for text in sources + tuple(text for _, text in extras)]
+    if syntax:
+        raise ParameterError("folder: " + "; ".join(syntax))
+    return sources, names, roles, patterns
+
+
+def check_patterns(params: Mapping[str, Any]) -> None:
+    """The patterns and names, checked before the folder is listed (the registered check)."""
+    _patterns(params["sources"], params["reference"], params["mask"], params["names"])
+
+
+@register_dataset("folder", has_reference=False, check=check_patterns)
 def folder(
     *, root: str = "", sources: tuple = (), reference: str = "", mask: str = "", names: tuple = ()
 ):
@@ -253,17 +284,7 @@ def folder(
     """
     if not root:
         raise ParameterError("folder: root is required (the folder holding the images)")
-    sources = (sources,) if isinstance(sources, str) else tuple(sources)
-    names = (names,) if isinstance(names, str) else tuple(names)
-    if len(sources) < 2:
-        raise ParameterError(f"folder: sources needs two or more glob patterns, got {sources!r}")
-    names = _role_names(sources, names)
-    syntax: list[str] = []
-    extras = [(role, text) for role, text in (("reference", reference), ("mask", mask)) if text]
-    roles = ["source"] * len(sources) + [role for role, _ in extras]
-    patterns = [_parse(text, syntax) for text in sources + tuple(text for _, text in extras)]
-    if syntax:
-        raise ParameterError("folder: " + "; ".join(syntax))
+    sources, names, roles, patterns = _patterns(sources, reference, mask, names)
     base = Path(root).expanduser()
     if not base.is_dir():
         raise InputError(f"folder: root {base} does not exist or is not a directory")

@@ -46,12 +46,15 @@ type can still misplace whole types against each other, as pooled real data does
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
+from typing import Any
+
 import numpy as np
 
 from ..errors import ParameterError
 from ..registry import register_dataset
-from .bundled import reference_images
-from .common import DATA_RANGE, random_stream
+from .bundled import check_reference_images, reference_images
+from .common import DATA_RANGE, SEED_RANGE, WORKING_SIZE, random_stream
 from .distortions import DISTORTIONS
 from .sample import Sample
 
@@ -84,7 +87,36 @@ def synthetic_score(distortion: str, level: int, content: float) -> float:
     )
 
 
-@register_dataset("graded_distortions", has_reference=True)
+def check_graded(params: Mapping[str, Any]) -> None:
+    """The distortion types and reference images, checked before any image is made."""
+    distortion_types(params["types"])
+    check_reference_images({**params, "folder": ""})
+
+
+def distortion_types(types: Sequence[Any]) -> tuple[str, ...]:
+    """The distortion types as names; distinct, known and at least one.
+
+    Raises
+    ------
+    ParameterError
+        An unknown or repeated type, or no types.
+    """
+    names = tuple(str(name) for name in types)
+    unknown = [name for name in names if name not in LADDERS]
+    if unknown or not names or len(set(names)) < len(names):
+        raise ParameterError(
+            f"graded_distortions: types must be distinct names from "
+            f"{', '.join(LADDERS)}; got {', '.join(names) or 'none'}"
+        )
+    return names
+
+
+@register_dataset(
+    "graded_distortions",
+    has_reference=True,
+    ranges={"size": WORKING_SIZE, **SEED_RANGE},
+    check=check_graded,
+)
 def graded_distortions(
     *, images: tuple = DEFAULT_IMAGES, size: int = 128, types: tuple = DEFAULT_TYPES, seed: int = 0
 ):
@@ -118,13 +150,7 @@ def graded_distortions(
     ParameterError
         An unknown or repeated type, or no types.
     """
-    types = tuple(str(name) for name in types)
-    unknown = [name for name in types if name not in LADDERS]
-    if unknown or not types or len(set(types)) < len(types):
-        raise ParameterError(
-            f"graded_distortions: types must be distinct names from "
-            f"{', '.join(LADDERS)}; got {', '.join(types) or 'none'}"
-        )
+    types = distortion_types(types)
     for image, reference in reference_images(images, "", size, False, DEFAULT_IMAGES):
         low, span = CONTENT_FACTOR
         content = low + span * random_stream(seed, image, "content").uniform()

@@ -12,7 +12,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import ImageReadError, InputError
+from ..errors import FuseBenchError, ImageReadError, InputError
 from ..registry import DATASETS
 from .sample import Sample
 
@@ -45,14 +45,21 @@ def dataset_info(name: str, **params: Any) -> str:
         Unknown dataset or parameter, or an invalid parameter value (the data is not read then).
     """
     plugin = DATASETS.get(name)
-    bound = plugin.bind(params)
     lines = [f"dataset {plugin.key}: {plugin.description}"]
+    error: FuseBenchError | None = None
+    try:
+        bound = plugin.bind(params)
+    except (InputError, ImageReadError) as exc:  # its check found files missing, unread
+        bound, error = dict(params), exc
     if params:
         lines.append("parameters: " + ", ".join(f"{key}={_text(bound[key])}" for key in params))
-    try:
-        samples = list(plugin.func(**bound))
-    except (InputError, ImageReadError) as exc:
-        problems = _problems(str(exc))
+    if error is None:
+        try:
+            samples = list(plugin.func(**bound))
+        except (InputError, ImageReadError) as exc:
+            error = exc
+    if error is not None:
+        problems = _problems(str(error).removeprefix(f"dataset {plugin.key}: "))
         lines.append("samples: none loaded, the loader rejected the data")
         lines.append(f"problems ({len(problems)}):")
         lines.extend(f"  - {problem}" for problem in problems)

@@ -30,12 +30,23 @@ import numpy as np
 
 from ..color import luminance
 from ..errors import ParameterError
+from ..ranges import Range
 from ..registry import register_dataset
-from .bundled import reference_images
-from .common import DATA_RANGE, quantise, random_stream, smooth_field, spatial_gaussian
+from .bundled import check_reference_images, reference_images
+from .common import (
+    DATA_RANGE,
+    NOISE,
+    SEED_RANGE,
+    WORKING_SIZE,
+    quantise,
+    random_stream,
+    smooth_field,
+    spatial_gaussian,
+)
 from .sample import Sample
 
 DEFAULT_IMAGES = ("camera", "motorcycle", "brick", "rocket")
+MAX_TARGETS = 32  # one image column strip each
 TARGET_HEIGHT = (0.28, 0.42)  # of the image height
 BODY_AXES = (0.16, 0.42)  # semi-axes (columns, rows) of the body, in target heights
 HEAD_RADIUS, HEAD_CENTRE = 0.1, 0.12  # in target heights, the centre below the top: a neck overlap
@@ -123,6 +134,14 @@ def infrared_band(
     modalities=("visible", "infrared"),
     citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 3 (context "
     "enhancement of night-time surveillance imagery)",
+    ranges={
+        "size": WORKING_SIZE,
+        "targets": (1, MAX_TARGETS),
+        "low_light": Range(0, 1, open_low=True),
+        "noise": NOISE,
+        **SEED_RANGE,
+    },
+    check=check_reference_images,
 )
 def irvis(
     *,

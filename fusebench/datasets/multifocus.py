@@ -38,14 +38,26 @@ from skimage.transform import resize
 
 from ..errors import ParameterError
 from ..registry import register_dataset
-from .bundled import motorcycle_disparity, reference_images
-from .common import DATA_RANGE, fit_to_size, quantise, random_stream, smooth_field, spatial_gaussian
+from .bundled import check_reference_images, motorcycle_disparity, reference_images
+from .common import (
+    DATA_RANGE,
+    SEED_RANGE,
+    WORKING_SIZE,
+    fit_to_size,
+    quantise,
+    random_stream,
+    smooth_field,
+    spatial_gaussian,
+)
 from .sample import Sample
 
 MASKS = ("halves", "blobs", "depth")
 BLURS = ("gaussian", "disk")
 DEFAULT_IMAGES = ("camera", "astronaut", "coffee", "ascent")
 BLUR_LEVELS = 8
+# pixels of defocus: a disk of radius r is a (2r + 1)² kernel convolved directly, a Gaussian
+# is separable and cheap
+MAX_SIGMA, MAX_RADIUS = 100.0, 32.0
 BLOB_SMOOTHING = 0.08  # of the shorter side: a few large regions per image
 
 
@@ -143,6 +155,13 @@ def defocus(image: np.ndarray, amount: np.ndarray, blur: str, strength: float) -
     modalities=("focus A", "focus B"),
     choices={"mask": MASKS, "blur": BLURS},
     citation="Z. Liu, PhD thesis, University of Ottawa, 2007 (assessment with a ground truth)",
+    ranges={
+        "size": WORKING_SIZE,
+        "sigma": (0, MAX_SIGMA),
+        "radius": (0, MAX_RADIUS),
+        **SEED_RANGE,
+    },
+    check=check_reference_images,
 )
 def multifocus(
     *,

@@ -74,6 +74,7 @@ import csv
 import io
 import math
 import re
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -541,7 +542,19 @@ def _score(text: str, what: str, where: str, problems: list[str], non_negative: 
     return value
 
 
-@register_dataset("subjective_csv", has_reference=True)
+def check_csv(params: Mapping[str, Any]) -> None:
+    """A CSV file is named, and exists when the root does (the registered check).
+
+    The root itself is the suite's to check (``fusebench validate`` names a missing one).
+    """
+    if not params["file"]:
+        raise ParameterError("subjective_csv: file is required (the CSV, relative to root)")
+    base = Path(params["root"]).expanduser()
+    if params["root"] and base.is_dir() and not (base / params["file"]).is_file():
+        raise InputError(f"subjective_csv {base / params['file']}: no such file")
+
+
+@register_dataset("subjective_csv", has_reference=True, check=check_csv)
 def subjective_csv(*, root: str = "", file: str = "scores.csv"):
     """Distorted images with subjective scores listed in a CSV (distorted, reference, score[, std]).
 

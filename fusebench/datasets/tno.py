@@ -61,8 +61,10 @@ from __future__ import annotations
 
 import os
 import re
+from collections.abc import Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -151,12 +153,20 @@ class _Scene:
         return self.path + ("" if entry.frame is None else f"/{entry.frame}")
 
 
+def check_selection(params: Mapping[str, Any]) -> None:
+    """Systems, bands and frames, checked before the archive is read (the registered check)."""
+    _systems(params["systems"])
+    _bands(params["bands"])
+    _frames(params["frames"])
+
+
 @register_dataset(
     "tno",
     has_reference=False,
     modalities=BANDS,
     citation='A. Toet, "TNO Image Fusion Dataset", figshare, 2014, '
     "https://doi.org/10.6084/m9.figshare.1008029",
+    check=check_selection,
 )
 def tno(
     *,

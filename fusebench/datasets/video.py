@@ -25,8 +25,17 @@ import numpy as np
 from scipy.ndimage import map_coordinates
 
 from ..errors import ParameterError
+from ..ranges import Range
 from ..registry import register_dataset
-from .common import DATA_RANGE, quantise, random_stream, smooth_field, spatial_gaussian
+from .common import (
+    DATA_RANGE,
+    MAX_SIZE,
+    SEED_RANGE,
+    quantise,
+    random_stream,
+    smooth_field,
+    spatial_gaussian,
+)
 from .irvis import BODY_AXES, HEAD_CENTRE, HEAD_RADIUS
 from .sample import Sample
 
@@ -35,6 +44,9 @@ PATH_COLUMNS = (0.22, 0.72)  # first and last figure centre column, of the image
 PATH_TOPS = (0.22, 0.36)  # first and last head-top row, of the image size
 BACKGROUND, VARIATION, BODY, HEAD = 70.0, 25.0, 200.0, 215.0
 IR_BLUR, IR_NOISE, EO_NOISE, EO_TEXTURE = 1.0, 2.0, 3.0, 25.0
+MAX_FRAMES = 1000
+MAX_SCALE = 10.0  # EO → IR magnification k; the figure must stay in view
+MAX_SHIFT = float(MAX_SIZE)  # pixels of Δx, Δy
 
 
 def _soft_ellipse(shape, centre, axes):
@@ -133,6 +145,14 @@ def video_sequence(
     modalities=("visible", "infrared"),
     citation="Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 2 (IR/visible "
     "image registration from a moving person's head-top)",
+    ranges={
+        "frames": (2, MAX_FRAMES),
+        "size": (32, MAX_SIZE),
+        "scale": Range(0, MAX_SCALE, open_low=True),
+        "dx": (-MAX_SHIFT, MAX_SHIFT),
+        "dy": (-MAX_SHIFT, MAX_SHIFT),
+        **SEED_RANGE,
+    },
 )
 def video(
     *,

@@ -65,6 +65,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import ParameterError
+from ..ranges import POSITIVE
 from ..registry import register_metric
 from .common import row_blocks
 from .features import FeatureCache
@@ -505,6 +506,7 @@ def qabf(fused: np.ndarray, sources: Sequence[np.ndarray], features: FeatureCach
     variant="hong2007",
     range=(0.0, hong2007_implementation().supremum()),
     citation=f"{XYDEAS_2000}; {VIFB_2020}",
+    ranges={"intensity_scale": POSITIVE},
     summary="VIFB's metricsQabf.m: zero-padded flipped Sobel, unwrapped orientation "
     "agreement, G = 255·g_F where the strengths tie",
 )

@@ -18,11 +18,13 @@ from __future__ import annotations
 
 import functools
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from ..errors import ParameterError
+from ..ranges import Range
 from ..registry import register_metric
 from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI
@@ -279,6 +281,15 @@ def tsallis_information(
     return float((1.0 - total) / (1.0 - q))
 
 
+MAX_TSALLIS_ORDER = 10.0  # p**q of the histogram cells underflows to 0 long before
+
+
+def check_order(params: Mapping[str, Any]) -> None:
+    """Tsallis' order q = 1 divides by 0 (it is Shannon's limit): rejected before scoring."""
+    if params["q"] == 1:
+        raise ParameterError("q must differ from 1")
+
+
 @register_metric(
     "te",
     kind="blind",
@@ -286,6 +297,8 @@ def tsallis_information(
     range=(0.0, math.inf),
     citation=CVEJIC_2006,
     summary="Cvejic's Tsallis MI Σ_S I_q(S,F), q = 1.85, 256-bin histograms over [0, data_range]",
+    ranges={"q": Range(0, MAX_TSALLIS_ORDER, open_low=True)},
+    check=check_order,
 )
 def te(
     fused: np.ndarray,
@@ -747,6 +760,14 @@ def _entropy_terms(p: np.ndarray) -> np.ndarray:
 
 
 LOOKUP_WINDOW = 3  # binary 3 × 3 windows have 2⁹ patterns: FMI by table look-up
+# every window position costs O(w² log w): 9 × 9 takes ~8× the 3 × 3 default's time
+MAX_FMI_WINDOW = 15
+
+
+def check_window(params: Mapping[str, Any]) -> None:
+    """Fast-FMI's window is centred: its size must be odd (checked before scoring)."""
+    if params["window"] % 2 == 0:
+        raise ParameterError(f"window must be odd, got {params['window']}")
 
 
 @functools.cache
@@ -847,6 +868,8 @@ def _fmi(
     range=(0.0, 1.0),
     citation=HAGHIGHAT_2014,
     choices={"feature": FMI_FEATURES},
+    ranges={"window": (1, MAX_FMI_WINDOW)},
+    check=check_window,
     summary="Haghighat's Fast-FMI: mean over w×w windows of the sources' mean "
     "normalised feature MI with the fused image (pixels by default)",
 )

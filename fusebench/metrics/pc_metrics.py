@@ -713,6 +713,7 @@ TOOLBOX_QP = {"preset": "liu2007", "lowpass_grid": "toolbox", "threshold": FEATU
     range=(-1.0, 1.0),
     citation=ZHAO_2007,
     choices={"preset": tuple(PRESETS), "lowpass_grid": LOWPASS_GRIDS},
+    ranges={"threshold": (0, 1)},  # phase congruency lies in [0, 1]
 )
 def pblind_prime(
     fused: np.ndarray,

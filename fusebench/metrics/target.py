@@ -20,10 +20,13 @@ Both are ``kind="target"`` metrics: the harness supplies ``target_mask``.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from typing import Any
+
 import numpy as np
 from scipy import ndimage
 
-from ..errors import InputError
+from ..errors import InputError, ParameterError
 from ..registry import register_metric
 from .common import LIU_2007_THESIS
 from .structural import ssim_map, window_statistics
@@ -35,8 +38,26 @@ def _check_mask(target_mask: np.ndarray) -> None:
         raise InputError("the target mask is empty: there is no target to measure")
 
 
+MAX_RING = 1000  # pixels; each is one dilation of the whole mask
+MAX_SOURCE_INDEX = 255
+
+
+def check_ring(params: Mapping[str, Any]) -> None:
+    """``target_contrast``'s ring needs ``inner < outer`` (checked before any scoring)."""
+    if not params["inner"] < params["outer"]:
+        raise ParameterError(
+            f"need inner < outer, got inner={params['inner']}, outer={params['outer']}"
+        )
+
+
 @register_metric(
-    "target_contrast", direction="higher", kind="target", range=(0.0, 1.0), citation=LIU_2007_THESIS
+    "target_contrast",
+    direction="higher",
+    kind="target",
+    range=(0.0, 1.0),
+    citation=LIU_2007_THESIS,
+    ranges={"inner": (0, MAX_RING - 1), "outer": (1, MAX_RING)},
+    check=check_ring,
 )
 def target_contrast(
     fused: np.ndarray, target_mask: np.ndarray, data_range: float, inner: int = 3, outer: int = 10
@@ -83,6 +104,7 @@ def target_contrast(
     kind="target",
     range=(-1.0, 1.0),
     citation=LIU_2007_THESIS,
+    ranges={"source": (0, MAX_SOURCE_INDEX)},  # its call checks the number of sources
 )
 def background_ssim(
     fused: np.ndarray,

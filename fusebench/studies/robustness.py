@@ -43,11 +43,15 @@ from scipy import ndimage
 from ..api import load_dataset
 from ..datasets.sample import Sample
 from ..errors import FuseBenchError, InputError, ParameterError
+from ..ranges import Range
 from ..registry import DATASETS, METRICS, register_dataset
 
 DEFAULT_SHIFTS = (0.0, 1.0, 2.0, 3.0, 4.0)
 DEFAULT_SCALES = (0.0, 0.01, 0.02, 0.03)
 AUTOMATIC_MARGIN = -1
+MAX_SHIFT = 1000.0  # pixels; beyond the image the second source is its border pixels only
+MAX_SCALE_CHANGE = 10.0  # s of the magnification 1 + s, which must stay positive
+MAX_MARGIN = 10000  # pixels cropped per side
 COLUMNS = ["dataset", "sample", "shift", "scale", "algorithm", "metric", "value"]
 _CONDITION = re.compile(r"^(?P<pair>.*)@shift=(?P<shift>[^,]+),scale=(?P<scale>[^,]+)$")
 
@@ -161,12 +165,40 @@ def _base_dataset(base: str | Mapping[str, Any]) -> tuple[str, dict[str, Any]]:
     return name, params
 
 
+def _levels(shifts: Sequence[Any], scales: Sequence[Any]) -> tuple[tuple[float, ...], ...]:
+    """The shifts and scale changes as floats; neither empty, none repeated."""
+    shifts, scales = tuple(map(float, shifts)), tuple(map(float, scales))
+    for label, levels in (("shifts", shifts), ("scales", scales)):
+        if not levels:
+            raise ParameterError(f"misregistered: {label} is empty")
+        repeated = [level for index, level in enumerate(levels) if level in levels[:index]]
+        if repeated:  # a repeated level would count twice in the means
+            raise ParameterError(f"misregistered: {label}: {repeated[0]:g} given more than once")
+    return shifts, scales
+
+
+def check_conditions(params: Mapping[str, Any]) -> None:
+    """The base dataset with its parameters and the conditions, checked before loading it.
+
+    The registered check: the base's parameters are bound as loading it binds them.
+    """
+    name, base_params = _base_dataset(params["base"])
+    DATASETS.get(name).bind(base_params)
+    _levels(params["shifts"], params["scales"])
+
+
 @register_dataset(
     "misregistered",
     has_reference=False,
     modalities=("registered", "misregistered"),
     citation="Z. Liu, PhD thesis, University of Ottawa, 2007 (misregistration "
     "robustness of fusion metrics)",
+    ranges={
+        "shifts": (-MAX_SHIFT, MAX_SHIFT),
+        "scales": Range(-1, MAX_SCALE_CHANGE, open_low=True),
+        "margin": (AUTOMATIC_MARGIN, MAX_MARGIN),
+    },
+    check=check_conditions,
 )
 def misregistered(
     base: str = "",
@@ -208,13 +240,7 @@ def misregistered(
         or a pair with fewer than two sources.
     """
     name, params = _base_dataset(base)
-    shifts, scales = tuple(map(float, shifts)), tuple(map(float, scales))
-    for label, levels in (("shifts", shifts), ("scales", scales)):
-        if not levels:
-            raise ParameterError(f"misregistered: {label} is empty")
-        repeated = [level for index, level in enumerate(levels) if level in levels[:index]]
-        if repeated:  # a repeated level would count twice in the means
-            raise ParameterError(f"misregistered: {label}: {repeated[0]:g} given more than once")
+    shifts, scales = _levels(shifts, scales)
     if margin < AUTOMATIC_MARGIN:
         raise ParameterError(f"misregistered: margin must be ≥ 0 (or -1, automatic), got {margin}")
     pairs = _selected(load_dataset(name, **params), samples, name)

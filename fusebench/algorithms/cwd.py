@@ -30,7 +30,11 @@ from ..applications.cwd import (
     detect_weapon,
 )
 from ..errors import InputError
+from ..ranges import SEED, Range
 from ..registry import register_algorithm
+from .common import LEVELS_RANGE
+
+MAX_CLUSTERS = 64  # the clustering keeps a membership per pixel and cluster
 
 CHOICES = {
     "clustering": CLUSTERINGS,
@@ -42,6 +46,13 @@ CITATION = (
     "Z. Liu, PhD thesis, University of Ottawa, 2007, ch. 4; Z. Xue, R. S. Blum, Concealed "
     "weapon detection using color image fusion, Proc. Fusion 2003"
 )
+RANGES = {
+    **LEVELS_RANGE,
+    "clusters": (2, MAX_CLUSTERS),
+    "m": Range(1, 100, open_low=True),  # the fuzzifier: m → 1 is k-means, large m uniform
+    "threshold_membership": (0, 1),
+    "seed": SEED,
+}
 
 
 def _detection(sources: list[np.ndarray], name: str, **params: Any) -> Detection:
@@ -53,7 +64,7 @@ def _detection(sources: list[np.ndarray], name: str, **params: Any) -> Detection
     return detect_weapon(sources[0], sources[1], **params)
 
 
-@register_algorithm("cwd", choices=CHOICES, citation=CITATION)
+@register_algorithm("cwd", choices=CHOICES, ranges=RANGES, citation=CITATION)
 def cwd(
     sources: list[np.ndarray],
     clusters: int = 8,
@@ -95,7 +106,7 @@ def cwd(
     ).mosaic
 
 
-@register_algorithm("cwd_detection", choices=CHOICES, citation=CITATION)
+@register_algorithm("cwd_detection", choices=CHOICES, ranges=RANGES, citation=CITATION)
 def cwd_detection(
     sources: list[np.ndarray],
     clusters: int = 8,

@@ -35,6 +35,7 @@ from ..color import is_colour
 from ..datasets.sample import Sample
 from ..errors import FuseBenchError, OutputError, ParameterError, writing
 from ..images import write_bytes
+from ..ranges import check_timeout
 from ..registry import ALGORITHMS, DATASETS, METRICS, Registry, provider
 from .plan import (
     EXTERNAL,
@@ -168,9 +169,7 @@ def run_suite(
     workers = default_workers() if workers is None else workers
     if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
         raise ParameterError(f"workers must be a positive integer, got {workers!r}")
-    timeout = suite.timeout if timeout is None else timeout
-    if not timeout > 0:
-        raise ParameterError(f"timeout must be a positive number of seconds, got {timeout!r}")
+    timeout = check_timeout(suite.timeout if timeout is None else timeout)
     forced = recompute_option(recompute)
     executor = make_scheduler(scheduler, workers, timeout, address)
     started = time.perf_counter()

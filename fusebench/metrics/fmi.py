@@ -10,7 +10,8 @@ default, the edge feature, scored per channel.
 from __future__ import annotations
 
 import functools
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -246,6 +247,14 @@ def _entropy_terms(p: np.ndarray) -> np.ndarray:
 
 
 LOOKUP_WINDOW = 3  # binary 3 × 3 windows have 2⁹ patterns: FMI by table look-up
+# every window position costs O(w² log w): 9 × 9 takes ~8× the 3 × 3 default's time
+MAX_FMI_WINDOW = 15
+
+
+def check_window(params: Mapping[str, Any]) -> None:
+    """Fast-FMI's window is centred: its size must be odd (checked before scoring)."""
+    if params["window"] % 2 == 0:
+        raise ParameterError(f"window must be odd, got {params['window']}")
 
 
 @functools.cache
@@ -346,6 +355,8 @@ def _fmi(
     range=(0.0, 1.0),
     citation=HAGHIGHAT_2014,
     choices={"feature": FMI_FEATURES},
+    ranges={"window": (1, MAX_FMI_WINDOW)},
+    check=check_window,
     summary="Haghighat's Fast-FMI: mean over w×w windows of the sources' mean "
     "normalised feature MI with the fused image (pixels by default)",
 )

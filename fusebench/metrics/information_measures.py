@@ -17,11 +17,13 @@ fused image with grey sources is scored by its first channel only.
 from __future__ import annotations
 
 import math
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
 from ..errors import ParameterError
+from ..ranges import Range
 from ..registry import register_metric
 from .features import FeatureCache
 from .gradient import LIU_2012_TPAMI
@@ -235,6 +237,15 @@ def tsallis_information(
     return float((1.0 - total) / (1.0 - q))
 
 
+MAX_TSALLIS_ORDER = 10.0  # p**q of the histogram cells underflows to 0 long before
+
+
+def check_order(params: Mapping[str, Any]) -> None:
+    """Tsallis' order q = 1 divides by 0 (it is Shannon's limit): rejected before scoring."""
+    if params["q"] == 1:
+        raise ParameterError("q must differ from 1")
+
+
 @register_metric(
     "te",
     kind="blind",
@@ -242,6 +253,8 @@ def tsallis_information(
     range=(0.0, math.inf),
     citation=CVEJIC_2006,
     summary="Cvejic's Tsallis MI Σ_S I_q(S,F), q = 1.85, 256-bin histograms over [0, data_range]",
+    ranges={"q": Range(0, MAX_TSALLIS_ORDER, open_low=True)},
+    check=check_order,
 )
 def te(
     fused: np.ndarray,

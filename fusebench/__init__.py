@@ -11,7 +11,15 @@
 import importlib
 from importlib import metadata
 
-from .api import fuse, list_algorithms, list_datasets, list_metrics, load_dataset, score
+from .api import (
+    fuse,
+    list_algorithms,
+    list_datasets,
+    list_metrics,
+    load_dataset,
+    score,
+    score_many,
+)
 from .datasets.results import load_results
 from .datasets.sample import Sample
 from .errors import (
@@ -23,6 +31,7 @@ from .errors import (
     UnknownNameError,
 )
 from .images import read_image, write_image
+from .metrics.features import FeatureCache
 from .metrics.phase_congruency import phase_congruency
 from .registry import register_algorithm, register_dataset, register_metric
 
@@ -49,6 +58,7 @@ def __getattr__(name: str):
 
 __all__ = [
     "Detection",
+    "FeatureCache",
     "accuracy_reliability",
     "detect_weapon",
     "FuseBenchError",
@@ -71,5 +81,6 @@ __all__ = [
     "register_dataset",
     "register_metric",
     "score",
+    "score_many",
     "write_image",
 ]

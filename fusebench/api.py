@@ -1,8 +1,8 @@
-"""The public functions: fuse, score, and the registry listings."""
+"""The public functions: fuse, score, score_many, and the registry listings."""
 
 from __future__ import annotations
 
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from functools import partial
 from typing import TYPE_CHECKING, Any
 
@@ -16,8 +16,8 @@ from .color import (
     matlab_grey,
     with_chroma_of,
 )
-from .errors import FuseBenchError, InputError, RegistrationError
-from .images import check_image, check_sources
+from .errors import FuseBenchError, InputError, ParameterError, RegistrationError
+from .images import check_data_range, check_image, check_output_mode, check_sources, output_image
 from .metrics.features import FeatureCache
 from .registry import ALGORITHMS, DATASETS, METRICS, MetricInfo, Plugin
 
@@ -26,7 +26,13 @@ if TYPE_CHECKING:  # importing fusebench.datasets loads every built-in dataset: 
 
 
 def fuse(
-    sources: Sequence[np.ndarray], algorithm: str, *, variant: str | None = None, **params: Any
+    sources: Sequence[np.ndarray],
+    algorithm: str,
+    *,
+    variant: str | None = None,
+    output: str = "raw",
+    data_range: float = 255,
+    **params: Any,
 ) -> np.ndarray:
     """Fuse registered source images with a fusion algorithm.
 
@@ -38,17 +44,55 @@ def fuse(
         Registered name, optionally ``"name:variant"`` (see :func:`list_algorithms`).
     variant : str, optional
         Variant, instead of the ``name:variant`` form.
+    output : {"raw", "image"}
+        What to return (docs/conventions.md, "Fused output"):
+
+        ``"raw"`` (default)
+            The algorithm's float64 array as computed: it may leave ``[0, data_range]`` and hold
+            fractions.
+        ``"image"``
+            What a suite's metrics see with its default ``output = "image"``, and what
+            ``fusebench fuse`` writes: clipped to ``[0, data_range]`` and, for integer ranges,
+            rounded (:func:`fusebench.images.output_image`). Score this to get a suite's numbers.
+
+        The default stays ``"raw"``: code written before the option gets the numbers it always
+        got, and "image" needs the sources' ``data_range``, which a default could only guess (255
+        would ruin 16-bit and [0, 1] float images).
+    data_range : float
+        The sources' range (255, 65535 or 1.0; a sample's ``data_range``), for
+        ``output="image"``; ignored for ``"raw"``.
     **params
         Algorithm parameters (e.g. ``levels=4``, ``rule="max-abs"``).
 
     Returns
     -------
     ndarray of float64
-        The raw fused image: (H, W), or (H, W, 3) when a source is colour — the luminance of all
+        The fused image: (H, W), or (H, W, 3) when a source is colour — the luminance of all
         sources is fused and the colour sources' chrominance restored (averaged if several).
+
+    Raises
+    ------
+    InputError
+        Invalid sources, ``output`` not "raw" or "image", or a ``data_range`` that is not positive.
+    FuseBenchError
+        The algorithm returned the wrong shape or NaN/Inf values.
+
+    Examples
+    --------
+    >>> import fusebench
+    >>> pair = fusebench.load_dataset("bars", size=32)[0]
+    >>> raw = fusebench.fuse(pair.sources, "laplacian", levels=3)
+    >>> image = fusebench.fuse(
+    ...     pair.sources, "laplacian", levels=3, output="image", data_range=pair.data_range
+    ... )
+    >>> bool(raw.min() < 0), float(image.min()), bool((image == image.round()).all())
+    (True, 0.0, True)
     """
     plugin = ALGORITHMS.get(algorithm, variant)
     kwargs = plugin.bind(params)
+    check_output_mode(output)
+    if output == "image":
+        check_data_range(data_range)
     checked = check_sources(sources)
     fused_y = np.asarray(plugin.func([luminance(s) for s in checked], **kwargs), dtype=np.float64)
     expected = checked[0].shape[:2]
@@ -58,7 +102,7 @@ def fuse(
         )
     if not np.all(np.isfinite(fused_y)):
         raise FuseBenchError(f"algorithm {plugin.key} produced NaN/Inf values")
-    return with_chroma_of(fused_y, checked)
+    return output_image(with_chroma_of(fused_y, checked), data_range, output)
 
 
 def score(
@@ -70,7 +114,7 @@ def score(
     target_mask: np.ndarray | None = None,
     data_range: float = 255,
     variant: str | None = None,
-    features: Any = None,
+    features: FeatureCache | None = None,
     colour: str = "luminance",
     **params: Any,
 ) -> float:
@@ -81,7 +125,8 @@ def score(
     metric : str
         Registered name, optionally ``"name:variant"`` (see :func:`list_metrics`).
     fused : ndarray
-        The fused image, (H, W) or (H, W, 3).
+        The fused image, (H, W) or (H, W, 3), scored as given: pass ``fuse(..., output="image",
+        data_range=...)`` for the numbers a suite gives with its default ``output = "image"``.
     sources : sequence of ndarray, optional
         The source images; required by blind metrics.
     reference : ndarray, optional
@@ -133,8 +178,7 @@ def score(
     plugin = METRICS.get(metric, variant)
     kwargs = plugin.bind(params)
     check_colour_mode(colour)
-    if not (np.isfinite(data_range) and data_range > 0):
-        raise InputError(f"data_range must be positive, got {data_range!r}")
+    check_data_range(data_range)
     fused = check_image(fused, "fused image")
     features = features if features is not None else FeatureCache()
     info = _metric_info(plugin)
@@ -196,6 +240,100 @@ def score(
         )
     # MATLAB's mean(g) of the channel scores: summed in order, divided by their count
     return values[0] if len(values) == 1 else sum(values) / len(values)
+
+
+def score_many(
+    metrics: Sequence[str],
+    fused: np.ndarray,
+    *,
+    sources: Sequence[np.ndarray] | None = None,
+    reference: np.ndarray | None = None,
+    target_mask: np.ndarray | None = None,
+    data_range: float = 255,
+    features: FeatureCache | None = None,
+    colour: str = "luminance",
+    params: Mapping[str, Mapping[str, Any]] | None = None,
+) -> dict[str, float]:
+    """Score one fused image with several metrics, sharing one feature cache between them.
+
+    Each value equals :func:`score` of that metric alone; the sources' and the fused image's
+    features (gradients, phase congruency, colour views) are computed once for all of them.
+
+    Parameters
+    ----------
+    metrics : sequence of str
+        Registered names, ``"name"`` or ``"name:variant"``, each listed once.
+    fused, sources, reference, target_mask, data_range, colour
+        As for :func:`score`.
+    features : FeatureCache, optional
+        The cache to share (and keep for further calls, e.g. other fused images of the same
+        sources). Default: a fresh one for this call.
+    params : mapping, optional
+        Parameters per metric, keyed as the metric is written in ``metrics``
+        (``{"te": {"q": 1.5}}``).
+
+    Returns
+    -------
+    dict of str to float
+        Metric, as written in ``metrics`` → value, in the order of ``metrics``.
+
+    Raises
+    ------
+    ParameterError
+        ``metrics`` is a single string, lists a metric twice, or ``params`` names a metric it
+        does not list.
+    UnknownNameError, InputError
+        As :func:`score` raises them; every name and parameter is checked before any metric runs.
+
+    Examples
+    --------
+    >>> import fusebench
+    >>> pair = fusebench.load_dataset("bars", size=32)[0]
+    >>> fused = fusebench.fuse(
+    ...     pair.sources, "laplacian", levels=3, output="image", data_range=pair.data_range
+    ... )
+    >>> scores = fusebench.score_many(
+    ...     ["rmse", "ssim", "qabf", "te"],
+    ...     fused,
+    ...     sources=pair.sources,
+    ...     reference=pair.reference,
+    ...     data_range=pair.data_range,
+    ...     params={"te": {"q": 1.5}},
+    ... )
+    >>> {label: round(value, 4) for label, value in scores.items()}
+    {'rmse': 16.3502, 'ssim': 0.9709, 'qabf': 0.7639, 'te': 0.6207}
+    >>> scores["rmse"] == fusebench.score("rmse", fused, reference=pair.reference)
+    True
+    """
+    if isinstance(metrics, str):
+        raise ParameterError(f"metrics must be a list of metric names, not the string {metrics!r}")
+    labels = list(metrics)
+    repeated = sorted({label for label in labels if labels.count(label) > 1})
+    if repeated:
+        raise ParameterError(f"metrics lists {', '.join(map(repr, repeated))} more than once")
+    given = dict(params or {})
+    stray = [label for label in given if label not in labels]
+    if stray:
+        raise ParameterError(
+            f"params names {', '.join(map(repr, stray))}, which metrics does not list"
+        )
+    for label in labels:  # a typo fails before anything is computed
+        METRICS.get(label).bind(dict(given.get(label, {})))
+    features = features if features is not None else FeatureCache()
+    return {
+        label: score(
+            label,
+            fused,
+            sources=sources,
+            reference=reference,
+            target_mask=target_mask,
+            data_range=data_range,
+            features=features,
+            colour=colour,
+            **given.get(label, {}),
+        )
+        for label in labels
+    }
 
 
 def _channel_view(features: FeatureCache, image: np.ndarray, index: int) -> np.ndarray:

@@ -24,6 +24,8 @@ SUPPORTED_SUFFIXES = (".png", ".bmp", ".jpg", ".jpeg", ".tif", ".tiff")
 # larger header is refused before its pixels are decoded (FUSEBENCH_MAX_PIXELS overrides it)
 DEFAULT_MAX_PIXELS = 100_000_000
 INTEGER_RANGES = {255: np.uint8, 65535: np.uint16}
+# what metrics see of a fused array: the image a file would hold, or the array as computed
+OUTPUT_MODES = ("image", "raw")
 
 
 def read_image(path: str | os.PathLike, *, keep_channels: bool = False) -> tuple[np.ndarray, float]:
@@ -329,15 +331,34 @@ def is_integer_range(data_range: float) -> bool:
     return data_range in INTEGER_RANGES
 
 
+def check_data_range(data_range: float) -> None:
+    """Raise :class:`InputError` unless ``data_range`` is a positive finite number."""
+    if not (np.isfinite(data_range) and data_range > 0):
+        raise InputError(f"data_range must be positive, got {data_range!r}")
+
+
+def check_output_mode(output: str) -> None:
+    """Raise :class:`InputError` unless ``output`` is one of :data:`OUTPUT_MODES`."""
+    if output not in OUTPUT_MODES:
+        raise InputError(f"output must be 'image' or 'raw', not {output!r}")
+
+
 def output_image(fused: np.ndarray, data_range: float, output: str = "image") -> np.ndarray:
     """What the metrics see of a raw fused array (docs/conventions.md, "Fused output").
 
-    ``output="image"`` clips to ``[0, data_range]`` and, for integer ranges, rounds; ``"raw"``
-    returns the array unchanged.
+    The one rule suites (``output`` of ``[suite]``), :func:`fusebench.fuse` and ``fusebench fuse``
+    apply. ``output="image"`` clips to ``[0, data_range]`` and, for integer ranges, rounds: what
+    a saved file holds. ``"raw"`` returns the array unchanged.
+
+    Examples
+    --------
+    >>> output_image(np.array([-3.0, 7.4, 300.0]), 255).tolist()
+    [0.0, 7.0, 255.0]
+    >>> output_image(np.array([-0.5, 0.25]), 1.0).tolist()  # float data: clipped, not rounded
+    [0.0, 0.25]
     """
+    check_output_mode(output)
     if output == "raw":
         return fused
-    if output != "image":
-        raise InputError(f"output must be 'image' or 'raw', not {output!r}")
     clipped = np.clip(fused, 0, data_range)
     return np.round(clipped) if is_integer_range(data_range) else clipped

@@ -452,6 +452,32 @@ log = "{log}"
     assert not stray_workers(), "the hanging worker was not stopped"
 
 
+def test_a_metric_past_the_timeout_is_named_in_the_error(tmp_path):
+    suite = write_suite(
+        tmp_path,
+        f"""
+[suite]
+plugins = ["{PLUGINS}"]
+timeout = 2
+metrics = ["t_runner_contrast", {{name = "t_runner_sleepy", seconds = 60, label = "Sleepy"}}]
+
+[[datasets]]
+name = "t_runner_pairs"
+count = 1
+
+[[algorithms]]
+name = "t_runner_blend"
+label = "blend"
+""",
+    )
+    started = time.monotonic()
+    summary = run(suite, tmp_path / "run", workers=1)
+    assert time.monotonic() - started < 30
+    errors = set(summary.results["error"])
+    assert errors == {"Sleepy of blend: timed out after 2 s"}  # the metric, not the algorithm
+    assert not stray_workers(), "the hanging worker was not stopped"
+
+
 def test_the_timeout_option_overrides_the_suite(tmp_path, capsys):
     suite = write_suite(
         tmp_path,

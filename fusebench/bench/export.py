@@ -9,6 +9,7 @@ import pandas as pd
 
 from ..errors import FuseBenchError
 from ..images import write_bytes
+from .selection import skipped_line
 from .store import ResultStore
 
 EXPORT_FORMATS = ("csv", "json", "parquet")
@@ -103,6 +104,9 @@ def run_info(run_dir: str | Path) -> str:
                     f"file(s), {len(found['stray'])} stray"
                 )
             lines += [f"    problem: {problem}" for problem in details.get("result_problems", [])]
+            lines += [
+                f"  {skipped_line(skipped)}" for skipped in details.get("skipped_samples", [])
+            ]
         registrations = store.registrations()
         if not registrations.empty:
             lines += ["", "registered sources (x_first = scale·x_source + dx; rows/columns kept):"]

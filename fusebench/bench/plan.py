@@ -31,13 +31,14 @@ from urllib.parse import quote
 import numpy as np
 
 from .. import __version__
-from ..api import is_applicable, load_dataset
+from ..api import is_applicable
 from ..datasets.results import ResultsFound, file_hash, find_results, probe_result
 from ..datasets.sample import Sample
 from ..errors import FuseBenchError
 from ..images import is_integer_range
 from ..metrics.features import image_digest
 from ..registry import METRICS
+from .selection import load_selected
 from .suite import PluginConfig, Suite
 
 SAFE_CHARACTERS = "-_.,=+()[]@"
@@ -144,13 +145,16 @@ class Plan:
     """Every score of a suite (``rows``, in table order) and every task, per sample.
 
     ``results`` describes what each ``[[results]]`` pattern found (for provenance and
-    ``fusebench validate``), ``problems`` lists its missing, stray and ambiguous files.
+    ``fusebench validate``), ``problems`` lists its missing, stray and ambiguous files;
+    ``skipped`` the samples left out by a dataset's ``skip_invalid = true`` (dataset label,
+    sample id, the loader's problems with it).
     """
 
     rows: list[PlannedScore]
     samples: list[tuple[PluginConfig, Sample, str, list[Task]]]  # dataset, sample, digest, tasks
     results: list[dict[str, Any]] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
+    skipped: list[dict[str, Any]] = field(default_factory=list)
 
 
 def content_key(*parts: Any) -> str:
@@ -183,17 +187,24 @@ def build_plan(suite: Suite) -> Plan:
     Raises
     ------
     FuseBenchError
-        A dataset cannot be loaded (prefixed with its label), a sample has neither sources
+        A dataset cannot be loaded or its sample selection names unknown ids (prefixed with its
+        label; :func:`~fusebench.bench.selection.load_selected`), a sample has neither sources
         to fuse nor candidate images, or a result label is also another column's label.
     """
     metrics = [(config, METRICS.get(config.key)) for config in suite.metrics]
     loaded = []
+    skipped = []
     for dataset in suite.datasets:
         try:
-            loaded.append((dataset, load_dataset(dataset.key, **dataset.params)))
+            selected = load_selected(dataset.key, dataset.params, dataset.selection)
         except FuseBenchError as exc:
             raise FuseBenchError(f"dataset {dataset.label}: {exc}") from exc
-    plan = Plan([], [])
+        loaded.append((dataset, selected.samples))
+        skipped += [
+            {"dataset": dataset.label, "sample": sample, "problems": problems}
+            for sample, problems in selected.skipped.items()
+        ]
+    plan = Plan([], [], skipped=skipped)
     external = _find_results(suite, loaded, plan)
     for dataset, samples in loaded:
         for sample in samples:

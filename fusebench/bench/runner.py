@@ -36,6 +36,7 @@ from ..registry import ALGORITHMS, DATASETS, METRICS, Registry, provider
 from .plan import EXTERNAL, FUSED, Task, build_plan, pending_chunks
 from .provenance import provenance
 from .schedulers import make_scheduler
+from .selection import skipped_line
 from .store import ResultStore
 from .suite import PluginConfig, Suite
 from .work import TaskResult
@@ -64,6 +65,9 @@ class RunSummary:
         Dataset label → how colour was fused and scored.
     problems : list of str
         Missing, stray and ambiguous files of the suite's ``[[results]]``.
+    skipped : list of dict
+        Samples left out by a dataset's ``skip_invalid = true``: dataset label, sample id and
+        the loader's problems with it (also in the run's provenance, ``skipped_samples``).
     """
 
     run_dir: Path
@@ -74,6 +78,7 @@ class RunSummary:
     seconds: float
     colour_notes: dict[str, str] = field(default_factory=dict)
     problems: list[str] = field(default_factory=list)
+    skipped: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def failures(self) -> pd.DataFrame:
@@ -165,13 +170,14 @@ def run_suite(
         tasks = {task.key: task for chunk in chunks for task in chunk.tasks}
         colour_notes = _colour_notes(plan.samples, suite.colour)
         if progress:
-            for problem in plan.problems:
+            for problem in plan.problems + [skipped_line(s) for s in plan.skipped]:
                 print(f"fusebench: {problem}", file=sys.stderr, flush=True)
         record_of_run = {
             **provenance(),
             "colour": suite.colour,
             "results": plan.results,
             "result_problems": plan.problems,
+            "skipped_samples": plan.skipped,
         }
         run_id = store.begin_run(
             suite.name,
@@ -227,6 +233,7 @@ def run_suite(
         time.perf_counter() - started,
         colour_notes,
         plan.problems,
+        plan.skipped,
     )
 
 
@@ -366,11 +373,13 @@ def describe_config(config: PluginConfig, registry: Registry) -> dict[str, Any]:
         ]
     else:
         about = {"citation": plugin.meta.get("citation", "")}
+    selection = {"selection": config.selection.describe()} if config.selection else {}
     return {
         "label": config.label,
         "name": config.name,
         "variant": config.variant,
         "params": dict(config.params),
+        **selection,
         **about,
         **provider(plugin),
     }

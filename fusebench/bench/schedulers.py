@@ -4,10 +4,11 @@ Both take the chunks and hand every :class:`~fusebench.bench.work.TaskResult` to
 driver as it arrives; only the driver writes the store.
 
 The local pool gives each worker process one chunk at a time over a pipe and receives one result
-per task. A task's clock starts with the previous result (or the chunk's assignment), so the
-driver enforces the per-task timeout: a worker whose task runs past it, or that dies (a crash,
-a kill, running out of memory), is replaced; that task is recorded as failed and the rest of its
-chunk goes back to the queue.
+per task, and a word as each of its metrics starts. A task's clock starts with the previous result
+(or the chunk's assignment), so the driver enforces the per-task timeout: a worker whose task runs
+past it, or that dies (a crash, a kill, running out of memory), is replaced; that task is recorded
+as failed, named by the metric it was running if it was scoring ("ssim of laplacian: timed out
+after 900 s"), and the rest of its chunk goes back to the queue.
 """
 
 from __future__ import annotations
@@ -25,7 +26,7 @@ from typing import TYPE_CHECKING, TypeAlias
 
 from ..errors import FuseBenchError
 from .plan import Chunk, Task
-from .work import TaskResult, execute_chunk, failed_task, run_chunk
+from .work import Running, TaskResult, execute_chunk, failed_task, run_chunk
 
 if TYPE_CHECKING:  # the fork contexts exist on POSIX only
     from multiprocessing.context import ForkContext, ForkServerContext, SpawnContext
@@ -47,7 +48,7 @@ def _worker_main(connection: Connection) -> None:
             chunk = connection.recv()
             if chunk is None:
                 return
-            for result in run_chunk(chunk):
+            for result in run_chunk(chunk, lambda label: connection.send(Running(label))):
                 connection.send(result)
     except (EOFError, BrokenPipeError, KeyboardInterrupt):
         return  # the driver stopped or was killed
@@ -76,9 +77,10 @@ class _Worker:
         self.chunk: Chunk | None = None
         self.left: list[Task] = []  # tasks of the chunk without a result yet; the first runs
         self.deadline = 0.0  # when the running task times out
+        self.metric: str | None = None  # the running task's metric, once it is scoring
 
     def assign(self, chunk: Chunk) -> None:
-        self.chunk, self.left = chunk, list(chunk.tasks)
+        self.chunk, self.left, self.metric = chunk, list(chunk.tasks), None
         try:
             self.connection.send(chunk)
         except OSError:
@@ -128,7 +130,11 @@ class LocalScheduler:
                                 f"the worker process died (exit code {worker.process.exitcode})"
                             )
                         else:
+                            if isinstance(result, Running):  # the task's clock runs on
+                                worker.metric = result.metric
+                                continue
                             worker.left.pop(0)
+                            worker.metric = None
                             worker.deadline = time.monotonic() + self.timeout
                             if not worker.left:
                                 self._assign(worker, queue)  # first: the worker goes on
@@ -167,7 +173,9 @@ class LocalScheduler:
         worker.process.join()
         worker.connection.close()
         failed, *rest = worker.left
-        on_result(failed_task(failed, f"{failed.label}: {reason}"))
+        # a task stopped while scoring is named by its metric: the fusion was done
+        running = failed.label if worker.metric is None else f"{worker.metric} of {failed.label}"
+        on_result(failed_task(failed, f"{running}: {reason}"))
         if rest:
             assert worker.chunk is not None  # tasks are left only of an assigned chunk
             queue.appendleft(replace(worker.chunk, tasks=tuple(rest)))

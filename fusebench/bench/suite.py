@@ -23,7 +23,10 @@ A suite file::
 
     [[datasets]]
     name = "bars"
-    size = 256                        # any further key is a dataset parameter
+    size = 256                        # any further key is a dataset parameter, except:
+    samples = ["bars"]                # only these sample ids; exclude = [...]: all but these
+    limit = 10                        # at most the first 10 samples
+    skip_invalid = false              # true: leave out (and report) samples the loader rejects
 
     [[algorithms]]
     name = "laplacian"
@@ -75,21 +78,22 @@ import os
 import re
 import sys
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 from ..color import COLOUR_MODES
 from ..datasets.results import ResultsPattern, parse_pattern, split_static
 from ..errors import FuseBenchError, SuiteError
+from ..images import OUTPUT_MODES
 from ..registry import ALGORITHMS, DATASETS, METRICS, Plugin, Registry, import_plugins
+from .selection import SampleSelection, split_selection
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - exercised on Python 3.10 only
     import tomli as tomllib
 
-OUTPUT_MODES = ("image", "raw")
 SUITE_KEYS = (
     "name",
     "run_dir",
@@ -125,12 +129,16 @@ class PluginConfig:
         The registered plugin (``variant`` always explicit, e.g. ``"default"``).
     params : dict
         The parameters that differ from the plugin's defaults, converted to the defaults' types.
+    selection : SampleSelection
+        For a dataset, the samples the suite takes (``samples``, ``exclude``, ``limit``,
+        ``skip_invalid``; :mod:`fusebench.bench.selection`); by default all of them.
     """
 
     label: str
     name: str
     variant: str
     params: Mapping[str, Any]
+    selection: SampleSelection = field(default_factory=SampleSelection)
 
     @property
     def key(self) -> str:
@@ -720,6 +728,11 @@ class _Parser:
         except FuseBenchError as exc:
             self.problem(line, f"{where}: {exc}")
             return []
+        selection = SampleSelection()
+        if registry is DATASETS:  # samples, exclude, limit, skip_invalid: which samples to run
+            selection, given, wrong = split_selection(given, plugin.params)
+            for key, message in wrong:
+                self.problem(key_line(key), f"{where}: {message}")
 
         root_line = key_line("root")
         if registry is DATASETS and self.root is not None and "root" in plugin.params:
@@ -775,7 +788,7 @@ class _Parser:
                 )
             else:
                 text = config_label(label, {k: bound[k] for k in grids})
-            configs.append(PluginConfig(text, plugin.name, plugin.variant, params))
+            configs.append(PluginConfig(text, plugin.name, plugin.variant, params, selection))
         if registry is DATASETS and "root" in plugin.params:
             self.check_root(bound["root"], where, root_line)
         return configs

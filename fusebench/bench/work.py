@@ -11,7 +11,7 @@ import hashlib
 import math
 import os
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -19,7 +19,7 @@ from typing import Any
 import numpy as np
 from threadpoolctl import threadpool_limits
 
-from ..api import fuse, load_dataset, score
+from ..api import fuse, score
 from ..datasets.results import file_hash, read_result
 from ..datasets.sample import Sample
 from ..errors import FuseBenchError
@@ -29,6 +29,7 @@ from ..metrics.phase_congruency import THREADS_VARIABLE
 from ..registry import import_plugins
 from .align import align_sample
 from .plan import Chunk, Task, sample_digest
+from .selection import accepted_samples
 
 OK, FAILED = "ok", "failed"
 
@@ -75,6 +76,13 @@ class TaskResult:
         return self.fusion_seconds + sum(s.seconds for s in self.scores)
 
 
+@dataclass(frozen=True)
+class Running:
+    """A local worker's word to the driver that a task's metric starts (for a timeout's message)."""
+
+    metric: str
+
+
 def failed_task(task: Task, reason: str) -> TaskResult:
     """A task that produced nothing: every score failed with ``reason``."""
     return TaskResult(
@@ -84,8 +92,12 @@ def failed_task(task: Task, reason: str) -> TaskResult:
     )
 
 
-def run_chunk(chunk: Chunk) -> Iterator[TaskResult]:
-    """Run a chunk's tasks in order: one result per task, in order, whatever happens."""
+def run_chunk(chunk: Chunk, on_metric: Callable[[str], None] | None = None) -> Iterator[TaskResult]:
+    """Run a chunk's tasks in order: one result per task, in order, whatever happens.
+
+    ``on_metric(label)`` is called as each score starts (the local pool's driver then knows what
+    a task that times out was running).
+    """
     # One thread per worker, for phase congruency (FUSEBENCH_THREADS) and BLAS alike: the
     # workers are the parallelism (BLAS threads that spin while waiting would take the other
     # workers' cores), and results must not depend on how many workers there are.
@@ -104,7 +116,7 @@ def run_chunk(chunk: Chunk) -> Iterator[TaskResult]:
         return
     features = FeatureCache()  # the sources' features: computed once for the whole chunk
     for task in chunk.tasks:
-        result = run_task(task, sample, chunk, features)
+        result = run_task(task, sample, chunk, features, on_metric)
         result.registration = registration
         yield result
 
@@ -128,8 +140,16 @@ def execute_chunk(chunk: Chunk) -> list[TaskResult]:
     return list(run_chunk(chunk))
 
 
-def run_task(task: Task, sample: Sample, chunk: Chunk, features: FeatureCache) -> TaskResult:
+def run_task(
+    task: Task,
+    sample: Sample,
+    chunk: Chunk,
+    features: FeatureCache,
+    on_metric: Callable[[str], None] | None = None,
+) -> TaskResult:
     """Make the task's fused image, encode it if kept, and compute each score.
+
+    ``on_metric(label)`` is called before each score, as in :func:`run_chunk`.
 
     The image is fused, or read back (kept by an earlier run), or taken from the candidate or result
     file.
@@ -158,6 +178,8 @@ def run_task(task: Task, sample: Sample, chunk: Chunk, features: FeatureCache) -
         started=started,
     )
     for job in task.scores:
+        if on_metric is not None:
+            on_metric(job.metric.label)
         clock = time.perf_counter()
         try:
             value = score(
@@ -218,7 +240,8 @@ def _load_sample(chunk: Chunk) -> Sample:
     cache_key = f"{config.key} {config.params_json}"
     if cache_key not in _loaded:
         _loaded.clear()  # one dataset in memory per worker
-        _loaded[cache_key] = {s.id: s for s in load_dataset(config.key, **config.params)}
+        # a suite that skips rejected samples never sends a worker one of them
+        _loaded[cache_key] = {s.id: s for s in accepted_samples(config.key, config.params)}
     sample = _loaded[cache_key].get(chunk.sample_id)
     if sample is None:
         raise FuseBenchError(f"the worker's copy of the dataset has no sample {chunk.sample_id}")

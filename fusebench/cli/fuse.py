@@ -6,7 +6,8 @@ import argparse
 from pathlib import Path
 
 from ..api import fuse
-from ..images import check_sources, output_image, write_image
+from ..errors import ParameterError
+from ..images import check_sources, write_image
 from .common import add_command, add_param_option, params, read_images
 
 
@@ -18,7 +19,10 @@ def add_parser(commands) -> None:
         run,
         "fuse image files",
         "Fuse two or more co-registered source images (PNG, BMP, JPEG, TIFF; one size and bit "
-        "depth) and write the result, clipped and rounded to the sources' bit depth.",
+        "depth) and write the result, clipped and rounded to the sources' bit depth: what "
+        "fusebench.fuse(..., output='image') returns and a suite's metrics see (output = "
+        '"image"), so scoring the file gives the suite\'s numbers. A file holds an image, so '
+        "there is no raw output here.",
         "example:\n"
         "  fusebench fuse visible.png infrared.png -a laplacian --param levels=4 -o fused.png",
     )
@@ -47,7 +51,14 @@ def run(args: argparse.Namespace) -> int:
     """``fusebench fuse``: fuse image files and write the fused image."""
     sources, data_range = read_images(args.sources)
     check_sources(sources, names=[str(path) for path in args.sources])
-    fused = fuse(sources, args.algorithm, **params(args.param))
-    written = write_image(args.output, output_image(fused, data_range), data_range)
+    given = params(args.param)
+    for key in ("output", "data_range"):  # fuse's own options, not the algorithm's
+        if key in given:
+            raise ParameterError(
+                f"--param {key}: not an algorithm parameter; fusebench fuse writes the image "
+                "clipped and rounded to the sources' bit depth"
+            )
+    fused = fuse(sources, args.algorithm, output="image", data_range=data_range, **given)
+    written = write_image(args.output, fused, data_range)
     print(f"wrote {written}")
     return 0

@@ -123,6 +123,7 @@ def print_run(suite, summary) -> int:
     int
         0 when every score is there, 1 when some failed.
     """
+    from ..bench.selection import skipped_line
     from ..reports import build_tables, render_text
 
     scored = summary.results[summary.results["status"] == "ok"]
@@ -147,6 +148,10 @@ def print_run(suite, summary) -> int:
         print(f"\n{len(summary.problems)} problem(s) with result files:", file=sys.stderr)
         for problem in summary.problems:
             print(f"  {problem}", file=sys.stderr)
+    if summary.skipped:
+        print(f"\n{len(summary.skipped)} invalid sample(s) skipped:", file=sys.stderr)
+        for skipped in summary.skipped:
+            print(f"  {skipped_line(skipped)}", file=sys.stderr)
     failures = summary.failures
     if failures.empty:
         return 0

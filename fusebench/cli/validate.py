@@ -17,8 +17,9 @@ def add_parser(commands) -> None:
         run,
         "check a suite file without running it",
         "Read a suite and report every problem at once (unknown names, bad parameters, missing "
-        "data folders), each with the line it comes from. Exit code 0 when the suite is valid, "
-        "2 otherwise.",
+        "data folders), each with the line it comes from. A suite that selects samples by id or "
+        "skips invalid ones, or scores [[results]], has its datasets loaded to check them as a run "
+        "would. Exit code 0 when the suite is valid, 2 otherwise.",
     )
     parser.add_argument("suite", type=Path, metavar="SUITE", help="suite file (TOML)")
     parser.add_argument(
@@ -41,17 +42,33 @@ def run(args: argparse.Namespace) -> int:
     if problems:
         print(f"{args.suite}: {len(problems)} problem(s)", file=sys.stderr)
         return EXIT_USER_ERROR
+    plan = None
+    if suite.results or any(_needs_data(dataset.selection) for dataset in suite.datasets):
+        from ..bench.plan import build_plan
+
+        plan = build_plan(suite)  # the datasets, as a run loads them; an error exits with 2
     print(f"{args.suite}: valid")
-    if suite.results:
-        _print_results_found(suite)
+    if plan is not None:
+        _print_skipped(plan)
+        _print_results_found(plan)
     return 0
 
 
-def _print_results_found(suite) -> None:
-    """What each ``[[results]]`` pattern finds: methods, their coverage, and the problems."""
-    from ..bench.plan import build_plan
+def _needs_data(selection) -> bool:
+    """Whether only loading the dataset checks the selection: sample ids, invalid samples."""
+    return selection.names_samples or selection.skip_invalid
 
-    plan = build_plan(suite)
+
+def _print_skipped(plan) -> None:
+    """The samples a run would leave out (``skip_invalid``), each with the loader's reason."""
+    from ..bench.selection import skipped_line
+
+    for skipped in plan.skipped:
+        print(f"  {skipped_line(skipped)}")
+
+
+def _print_results_found(plan) -> None:
+    """What each ``[[results]]`` pattern finds: methods, their coverage, and the problems."""
     for found in plan.results:
         print(f"{found['where']} → {found['path']} (datasets {', '.join(found['datasets'])}):")
         coverage = found["coverage"]

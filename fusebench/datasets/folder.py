@@ -25,7 +25,9 @@ Sample key
     ``scene3``. A pattern needs at least one capturing star.
 
 Problems are collected over the whole folder (every matched file is read) and raised together as
-one :class:`~fusebench.errors.InputError`; no sample is dropped silently.
+one :class:`~fusebench.errors.SampleProblems` (an :class:`~fusebench.errors.InputError`), which
+also says which samples have problems and holds the others; no sample is dropped silently (a
+suite may leave the rejected ones out: ``exclude``, ``skip_invalid``).
 """
 
 from __future__ import annotations
@@ -41,6 +43,7 @@ from ..color import luminance
 from ..errors import ImageReadError, InputError, ParameterError
 from ..images import read_image
 from ..registry import register_dataset
+from .problems import Problems
 from .sample import Sample
 
 
@@ -136,8 +139,8 @@ def _key(captures: tuple[str, ...]) -> str:
     return "/".join(kept)
 
 
-def _match(base: Path, pattern: _Pattern, problems: list[str]) -> dict[str, Path]:
-    """Key → file for one pattern; a key matched by several files is a problem."""
+def _match(base: Path, pattern: _Pattern, problems: Problems) -> dict[str, Path]:
+    """Key → file for one pattern; a key matched by several files is a problem of that key."""
     found: list[tuple[tuple[str, ...], Path]] = [((), base)]
     for depth, component in enumerate(pattern.components):
         is_last = depth == len(pattern.components) - 1
@@ -172,7 +175,7 @@ def _match(base: Path, pattern: _Pattern, problems: list[str]) -> dict[str, Path
     for key, paths in sorted(by_key.items()):
         if len(paths) > 1:
             listing = ", ".join(show_path(base, path) for path in sorted(paths))
-            problems.append(f"ambiguous: {key} has {listing} for {pattern.text}")
+            problems.add(f"ambiguous: {key} has {listing} for {pattern.text}", sample=key)
     return {key: paths[0] for key, paths in by_key.items()}
 
 
@@ -245,7 +248,8 @@ def folder(
         ``root`` empty, fewer than two patterns, a pattern without a capturing star or with more
         than one in a component, ``names`` of the wrong length.
     InputError
-        One error listing every problem, separated by ``"; "``: a root that is no directory, a
+        A root that is no directory. Else one :class:`~fusebench.errors.SampleProblems` (an
+        InputError) listing every problem, separated by ``"; "``, and the samples it rejects: a
         pattern matching no file, a key matched by several files of one pattern, a key missing
         from some patterns (``missing partner: 0002 has ir/0002.png but no match for vi/*.png``)
         or from the reference or mask, unreadable files, and sizes (H × W) or data ranges (the
@@ -268,14 +272,15 @@ def folder(
     if not base.is_dir():
         raise InputError(f"folder: root {base} does not exist or is not a directory")
 
-    problems: list[str] = []
+    problems = Problems()
     matches = [_match(base, pattern, problems) for pattern in patterns]
     read: dict[Path, tuple[np.ndarray, float] | None] = {}
     samples = []
     for key in sorted(set().union(*matches)):
         files = [found.get(key) for found in matches]
-        problems.extend(_check_sample(key, files, patterns, roles, base, matches, read))
-        if problems:  # keep checking, but build no more samples
+        problems.extend(_check_sample(key, files, patterns, roles, base, matches, read), key)
+        # the samples without a problem are built for a suite that skips the others
+        if problems.general or problems.rejects(key):
             continue
         images = [read[path] for path in files[: len(sources)]]
         extra = dict(zip(roles[len(sources) :], files[len(sources) :]))
@@ -296,9 +301,7 @@ def folder(
                 meta=meta,
             )
         )
-    if problems:
-        count = f"{len(problems)} problem{'s' * (len(problems) > 1)}"
-        raise InputError(f"folder {base}: {count}: " + "; ".join(problems))
+    problems.raise_if_any("folder", str(base), samples)
     return samples
 
 

@@ -38,7 +38,7 @@ from pathlib import Path
 import numpy as np
 
 from ..color import is_colour, luminance
-from ..errors import InputError, ParameterError
+from ..errors import InputError, ParameterError, SampleProblems
 from ..registry import register_dataset
 from .folder import folder
 from .sample import Sample
@@ -76,12 +76,15 @@ def _load(
         raise ParameterError(f"{dataset}: root is required (the folder holding the dataset)")
     if checkout and Path(root, CHECKOUT_INPUT).is_dir():
         root = str(Path(root, CHECKOUT_INPUT))
+    rejected = None
     try:
         samples = folder(root=root, sources=sources, names=names)
-    except InputError as exc:
-        message = str(exc)
+    except SampleProblems as exc:
         # name the dataset the user asked for, not the loader underneath
-        raise InputError(dataset + message.removeprefix("folder")) from None
+        rejected = exc.renamed(dataset + str(exc).removeprefix("folder"), dataset)
+        samples = exc.accepted  # made grey too, for a suite that skips the rejected ones
+    except InputError as exc:
+        raise InputError(dataset + str(exc).removeprefix("folder")) from None
     for sample in samples:
         converted = []
         for i, role in enumerate(sample.source_names):
@@ -90,6 +93,8 @@ def _load(
                 converted.append(role)
         if converted:
             sample.meta["grey_from_colour"] = tuple(converted)
+    if rejected is not None:
+        raise rejected
     return samples
 
 
@@ -202,7 +207,11 @@ def mefb(*, root: str = ""):
         Every problem at once, as the ``folder`` loader reports them, and two folders whose pairs
         have one name.
     """
-    samples = _load("mefb", root, ("*/*_[Aa].*", "*/*_[Bb].*"), ("A", "B"), checkout=True)
+    rejected = None
+    try:
+        samples = _load("mefb", root, ("*/*_[Aa].*", "*/*_[Bb].*"), ("A", "B"), checkout=True)
+    except SampleProblems as exc:
+        rejected, samples = exc, exc.accepted  # named as below, for a suite that skips the others
     for sample in samples:
         sample.id = Path(sample.meta["source_files"][0]).name.rsplit("_", 1)[0]
     named: dict[str, list[str]] = {}
@@ -211,7 +220,10 @@ def mefb(*, root: str = ""):
     clashes = [", ".join(files) for files in named.values() if len(files) > 1]
     if clashes:
         raise InputError(f"mefb {root}: pairs with one name: {'; '.join(clashes)}")
-    return sorted(samples, key=lambda sample: sample.id)
+    samples = sorted(samples, key=lambda sample: sample.id)
+    if rejected is not None:
+        raise rejected.renamed(str(rejected), "mefb", samples)
+    return samples
 
 
 @register_dataset(

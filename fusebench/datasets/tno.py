@@ -51,10 +51,12 @@ its BT.601 luminance, rounded, and the sample lists it in ``meta["grey_from_colo
 
 Problems — a missing band image or frame, a band matched by two files, an unrecognised image, an
 unreadable file, sizes or data ranges that differ within a sample, selections that match nothing —
-are collected over the selection and raised together as one :class:`~fusebench.errors.InputError`
-(only the selected samples are read and checked). In the public copy, Triclobs ``Marne_15`` and
+are collected over the selection and raised together as one
+:class:`~fusebench.errors.SampleProblems` (an :class:`~fusebench.errors.InputError`; only the
+selected samples are read and checked). In the public copy, Triclobs ``Marne_15`` and
 ``Movie_24`` have bands of different sizes, and ``Movie_01``'s NIR image differs in size from its
-visual and thermal images: leave them out with ``exclude`` (or ``bands``, for ``Movie_01``).
+visual and thermal images: leave them out with ``exclude`` (or ``bands``, for ``Movie_01``), or in
+a suite skip whatever the loader rejects with ``skip_invalid = true`` (docs/running.md).
 """
 
 from __future__ import annotations
@@ -71,6 +73,7 @@ from ..images import SUPPORTED_SUFFIXES
 from ..registry import register_dataset
 from .folder import check_files, show_path
 from .open_sets import as_grey
+from .problems import Problems
 from .sample import Sample
 
 # System name → folder, in the order samples come.
@@ -211,8 +214,9 @@ def tno(
     ParameterError
         ``root`` empty, an unknown system or band, a band given twice, a frame that is no number.
     InputError
-        A root that is no folder or holds no system folder, or one error listing every problem
-        (see the module docstring), separated by ``"; "``.
+        A root that is no folder or holds no system folder, or one
+        :class:`~fusebench.errors.SampleProblems` listing every problem (see the module
+        docstring), separated by ``"; "``.
     """
     if not root:
         raise ParameterError("tno: root is required (the TNO_Image_Fusion_Dataset folder)")
@@ -230,11 +234,12 @@ def tno(
             f"{', '.join(SYSTEMS.values())}; root must be the archive's "
             "TNO_Image_Fusion_Dataset folder"
         )
-    problems = [
+    problems = Problems()
+    problems.extend(
         f"no folder {SYSTEMS[system]} for system {system}"
         for system in chosen
         if system not in present
-    ]
+    )
     scenes = [
         scene
         for system in present
@@ -247,16 +252,15 @@ def tno(
     for scene, entries, needed, scene_problems in selected:
         problems.extend(scene_problems)
         for entry in entries:
-            problems.extend(_entry_problems(scene, entry, needed, base, read))
-            if not problems:  # keep checking, but build no more samples
+            sample_id = scene.sample_id(entry)
+            problems.extend(_entry_problems(scene, entry, needed, base, read), sample_id)
+            # the samples without a problem are built for a suite that skips the others
+            if not problems.general and not problems.rejects(sample_id):
                 samples.append(_sample(scene, entry, needed, read))
     problems.extend(unmatched)
     if not samples and not problems:
         problems.append("no sample matches the selection")
-    if problems:
-        problems = list(dict.fromkeys(problems))
-        count = f"{len(problems)} problem{'s' * (len(problems) > 1)}"
-        raise InputError(f"tno {base}: {count}: " + "; ".join(problems))
+    problems.raise_if_any("tno", str(base), samples)
     return samples
 
 
@@ -295,7 +299,7 @@ def _frames(values) -> tuple[int, ...]:
         raise ParameterError(f"tno: frames must be frame numbers, got {values!r}") from None
 
 
-def _listing(directory: Path, problems: list[str]) -> tuple[list[str], list[str]]:
+def _listing(directory: Path, problems: Problems) -> tuple[list[str], list[str]]:
     """Sub-folders and image files of ``directory`` (sorted, hidden entries skipped)."""
     try:
         entries = sorted(name for name in os.listdir(directory) if not name.startswith("."))
@@ -311,7 +315,7 @@ def _listing(directory: Path, problems: list[str]) -> tuple[list[str], list[str]
     return folders, images
 
 
-def _discover(system: str, top: Path, base: Path, problems: list[str]) -> list[_Scene]:
+def _discover(system: str, top: Path, base: Path, problems: Problems) -> list[_Scene]:
     """Every scene below a system folder, depth first in name order; nothing is read."""
     scenes = []
     pending = [(top, "")]
@@ -382,7 +386,7 @@ def _sequence(
     frame_folders: list[str],
     images: list[str],
     base: Path,
-    problems: list[str],
+    problems: Problems,
 ) -> _Scene:
     """A frame sequence: frames keyed by number across its frame folders."""
     scene = _Scene(system, name, (), [])

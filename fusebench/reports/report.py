@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
-from ..api import load_dataset
+from ..bench.selection import accepted_samples
 from ..bench.store import ResultStore
 from ..errors import FuseBenchError
 from ..images import read_image
@@ -209,7 +209,7 @@ def _dataset_samples(run_dir: Path, dataset: str) -> dict:
     """Sample id → Sample of a dataset of the run, or {} when it cannot be loaded."""
     try:
         config = next(d for d in _manifest(run_dir)["datasets"] if d["label"] == dataset)
-        samples = load_dataset(f"{config['name']}:{config['variant']}", **config["params"])
+        samples = accepted_samples(f"{config['name']}:{config['variant']}", config["params"])
     except (OSError, ValueError, KeyError, StopIteration, FuseBenchError):
         return {}
     return {s.id: s for s in samples}

@@ -194,6 +194,30 @@ def summarise(
     Only values with status "ok" are used. The overall Friedman test treats every
     (sample, metric) pair as a block, like the mean ranks; those blocks are not independent
     (metrics of one sample are correlated), so its p-value is indicative.
+
+    Examples
+    --------
+    Any tidy results of one dataset will do (docs/reports.md, "Tables and statistics of any
+    tidy results"):
+
+    >>> results = pd.DataFrame(
+    ...     {
+    ...         "dataset": "mine",
+    ...         "sample": ["s1", "s1", "s2", "s2"],
+    ...         "algorithm": ["average", "laplacian"] * 2,
+    ...         "metric": "ssim",
+    ...         "variant": "default",
+    ...         "value": [0.71, 0.93, 0.80, 0.90],
+    ...         "status": "ok",
+    ...     }
+    ... )
+    >>> summary = summarise(results)
+    >>> summary.mean.round(3)
+    algorithm  average  laplacian
+    metric
+    ssim         0.755      0.915
+    >>> summary.wins.loc["ssim"].to_dict(), summary.samples
+    ({'average': 0, 'laplacian': 2}, 2)
     """
     datasets = pd.unique(results["dataset"])
     if len(datasets) != 1:

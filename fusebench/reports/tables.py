@@ -88,6 +88,29 @@ def build_tables(
         Dataset label → colour note; defaults to ``results.attrs["colour_notes"]``.
     metrics : mapping, optional
         The run's own records of its metrics (see :func:`label_metrics`).
+
+    Examples
+    --------
+    Any tidy results will do, not only a run's (docs/reports.md, "Tables and statistics of any
+    tidy results"):
+
+    >>> results = pd.DataFrame(
+    ...     {
+    ...         "dataset": "mine",
+    ...         "sample": ["s1", "s1", "s2", "s2"],
+    ...         "algorithm": ["average", "laplacian"] * 2,
+    ...         "metric": "rmse",
+    ...         "variant": "default",
+    ...         "value": [9.0, 4.0, 7.0, 5.0],
+    ...     }
+    ... )
+    >>> (table,) = build_tables(results)
+    >>> table.means
+    algorithm  average  laplacian
+    metric
+    rmse           8.0        4.5
+    >>> table.best.loc["rmse"].tolist(), table.directions["rmse"]
+    ([False, True], 'lower')
     """
     if colour_notes is None:
         colour_notes = results.attrs.get("colour_notes", {})

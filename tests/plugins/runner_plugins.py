@@ -63,6 +63,13 @@ def broken(fused, sources, nan=False):
     raise ValueError("metric exploded")
 
 
+@fusebench.register_metric("t_runner_sleepy", direction="higher", kind="blind")
+def sleepy(fused, sources, seconds=0.0):
+    """The fused image's mean, after ``seconds`` of sleep (a metric that hangs)."""
+    time.sleep(seconds)
+    return float(np.mean(fused))
+
+
 @fusebench.register_dataset("t_runner_pairs", has_reference=True)
 def pairs(count=3, size=16, bits=8, seed=0):
     """Random pairs; samples with an odd index have no reference."""

@@ -69,14 +69,17 @@ class SampleProblems(InputError):
         self,
         message: str,
         *,
-        dataset: str,
-        rejected: dict[str, list[str]],
-        general: list[str],
-        accepted: list[Any],
+        dataset: str = "",
+        rejected: dict[str, list[str]] | None = None,
+        general: list[str] | None = None,
+        accepted: list[Any] | None = None,
     ):
+        # defaults, so that unpickling (which passes the message alone) can rebuild it
         super().__init__(message)
         self.dataset = dataset
-        self.rejected, self.general, self.accepted = rejected, general, accepted
+        self.rejected = rejected if rejected is not None else {}
+        self.general = general if general is not None else []
+        self.accepted = accepted if accepted is not None else []
 
     def renamed(
         self, message: str, dataset: str, accepted: list[Any] | None = None

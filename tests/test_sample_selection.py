@@ -2,6 +2,7 @@
 ``[[datasets]]`` tables, checked by ``fusebench validate`` and applied by ``fusebench run``."""
 
 import json
+import pickle
 from dataclasses import replace
 
 import numpy as np
@@ -45,6 +46,12 @@ def test_the_folder_loader_reports_its_rejected_and_accepted_samples(root):
     assert info.value.dataset == "folder" and info.value.general == []
     assert info.value.rejected == {"pair02": [MISMATCH]}
     assert [sample.id for sample in info.value.accepted] == ["pair01", "pair03"]
+    copy = pickle.loads(pickle.dumps(info.value))  # as an error crosses to another process
+    assert (str(copy), copy.dataset, copy.rejected) == (
+        str(info.value),
+        "folder",
+        {"pair02": [MISMATCH]},
+    )
 
 
 def test_a_rejected_sample_fails_the_load_with_the_options_that_go_on(root):

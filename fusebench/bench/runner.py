@@ -48,6 +48,7 @@ from .plan import (
 )
 from .provenance import provenance
 from .schedulers import make_scheduler
+from .selection import skipped_line
 from .store import ResultStore
 from .suite import PluginConfig, Suite
 from .work import TaskResult
@@ -79,6 +80,9 @@ class RunSummary:
     unkept : list of str
         Why each fused image that could not be written was not kept (one line each); their
         scores are recorded all the same.
+    skipped : list of dict
+        Samples left out by a dataset's ``skip_invalid = true``: dataset label, sample id and
+        the loader's problems with it (also in the run's provenance, ``skipped_samples``).
     """
 
     run_dir: Path
@@ -90,6 +94,7 @@ class RunSummary:
     colour_notes: dict[str, str] = field(default_factory=dict)
     problems: list[str] = field(default_factory=list)
     unkept: list[str] = field(default_factory=list)
+    skipped: list[dict[str, Any]] = field(default_factory=list)
 
     @property
     def failures(self) -> pd.DataFrame:
@@ -195,7 +200,7 @@ def run_suite(
         tasks = {task.key: task for chunk in chunks for task in chunk.tasks}
         colour_notes = _colour_notes(plan.samples, suite.colour)
         if progress:
-            for problem in plan.problems:
+            for problem in plan.problems + [skipped_line(s) for s in plan.skipped]:
                 print(f"fusebench: {problem}", file=sys.stderr, flush=True)
         record_of_run = {
             **provenance(),
@@ -204,6 +209,7 @@ def run_suite(
             "result_problems": plan.problems,
             "plugins": plan.plugins,
             "recompute": forced,
+            "skipped_samples": plan.skipped,
         }
         run_id = store.begin_run(
             suite.name,
@@ -256,6 +262,7 @@ def run_suite(
         colour_notes,
         plan.problems,
         unkept,
+        plan.skipped,
     )
 
 
@@ -446,11 +453,13 @@ def describe_config(config: PluginConfig, registry: Registry) -> dict[str, Any]:
         ]
     else:
         about = {"citation": plugin.meta.get("citation", "")}
+    selection = {"selection": config.selection.describe()} if config.selection else {}
     return {
         "label": config.label,
         "name": config.name,
         "variant": config.variant,
         "params": dict(config.params),
+        **selection,
         **about,
         **provider(plugin),
     }

@@ -4,7 +4,8 @@ from .export import EXPORT_FORMATS, export_results, load_results, run_info
 from .plan import safe_path_component
 from .runner import RunSummary, run_suite, write_results
 from .store import RESULT_COLUMNS, ResultStore
-from .suite import PluginConfig, Suite, load_suite, parse_suite
+from .suite import load_suite, parse_suite
+from .suite_config import PluginConfig, Suite
 
 __all__ = [
     "EXPORT_FORMATS",

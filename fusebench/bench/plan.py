@@ -44,7 +44,7 @@ from ..metrics.features import image_digest
 from ..registry import ALGORITHMS, DATASETS, METRICS
 from .identity import Identities
 from .selection import load_selected
-from .suite import PluginConfig, Suite
+from .suite_config import PluginConfig, Suite
 
 SAFE_CHARACTERS = "-_.,=+()[]@"
 # where a scored image comes from: a fusebench algorithm, the dataset's own candidate images, or

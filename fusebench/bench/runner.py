@@ -50,7 +50,7 @@ from .provenance import provenance
 from .schedulers import make_scheduler
 from .selection import skipped_line
 from .store import ResultStore
-from .suite import PluginConfig, Suite
+from .suite_config import PluginConfig, Suite
 from .work import TaskResult
 
 LOCK_NAME = ".lock"

@@ -72,25 +72,46 @@ reported together, each with its line in the file.
 
 from __future__ import annotations
 
-import bisect
 import hashlib
 import itertools
 import json
 import os
 import re
 import sys
-from collections.abc import Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
 from ..color import COLOUR_MODES
-from ..datasets.results import ResultsPattern, parse_pattern, split_static
-from ..errors import FuseBenchError, SuiteError
+from ..datasets.results import parse_pattern, split_static
+from ..errors import FuseBenchError
 from ..images import OUTPUT_MODES
 from ..ranges import check_timeout
 from ..registry import ALGORITHMS, DATASETS, METRICS, Plugin, Registry, import_plugins
 from .selection import SampleSelection, split_selection
+from .suite_config import (
+    PluginConfig,
+    ResultsConfig,
+    Suite,
+    SuiteProblem,
+    SuiteValidationError,
+    config_label,
+)
+from .toml_lines import TomlLines, entry_name
+
+# the suite's configuration types live in suite_config; importing them from here still works
+__all__ = [
+    "ENTRY_KEYS",
+    "PluginConfig",
+    "ResultsConfig",
+    "Suite",
+    "SuiteProblem",
+    "SuiteValidationError",
+    "config_label",
+    "load_suite",
+    "parse_suite",
+    "validate_suite",
+]
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -116,160 +137,6 @@ DEFAULT_TIMEOUT = 900.0
 ENTRY_KEYS = ("name", "variant", "label")
 PLAIN_NAME = re.compile(r"[A-Za-z0-9_-][A-Za-z0-9._-]*")
 TOML_POSITION = re.compile(r"\s*\(at line (\d+), column (\d+)\)")
-
-
-@dataclass(frozen=True)
-class PluginConfig:
-    """One configured plugin of a suite: a dataset, an algorithm configuration or a metric.
-
-    Attributes
-    ----------
-    label : str
-        How results and tables name this configuration, unique within its kind in a suite.
-        Default: the name, with the variant when it is not the default (``rolp:toet``) and, for
-        algorithms, the non-default parameters (``laplacian(levels=3,rule=consistency)``).
-    name, variant : str
-        The registered plugin (``variant`` always explicit, e.g. ``"default"``).
-    params : dict
-        The parameters that differ from the plugin's defaults, converted to the defaults' types.
-    selection : SampleSelection
-        For a dataset, the samples the suite takes (``samples``, ``exclude``, ``limit``,
-        ``skip_invalid``; :mod:`fusebench.bench.selection`); by default all of them.
-    """
-
-    label: str
-    name: str
-    variant: str
-    params: Mapping[str, Any]
-    selection: SampleSelection = field(default_factory=SampleSelection)
-
-    @property
-    def key(self) -> str:
-        """``name:variant``, the registry address."""
-        return f"{self.name}:{self.variant}"
-
-    @property
-    def params_json(self) -> str:
-        """The non-default parameters as compact JSON with sorted keys (``"{}"`` when none)."""
-        return json.dumps(dict(self.params), sort_keys=True, separators=(",", ":"), default=str)
-
-
-@dataclass(frozen=True)
-class ResultsConfig:
-    """One ``[[results]]`` entry of a suite: a pattern of ready-made fused images.
-
-    Attributes
-    ----------
-    pattern : ResultsPattern
-    datasets : tuple of str
-        Labels of the datasets whose samples it serves; empty: every dataset.
-    base : Path
-        The folder a relative pattern is relative to (the suite file's).
-    """
-
-    pattern: ResultsPattern
-    datasets: tuple[str, ...]
-    base: Path
-
-    def serves(self, dataset: str) -> bool:
-        """True when these results serve the dataset labelled ``dataset``."""
-        return not self.datasets or dataset in self.datasets
-
-
-@dataclass(frozen=True)
-class Suite:
-    """A validated benchmark suite.
-
-    Attributes
-    ----------
-    name : str
-        Suite name.
-    run_dir : Path
-        Run directory (results.csv, fused/ ...).
-    output : str
-        ``"image"`` or ``"raw"``: what the metrics see of the fused array.
-    keep_fused : frozenset of str
-        Labels of the algorithm configurations whose fused images are written to disk.
-    keep_all : bool
-        ``keep_fused = "all"``: candidate images that samples bring are written too.
-    timeout : float
-        Seconds allowed per task (fusing one sample with one configuration and scoring it).
-    datasets, algorithms, metrics : tuple of PluginConfig
-        In the order of the suite file, parameter grids expanded. ``algorithms`` may be empty when
-        every sample brings its own candidate images (``sample.meta["candidates"]``).
-    source : str
-        Where the suite came from (its file name), used in messages.
-    content_hash : str
-        SHA-256 (hex) of the suite file's bytes, or of the document as sorted JSON.
-    plugins : tuple of str
-        Plugin modules the suite imports: module names, or absolute paths of ``.py`` files.
-    register : bool
-        Align each sample's sources to its first before fusing (:mod:`fusebench.bench.align`).
-    results : tuple of ResultsConfig
-        Ready-made fused images to score beside (or instead of) the algorithms.
-    colour : str
-        ``"luminance"`` or ``"per-channel"``: how colour images are scored
-        (:func:`fusebench.score`'s ``colour``).
-    """
-
-    name: str
-    run_dir: Path
-    output: str
-    keep_fused: frozenset[str]
-    keep_all: bool
-    timeout: float
-    datasets: tuple[PluginConfig, ...]
-    algorithms: tuple[PluginConfig, ...]
-    metrics: tuple[PluginConfig, ...]
-    source: str
-    content_hash: str
-    plugins: tuple[str, ...] = ()
-    register: bool = False
-    results: tuple[ResultsConfig, ...] = ()
-    colour: str = "luminance"
-
-    def keeps(self, label: str) -> bool:
-        """Whether the fused images of ``label`` (a configuration or a candidate) are written."""
-        return self.keep_all or label in self.keep_fused
-
-
-@dataclass(frozen=True)
-class SuiteProblem:
-    """One mistake in a suite file.
-
-    Attributes
-    ----------
-    line : int or None
-        1-based line of the suite file, None when the problem has no single place.
-    message : str
-        What is wrong, naming the entry (``algorithm #2 (laplacian): ...``).
-    """
-
-    line: int | None
-    message: str
-
-    def format(self, source: str) -> str:
-        """``source:line: message`` (``source: message`` without a line)."""
-        return f"{source}:{self.line}: {self.message}" if self.line else f"{source}: {self.message}"
-
-
-class SuiteValidationError(SuiteError):
-    """Every problem of a suite, raised at once.
-
-    Attributes
-    ----------
-    source : str
-        The suite file.
-    problems : list of SuiteProblem
-        Sorted by line; problems without a line last.
-    """
-
-    def __init__(self, source: str, problems: Sequence[SuiteProblem]):
-        self.source = source
-        self.problems = list(problems)
-        count = len(self.problems)
-        listed = "; ".join(problem.format(source) for problem in self.problems)
-        super().__init__(f"{source}: {count} problem{'' if count == 1 else 's'}: {listed}")
 
 
 def load_suite(
@@ -404,7 +271,7 @@ class _Parser:
         root: str | Path | None,
     ):
         self.document = document
-        self.lines = _Lines(text)
+        self.lines = TomlLines(text)
         self.run_dir = run_dir
         self.root = root
         self.root_used = False
@@ -663,7 +530,8 @@ class _Parser:
     ) -> tuple[PluginConfig, ...]:
         """Validate the entries of one section; labels (metrics: name and variant) must be unique.
 
-        ``header`` and ``tables`` say where the entries are written (see :meth:`_Lines.places`).
+        ``header`` and ``tables`` say where the entries are written
+        (:meth:`.toml_lines.TomlLines.places`).
         """
         section = f"{registry.kind}s"
         if not isinstance(entries, list):
@@ -675,7 +543,7 @@ class _Parser:
         places = self.lines.places(section, entries, header, tables)
         configs, seen, repeated = [], set(), set()
         for number, (entry, (line, entry_header)) in enumerate(zip(entries, places), start=1):
-            name = _entry_name(entry)
+            name = entry_name(entry)
             where = f"{registry.kind} #{number}" + (f" ({name})" if name else "")
             for config in self.entry(entry, registry, where, line, entry_header):
                 if config.label in seen and config.label not in repeated:
@@ -814,12 +682,6 @@ def _suite_folder(source: str) -> Path:
     return Path(source).parent.absolute() if Path(source).is_file() else Path.cwd()
 
 
-def _entry_name(entry: Any) -> str | None:
-    """The name of a section entry given as ``"name"`` or as a table, if it has one."""
-    name = entry.get("name") if isinstance(entry, Mapping) else entry
-    return name if isinstance(name, str) and name else None
-
-
 def _is_grid(plugin: Plugin, key: str, value: Any) -> bool:
     """An array for a scalar parameter, or an array of arrays for a sequence parameter."""
     if not isinstance(value, list) or key not in plugin.defaults:
@@ -837,122 +699,3 @@ def _from_toml(value: Any) -> Any:
 def _default_label(name: str, variant: str, default_variant: str, params: Mapping[str, Any]) -> str:
     """``name[:variant][(k=v,...)]``: the variant when it is not the default, then ``params``."""
     return config_label(name if variant == default_variant else f"{name}:{variant}", params)
-
-
-def config_label(name: str, params: Mapping[str, Any] | None = None) -> str:
-    """The label of a configuration: ``name(k=v,...)``, or ``name`` alone without parameters.
-
-    The one way fusebench writes a configuration: suites label theirs with it, and so does
-    ``fusebench robustness`` its dataset.
-
-    Parameters
-    ----------
-    name : str
-        What is configured, e.g. ``"laplacian"``, ``"qabf:liu2012"`` or a label given in a suite.
-    params : mapping, optional
-        Parameter values, written sorted by key; sequences as ``a-b``, booleans in lower case.
-
-    Returns
-    -------
-    str
-    """
-    if not params:
-        return name
-    return f"{name}(" + ",".join(f"{k}={_format_value(v)}" for k, v in sorted(params.items())) + ")"
-
-
-def _format_value(value: Any) -> str:
-    if isinstance(value, tuple):
-        return "-".join(map(_format_value, value))
-    return str(value).lower() if isinstance(value, bool) else str(value)
-
-
-# A table header `[name]` / `[[name]]` (bare names only) and the start of a `key =` line.
-HEADER = re.compile(r"\s*(\[\[?)\s*([A-Za-z0-9_.-]+)\s*\]\]?\s*$")
-KEY = re.compile(r"""\s*(?:([A-Za-z0-9_-]+)|"([^"]*)"|'([^']*)')\s*=""")
-STRING = re.compile(r""""(?:[^"\\]|\\.)*"|'[^']*'""")
-
-
-class _Lines:
-    """Where headers and keys are in the suite text: tomllib reports no positions.
-
-    A light scan, not a TOML parser: strings and comments are blanked so that brackets inside
-    them do not count, and lines inside a multi-line array are neither headers nor keys.
-    """
-
-    def __init__(self, text: str | None):
-        self.text = text or ""
-        self.starts: list[int] = []  # offset of each line
-        self.headers: list[tuple[int, str, bool]] = []  # (line, name, is an array of tables)
-        self.keys: list[tuple[int, str, int]] = []  # (line, key, index of its header or -1)
-        depth, offset = 0, 0
-        for number, line in enumerate(self.text.split("\n"), start=1):
-            self.starts.append(offset)
-            offset += len(line) + 1
-            code = STRING.sub('""', line).split("#", 1)[0]
-            if depth == 0:
-                header = HEADER.match(code)
-                if header:
-                    self.headers.append((number, header[2], header[1] == "[["))
-                    continue
-                key = KEY.match(line)
-                if key:
-                    self.keys.append(
-                        (
-                            number,
-                            next(k for k in key.groups() if k is not None),
-                            len(self.headers) - 1,
-                        )
-                    )
-            depth = max(0, depth + code.count("[") - code.count("]"))
-
-    def table_header(self, name: str) -> int:
-        """Index of the ``[name]`` header (-1, the top level, when absent)."""
-        return next(
-            (i for i, (_, n, array) in enumerate(self.headers) if n == name and not array), -1
-        )
-
-    def table_line(self, name: str) -> int | None:
-        """Line of the first ``[name]`` or ``[[name]]`` header."""
-        return next((line for line, n, _ in self.headers if n == name), None)
-
-    def key_line(self, key: str, header: int) -> int | None:
-        """Line of ``key =`` under header number ``header`` (-1: before the first header)."""
-        return next((line for line, k, h in self.keys if k == key and h == header), None)
-
-    def places(
-        self, section: str, entries: Any, header: int, tables: bool = True
-    ) -> list[tuple[int | None, int | None]]:
-        """Where each entry of a section is: (line, index of its header or None), for every entry.
-
-        Entries are ``[[section]]`` tables (when ``tables``) or the items of an array
-        ``section = [...]`` under ``header``, found by their quoted names in order.
-        """
-        if tables:
-            positions = [
-                i for i, (_, n, array) in enumerate(self.headers) if n == section and array
-            ]
-            if len(positions) == len(entries):
-                return [(self.headers[i][0], i) for i in positions]
-        start = self.key_line(section, header)
-        if start is None:
-            return [(None, None)] * len(entries)
-        places: list[tuple[int | None, int | None]] = []
-        cursor = self.starts[start - 1]
-        for entry in entries:
-            name = _entry_name(entry)
-            found = (
-                [
-                    offset
-                    for offset in (self.text.find(q + name + q, cursor) for q in "\"'")
-                    if offset >= 0
-                ]
-                if name
-                else []
-            )
-            if found:
-                cursor = min(found) + 1
-                places.append((bisect.bisect_right(self.starts, cursor - 1), None))
-            else:
-                places.append((start, None))
-        return places

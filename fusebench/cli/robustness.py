@@ -129,7 +129,7 @@ def add_parser(commands) -> None:
 
 def run(args: argparse.Namespace) -> int:
     """``fusebench robustness``: scores as the second source is misregistered, and their mean."""
-    from ..bench.suite import config_label
+    from ..bench.suite_config import config_label
     from ..reports.robustness import (
         mean_study,
         misregistration_figure,

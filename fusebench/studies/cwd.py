@@ -41,7 +41,7 @@ import pandas as pd
 
 from ..api import load_dataset
 from ..bench import RunSummary, Suite, parse_suite, run_suite
-from ..bench.suite import PluginConfig, SuiteValidationError
+from ..bench.suite_config import PluginConfig, SuiteValidationError
 from ..datasets.sample import Sample
 from ..errors import FuseBenchError, InputError, ParameterError
 from ..images import write_image

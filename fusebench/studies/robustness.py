@@ -370,7 +370,7 @@ def misregistration_study(
         dataset without references, a run directory in use.
     """
     from ..bench import parse_suite, run_suite
-    from ..bench.suite import SuiteValidationError
+    from ..bench.suite_config import SuiteValidationError
 
     params = dict(params or {})
     if root is not None:

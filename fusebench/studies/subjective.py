@@ -24,7 +24,8 @@ import pandas as pd
 
 from ..api import is_applicable, load_dataset
 from ..bench import RunSummary, parse_suite, run_suite
-from ..bench.suite import ENTRY_KEYS, PluginConfig, SuiteValidationError
+from ..bench.suite import ENTRY_KEYS
+from ..bench.suite_config import PluginConfig, SuiteValidationError
 from ..errors import FuseBenchError, InputError, ParameterError
 from ..registry import DATASETS, METRICS
 from ..reports.subjective import evaluate

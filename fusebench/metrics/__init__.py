@@ -18,8 +18,9 @@ from . import (  # importing a module registers its metrics
     perceptual,  # qcb, qcv, vif
     piella,  # qabf, piella_q, piella_qw, piella_qe
     similarity,  # psnr/mse/rmse/ssim_sources, cc, scd
+    ssim_measures,  # qc, qy
     statistics,  # en, sd, sf, ag, ei
     structural,
-    structural_measures,  # qsf, qm, qc, qy
+    structural_measures,  # qsf, qm
     target,  # target_contrast, background_ssim, detection_*
 )

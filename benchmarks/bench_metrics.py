@@ -35,6 +35,7 @@ from fusebench.metrics.features import FeatureCache  # noqa: E402
 from fusebench.registry import METRICS  # noqa: E402
 
 METRIC_BUDGET = 0.050
+PC_MODULES = ("fusebench.metrics.pc_metrics", "fusebench.metrics.pblind_prime")
 BLIND_SET_BUDGET = 0.5
 
 
@@ -103,7 +104,7 @@ def main() -> None:
             ),
             args.repeats,
         )
-        uses_pc = METRICS.get(spec).func.__module__ == "fusebench.metrics.pc_metrics"
+        uses_pc = METRICS.get(spec).func.__module__ in PC_MODULES
         ratio = "(PC metric)" if uses_pc else f"{seconds / METRIC_BUDGET:.2f}"
         print(f"{spec:<24}{seconds * 1e3:>9.1f}{ratio:>16}")
     print(f"{'phase congruency (fused)':<24}{pc_seconds * 1e3:>9.1f}")

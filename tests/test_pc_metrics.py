@@ -20,12 +20,8 @@ from structure_cases import synthetic_case
 import fusebench
 from fusebench.errors import InputError
 from fusebench.metrics.features import FeatureCache
-from fusebench.metrics.pc_metrics import (
-    fssim_map,
-    pblind_prime_score,
-    pblind_prime_sources,
-    window_correlations,
-)
+from fusebench.metrics.pblind_prime import pblind_prime_score, pblind_prime_sources
+from fusebench.metrics.pc_metrics import fssim_map, window_correlations
 from fusebench.metrics.structural import WindowStatistics, window_statistics
 from fusebench.metrics.windows import GAUSSIAN_KERNEL, Window, box_sums, local_moments
 from fusebench.registry import METRICS

@@ -14,7 +14,8 @@ from . import (  # importing a module registers its metrics
     information,
     information_measures,  # nmi, te, qncie
     mef_ssim,  # mef_ssim
-    pc_metrics,  # pref, fssim, pblind, fblind, pblind_prime
+    pblind_prime,  # pblind_prime
+    pc_metrics,  # pref, fssim, pblind, fblind
     perceptual,  # qcb, qcv, vif
     piella,  # qabf, piella_q, piella_qw, piella_qe
     similarity,  # psnr/mse/rmse/ssim_sources, cc, scd

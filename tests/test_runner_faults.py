@@ -775,7 +775,7 @@ delay = 60
     quick = write_suite(tmp_path, slow.read_text().replace("delay = 60", "delay = 0"), "quick.toml")
     run_dir = tmp_path / "run"
     holder = spawn("run", slow, "--run-dir", run_dir, "--workers", "1", "--quiet")
-    deadline = time.monotonic() + 60
+    deadline = time.monotonic() + 240  # a loaded machine takes long to start a process
     started = False
     while not started and time.monotonic() < deadline and holder.poll() is None:
         time.sleep(0.05)

@@ -20,12 +20,16 @@ from fusebench.metrics.gradient import (
     sobel_gradients,
 )
 from fusebench.metrics.information import entropy, histogram
+from fusebench.metrics.piella import toolbox_saliency
 from fusebench.metrics.windows import (
     GAUSSIAN_KERNEL,
     Window,
     any_in_windows,
     flat_windows,
     gaussian_filter,
+    local_moments,
+    octave_flat_variance,
+    octave_gaussian_window,
 )
 from fusebench.registry import METRICS
 
@@ -244,16 +248,43 @@ def test_liu2012_piella_q_with_one_source_twice_is_ssim(camera_pair):
 
 
 def test_liu2012_constant_sources_by_hand():
-    # Every window flat: σ² = 0 for both sources → +0.5 each, λ = ½; SSIM of flat windows is its
-    # luminance term (C2/C2 = 1), C1 = (0.01 · 255)².
+    # Every window flat. SSIM of flat windows is its luminance term (C2/C2 = 1), C1 = (0.01·255)².
     c1 = (0.01 * 255) ** 2
+
+    def luminance(x, y):
+        return (2 * x * y + c1) / (x**2 + y**2 + c1)
+
+    # metricPeilla.m's σ² there is Octave's filter2 round-off, 5.5e-12 at level 100 and 1.4e-12
+    # at 50 (tests/data/piella_flat_octave.json): not 0, so no guard, and λ = their ratio, 0.8
     a, b, f = (np.full((16, 16), level) for level in (100.0, 50.0, 75.0))
-    expected = 0.5 * (
-        (2 * 75 * 100 + c1) / (75**2 + 100**2 + c1) + (2 * 75 * 50 + c1) / (75**2 + 50**2 + c1)
-    )
+    expected = 0.8 * luminance(75, 100) + 0.2 * luminance(75, 50)
     assert score("piella_q:liu2012", f, [a, b]) == pytest.approx(expected, rel=1e-12)
-    # the guarded variances are all 0.5: uniform weights, Q_W = Q
+    # every window alike: Q_W = Q
     assert score("piella_qw:liu2012", f, [a, b]) == pytest.approx(expected, rel=1e-12)
+    # at levels 119 and 155 the round-off is exactly 0: σ² = 0.5 each (the guard), λ = ½
+    a, b = np.full((16, 16), 119.0), np.full((16, 16), 155.0)
+    expected = 0.5 * (luminance(75, 119) + luminance(75, 155))
+    assert score("piella_q:liu2012", f, [a, b]) == pytest.approx(expected, rel=1e-12)
+    assert score("piella_qw:liu2012", f, [a, b]) == pytest.approx(expected, rel=1e-12)
+
+
+def test_liu2012_flat_saliency_is_octaves_round_off():
+    window = octave_gaussian_window()
+    assert window.sum() == pytest.approx(1, abs=1e-15)
+    np.testing.assert_array_equal(window, window.T)
+    levels = np.array([0.0, 40.0, 100.0, 200.0])
+    # Octave's filter2 on an 11×11 window of each level (tests/data/piella_flat_octave.json)
+    expected = [0.0, -2.2737367544323206e-13, 5.4569682106375694e-12, 2.1827872842550278e-11]
+    np.testing.assert_array_equal(octave_flat_variance(levels, window), expected)
+    # in an image: the flat windows get exactly that, the others their own variance
+    image = np.full((20, 30), 40.0)
+    image[:, 15:] = 200.0
+    moments = local_moments(image, Window.gaussian())
+    saliency = toolbox_saliency(moments)
+    assert set(saliency[:, :5].ravel()) == {expected[1]}
+    assert set(saliency[:, -5:].ravel()) == {expected[3]}
+    np.testing.assert_array_equal(saliency[:, 5:-5], moments.variance[:, 5:-5])
+    assert saliency[:, 5:-5].min() > 1e-2
 
 
 # --- direct transcriptions of the circulating MATLAB code ----------------------------------------
@@ -554,8 +585,10 @@ def test_piella_indices_are_shared_by_q_qw_and_qe(multifocus):
     # maps', which Q, Q_W and Q_E share; the sources' λ and weights once per variant and kind
     assert cache.computed["piella_indices"] == 2 * 2 * 2
     assert cache.computed["piella_saliency"] == 2 * 2
-    # each image's moments once per window (box and Gaussian), the flat-detected ones from them
-    assert cache.computed["window_moments"] == cache.computed["flat_window_moments"] == 4 * 2
+    # each image's moments once per window (box and Gaussian); the default's flat-detected ones
+    # from them (liu2012 keeps the round-off)
+    assert cache.computed["window_moments"] == 4 * 2
+    assert cache.computed["flat_window_moments"] == 4
 
 
 def test_mi_qu_units_share_the_joint_histograms(multifocus):

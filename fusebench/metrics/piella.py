@@ -14,9 +14,10 @@ Variants (pinned by the parameter ``implementation``):
     sim = UIQI Q0 = 4 σ_xy μ_x μ_y / ((σ_x² + σ_y²)(μ_x² + μ_y²)) in 8×8 windows with uniform
     weights, stride 1, 'valid'; edge images: the mirror-boundary Sobel magnitude of
     :mod:`.gradient` (the very feature ``qabf`` uses, shared through the cache).
-``liu2012`` (Liu's toolbox ``metricPeilla.m``)
+``liu2012`` (Liu's toolbox ``metricPeilla.m``, as GNU Octave runs it)
     sim = the ``ssim`` map (11×11 Gaussian σ = 1.5, 'valid', :func:`.structural.ssim_map`) of
-    (F, S_i); s_i = the same windows' σ_i²; edge images: Prewitt magnitude with zero padding
+    (F, S_i); s_i = the same windows' σ_i² = E[x²] − μ², round-off included
+    (:func:`toolbox_saliency`); edge images: Prewitt magnitude with zero padding
     (:func:`.gradient.prewitt_magnitude`).
 
 Several sources: λ_i = s_i / Σ_j s_j and c uses max_i s_i; for N = 2 these are the papers'
@@ -24,15 +25,19 @@ Several sources: λ_i = s_i / Σ_j s_j and c uses max_i s_i; for N = 2 these are
 
 Guards, in the order applied:
 
-- Flat windows (all values equal) get variance and covariance exactly 0. E[x²] − μ² leaves
-  round-off of either sign there (a third of constant 11×11 Gaussian windows do), which
-  would make λ an arbitrary ratio of round-off; flatness is tested exactly (no change between
-  neighbours inside the window, :func:`.windows.local_moments` with ``exact_flat``). Round-off
-  below 0 in nearly flat windows is clamped to 0.
+- Flat windows (all values equal). ``default``: variance and covariance exactly 0, flatness
+  tested exactly (no change between neighbours inside the window, :func:`.windows.local_moments`
+  with ``exact_flat``); round-off below 0 in nearly flat windows is clamped to 0. ``liu2012``:
+  the toolbox's σ², which in a flat window is not 0 but the round-off of E[x²] − μ² in Octave's
+  ``filter2`` (−2.3e-13 at level 40, 2.2e-11 at 200, exactly 0 at 9 of the 256 8-bit levels),
+  reproduced exactly (:func:`toolbox_saliency`; so is Octave's round-off in nearly flat windows,
+  where it is a large part of a tiny variance). Where every source is flat, λ is
+  the ratio of those round-offs: −0.0105 for flat 40 beside flat 200, 24 for 120 beside 77, so
+  q, and the index, can leave [−1, 1]; c there is the larger round-off.
 - Zero saliency: where Σ_j s_j = 0, λ_i = 1/N (½ for two). ``liu2012`` does this as the
-  toolbox does, adding 0.5 to every σ_i² there; the added 0.5 also enters c (the toolbox takes
-  max over the guarded variances), so all-flat windows keep a small weight in ``liu2012``'s Q_W
-  and none in the default's.
+  toolbox does, adding 0.5 to every σ_i² there (only where the round-offs sum to exactly 0:
+  both sources at levels of zero round-off, such as 0, or round-offs that cancel); the added
+  0.5 also enters c (the toolbox takes max over the guarded variances).
 - Q0's zero denominator (both windows flat, or both of zero mean): 1 if the windows are equal,
   else 0. SSIM needs no guard (C1, C2 > 0).
 - Q_W with Σ_w max_i s_i = 0 (only when every source is constant; default only): c is uniform,
@@ -46,17 +51,17 @@ Where the public code differs (fusebench follows docs/metrics.md):
   published file stops with an undefined-variable error); circulating copies use ``Qw*Qw^alpha``
   (the edge Q_W squared) or ``Qw^alpha``. fusebench computes Piella's Q_W(S, F) · Q_W(S′, F′)
   with α = 1 in both variants.
-- The toolbox's exact-zero test ``sigma1_sq + sigma2_sq == 0`` sees round-off on flat windows
-  of non-zero level and then takes λ from that round-off (e.g. λ = 1 for a flat grey source
-  beside an all-black one); fusebench applies the guard (flat detection above). Values can
-  differ only where every source is flat over a window while the fused image's similarity to
-  them differs, and there the toolbox's own value depends on the platform's round-off (two
-  transcriptions of it, 2-D correlation in scipy and GNU Octave, differ by 0.2 on a synthetic
-  image with such windows). On natural images fusebench and the toolbox agree to ~1e-14.
+- ``liu2012``'s flat windows follow GNU Octave 7.3 with reference BLAS, which adds ``filter2``'s
+  products one by one in a fixed order without fused multiply-add. MATLAB's ``conv2`` may add
+  in another order, and then gives other round-off and other values wherever all sources are
+  flat at different levels (not checked: no MATLAB here). Against Octave: ≤ 3.5e-12 on
+  tests/data/piella_flat_octave.json (ICCV_10, a saturated exposure pair, included), ≤ 3e-12
+  relative on other natural images (the SSIM maps' own round-off).
 """
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 
@@ -72,11 +77,20 @@ from .windows import (
     Window,
     any_in_windows,
     cached_moments,
+    flat_windows,
     local_covariance,
     local_moments,
+    octave_flat_variance,
+    octave_gaussian_window,
+    octave_window_variance,
 )
 
 LIU_FLAT_SALIENCY = 0.5  # metricPeilla.m's "test*0.5"
+# Windows whose E[x²] − μ² is below this share of E[x²] (six digits lost to cancellation) get
+# Octave's own round-off in liu2012's saliency: fusebench's filter adds in another order.
+NEAR_FLAT = 1e-6
+# liu2012's λ of all-flat windows is a ratio of round-offs (up to 24 for 8-bit levels): unbounded
+ROUND_OFF_RANGE = (-math.inf, math.inf)
 
 PIELLA_2003 = (
     "G. Piella, H. Heijmans, A new quality metric for image fusion, Proc. IEEE Int. "
@@ -151,12 +165,17 @@ class PiellaImplementation:
         Added to every source's saliency where all are zero (0: λ = 1/N there, c weight 0).
     edges : str
         Key of :data:`EDGE_MAPS`, the gradient-magnitude images of Q_E.
+    octave_round_off : bool
+        False: flat windows get exactly zero (co)variance (detected exactly). True: the moments
+        are ``ssim_index.m``'s, round-off included, and the saliency of flat and nearly flat
+        windows is the variance GNU Octave's ``filter2`` leaves there (:func:`toolbox_saliency`).
     """
 
     window: Window
     similarity: Callable[[LocalMoments, LocalMoments, float], np.ndarray]
     flat_saliency: float
     edges: str
+    octave_round_off: bool = False
 
 
 # edge-map name → (features, image) -> gradient-magnitude image
@@ -168,7 +187,7 @@ EDGE_MAPS: dict[str, Callable[[FeatureCache, np.ndarray], np.ndarray]] = {
 IMPLEMENTATIONS = {
     "piella2003": PiellaImplementation(Window.box(8), _uiqi_similarity, 0.0, "sobel"),
     "liu2012": PiellaImplementation(
-        Window.gaussian(), _ssim_similarity, LIU_FLAT_SALIENCY, "prewitt"
+        Window.gaussian(), _ssim_similarity, LIU_FLAT_SALIENCY, "prewitt", octave_round_off=True
     ),
 }
 
@@ -179,21 +198,67 @@ IMPLEMENTATIONS = {
 def _moments(
     features: FeatureCache, image: np.ndarray, implementation: PiellaImplementation, of_edges: bool
 ) -> LocalMoments:
-    """The cached moments of an image or of its edge map (keyed by the image itself), flat
-    windows detected exactly.
+    """The cached moments of an image or of its edge map (keyed by the image itself).
+
+    Flat windows are detected exactly unless the implementation keeps Octave's round-off.
     """
+    exact_flat = not implementation.octave_round_off
     if not of_edges:
-        return cached_moments(features, image, implementation.window, exact_flat=True)
+        return cached_moments(features, image, implementation.window, exact_flat=exact_flat)
     edge_map = EDGE_MAPS[implementation.edges]
     return features.get(
         "edge_window_moments",
-        lambda original, window, edges: local_moments(
-            edge_map(features, original), window, exact_flat=True
+        lambda original, window, edges, exact_flat: local_moments(
+            edge_map(features, original), window, exact_flat=exact_flat
         ),
         image,
         window=implementation.window,
         edges=implementation.edges,
+        exact_flat=exact_flat,
     )
+
+
+def toolbox_saliency(moments: LocalMoments) -> np.ndarray:
+    """σ² as ``metricPeilla.m`` weighs it under GNU Octave, round-off included.
+
+    ``ssim_index.m``'s E[x²] − μ². Where that subtraction cancels, its round-off moves λ, so
+    there the value is Octave's own: in flat windows the round-off of
+    :func:`.windows.octave_flat_variance` (it depends on the level only: computed once per
+    level), in windows that lost more than :data:`NEAR_FLAT` of E[x²] to cancellation the
+    additions of Octave's ``filter2`` (:func:`.windows.octave_window_variance`). Elsewhere
+    fusebench's own variance is within ~1e-9 relative of Octave's.
+
+    Parameters
+    ----------
+    moments : LocalMoments
+        Gaussian 'valid' moments, round-off included (no exact flat detection).
+
+    Returns
+    -------
+    ndarray
+        A new map.
+    """
+    image, window = moments.image, octave_gaussian_window()
+    variance = moments.variance.copy()
+    flat = flat_windows(image, moments.window.size)
+    if flat.any():
+        corners = image[: flat.shape[0], : flat.shape[1]][flat]  # each flat window's value
+        levels, which = np.unique(corners, return_inverse=True)
+        variance[flat] = octave_flat_variance(levels, window)[which]
+    near = moments.variance <= NEAR_FLAT * (moments.variance + moments.mean * moments.mean)
+    near &= ~flat
+    if near.any():
+        rows, cols = np.nonzero(near)
+        variance[near] = octave_window_variance(image, rows, cols, window)
+    return variance
+
+
+def _saliency(
+    features: FeatureCache, source: np.ndarray, implementation: PiellaImplementation, of_edges: bool
+) -> np.ndarray:
+    """s_i of one source: its window variance (``liu2012``: :func:`toolbox_saliency`)."""
+    moments = _moments(features, source, implementation, of_edges)
+    return toolbox_saliency(moments) if implementation.octave_round_off else moments.variance
 
 
 def saliency_weights(
@@ -236,7 +301,7 @@ def _source_weights(
     def compute(sources: tuple, implementation: str, of_edges: bool):
         chosen = IMPLEMENTATIONS[implementation]
         return saliency_weights(
-            [_moments(features, source, chosen, of_edges).variance for source in sources],
+            [_saliency(features, source, chosen, of_edges) for source in sources],
             chosen.flat_saliency,
         )
 
@@ -297,8 +362,10 @@ def _indices(
     implementation: str,
     of_edges: bool = False,
 ) -> tuple[float, float]:
-    """Q and Q_W of the images (or of their edge maps), cached per fused image and sources
-    (``"piella_indices"``): ``piella_q``, ``piella_qw`` and ``piella_qe`` share one evaluation.
+    """Q and Q_W of the images (or of their edge maps), cached per fused image and sources.
+
+    Feature ``"piella_indices"``: ``piella_q``, ``piella_qw`` and ``piella_qe`` share one
+    evaluation.
     """
 
     def compute(images: tuple, implementation: str, of_edges: bool, data_range: float):
@@ -334,6 +401,7 @@ def _register_variants(name: str):
             variant="liu2012",
             citation=f"{PIELLA_2003}; {LIU_2012_TPAMI}",
             pins={"implementation": "liu2012"},
+            range=ROUND_OFF_RANGE,
             summary=f"{first_line(func).rstrip('.')}, as Liu's toolbox metricPeilla.m computes it",
         )(func)
         return func
@@ -368,7 +436,8 @@ def piella_q(
     Returns
     -------
     float
-        In [−1, 1]; 1 when the fused image equals every source.
+        In [−1, 1] (``liu2012``: outside it where all sources are flat at levels whose round-off
+        makes λ leave [0, 1]); 1 when the fused image equals every source.
     """
     mean_index, _ = _indices(fused, sources, data_range, features, implementation)
     return mean_index
@@ -399,7 +468,8 @@ def piella_qw(
     Returns
     -------
     float
-        In [−1, 1]; 1 when the fused image equals every source.
+        In [−1, 1] (``liu2012``: outside it where all sources are flat at levels whose round-off
+        makes λ leave [0, 1]); 1 when the fused image equals every source.
     """
     _, weighted_index = _indices(fused, sources, data_range, features, implementation)
     return weighted_index
@@ -432,7 +502,8 @@ def piella_qe(
     Returns
     -------
     float
-        In [−1, 1]; 1 when the fused image equals every source.
+        In [−1, 1] (``liu2012``: outside it where all sources are flat at levels whose round-off
+        makes λ leave [0, 1]); 1 when the fused image equals every source.
     """
     _, of_images = _indices(fused, sources, data_range, features, implementation)
     _, of_edges = _indices(fused, sources, data_range, features, implementation, of_edges=True)
@@ -446,6 +517,7 @@ MEFB_SSIM_RANGE = 255.0  # ssim_index's L, fixed in metricsQw.m
     "piella_qw",
     variant="mefb",
     colour=True,
+    range=ROUND_OFF_RANGE,
     citation=f"{PIELLA_2003}; {MEFB_2021}",
     summary="MEFB's metricsQw.m: liu2012's Q_W of the Prewitt edge images (its sw = 3 "
     "with Qe = Qw), L = 255, behind MEFB's colour wrapper (rounded rgb2gray)",
@@ -457,9 +529,9 @@ def piella_qw_mefb(
 
     ``metricsQw.m`` is ``metricPeilla.m`` with ``sw = 3`` and its Q_E line replaced by
     ``Qe = Qw^alpha`` (α = 1): the value is Q_W(S′, F′) of the zero-padded Prewitt magnitudes
-    with the ``liu2012`` machinery (SSIM 11×11, L = 255, the 0.5 flat-saliency guard), not
-    Q_W of the images. Colour as MEFB's wrapper (:func:`.mefb.mefb_score`, colour reduced by the
-    rounded ``rgb2gray`` of 8-bit data).
+    with the ``liu2012`` machinery (SSIM 11×11, L = 255, Octave's round-off in the saliency of
+    flat and nearly flat windows, the 0.5 guard), not Q_W of the images. Colour as MEFB's wrapper
+    (:func:`.mefb.mefb_score`, colour reduced by the rounded ``rgb2gray`` of 8-bit data).
 
     Parameters
     ----------
@@ -470,7 +542,7 @@ def piella_qw_mefb(
     Returns
     -------
     float
-        In [−1, 1].
+        In [−1, 1] but where flat edge windows make λ leave [0, 1] (see the module docstring).
     """
 
     def single(channel: np.ndarray, pair: list[np.ndarray]) -> float:

@@ -15,11 +15,12 @@ times slower.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.lib.stride_tricks import as_strided
+from numpy.lib.stride_tricks import as_strided, sliding_window_view
 from scipy import ndimage
 
 from ..errors import InputError, ParameterError
@@ -56,9 +57,10 @@ _LONG_KERNEL_TAPS = 12
 
 
 def _band_matrix(kernel: np.ndarray, rows: int, step: int = 1) -> np.ndarray:
-    """The ``rows`` × ((``rows`` − 1)·``step`` + taps) matrix whose row i is ``kernel`` shifted
-    by i·``step``: its product with as many consecutive image rows correlates them with
-    ``kernel`` down the columns, keeping every ``step``-th output row.
+    """The band matrix whose row i is ``kernel`` shifted by i·``step``.
+
+    Shape ``rows`` × ((``rows`` − 1)·``step`` + taps): its product with as many consecutive image
+    rows correlates them with ``kernel`` down the columns, keeping every ``step``-th output row.
     """
     band = np.zeros((rows, (rows - 1) * step + kernel.size))
     for row in range(rows):
@@ -232,6 +234,111 @@ def flat_windows(image: np.ndarray, size: int) -> np.ndarray:
     return ~(any_in_windows(across, size, size - 1) | any_in_windows(down, size - 1, size))
 
 
+# --- GNU Octave's round-off in flat windows ------------------------------------------------------
+
+
+@functools.lru_cache(maxsize=4)
+def octave_gaussian_window(size: int = WINDOW_SIZE, sigma: float = WINDOW_SIGMA) -> np.ndarray:
+    """``ssim_index.m``'s Gaussian window under GNU Octave, bit for bit.
+
+    ``fspecial('gaussian', size, sigma)`` (the image package's), divided by its ``sum(sum(·))``
+    once more. Octave sums sequentially and takes glibc's ``exp``; ``math.exp`` is that ``exp``
+    (NumPy's may differ by an ulp). The window is returned read-only.
+    """
+    offsets = [index - (size - 1) / 2 for index in range(size)]
+    window = np.array(
+        [[math.exp(-(row**2 + col**2) / (2 * sigma**2)) for col in offsets] for row in offsets]
+    )
+    window /= _sequential_sum(window.ravel(order="F"))  # fspecial: f /= sum (f(:))
+    columns = [_sequential_sum(column) for column in window.T]
+    window /= _sequential_sum(columns)  # ssim_index.m: window/sum(sum(window))
+    window.setflags(write=False)
+    return window
+
+
+def _sequential_sum(values) -> float:
+    total = 0.0
+    for value in values:
+        total += float(value)
+    return total
+
+
+def _octave_variance(patches: np.ndarray, window: np.ndarray) -> np.ndarray:
+    """E[x²] − μ² of windows in the additions of Octave's ``filter2``.
+
+    ``patches`` has the window's axes first (shape (k, k, ...)). Products ``weight · value`` are
+    added one by one, from 0, the kernel's columns last to first and in each its rows last to
+    first, no fused multiply-add.
+    """
+    mean = np.zeros(patches.shape[2:])
+    mean_square = np.zeros(patches.shape[2:])
+    for col in reversed(range(window.shape[1])):
+        for row in reversed(range(window.shape[0])):
+            values = patches[row, col]
+            mean += window[row, col] * values
+            mean_square += window[row, col] * (values * values)
+    mean_square -= mean * mean
+    return mean_square
+
+
+def octave_flat_variance(levels: np.ndarray, window: np.ndarray) -> np.ndarray:
+    """E[x²] − μ² of flat windows at ``levels`` as GNU Octave's ``filter2`` computes it.
+
+    That is, its round-off, exactly ('valid' windows, Octave 7.3 with reference BLAS): Octave's
+    ``conv2`` ('valid', liboctave's ``dconv2i``) adds ``weight · value`` products one by one in a
+    fixed order (:func:`_octave_variance`; the kernel ``filter2`` flips back, last column and
+    row first). In a flat window that order alone decides the round-off: −2.3e-13 at level 40,
+    2.2e-11 at 200, exactly 0 at some levels.
+
+    Parameters
+    ----------
+    levels : ndarray
+        The windows' values.
+    window : ndarray, shape (k, k)
+        The weights (:func:`octave_gaussian_window`).
+
+    Returns
+    -------
+    ndarray, the shape of ``levels``
+    """
+    levels = np.asarray(levels, dtype=np.float64)
+    return _octave_variance(np.broadcast_to(levels, window.shape + levels.shape), window)
+
+
+# Windows per block in octave_window_variance (a block's patches take 8 MB).
+_PATCH_BLOCK = 8192
+
+
+def octave_window_variance(
+    image: np.ndarray, rows: np.ndarray, cols: np.ndarray, window: np.ndarray
+) -> np.ndarray:
+    """E[x²] − μ² of chosen 'valid' windows as GNU Octave's ``filter2`` computes them.
+
+    The additions of :func:`octave_flat_variance` on each window's own values: exactly Octave's
+    result, round-off included. It costs a few µs per window, so it serves the few windows where
+    that round-off matters.
+
+    Parameters
+    ----------
+    image : ndarray, shape (H, W)
+    rows, cols : ndarray of int
+        Top-left pixels of the windows.
+    window : ndarray, shape (k, k)
+
+    Returns
+    -------
+    ndarray, shape (len(rows),)
+    """
+    view = sliding_window_view(image, window.shape)
+    out = np.empty(len(rows))
+    for start in range(0, len(rows), _PATCH_BLOCK):
+        block = slice(start, start + _PATCH_BLOCK)
+        # window axes first: each of the k² additions then reads one contiguous row
+        patches = np.ascontiguousarray(np.moveaxis(view[rows[block], cols[block]], 0, -1))
+        out[block] = _octave_variance(patches, window)
+    return out
+
+
 # --- windows and moments -------------------------------------------------------------------------
 
 
@@ -266,10 +373,12 @@ class Window:
 
     @classmethod
     def gaussian(cls, shape: str = "valid") -> Window:
+        """The 11×11 Gaussian window of ``ssim_index.m``."""
         return cls("gaussian", WINDOW_SIZE, shape)
 
     @classmethod
     def box(cls, size: int) -> Window:
+        """A ``size`` × ``size`` box of uniform weights ('valid')."""
         return cls("box", size)
 
     def mean(self, image: np.ndarray) -> np.ndarray:

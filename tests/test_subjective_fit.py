@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from scipy import optimize, stats
 
+from fusebench.reports import subjective
 from fusebench.reports.subjective import (
     PARAMETER_NAMES,
     _williams,
@@ -111,6 +112,55 @@ def test_data_driven_start_succeeds_where_a_naive_start_fails(low, high, true, n
     assert np.abs(logistic5(x, result["fit"].params) - logistic5(x, true)).max() < 3.0
     rmse = naive_rmse(x, y, start)
     assert rmse is None or rmse > 2 * result["rmse"]
+
+
+def random_trial(seed):
+    """Noisy scores of a random 5PL: the trials searched for local optima of the fit."""
+    rng = np.random.default_rng(seed)
+    n = int(rng.integers(20, 150))
+    x = rng.uniform(0, 1, n)
+    amplitude = rng.choice([-1, 1]) * rng.uniform(40, 100)
+    true = (amplitude, rng.uniform(2, 20), rng.uniform(0.2, 0.8), rng.uniform(-15, 15), 50.0)
+    return x, logistic5(x, true) + rng.normal(0, rng.uniform(2, 12), n)
+
+
+def multistart_rmse(x, y, starts=100, seed=1):
+    """The lowest RMSE of scipy's curve_fit (unbounded Levenberg–Marquardt) from random starts."""
+    rng = np.random.default_rng(seed)
+    best = math.inf
+    for _ in range(starts):
+        start = [
+            rng.uniform(-2, 2) * np.ptp(y),
+            10 ** rng.uniform(-0.5, 1.5) / x.std(),
+            rng.uniform(x.min(), x.max()),
+            rng.uniform(-1, 1) * np.ptp(y) / np.ptp(x),
+            y.mean(),
+        ]
+        # exp overflows from some starts and some do not converge: expected here
+        with warnings.catch_warnings(), np.errstate(all="ignore"):
+            warnings.simplefilter("ignore")
+            try:
+                params, _ = optimize.curve_fit(
+                    lambda x, *b: logistic5(x, b), x, y, p0=start, maxfev=5000
+                )
+            except RuntimeError:
+                continue
+            best = min(best, float(np.sqrt(np.mean((y - logistic5(x, params)) ** 2))))
+    return best
+
+
+def test_several_starts_escape_the_local_optimum_of_one(monkeypatch):
+    # Trial 60 of 120 searched: from the data-driven start alone the fit stops in a falling
+    # sigmoid 14 % above the best RMSE of 100 random starts, a rising sigmoid on a strongly
+    # falling line, which the start with the amplitude flipped reaches.
+    x, y = random_trial(60)
+    best = multistart_rmse(x, y)
+    result = evaluate(x, y, n_bootstrap=0)
+    assert result["fit"].model == "logistic5"
+    assert result["rmse"] == pytest.approx(best, rel=1e-6)
+    assert evaluate(x, y, n_bootstrap=0)["fit"] == result["fit"]  # deterministic
+    monkeypatch.setattr(subjective, "STARTS", subjective.STARTS[:1])
+    assert evaluate(x, y, n_bootstrap=0)["rmse"] > 1.1 * best
 
 
 @pytest.mark.slow

@@ -7,8 +7,9 @@ Bovik (2006),
     Q(x) = β1 [½ − 1/(1 + exp(β2 (x − β3)))] + β4 x + β5
          = β1 [expit(β2 (x − β3)) − ½] + β4 x + β5,
 
-fitted by bounded nonlinear least squares from a data-driven start. When that fit is impossible or
-fails, the chain falls back to the 4-parameter logistic (the same curve without the linear term),
+fitted by bounded nonlinear least squares from three data-driven starts, keeping the lowest
+residual. When that fit is impossible or fails, the chain falls back to the 4-parameter logistic
+(the same curve without the linear term),
 
     Q(x) = β1 [expit(β2 (x − β3)) − ½] + β4,
 
@@ -74,6 +75,12 @@ EVALUATIONS_PER_PARAMETER = 40
 TOLERANCE = 1e-6
 # a 5PL optimum may exceed the line's residual by rounding only: it contains the line (β1 = 0)
 NESTED_TOLERANCE = 1e-9
+# Starts of the logistic fits, as (factor of the data-driven amplitude, steepness per std(x)):
+# the data-driven start, its amplitude flipped (a strong linear term can turn the sigmoid against
+# the SROCC) and a steeper one. Each runs to convergence and the lowest residual wins. The data-
+# driven start alone ended in a worse local optimum in 25 of 120 random noisy data sets, these
+# three in 17 (docs/reports.md); a fourth, flipped and steeper, improved one more for 1/3 more time.
+STARTS = ((1.0, 1.0), (-1.0, 1.0), (1.0, 3.0))
 
 
 @dataclass(frozen=True)
@@ -176,17 +183,20 @@ def evaluate(
 
     Notes
     -----
-    The start of the 5PL is data-driven (β1 = ±(max y − min y) with the sign of the SROCC,
-    β2 = 1/std(x), β3 = mean x, β4 = 0, β5 = mean y) and the fit runs on standardised x and y,
-    so metrics in [0, 1e-3] or around 1e4 converge alike. A logistic with p parameters needs
+    The 5PL starts from the data (β1 = ±(max y − min y) with the sign of the SROCC,
+    β2 = 1/std(x), β3 = mean x, β4 = 0, β5 = mean y), from the same with β1 negated and from the
+    first with β2 = 3/std(x) (:data:`STARTS`); each run converges on its own and the lowest
+    residual is kept (the earliest on a tie), so the result is deterministic. The fit runs on
+    standardised x and y, so metrics in [0, 1e-3] or around 1e4 converge alike. A logistic with
+    p parameters needs
     p distinct metric values; a 5PL optimum with a larger residual than the straight line is a
     local minimum (the 5PL contains the line) and is rejected. RMSE is sqrt(mean((y − Q)²)),
     without a degrees-of-freedom correction.
 
-    Every resample reruns the whole chain from the data-driven start, so the intervals include
-    the fit's own instability (its fallbacks are counted). A fit takes a few to some tens of
-    milliseconds (nearly linear data are the slow case), so 1000 resamples take seconds to a
-    minute.
+    Every resample reruns the whole chain from the same starts, so the intervals include the
+    fit's own instability (its fallbacks are counted). A fit takes about 5 to some tens of
+    milliseconds (three starts; nearly linear data are the slow case), so 1000 resamples take
+    tens of seconds to a few minutes.
     """
     if n_bootstrap < 0:
         raise ValueError(f"n_bootstrap must be non-negative, got {n_bootstrap}")
@@ -524,8 +534,12 @@ def _fit_logistic(
     sign = -1.0 if rho < 0 else 1.0
     with_slope = model == "logistic5"
 
-    # data-driven start; in standardised units β2 = 1/std(x) is 1, β3 = mean x and β5 = mean y 0
-    start = [sign * span_v, 1.0, 0.0] + ([0.0] if with_slope else []) + [0.0]
+    # the data-driven start and its variants (STARTS); in standardised units β2 = 1/std(x) is 1,
+    # β3 = mean x and β5 = mean y are 0
+    starts = [
+        [factor * sign * span_v, steepness, 0.0] + ([0.0] if with_slope else []) + [0.0]
+        for factor, steepness in STARTS
+    ]
     amplitude = AMPLITUDE_SPANS * span_v
     slope = AMPLITUDE_SPANS * span_v / span_u
     lower = [-amplitude, 0.0, u.min() - MIDPOINT_MARGIN * span_u]
@@ -546,23 +560,9 @@ def _fit_logistic(
         columns = [g - 0.5, dg * (u - a[2]), -dg * a[1]] + ([u] if with_slope else [])
         return np.column_stack(columns + [np.ones_like(u)])
 
-    with np.errstate(all="ignore"), warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            result = optimize.least_squares(
-                residuals,
-                start,
-                jac=jacobian,
-                bounds=(lower, upper),
-                method="trf",
-                ftol=TOLERANCE,
-                xtol=TOLERANCE,
-                max_nfev=EVALUATIONS_PER_PARAMETER * len(start),
-            )
-        except (ValueError, np.linalg.LinAlgError) as error:
-            return None, Attempt(model, "failed", f"least_squares raised: {error}")
-    if result.status <= 0 or not np.isfinite(result.x).all() or not np.isfinite(result.cost):
-        return None, Attempt(model, "failed", f"did not converge: {result.message}")
+    result, failure = _best_of_starts(residuals, jacobian, starts, (lower, upper))
+    if result is None:
+        return None, Attempt(model, "failed", failure)
     sse = 2.0 * result.cost * sy * sy
     # the absolute term lets a 5PL match an exact line (line_sse = 0) to rounding
     if with_slope and sse > line_sse * (1.0 + NESTED_TOLERANCE) + NESTED_TOLERANCE * sy * sy:
@@ -581,6 +581,41 @@ def _fit_logistic(
     at_bound = [name for name, active in zip(PARAMETER_NAMES[model], result.active_mask) if active]
     message = result.message + (f" ({', '.join(at_bound)} at a bound)" if at_bound else "")
     return tuple(float(p) for p in params), Attempt(model, "ok", message)
+
+
+def _best_of_starts(residuals, jacobian, starts: list[list[float]], bounds: tuple) -> tuple:
+    """The converged ``least_squares`` run of lowest cost over ``starts`` (the earliest on a tie).
+
+    Returns
+    -------
+    result : scipy.optimize.OptimizeResult or None
+        None when no start converged.
+    failure : str
+        Why the first start failed, when none converged.
+    """
+    best, failures = None, []
+    for start in starts:
+        with np.errstate(all="ignore"), warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            try:
+                result = optimize.least_squares(
+                    residuals,
+                    start,
+                    jac=jacobian,
+                    bounds=bounds,
+                    method="trf",
+                    ftol=TOLERANCE,
+                    xtol=TOLERANCE,
+                    max_nfev=EVALUATIONS_PER_PARAMETER * len(start),
+                )
+            except (ValueError, np.linalg.LinAlgError) as error:
+                failures.append(f"least_squares raised: {error}")
+                continue
+        if result.status <= 0 or not np.isfinite(result.x).all() or not np.isfinite(result.cost):
+            failures.append(f"did not converge: {result.message}")
+        elif best is None or result.cost < best.cost:
+            best = result
+    return best, (failures[0] if best is None else "")
 
 
 def _pearson(a: np.ndarray, b: np.ndarray) -> float:

@@ -19,6 +19,7 @@ from .errors import (
     ImageReadError,
     InputError,
     ParameterError,
+    PluginError,
     SuiteError,
     UnknownNameError,
 )
@@ -55,6 +56,7 @@ __all__ = [
     "ImageReadError",
     "InputError",
     "ParameterError",
+    "PluginError",
     "Sample",
     "SuiteError",
     "UnknownNameError",

@@ -16,8 +16,9 @@ from .color import (
     matlab_grey,
     with_chroma_of,
 )
-from .errors import FuseBenchError, InputError
-from .images import check_image, check_sources
+from .datasets.sample import Sample, collect_samples
+from .errors import FuseBenchError, InputError, PluginError
+from .images import check_image, check_sources, read_only
 from .metrics.features import FeatureCache
 from .registry import ALGORITHMS, DATASETS, METRICS, Plugin
 
@@ -43,11 +44,18 @@ def fuse(
     ndarray of float64
         The raw fused image: (H, W), or (H, W, 3) when a source is colour — the luminance of all
         sources is fused and the colour sources' chrominance restored (averaged if several).
+
+    Raises
+    ------
+    PluginError
+        The algorithm wrote into its sources (they are handed to it read-only) or returned
+        complex values.
     """
     plugin = ALGORITHMS.get(algorithm, variant)
     kwargs = plugin.bind(params)
     checked = check_sources(sources)
-    fused_y = np.asarray(plugin.func([luminance(s) for s in checked], **kwargs), dtype=np.float64)
+    given = [read_only(luminance(s)) for s in checked]
+    fused_y = real_array(plugin, call_plugin(plugin, given, **kwargs))
     expected = checked[0].shape[:2]
     if fused_y.shape != expected:
         raise FuseBenchError(
@@ -55,7 +63,63 @@ def fuse(
         )
     if not np.all(np.isfinite(fused_y)):
         raise FuseBenchError(f"algorithm {plugin.key} produced NaN/Inf values")
+    if not fused_y.flags.writeable:  # a source handed back: the caller gets an array of its own
+        fused_y = fused_y.copy()
     return with_chroma_of(fused_y, checked)
+
+
+def call_plugin(plugin: Plugin, *args: Any, **kwargs: Any) -> Any:
+    """``plugin.func(*args, **kwargs)``, with a plugin's breach of its contract as one error.
+
+    Raises
+    ------
+    PluginError
+        It wrote into one of its read-only input arrays (or cached features), or called
+        ``sys.exit``.
+    """
+    try:
+        return plugin.func(*args, **kwargs)
+    except ValueError as exc:
+        # numpy's words for a write into a read-only array: "assignment destination is
+        # read-only", "output array is read-only", "buffer source array is read-only" …
+        if "read-only" not in str(exc):
+            raise
+        raise PluginError(
+            f"{plugin.kind} {plugin.key} must not modify its inputs, which are read-only "
+            f"(copy an array before changing it): {type(exc).__name__}: {exc}"
+        ) from None
+    except SystemExit as exc:
+        raise PluginError(f"{plugin.kind} {plugin.key} called sys.exit({exc.code!r})") from None
+
+
+def real_array(plugin: Plugin, result: Any) -> np.ndarray:
+    """An algorithm's result as float64; complex values are an error, not a dropped imaginary part.
+
+    Raises
+    ------
+    PluginError
+        The result is complex (even with zero imaginary parts).
+    """
+    array = np.asarray(result)
+    if array.dtype.kind == "c":
+        raise PluginError(f"{plugin.kind} {plugin.key} returned complex values")
+    return array.astype(np.float64, copy=False)
+
+
+def real_value(plugin: Plugin, result: Any) -> float:
+    """A metric's result as a float; a complex one is an error, not a dropped imaginary part.
+
+    Raises
+    ------
+    PluginError
+        The result is complex (even with a zero imaginary part).
+    """
+    # float() would drop the imaginary part of a numpy complex, with a ComplexWarning
+    if isinstance(result, (complex, np.complexfloating)) or (
+        isinstance(result, np.ndarray) and result.dtype.kind == "c"
+    ):
+        raise PluginError(f"{plugin.kind} {plugin.key} returned complex values")
+    return float(result)
 
 
 def score(
@@ -126,14 +190,19 @@ def score(
         ``colour`` is not one of :data:`fusebench.color.COLOUR_MODES`.
     InputError
         A required image is missing or the images' sizes differ.
+    PluginError
+        The metric wrote into an image or a cached feature (they are handed to it read-only) or
+        returned a complex value.
     """
     plugin = METRICS.get(metric, variant)
     kwargs = plugin.bind(params)
     check_colour_mode(colour)
     if not (np.isfinite(data_range) and data_range > 0):
         raise InputError(f"data_range must be positive, got {data_range!r}")
-    fused = check_image(fused, "fused image")
     features = features if features is not None else FeatureCache()
+    # every image reaches the metric read-only: it cannot change the caller's arrays, the sample
+    # the next metric scores, or the features cached for them
+    fused = features.read_only(check_image(fused, "fused image"))
     kind = plugin.info.kind
     if kind == "reference":
         if reference is None:
@@ -163,7 +232,7 @@ def score(
             raise InputError(
                 f"target mask {target_mask.shape} and fused image {fused.shape[:2]} differ in size"
             )
-        target_mask = target_mask.astype(bool, copy=False)
+        target_mask = features.read_only(target_mask.astype(bool, copy=False))
 
     if plugin.info.colour:
         views = [lambda image: image]
@@ -186,9 +255,8 @@ def score(
             supplied["sources"] = [view(s) for s in checked]
         if kind == "target":
             supplied["target_mask"] = target_mask
-        values.append(
-            float(plugin.func(**{k: v for k, v in supplied.items() if k in accepted}, **kwargs))
-        )
+        given = {k: v for k, v in supplied.items() if k in accepted}
+        values.append(real_value(plugin, call_plugin(plugin, **given, **kwargs)))
     # MATLAB's mean(g) of the channel scores: summed in order, divided by their count
     return values[0] if len(values) == 1 else sum(values) / len(values)
 
@@ -241,7 +309,7 @@ def list_datasets() -> list[dict[str, Any]]:
     return [_describe(p) for p in DATASETS]
 
 
-def load_dataset(name: str, **params: Any):
+def load_dataset(name: str, **params: Any) -> list[Sample]:
     """Samples of a registered dataset (see :class:`fusebench.datasets.Sample`).
 
     Parameters
@@ -254,9 +322,16 @@ def load_dataset(name: str, **params: Any):
     Returns
     -------
     list of Sample
+
+    Raises
+    ------
+    PluginError
+        The plugin raised an error other than a :class:`FuseBenchError`, yielded something
+        other than a Sample, or two samples with one id.
     """
     plugin = DATASETS.get(name)
-    return list(plugin.func(**plugin.bind(params)))
+    kwargs = plugin.bind(params)
+    return collect_samples(plugin.key, partial(plugin.func, **kwargs))
 
 
 def is_applicable(metric: Plugin, sample) -> bool:

@@ -32,6 +32,14 @@ class RegistrationError(FuseBenchError, TypeError):
     """A plugin registered inconsistently (e.g. a metric whose arguments contradict its kind)."""
 
 
+class PluginError(FuseBenchError):
+    """A plugin that broke its contract (docs/plugins.md, "What plugins receive").
+
+    It wrote into its read-only inputs, returned complex values, exited or hung at import, or
+    yielded duplicate sample ids.
+    """
+
+
 def first_of(items: list[str], *, shown: int = 10, separator: str = ", ") -> str:
     """The first ``shown`` items joined, and how many more there are: a listing for one line."""
     listed = separator.join(items[:shown])

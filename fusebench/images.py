@@ -299,6 +299,20 @@ def check_image(image: np.ndarray, name: str) -> np.ndarray:
     return array
 
 
+def read_only(array: np.ndarray) -> np.ndarray:
+    """``array`` if it is read-only, else a read-only view of it (no copy).
+
+    What plugins are handed, so that one cannot change what the next one sees: writing into it
+    raises ``ValueError: assignment destination is read-only``, and the caller's own array stays
+    writeable.
+    """
+    if not array.flags.writeable:
+        return array
+    view = array.view()
+    view.flags.writeable = False
+    return view
+
+
 def check_sources(
     sources: Sequence[np.ndarray],
     names: Sequence[str] | None = None,

@@ -29,7 +29,10 @@ import importlib
 import importlib.util
 import inspect
 import math
+import os
+import signal
 import sys
+import threading
 import warnings
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import asdict, dataclass, field
@@ -39,10 +42,18 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from .errors import FuseBenchError, ParameterError, RegistrationError, UnknownNameError
+from .errors import (
+    FuseBenchError,
+    ParameterError,
+    PluginError,
+    RegistrationError,
+    UnknownNameError,
+)
 
 DEFAULT_VARIANT = "default"
 PLUGIN_FILE_MODULE = "fusebench_suite_plugin_"  # prefix of the module names of plugin files
+IMPORT_TIMEOUT_VARIABLE = "FUSEBENCH_IMPORT_TIMEOUT"
+DEFAULT_IMPORT_TIMEOUT = 60.0  # seconds: generous for heavy imports (torch), short for a hang
 DIRECTIONS = ("higher", "lower", "zero")  # which value is best; "zero": closest to 0
 DIRECTION_PHRASES = {
     "higher": "higher is better",
@@ -393,10 +404,12 @@ class Registry:
             importlib.import_module(module)
         for ep in entry_points(group=self.group):
             try:
-                ep.load()
-            except Exception as exc:  # a broken third-party plugin must not disable the tool
+                with time_limit(import_timeout(), "importing it"):
+                    ep.load()
+            except (Exception, SystemExit) as exc:  # a broken plugin must not disable the tool
+                reason = f"it called sys.exit({exc.code!r})" if isinstance(exc, SystemExit) else exc
                 warnings.warn(
-                    f"fusebench: cannot load {self.kind} plugin {ep.name!r} ({ep.value}): {exc}",
+                    f"fusebench: cannot load {self.kind} plugin {ep.name!r} ({ep.value}): {reason}",
                     stacklevel=2,
                 )
 
@@ -506,33 +519,116 @@ def import_plugins(specs: tuple[str, ...]) -> None:
     """Import plugin modules named by a suite: dotted module names or paths of ``.py`` files.
 
     A file is imported once per process under a name derived from its absolute path, so a suite
-    read twice, or by several worker processes, registers its plugins once in each.
+    read twice, or by several worker processes, registers its plugins once in each. Each import
+    may take :func:`import_timeout` seconds.
+
+    Raises
+    ------
+    FuseBenchError
+        A plugin file that does not exist, or a module that raised while imported.
+    PluginError
+        A module that called ``sys.exit`` or was still importing after the time limit.
     """
     for spec in specs:
         try:
-            if spec.endswith(".py"):
-                path = Path(spec).resolve()
-                module_name = PLUGIN_FILE_MODULE + hashlib.sha1(str(path).encode()).hexdigest()[:12]
-                if module_name in sys.modules:
-                    continue
-                loader_spec = importlib.util.spec_from_file_location(module_name, path)
-                if loader_spec is None or not path.is_file():
-                    raise FuseBenchError(f"plugin file {spec} does not exist")
-                module = importlib.util.module_from_spec(loader_spec)
-                sys.modules[module_name] = module
-                try:
-                    loader_spec.loader.exec_module(module)
-                except BaseException:
-                    del sys.modules[module_name]
-                    raise
-            else:
-                importlib.import_module(spec)
+            with time_limit(import_timeout(), f"cannot import plugin {spec}"):
+                _import_plugin(spec)
         except FuseBenchError:
             raise
+        except SystemExit as exc:  # it must not end the harness, nor silently
+            raise PluginError(
+                f"cannot import plugin {spec}: it called sys.exit({exc.code!r})"
+            ) from None
         except Exception as exc:
             raise FuseBenchError(
                 f"cannot import plugin {spec}: {type(exc).__name__}: {exc}"
             ) from None
+
+
+def _import_plugin(spec: str) -> None:
+    """Import one plugin: a dotted module name, or a ``.py`` file under its own module name."""
+    if not spec.endswith(".py"):
+        importlib.import_module(spec)
+        return
+    path = Path(spec).resolve()
+    module_name = PLUGIN_FILE_MODULE + hashlib.sha1(str(path).encode()).hexdigest()[:12]
+    if module_name in sys.modules:
+        return
+    loader_spec = importlib.util.spec_from_file_location(module_name, path)
+    if loader_spec is None or loader_spec.loader is None or not path.is_file():
+        raise FuseBenchError(f"plugin file {spec} does not exist")
+    module = importlib.util.module_from_spec(loader_spec)
+    sys.modules[module_name] = module
+    try:
+        loader_spec.loader.exec_module(module)
+    except BaseException:
+        del sys.modules[module_name]
+        raise
+
+
+def import_timeout() -> float:
+    """Seconds one plugin module may take to import: ``FUSEBENCH_IMPORT_TIMEOUT``, else 60.
+
+    Raises
+    ------
+    ParameterError
+        The variable is set to something other than a positive number.
+    """
+    setting = os.environ.get(IMPORT_TIMEOUT_VARIABLE, "").strip()
+    if not setting:
+        return DEFAULT_IMPORT_TIMEOUT
+    try:
+        seconds = float(setting)
+    except ValueError:
+        seconds = math.nan
+    if not (seconds > 0 and math.isfinite(seconds)):
+        raise ParameterError(
+            f"{IMPORT_TIMEOUT_VARIABLE} must be a positive number of seconds, not {setting!r}"
+        )
+    return seconds
+
+
+class _TimeUp(BaseException):
+    """Raised by the alarm in a block past its time (not an Exception: plugins do not catch it)."""
+
+
+@contextlib.contextmanager
+def time_limit(seconds: float, what: str) -> Iterator[None]:
+    """Stop the block with a :class:`PluginError` "``what``: still running after N s".
+
+    A hang at import would otherwise stop the run before any task timeout applies. The limit is
+    a SIGALRM timer, so it holds only in the main thread of a POSIX process with no other timer
+    running (elsewhere, e.g. in dask's worker threads, the block runs unlimited), and it
+    interrupts Python code and blocking calls but not a C extension that never returns to the
+    interpreter.
+    """
+    if (
+        not hasattr(signal, "setitimer")
+        or threading.current_thread() is not threading.main_thread()
+        or signal.getitimer(signal.ITIMER_REAL)[0] > 0
+    ):
+        yield
+        return
+    armed = True
+
+    def expire(signum: int, frame: object) -> None:
+        if armed:
+            raise _TimeUp
+
+    previous = signal.signal(signal.SIGALRM, expire)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    except _TimeUp:
+        raise PluginError(
+            f"{what}: still running after {seconds:g} s (a hang? "
+            f"{IMPORT_TIMEOUT_VARIABLE} sets the limit)"
+        ) from None
+    finally:
+        armed = False
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        if previous is not None:  # None: a handler not set from Python, which cannot be restored
+            signal.signal(signal.SIGALRM, previous)
 
 
 ALGORITHMS = Registry(

@@ -97,8 +97,10 @@ def test_an_array_is_validated_once(monkeypatch):
     )
     cache = FeatureCache()
     image = np.zeros((4, 5))
-    assert cache.checked_image(image, "source 1") is image
-    assert cache.checked_image(image, "source 1") is image
+    # a read-only view of it (the caller's array stays writeable), the same one every time
+    view = cache.checked_image(image, "source 1")
+    assert view.base is image and not view.flags.writeable and image.flags.writeable
+    assert cache.checked_image(image, "source 1") is view
     assert checks == ["source 1"]
     bad = np.full((4, 5), np.nan)
     for _ in range(2):  # a failed check is not remembered

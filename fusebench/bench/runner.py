@@ -147,9 +147,10 @@ def run_suite(
         raise ParameterError(f"timeout must be a positive number of seconds, got {timeout!r}")
     executor = make_scheduler(scheduler, workers, timeout, address)
     started = time.perf_counter()
+    # the datasets load first: one that cannot be loaded leaves no run directory behind
+    plan = build_plan(suite)
     with _RunLock(run_dir), ResultStore(run_dir) as store:
         store.mark_abandoned_runs()
-        plan = build_plan(suite)
         done = store.done_scores(row.score_key for row in plan.rows)
         stored = {key: digest for key, (_, digest) in store.kept_images().items()}
         chunks = pending_chunks(

@@ -22,7 +22,7 @@ from ..api import fuse, load_dataset, score
 from ..datasets.results import file_hash, read_result
 from ..datasets.sample import Sample
 from ..errors import FuseBenchError
-from ..images import encode_image, output_image, read_image
+from ..images import encode_image, output_image, read_image, read_only
 from ..metrics.features import FeatureCache
 from ..metrics.phase_congruency import THREADS_VARIABLE
 from ..registry import import_plugins
@@ -96,6 +96,7 @@ def run_chunk(chunk: Chunk) -> Iterator[TaskResult]:
         registration = None
         if chunk.register and len(sample.sources) > 1:
             sample, registration = align_sample(sample)
+        sample = sample.read_only()  # no plugin can change what the chunk's next tasks see
     except Exception as exc:  # noqa: BLE001 - a plugin's error of any type is a failed task
         reason = f"dataset {chunk.dataset.label}, sample {chunk.sample_id}: {describe(exc)}"
         for task in chunk.tasks:
@@ -137,7 +138,8 @@ def run_task(task: Task, sample: Sample, chunk: Chunk, features: FeatureCache) -
     clock = time.perf_counter()
     try:
         image, reused = _fused(task, sample, chunk)
-        view = output_image(image, sample.data_range, chunk.output)
+        # read-only: no metric can change what the next one scores (one view for all of them)
+        view = read_only(output_image(image, sample.data_range, chunk.output))
         encoded = None
         if task.image_path is not None and not reused:
             encoded = encode_image(

@@ -8,13 +8,14 @@ from __future__ import annotations
 import re
 from collections import Counter
 from collections.abc import Iterable
+from functools import partial
 from typing import Any
 
 import numpy as np
 
 from ..errors import ImageReadError, InputError
 from ..registry import DATASETS
-from .sample import Sample
+from .sample import Sample, collect_samples
 
 # "<loader> <root>: 3 problems: a; b; c", as the folder-based loaders phrase their one error
 PROBLEM_LIST = re.compile(r"^(.*?): \d+ problems?: (.*)$", re.DOTALL)
@@ -50,7 +51,7 @@ def dataset_info(name: str, **params: Any) -> str:
     if params:
         lines.append("parameters: " + ", ".join(f"{key}={_text(bound[key])}" for key in params))
     try:
-        samples = list(plugin.func(**bound))
+        samples = collect_samples(plugin.key, partial(plugin.func, **bound))
     except (InputError, ImageReadError) as exc:
         problems = _problems(str(exc))
         lines.append("samples: none loaded, the loader rejected the data")

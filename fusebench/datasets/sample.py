@@ -2,10 +2,15 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from collections import Counter
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
+
+from ..errors import FuseBenchError, PluginError, first_of
+from ..images import read_only
 
 
 @dataclass
@@ -65,3 +70,82 @@ class Sample:
     def __post_init__(self) -> None:
         if not self.source_names:
             self.source_names = tuple(f"source{i + 1}" for i in range(len(self.sources)))
+
+    def read_only(self) -> Sample:
+        """A copy of the sample with read-only views of its images, for plugins (no array copied).
+
+        The sources, reference, target mask, fusion sources and candidate images, so that no
+        plugin can change what the next one sees; the sample itself stays as it is.
+        """
+        meta = dict(self.meta)
+        for key in ("target_mask", "fusion_sources", "candidates"):
+            if key in meta:
+                meta[key] = _read_only(meta[key])
+        return replace(
+            self,
+            sources=_read_only(self.sources),
+            reference=_read_only(self.reference),
+            meta=meta,
+        )
+
+
+def _read_only(value: Any) -> Any:
+    """Read-only views of an array, or of the arrays of a list or dict; anything else as it is."""
+    if isinstance(value, np.ndarray):
+        return read_only(value)
+    if isinstance(value, list):
+        return [_read_only(item) for item in value]
+    if isinstance(value, dict):
+        return {key: _read_only(item) for key, item in value.items()}
+    return value
+
+
+def collect_samples(name: str, produce: Callable[[], Iterable[Any]]) -> list[Sample]:
+    """The samples of a dataset plugin as a list; its faults as one-line errors naming it.
+
+    Parameters
+    ----------
+    name : str
+        The dataset's ``name:variant``, for the messages.
+    produce : callable
+        Calls the plugin's function: ``produce()`` returns its samples (a generator runs here).
+
+    Returns
+    -------
+    list of Sample
+
+    Raises
+    ------
+    FuseBenchError
+        The dataset's own errors (a missing folder …), as they are.
+    PluginError
+        It raised any other exception (or called ``sys.exit``), yielded something that is not a
+        :class:`Sample`, or gave two samples one id (results are keyed by sample id).
+    """
+    samples: list[Sample] = []
+    try:
+        for sample in produce():
+            if not isinstance(sample, Sample):
+                raise PluginError(
+                    f"dataset plugin {name} yielded a {type(sample).__name__}, not a "
+                    f"fusebench.Sample"
+                )
+            samples.append(sample)
+    except FuseBenchError:
+        raise
+    except (Exception, SystemExit) as exc:  # noqa: BLE001 - a plugin's error of any type
+        why = " ".join(str(exc).split())
+        what = f"{type(exc).__name__}: {why}" if why else type(exc).__name__
+        if isinstance(exc, SystemExit):
+            what = f"it called sys.exit({exc.code!r})"
+        raise PluginError(
+            f"dataset plugin {name} failed after {len(samples)} sample(s): {what}"
+        ) from None
+    counts = Counter(str(sample.id) for sample in samples)  # the id as the store keeps it
+    repeated = [f"{id_!r} ({count} times)" for id_, count in counts.items() if count > 1]
+    if repeated:
+        raise PluginError(
+            f"dataset plugin {name} yielded duplicate sample ids: {first_of(repeated)} "
+            f"(every sample needs its own id)"
+        )
+    return samples

@@ -14,6 +14,7 @@ additionally by the fusebench version, and reused across runs.
 
 from __future__ import annotations
 
+import dataclasses
 import hashlib
 import json
 import os
@@ -27,7 +28,7 @@ from typing import Any
 
 import numpy as np
 
-from ..images import check_image
+from ..images import check_image, read_only
 
 # The feature cache's content hash: SHA-1 hashes a 768 × 576 float64 image 2–2.5× faster than
 # BLAKE2b where the processor has SHA instructions (x86 since about 2017–2021, ARMv8) and about as
@@ -50,6 +51,35 @@ def image_digest(image: np.ndarray, algorithm: str = "blake2b") -> str:
     )
     digest.update(repr((array.shape, array.dtype.str)).encode())
     return digest.hexdigest()
+
+
+def frozen(value: Any, inputs: tuple[Any, ...] = ()) -> Any:
+    """A computed feature made read-only, as the cache hands it to every metric that asks.
+
+    Its arrays, and those of the tuples, lists, dicts and dataclasses it is made of, are marked
+    non-writeable in place (they are the computation's own); an array that is one of ``inputs``
+    (a feature that is its image itself) is replaced by a read-only view instead, so the caller's
+    array stays writeable. Other objects are returned as they are.
+    """
+    if isinstance(value, np.ndarray):
+        if any(value is image for image in inputs):
+            return read_only(value)
+        value.flags.writeable = False
+        return value
+    if isinstance(value, tuple):
+        items = [frozen(item, inputs) for item in value]
+        return type(value)(*items) if hasattr(value, "_fields") else tuple(items)
+    if isinstance(value, list):
+        return [frozen(item, inputs) for item in value]
+    if isinstance(value, dict):
+        return {key: frozen(item, inputs) for key, item in value.items()}
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        for entry in dataclasses.fields(value):
+            item = getattr(value, entry.name)
+            made = frozen(item, inputs)
+            if made is not item:  # object.__setattr__: frozen dataclasses too
+                object.__setattr__(value, entry.name, made)
+    return value
 
 
 class FeatureCache:
@@ -76,6 +106,8 @@ class FeatureCache:
         self._digests: dict[int, tuple[weakref.ref, str]] = {}
         # the same for the arrays that passed check_image as they are (a sample's sources)
         self._checked: dict[int, weakref.ref] = {}
+        # one read-only view per writeable array handed out, so that its digest is remembered too
+        self._views: dict[int, tuple[np.ndarray, np.ndarray]] = {}
 
     def digest(self, image: np.ndarray) -> str:
         """:func:`image_digest` of ``image`` (:data:`CACHE_DIGEST`), remembered while it lives."""
@@ -91,22 +123,39 @@ class FeatureCache:
         return value
 
     def checked_image(self, image: np.ndarray, name: str) -> np.ndarray:
-        """:func:`fusebench.images.check_image` of ``image``, once per array object.
+        """:func:`fusebench.images.check_image` of ``image``, once per array object, read-only.
 
         An array that passes unchanged (float64) is remembered while it lives, so a sample's
         sources are validated once however many metrics and fused images score them; like every
-        array given to the cache, it must not change afterwards.
+        array given to the cache, it must not change afterwards. The result is
+        :meth:`read_only`: what metrics are handed.
         """
         known = self._checked.get(id(image))
         if known is not None and known() is image:
-            return image
+            return self.read_only(image)
         checked = check_image(image, name)
-        if checked is image:
-            try:
-                self._checked[id(image)] = weakref.ref(image)
-            except TypeError:  # not weak-referenceable: just do not remember
-                pass
-        return checked
+        if checked is not image:  # a converted copy, made anew on every call: not remembered
+            return read_only(checked)
+        try:
+            self._checked[id(image)] = weakref.ref(image)
+        except TypeError:  # not weak-referenceable: just do not remember
+            pass
+        return self.read_only(image)
+
+    def read_only(self, image: np.ndarray) -> np.ndarray:
+        """``image`` if it is read-only, else one read-only view of it per array object.
+
+        Handing a metric the same view for the same array means its features are hashed once; a
+        writeable array given here is kept alive with the cache (as its features are).
+        """
+        if not image.flags.writeable:
+            return image
+        known = self._views.get(id(image))
+        if known is not None and known[0] is image:
+            return known[1]
+        view = read_only(image)
+        self._views[id(image)] = (image, view)
+        return view
 
     def get(
         self, feature: str, compute: Callable[..., Any], image: np.ndarray | tuple, **params: Any
@@ -118,7 +167,8 @@ class FeatureCache:
         feature : str
             Name of the feature (part of the key).
         compute : callable
-            ``compute(image, **params)``; its result must be treated as read-only by callers.
+            ``compute(image, **params)``; its result is made read-only (:func:`frozen`) and
+            shared by every caller.
         image : ndarray or tuple of ndarray
             The image described, or a tuple of images (keyed by each one's digest, so the
             tuple's arrays are neither stacked nor hashed again), passed to ``compute`` as given.
@@ -188,6 +238,8 @@ class FeatureCache:
             self.computed[feature] += 1
             if persist:
                 self._store(key, value)
+        # every metric that asks gets this very object: none may change it for the others
+        value = frozen(value, image if isinstance(image, tuple) else (image,))
         self._memory[key] = value
         return value
 
@@ -219,6 +271,7 @@ class FeatureCache:
         self._memory.clear()
         self._digests.clear()
         self._checked.clear()
+        self._views.clear()
 
     def _load(self, key: str) -> Any:
         if self.directory is None:

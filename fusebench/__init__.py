@@ -27,6 +27,7 @@ from .errors import (
     ImageReadError,
     InputError,
     ParameterError,
+    PluginError,
     SuiteError,
     UnknownNameError,
 )
@@ -65,6 +66,7 @@ __all__ = [
     "ImageReadError",
     "InputError",
     "ParameterError",
+    "PluginError",
     "Sample",
     "SuiteError",
     "UnknownNameError",

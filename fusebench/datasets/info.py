@@ -8,13 +8,14 @@ from __future__ import annotations
 import re
 from collections import Counter
 from collections.abc import Iterable
+from functools import partial
 from typing import Any
 
 import numpy as np
 
 from ..errors import FuseBenchError, ImageReadError, InputError
 from ..registry import DATASETS
-from .sample import Sample
+from .sample import Sample, collect_samples
 
 # "<loader> <root>: 3 problems: a; b; c", as the folder-based loaders phrase their one error
 PROBLEM_LIST = re.compile(r"^(.*?): \d+ problems?: (.*)$", re.DOTALL)
@@ -55,7 +56,7 @@ def dataset_info(name: str, **params: Any) -> str:
         lines.append("parameters: " + ", ".join(f"{key}={_text(bound[key])}" for key in params))
     if error is None:
         try:
-            samples = list(plugin.func(**bound))
+            samples = collect_samples(plugin.key, partial(plugin.func, **bound))
         except (InputError, ImageReadError) as exc:
             error = exc
     if error is not None:

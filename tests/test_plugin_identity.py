@@ -19,7 +19,8 @@ import fusebench
 from fusebench import registry
 from fusebench.bench import identity, load_suite, plan, run_suite
 from fusebench.bench.identity import Identities
-from fusebench.registry import ALGORITHMS, METRICS, Plugin, import_plugins
+from fusebench.plugin_imports import import_plugins
+from fusebench.registry import ALGORITHMS, METRICS, Plugin
 
 DATA = Path(__file__).parent / "data"
 

@@ -24,7 +24,7 @@ from fusebench.bench.plan import build_plan, pending_chunks
 from fusebench.bench.work import run_chunk
 from fusebench.errors import ParameterError, PluginError
 from fusebench.metrics.features import FeatureCache
-from fusebench.registry import IMPORT_TIMEOUT_VARIABLE, import_plugins
+from fusebench.plugin_imports import IMPORT_TIMEOUT_VARIABLE, import_plugins
 
 PLUGINS = (Path(__file__).parent / "plugins" / "isolation_plugins.py").resolve()
 PROJECT = Path(__file__).resolve().parents[1]

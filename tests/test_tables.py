@@ -8,7 +8,7 @@ import pandas as pd
 import pytest
 
 from fusebench.bench import RESULT_COLUMNS
-from fusebench.registry import import_plugins
+from fusebench.plugin_imports import import_plugins
 from fusebench.reports import best_marks, build_tables, mean_ranks, mean_table, render_text
 
 

@@ -33,7 +33,8 @@ from typing import Any
 
 from .. import __version__
 from ..errors import FuseBenchError
-from ..registry import PLUGIN_FILE_HASH, Plugin, provider
+from ..plugin_imports import PLUGIN_FILE_HASH
+from ..registry import Plugin, provider
 
 BUILTIN_PACKAGE = "fusebench"
 BUILTIN_IDENTITY = f"{BUILTIN_PACKAGE}=={__version__}"

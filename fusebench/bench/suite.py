@@ -86,8 +86,9 @@ from ..color import COLOUR_MODES
 from ..datasets.results import parse_pattern, split_static
 from ..errors import FuseBenchError
 from ..images import OUTPUT_MODES
+from ..plugin_imports import import_plugins
 from ..ranges import check_timeout
-from ..registry import ALGORITHMS, DATASETS, METRICS, Plugin, Registry, import_plugins
+from ..registry import ALGORITHMS, DATASETS, METRICS, Plugin, Registry
 from .selection import SampleSelection, split_selection
 from .suite_config import (
     PluginConfig,

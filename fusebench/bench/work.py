@@ -26,7 +26,7 @@ from ..errors import FuseBenchError
 from ..images import encode_image, output_image, read_image, read_only
 from ..metrics.features import FeatureCache
 from ..metrics.phase_congruency import THREADS_VARIABLE
-from ..registry import import_plugins
+from ..plugin_imports import import_plugins
 from .align import align_sample
 from .plan import Chunk, Task, sample_digest
 from .selection import accepted_samples

@@ -16,7 +16,7 @@ from ..bench.selection import accepted_samples
 from ..bench.store import ResultStore
 from ..errors import FuseBenchError
 from ..images import read_image
-from ..registry import import_plugins
+from ..plugin_imports import import_plugins
 from .detection import DETECTION_ALGORITHM, DETECTION_METRICS, detection_tables
 from .figures import agreement_heatmap, bar_chart, cd_diagram, image_grid, surface_views
 from .stats import Summary, summarise

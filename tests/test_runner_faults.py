@@ -51,6 +51,12 @@ def run(path: Path, run_dir: Path, **options):
     return run_suite(load_suite(path, run_dir=run_dir), progress=False, **options)
 
 
+def _interruptible() -> None:
+    # a shell starts background jobs with SIGINT ignored, and Python then never turns it into
+    # KeyboardInterrupt: the tests that interrupt a run give it the user's default back
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def fusebench_process(*args: str) -> subprocess.Popen:
     """``python -m fusebench ARGS`` as a subprocess of this interpreter, run from the project."""
     return subprocess.Popen(
@@ -59,6 +65,7 @@ def fusebench_process(*args: str) -> subprocess.Popen:
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
         text=True,
+        preexec_fn=_interruptible,
     )
 
 

@@ -42,10 +42,11 @@ def main(checkout: Path) -> None:
     folders = {path.name.lower(): path for path in (checkout / "input").iterdir()}
     fused_folder = checkout / "output" / "fused_images"
     errors, worst, skipped = [], [], []
-    for pair in pairs:
+    for number, pair in enumerate(pairs, 1):
         folder = folders.get(pair.lower())
         if folder is None:
             continue
+        print(f"[{number}/{len(pairs)}] {pair}", file=sys.stderr, flush=True)  # hours of work
         sources = [read(find(folder, f"{pair}_{side}")) for side in "AB"]
         cache = FeatureCache()  # one pair's features at a time
         for method in MEFB_TABLE_METHODS:

@@ -286,3 +286,21 @@ def test_ground_truth_is_the_half_contrast_region(scenes):
         assert np.count_nonzero(truth ^ half) <= 0.01 * np.count_nonzero(truth)
         infrared = sample.sources[1]
         assert np.median(infrared[truth]) > infrared[~truth].max()
+
+
+def test_detection_algorithm_skips_the_mosaic(scenes):
+    """``cwd_detection`` is :func:`locate_weapon`'s mask: the mosaic and its parameters are not
+    part of it, so configurations differing only in them cannot exist."""
+    from fusebench import fuse
+    from fusebench.applications.cwd import locate_weapon
+    from fusebench.errors import FuseBenchError
+
+    visible, infrared = scenes[1].sources
+    full = detect_weapon(visible, infrared, clusters=5, clustering="kmeans", pyramid="laplacian")
+    located = locate_weapon(infrared, clusters=5, clustering="kmeans")
+    np.testing.assert_array_equal(located.mask, full.mask)
+    assert located.mosaic is None and located.threshold == full.threshold
+    detected = fuse([visible, infrared], "cwd_detection", clusters=5, clustering="kmeans")
+    np.testing.assert_array_equal(detected, full.mask.astype(np.float64))
+    with pytest.raises(FuseBenchError, match="pyramid"):
+        fuse([visible, infrared], "cwd_detection", pyramid="laplacian")

@@ -73,6 +73,7 @@ def forbid_detection(monkeypatch):
     def forbid():
         monkeypatch.setattr(fusebench.applications.cwd, "detect_weapon", no_detection)
         monkeypatch.setattr(fusebench.algorithms.cwd, "detect_weapon", no_detection)
+        monkeypatch.setattr(fusebench.algorithms.cwd, "locate_weapon", no_detection)
 
     return forbid
 
@@ -107,6 +108,7 @@ def report(tmp_path_factory):
     with pytest.MonkeyPatch.context() as patch:  # undone before the next test's runs
         patch.setattr(fusebench.applications.cwd, "detect_weapon", no_detection)
         patch.setattr(fusebench.algorithms.cwd, "detect_weapon", no_detection)
+        patch.setattr(fusebench.algorithms.cwd, "locate_weapon", no_detection)
         built = build_report(run_dir)
         rendered = {
             "markdown": render_markdown(built),

@@ -16,8 +16,6 @@ the 0/1 mask again, to rounding.
 
 from __future__ import annotations
 
-from typing import Any
-
 import numpy as np
 
 from .._moved import moved_names
@@ -28,6 +26,7 @@ from ..applications.cwd import (
     WEAPONS,
     Detection,
     detect_weapon,
+    locate_weapon,
 )
 from ..errors import InputError
 from ..ranges import SEED, Range
@@ -55,13 +54,18 @@ RANGES = {
 }
 
 
-def _detection(sources: list[np.ndarray], name: str, **params: Any) -> Detection:
-    """:func:`detect_weapon` of (visible, infrared) = ``sources``."""
+def _visible_infrared(sources: list[np.ndarray], name: str) -> tuple[np.ndarray, np.ndarray]:
+    """(visible, infrared) = ``sources``: exactly two grey images of one size."""
     if len(sources) != 2:
         raise InputError(
             f"{name}: needs exactly two sources (visible, infrared), got {len(sources)}"
         )
-    return detect_weapon(sources[0], sources[1], **params)
+    visible, infrared = sources
+    if visible.ndim != 2 or visible.shape != infrared.shape:
+        raise InputError(
+            f"{name}: needs two grey images of one size, got {visible.shape} and {infrared.shape}"
+        )
+    return visible, infrared
 
 
 @register_algorithm("cwd", choices=CHOICES, ranges=RANGES, citation=CITATION)
@@ -91,9 +95,8 @@ def cwd(
     ndarray
         The mosaic, same shape as the sources.
     """
-    return _detection(
-        sources,
-        "cwd",
+    detection: Detection = detect_weapon(
+        *_visible_infrared(sources, "cwd"),
         clusters=clusters,
         m=m,
         threshold_membership=threshold_membership,
@@ -103,19 +106,23 @@ def cwd(
         combine=combine,
         seed=seed,
         weapon=weapon,
-    ).mosaic
+    )
+    assert detection.mosaic is not None  # detect_weapon always blends one
+    return detection.mosaic
 
 
-@register_algorithm("cwd_detection", choices=CHOICES, ranges=RANGES, citation=CITATION)
+@register_algorithm(
+    "cwd_detection",
+    choices={key: CHOICES[key] for key in ("clustering", "weapon")},
+    ranges={key: RANGES[key] for key in ("clusters", "m", "threshold_membership", "seed")},
+    citation=CITATION,
+)
 def cwd_detection(
     sources: list[np.ndarray],
     clusters: int = 8,
     m: float = 2.0,
     threshold_membership: float = 0.1,
     clustering: str = "fcm",
-    pyramid: str = "steerable",
-    levels: int = 2,
-    combine: str = "spline",
     seed: int = 0,
     weapon: str = "hot",
 ) -> np.ndarray:
@@ -128,26 +135,22 @@ def cwd_detection(
     ----------
     sources : list of ndarray
         Exactly two images: visible, then infrared.
-    clusters, m, threshold_membership, clustering, pyramid, levels, combine, seed, weapon
-        As in :func:`detect_weapon` (and the algorithm ``cwd``). ``pyramid``, ``levels`` and
-        ``combine`` shape the mosaic only, not the detection; they are accepted so that a ``cwd``
-        configuration carries over unchanged.
+    clusters, m, threshold_membership, clustering, seed, weapon
+        As in :func:`locate_weapon`. The mosaic's ``pyramid``, ``levels`` and ``combine`` of the
+        algorithm ``cwd`` do not change the detection, so they are not parameters here.
 
     Returns
     -------
     ndarray of float64
-        :func:`detect_weapon`'s mask as 0.0 / 1.0, same shape as the sources.
+        :func:`locate_weapon`'s mask as 0.0 / 1.0, same shape as the sources.
     """
-    detection = _detection(
-        sources,
-        "cwd_detection",
+    _, infrared = _visible_infrared(sources, "cwd_detection")
+    detection = locate_weapon(
+        infrared,
         clusters=clusters,
         m=m,
         threshold_membership=threshold_membership,
         clustering=clustering,
-        pyramid=pyramid,
-        levels=levels,
-        combine=combine,
         seed=seed,
         weapon=weapon,
     )

@@ -39,7 +39,7 @@ score (the thesis' tables 4.2 and 4.3: :mod:`fusebench.studies.cwd`).
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 from scipy import ndimage
@@ -84,8 +84,9 @@ class Detection:
         Index into ``centres`` of the weapon class.
     threshold : float
         Intensity threshold applied to the infrared image.
-    mosaic : ndarray of float64, shape (H, W)
-        Infrared inside the detection, visible outside, blended per pyramid level.
+    mosaic : ndarray of float64, shape (H, W), or None
+        Infrared inside the detection, visible outside, blended per pyramid level; None from
+        :func:`locate_weapon`.
     """
 
     mask: np.ndarray
@@ -93,7 +94,7 @@ class Detection:
     centres: np.ndarray
     weapon_cluster: int
     threshold: float
-    mosaic: np.ndarray
+    mosaic: np.ndarray | None = None
 
 
 def fcm_memberships(values: np.ndarray, centres: np.ndarray, m: float = 2.0) -> np.ndarray:
@@ -426,6 +427,43 @@ def mosaic(
     return p_visible.recon_pyr()[margin : margin + height, margin : margin + width]
 
 
+def locate_weapon(
+    infrared: np.ndarray,
+    *,
+    clusters: int = 8,
+    m: float = 2.0,
+    threshold_membership: float = 0.1,
+    clustering: str = "fcm",
+    seed: int = 0,
+    weapon: str = "hot",
+) -> Detection:
+    """Detect a concealed weapon in the infrared image, without the mosaic.
+
+    The first step of :func:`detect_weapon`, whose parameters it takes; what the detection
+    metrics score (the algorithm ``cwd_detection``) needs nothing more.
+
+    Returns
+    -------
+    Detection
+        With ``mosaic = None``.
+    """
+    infrared = np.asarray(infrared, dtype=np.float64)
+    if weapon not in WEAPONS:
+        raise ParameterError(f"cwd: weapon must be one of {WEAPONS}, got {weapon!r}")
+    centres, memberships = cluster_intensities(infrared, clusters, clustering, m, seed)
+    hot = weapon == "hot"
+    weapon_cluster = len(centres) - 1 if hot else 0
+    members = memberships[weapon_cluster] > threshold_membership
+    if not members.any():  # a k-means cluster can end up empty; the threshold is its centre
+        threshold = float(centres[weapon_cluster])
+    else:
+        threshold = float(infrared[members].mean())
+    # ≥ rather than the thesis' >: a noiseless uniform weapon sits exactly at the threshold and
+    # would vanish with >; on noisy data the two differ only in the pixels equal to the threshold
+    mask = infrared >= threshold if hot else infrared <= threshold
+    return Detection(mask, memberships, centres, weapon_cluster, threshold)
+
+
 def detect_weapon(
     visible: np.ndarray,
     infrared: np.ndarray,
@@ -476,29 +514,19 @@ def detect_weapon(
         raise InputError(
             f"cwd: needs two grey images of one size, got {visible.shape} and {infrared.shape}"
         )
-    if weapon not in WEAPONS:
-        raise ParameterError(f"cwd: weapon must be one of {WEAPONS}, got {weapon!r}")
-    centres, memberships = cluster_intensities(infrared, clusters, clustering, m, seed)
-    hot = weapon == "hot"
-    weapon_cluster = len(centres) - 1 if hot else 0
-    members = memberships[weapon_cluster] > threshold_membership
-    if (
-        not members.any()
-    ):  # a k-means cluster can end up empty; the threshold falls back to its centre
-        threshold = float(centres[weapon_cluster])
-    else:
-        threshold = float(infrared[members].mean())
-    # ≥ rather than the thesis' >: a noiseless uniform weapon sits exactly at the threshold and
-    # would vanish with >; on noisy data the two differ only in the pixels equal to the threshold
-    mask = infrared >= threshold if hot else infrared <= threshold
-    return Detection(
-        mask,
-        memberships,
-        centres,
-        weapon_cluster,
-        threshold,
-        mosaic(visible, infrared, mask, pyramid=pyramid, levels=levels, combine=combine),
+    detection = locate_weapon(
+        infrared,
+        clusters=clusters,
+        m=m,
+        threshold_membership=threshold_membership,
+        clustering=clustering,
+        seed=seed,
+        weapon=weapon,
     )
+    blended = mosaic(
+        visible, infrared, detection.mask, pyramid=pyramid, levels=levels, combine=combine
+    )
+    return replace(detection, mosaic=blended)
 
 
 def accuracy_reliability(truth: np.ndarray, detected: np.ndarray) -> tuple[float, float]:

@@ -15,6 +15,7 @@ from typing import Any
 
 import numpy as np
 
+from .. import fft
 from ..errors import ParameterError
 from ..registry import register_metric
 from .features import FeatureCache
@@ -103,9 +104,7 @@ def fmi_feature(image: np.ndarray, feature: str) -> np.ndarray:
     if feature == "edge":
         return matlab_sobel_edges(image).astype(np.float64)
     if feature == "dct":
-        from scipy.fft import dctn
-
-        return dctn(image, norm="ortho")
+        return fft.dctn(image)
     if feature == "wavelet":
         import pywt
 

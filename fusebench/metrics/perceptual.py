@@ -15,7 +15,7 @@
   weighted (1, 0, 0.15, 1)/2.15. Variant ``cddfuse`` is a different measure under this name: the
   sum over the sources of pixel-domain VIF-P of the fused image against each.
 
-Every FFT goes through :mod:`scipy.fft` (one worker; a faster backend plugs in there), and every
+Every FFT goes through :mod:`fusebench.fft` (one worker; SciPy, ducc0 or pyFFTW), and every
 per-source intermediate (masked contrast, spectra, saliency, VIF pyramids and moments) goes through
 the feature cache, so a sample's sources are filtered once however many fused images are scored.
 
@@ -33,8 +33,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.fft
 
+from .. import fft
 from ..registry import register_metric
 from .common import row_blocks
 from .copies import CDDFUSE_2023
@@ -66,7 +66,7 @@ HAN_2013 = (
 
 def _freqspace(n: int) -> np.ndarray:
     """MATLAB ``freqspace`` frequencies of an n-point axis, reordered to FFT order (DC first)."""
-    return scipy.fft.ifftshift((np.arange(n) - n // 2) * (2.0 / n))
+    return np.fft.ifftshift((np.arange(n) - n // 2) * (2.0 / n))
 
 
 @functools.lru_cache(maxsize=16)
@@ -83,11 +83,11 @@ def _radial_frequency(shape: tuple[int, int], divisor: float) -> np.ndarray:
 
 
 def _spectrum(image: np.ndarray) -> np.ndarray:
-    return scipy.fft.rfft2(image, workers=FFT_WORKERS)
+    return fft.rfft2(image, workers=FFT_WORKERS)
 
 
 def _inverse(spectrum: np.ndarray, shape: tuple[int, int]) -> np.ndarray:
-    return scipy.fft.irfft2(spectrum, s=shape, workers=FFT_WORKERS)
+    return fft.irfft2(spectrum, s=shape, workers=FFT_WORKERS)
 
 
 def _block_sums(values: np.ndarray, size: int) -> np.ndarray:
@@ -157,10 +157,10 @@ def _contrast_blurs(image: np.ndarray) -> tuple[np.ndarray, ...]:
     rows, cols = image.shape
     width = 2 * CHEN_BLUM.support
     padded_shape = (
-        scipy.fft.next_fast_len(rows + width, real=True),
-        scipy.fft.next_fast_len(cols + width, real=True),
+        fft.next_fast_len(rows + width, real=True),
+        fft.next_fast_len(cols + width, real=True),
     )
-    spectrum = scipy.fft.rfft2(image, s=padded_shape, workers=FFT_WORKERS)
+    spectrum = fft.rfft2(image, s=padded_shape, workers=FFT_WORKERS)
     return tuple(
         _inverse(spectrum * kernel, padded_shape)[:rows, :cols]
         for kernel in _blur_spectra(padded_shape)

@@ -85,8 +85,8 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
-from scipy import fft
 
+from .. import fft
 from ..errors import InputError, ParameterError, UnknownNameError
 from ..images import check_image
 from .pc_presets import EPSILON, PRESETS, _Preset

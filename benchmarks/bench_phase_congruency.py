@@ -7,20 +7,26 @@ the same 512×512 float64 image (scikit-image's camera) in one process, with the
 (phasepack's default nscale is 5; both sides use 4). The calls are interleaved, so that a change
 of machine load hits every contender alike, and the median of the repeats is reported.
 
-fusebench is timed
+phasepack takes pyFFTW's ``fft2``/``ifft2`` when pyFFTW is installed and SciPy's ``fftpack``
+otherwise; it is timed with ``fftpack`` (the baseline of the figures in docs/performance.md) and,
+when pyFFTW is installed, with pyFFTW as well.
+
+fusebench is timed with each installed FFT backend (:mod:`fusebench.fft`)
 - warm: the filter bank of the shape is in its cache (the case for every image of a run after
   the first), with the default threads and with ``workers=1`` (one core);
-- cold: the filter cache cleared before the call (default threads).
+- cold: the filter cache cleared before the call (default threads, automatic backend).
 
 It prints the agreement of ``kovesi2010`` with phasepack, where one core's time goes (the
-module's stages timed inside warm ``workers=1`` calls, and the cold filter-bank build) and, in a
-subprocess per preset (so that nothing else counts), the peak resident memory (``ru_maxrss``) of
-PC on a 4096×4096 float64 image, including the interpreter and the image itself.
+module's stages timed inside warm ``workers=1`` calls on the automatic backend, and the cold
+filter-bank build) and, in a subprocess per preset and backend (so that nothing else counts),
+the peak resident memory (``ru_maxrss``) of PC on a 4096×4096 float64 image, including the
+interpreter and the image itself.
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
 import os
 import statistics
@@ -28,16 +34,22 @@ import subprocess
 import sys
 import time
 import warnings
+from contextlib import contextmanager
 
 import numpy as np
 from skimage import data
 
+from fusebench import fft
+from fusebench.errors import FuseBenchError
 from fusebench.metrics import phase_congruency as pc_module
 from fusebench.metrics.phase_congruency import EPSILON, phase_congruency
 
 with warnings.catch_warnings():
     warnings.simplefilter("ignore")  # phasepack warns that pyfftw is missing
     import phasepack
+
+    phasepack_module = importlib.import_module("phasepack.phasecong")
+    from scipy import fftpack
 
 MEMORY_PROBE = """
 import json, resource, sys, time
@@ -52,8 +64,45 @@ print(json.dumps({"seconds": time.perf_counter() - start, "before_kib": before,
 """
 
 
-def contenders(image: np.ndarray) -> dict:
+def installed_backends() -> list[str]:
+    """The FFT backends of :mod:`fusebench.fft` that are installed here, SciPy's first."""
+    found = []
+    for name in fft.BACKENDS:
+        try:
+            with fft.use_backend(name):
+                found.append(name)
+        except FuseBenchError:
+            pass
+    return found
+
+
+@contextmanager
+def phasepack_on_fftpack():
+    """phasepack's transforms taken from scipy.fftpack for the duration (as without pyFFTW)."""
+    chosen = phasepack_module.fft2, phasepack_module.ifft2
+    phasepack_module.fft2, phasepack_module.ifft2 = fftpack.fft2, fftpack.ifft2
+    try:
+        yield
+    finally:
+        phasepack_module.fft2, phasepack_module.ifft2 = chosen
+
+
+BASELINE = "phasepack(nscale=4), fftpack"
+
+
+def contenders(image: np.ndarray, backends: list[str]) -> dict:
     """name → zero-argument call; the ``cold`` ones (last) clear the filter cache first."""
+
+    def on_fftpack():
+        with phasepack_on_fftpack():
+            return phasepack.phasecong(image, nscale=4)
+
+    def warm(preset, backend, **options):
+        def call():
+            with fft.use_backend(backend):
+                return phase_congruency(image, preset, **options)
+
+        return call
 
     def cold(preset):
         def call():
@@ -62,20 +111,23 @@ def contenders(image: np.ndarray) -> dict:
 
         return call
 
-    return {
-        "phasepack.phasecong(nscale=4)": lambda: phasepack.phasecong(image, nscale=4),
-        "kovesi2010 warm": lambda: phase_congruency(image, "kovesi2010"),
-        "kovesi2010 warm, workers=1": lambda: phase_congruency(image, "kovesi2010", workers=1),
-        "liu2007 warm": lambda: phase_congruency(image, "liu2007"),
-        "liu2007 warm, workers=1": lambda: phase_congruency(image, "liu2007", workers=1),
-        "kovesi2010 cold": cold("kovesi2010"),
-        "liu2007 cold": cold("liu2007"),
-    }
+    calls = {BASELINE: on_fftpack}
+    if phasepack_module.fft2 is not fftpack.fft2:
+        calls["phasepack(nscale=4), pyfftw"] = lambda: phasepack.phasecong(image, nscale=4)
+    for backend in backends:
+        for preset in ("kovesi2010", "liu2007"):
+            calls[f"{preset} warm, {backend}"] = warm(preset, backend)
+            calls[f"{preset} warm, workers=1, {backend}"] = warm(preset, backend, workers=1)
+    calls[f"kovesi2010 cold, {fft.current_backend()}"] = cold("kovesi2010")
+    calls[f"liu2007 cold, {fft.current_backend()}"] = cold("liu2007")
+    return calls
 
 
-def time_interleaved(image: np.ndarray, repeats: int) -> dict[str, list[float]]:
+def time_interleaved(
+    image: np.ndarray, repeats: int, backends: list[str]
+) -> dict[str, list[float]]:
     """Rounds of one call per contender; each round starts with both filter banks cached."""
-    calls = contenders(image)
+    calls = contenders(image, backends)
     for call in calls.values():  # warm-up: imports, FFT plans
         call()
     seconds = {name: [] for name in calls}
@@ -168,12 +220,17 @@ def bank_key(shape: tuple[int, int], preset: str) -> pc_module._BankKey:
         shape,
         preset,
         tuple((name, params[name]) for name in pc_module._FILTER_PARAMS if name in params),
+        "filters",
     )
 
 
-def peak_memory(preset: str) -> dict:
+def peak_memory(preset: str, backend: str) -> dict:
     output = subprocess.run(
-        [sys.executable, "-c", MEMORY_PROBE, preset], check=True, capture_output=True, text=True
+        [sys.executable, "-c", MEMORY_PROBE, preset],
+        check=True,
+        capture_output=True,
+        text=True,
+        env={**os.environ, fft.BACKEND_VARIABLE: backend},
     ).stdout
     return json.loads(output.strip().splitlines()[-1])
 
@@ -186,17 +243,19 @@ def main() -> None:
     args = parser.parse_args()
 
     image = data.camera().astype(np.float64)
+    backends = installed_backends()
     cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
     print(
         f"image {image.shape[0]}×{image.shape[1]} float64, {cpus} CPU(s), "
-        f"numpy {np.__version__}, {args.repeats} interleaved repeats (median, min)"
+        f"numpy {np.__version__}, FFT backends {', '.join(backends)} (automatic: "
+        f"{fft.current_backend()}), {args.repeats} interleaved repeats (median, min)"
     )
-    seconds = time_interleaved(image, args.repeats)
-    baseline = statistics.median(seconds["phasepack.phasecong(nscale=4)"])
+    seconds = time_interleaved(image, args.repeats, backends)
+    baseline = statistics.median(seconds[BASELINE])
     for name, values in seconds.items():
         median = statistics.median(values)
         print(
-            f"  {name:32s} {median * 1e3:8.1f} ms  (min {min(values) * 1e3:6.1f})"
+            f"  {name:38s} {median * 1e3:8.1f} ms  (min {min(values) * 1e3:6.1f})"
             f"  phasepack/this {baseline / median:5.2f}×"
         )
 
@@ -205,7 +264,10 @@ def main() -> None:
         print(f"  {name:42s} {value:.2e}")
 
     if not args.skip_profile:
-        print("one core (workers=1), warm, median ms per call (stages timed inside the calls):")
+        print(
+            f"one core (workers=1), warm, {fft.current_backend()}, median ms per call "
+            "(stages timed inside the calls):"
+        )
         for preset in ("liu2007", "kovesi2010"):
             whole, stages, build = stage_profile(image, preset, args.repeats)
             print(f"  {preset}: {whole:.1f} ms")
@@ -222,13 +284,14 @@ def main() -> None:
             "peak resident memory, 4096×4096 float64 "
             "(a subprocess each, interpreter and image included):"
         )
-        for preset in ("liu2007", "kovesi2010"):
-            probe = peak_memory(preset)
-            print(
-                f"  {preset:10s} peak {probe['peak_kib'] / 2**20:5.2f} GiB "
-                f"(before the call {probe['before_kib'] / 2**20:4.2f} GiB), "
-                f"{probe['seconds']:5.1f} s"
-            )
+        for backend in backends:
+            for preset in ("liu2007", "kovesi2010"):
+                probe = peak_memory(preset, backend)
+                print(
+                    f"  {preset:10s} {backend:6s} peak {probe['peak_kib'] / 2**20:5.2f} GiB "
+                    f"(before the call {probe['before_kib'] / 2**20:4.2f} GiB), "
+                    f"{probe['seconds']:5.1f} s"
+                )
 
 
 if __name__ == "__main__":

@@ -196,7 +196,9 @@ class _PyFFTW:
         fftw = self.pyfftw.FFTW
 
         def plan(flags: tuple[str, ...], source: np.ndarray, target: np.ndarray) -> Any:
-            return fftw(source, target, axes=axes, direction=direction, flags=flags, threads=workers)
+            return fftw(
+                source, target, axes=axes, direction=direction, flags=flags, threads=workers
+            )
 
         try:
             transform = plan((self.effort, "FFTW_WISDOM_ONLY"), x, out)
@@ -252,7 +254,7 @@ def _fitted_axis(x: np.ndarray, axis: int, size: int) -> np.ndarray:
 _CLASSES = {"scipy": _SciPy, "ducc0": _Ducc0, "pyfftw": _PyFFTW}
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _loaded(name: str | None) -> _SciPy | _Ducc0 | _PyFFTW:
     """The backend called ``name`` (None: the automatic choice), imported once."""
     if name is None:

@@ -98,6 +98,10 @@ def run_info(run_dir: str | Path) -> str:
                 f"    slow: {dataset} {sample} {algorithm}: {seconds:.2f} s"
                 for dataset, sample, algorithm, seconds in summary["slowest"]
             ]
+            if details.get("fft"):  # runs recorded before the FFT backends have none
+                lines.append(
+                    f"  FFT backend: {details['fft']['backend']} {details['fft']['version']}"
+                )
             if details.get("colour"):
                 lines.append(f"  colour: {details['colour']}")
             plugins = details.get("plugins") or []

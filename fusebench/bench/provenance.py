@@ -9,7 +9,7 @@ import sys
 from importlib import metadata
 from typing import Any
 
-from .. import __version__
+from .. import __version__, fft
 
 # distributions whose versions can change results or speed
 DEPENDENCIES = (
@@ -28,7 +28,7 @@ DEPENDENCIES = (
 
 
 def provenance() -> dict[str, Any]:
-    """Fusebench and dependency versions, Python, platform, host and CPU count."""
+    """Fusebench and dependency versions, FFT backend, Python, platform, host and CPU count."""
     versions: dict[str, str | None] = {}
     for name in DEPENDENCIES:
         try:
@@ -38,6 +38,7 @@ def provenance() -> dict[str, Any]:
     return {
         "fusebench": __version__,
         "dependencies": versions,
+        "fft": fft.backend_record(),
         "python": sys.version.split()[0],
         "platform": platform.platform(),
         "machine": platform.machine(),

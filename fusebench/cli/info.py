@@ -15,8 +15,9 @@ def add_parser(commands) -> None:
         "info",
         run,
         "show how a run directory's runs were made",
-        "Print each run's times, status, suite hash, fusebench and dependency versions, platform, "
-        "scheduler, task counts and timings, and the failed scores of the latest run.",
+        "Print each run's times, status, suite hash, versions (fusebench, dependencies, FFT "
+        "backend), platform, scheduler, task counts and timings, and the failed scores of the "
+        "latest run.",
     )
     parser.add_argument("run_dir", type=Path, metavar="DIR", help="run directory")
 

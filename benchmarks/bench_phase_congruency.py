@@ -1,6 +1,7 @@
 """Phase congruency speed and memory, side by side with phasepack (run as a script, not a test).
 
     python benchmarks/bench_phase_congruency.py [--repeats 15] [--skip-memory] [--skip-profile]
+    python benchmarks/bench_phase_congruency.py --cpu-time   # CPU time, on a shared machine
 
 Times ``phasepack.phasecong(image, nscale=4)`` and fusebench's ``kovesi2010`` and ``liu2007`` on
 the same 512×512 float64 image (scikit-image's camera) in one process, with the same parameters
@@ -34,6 +35,7 @@ import subprocess
 import sys
 import time
 import warnings
+from collections.abc import Callable
 from contextlib import contextmanager
 
 import numpy as np
@@ -124,7 +126,7 @@ def contenders(image: np.ndarray, backends: list[str]) -> dict:
 
 
 def time_interleaved(
-    image: np.ndarray, repeats: int, backends: list[str]
+    image: np.ndarray, repeats: int, backends: list[str], clock: Callable[[], float]
 ) -> dict[str, list[float]]:
     """Rounds of one call per contender; each round starts with both filter banks cached."""
     calls = contenders(image, backends)
@@ -135,9 +137,9 @@ def time_interleaved(
         for preset in ("kovesi2010", "liu2007"):  # refill the cache the cold runs cleared
             phase_congruency(image, preset)
         for name, call in calls.items():
-            start = time.perf_counter()
+            start = clock()
             call()
-            seconds[name].append(time.perf_counter() - start)
+            seconds[name].append(clock() - start)
     return seconds
 
 
@@ -166,7 +168,9 @@ STAGES = {
 }
 
 
-def stage_profile(image: np.ndarray, preset: str, repeats: int) -> tuple[float, dict, float]:
+def stage_profile(
+    image: np.ndarray, preset: str, repeats: int, clock: Callable[[], float]
+) -> tuple[float, dict, float]:
     """Warm one-core call time, the time of each stage in it and the cold bank build (ms).
 
     The stages are timed by wrapping the module's functions for the duration of the profile;
@@ -180,11 +184,11 @@ def stage_profile(image: np.ndarray, preset: str, repeats: int) -> tuple[float, 
         originals.append((owner, attribute, original))
 
         def timed(*args, _original=original, _stage=stage, **kwargs):
-            start = time.perf_counter()
+            start = clock()
             try:
                 return _original(*args, **kwargs)
             finally:
-                call_totals[_stage] += time.perf_counter() - start
+                call_totals[_stage] += clock() - start
 
         setattr(owner, attribute, timed)
     wholes, stages = [], {stage: [] for stage in STAGES}
@@ -192,9 +196,9 @@ def stage_profile(image: np.ndarray, preset: str, repeats: int) -> tuple[float, 
         phase_congruency(image, preset, workers=1)  # fills the filter cache
         for _ in range(repeats):
             call_totals.update(dict.fromkeys(call_totals, 0.0))
-            start = time.perf_counter()
+            start = clock()
             phase_congruency(image, preset, workers=1)
-            wholes.append(time.perf_counter() - start)
+            wholes.append(clock() - start)
             for stage, total in call_totals.items():
                 stages[stage].append(total)
     finally:
@@ -203,9 +207,9 @@ def stage_profile(image: np.ndarray, preset: str, repeats: int) -> tuple[float, 
     builds = []
     for _ in range(repeats):
         pc_module._cached_bank.cache_clear()
-        start = time.perf_counter()
+        start = clock()
         pc_module._cached_bank(bank_key(image.shape, preset))
-        builds.append(time.perf_counter() - start)
+        builds.append(clock() - start)
     return (
         statistics.median(wholes) * 1e3,
         {stage: statistics.median(times) * 1e3 for stage, times in stages.items()},
@@ -240,7 +244,14 @@ def main() -> None:
     parser.add_argument("--repeats", type=int, default=15)
     parser.add_argument("--skip-memory", action="store_true")
     parser.add_argument("--skip-profile", action="store_true")
+    parser.add_argument(
+        "--cpu-time",
+        action="store_true",
+        help="time the process's CPU time (all threads) instead of the wall clock: for one-core "
+        "figures on a machine shared with other jobs",
+    )
     args = parser.parse_args()
+    clock = time.process_time if args.cpu_time else time.perf_counter
 
     image = data.camera().astype(np.float64)
     backends = installed_backends()
@@ -250,7 +261,7 @@ def main() -> None:
         f"numpy {np.__version__}, FFT backends {', '.join(backends)} (automatic: "
         f"{fft.current_backend()}), {args.repeats} interleaved repeats (median, min)"
     )
-    seconds = time_interleaved(image, args.repeats, backends)
+    seconds = time_interleaved(image, args.repeats, backends, clock)
     baseline = statistics.median(seconds[BASELINE])
     for name, values in seconds.items():
         median = statistics.median(values)
@@ -269,7 +280,7 @@ def main() -> None:
             "(stages timed inside the calls):"
         )
         for preset in ("liu2007", "kovesi2010"):
-            whole, stages, build = stage_profile(image, preset, args.repeats)
+            whole, stages, build = stage_profile(image, preset, args.repeats, clock)
             print(f"  {preset}: {whole:.1f} ms")
             for stage, ms in stages.items():
                 print(f"    {stage:64s} {ms:6.1f}")

@@ -70,16 +70,15 @@ class _SciPy:
     def rfft2(self, x: np.ndarray, s: Sequence[int] | None, workers: int) -> np.ndarray:
         return self.fft.rfft2(x, s=s, workers=workers)
 
-    def irfft2(self, x: np.ndarray, s: Sequence[int], workers: int) -> np.ndarray:
-        return self.fft.irfft2(x, s=s, workers=workers)
-
-    def ifft(self, x: np.ndarray, axis: int, workers: int, overwrite_x: bool) -> np.ndarray:
-        return self.fft.ifft(x, axis=axis, workers=workers, overwrite_x=overwrite_x)
-
-    def irfft(
-        self, x: np.ndarray, n: int, axis: int, workers: int, overwrite_x: bool
+    def irfft2(
+        self, x: np.ndarray, s: Sequence[int], workers: int, overwrite_x: bool
     ) -> np.ndarray:
-        return self.fft.irfft(x, n=n, axis=axis, workers=workers, overwrite_x=overwrite_x)
+        if not overwrite_x:
+            return self.fft.irfft2(x, s=s, workers=workers)
+        # the columns in place, then the rows: irfft2 allocates a complex temporary, and
+        # touching its fresh pages costs more than the second call
+        columns = self.fft.ifft(x, n=s[0], axis=-2, workers=workers, overwrite_x=True)
+        return self.fft.irfft(columns, n=s[1], axis=-1, workers=workers, overwrite_x=True)
 
     def dctn(self, x: np.ndarray, workers: int) -> np.ndarray:
         return self.fft.dctn(x, norm="ortho", workers=workers)
@@ -101,25 +100,13 @@ class _Ducc0:
     def rfft2(self, x: np.ndarray, s: Sequence[int] | None, workers: int) -> np.ndarray:
         return self.fft.r2c(_fitted(_real(x), s), axes=(-2, -1), nthreads=workers)
 
-    def irfft2(self, x: np.ndarray, s: Sequence[int], workers: int) -> np.ndarray:
-        half_plane = _fitted(_complex(x), (s[0], s[1] // 2 + 1))
-        return self.fft.c2r(
-            half_plane, axes=(-2, -1), lastsize=s[1], forward=False, inorm=2, nthreads=workers
-        )
-
-    def ifft(self, x: np.ndarray, axis: int, workers: int, overwrite_x: bool) -> np.ndarray:
-        x = _complex(x)
-        # in place when allowed, as SciPy's overwrite_x: no fresh pages to touch
-        out = x if overwrite_x and x.flags.writeable else None
-        return self.fft.c2c(x, axes=(axis,), forward=False, inorm=2, out=out, nthreads=workers)
-
-    def irfft(
-        self, x: np.ndarray, n: int, axis: int, workers: int, overwrite_x: bool
+    def irfft2(
+        self, x: np.ndarray, s: Sequence[int], workers: int, overwrite_x: bool
     ) -> np.ndarray:
         return self.fft.c2r(
-            _fitted_axis(_complex(x), axis, n // 2 + 1),
-            axes=(axis,),
-            lastsize=n,
+            _fitted(_complex(x), (s[0], s[1] // 2 + 1)),
+            axes=(-2, -1),
+            lastsize=s[1],
             forward=False,
             inorm=2,
             allow_overwriting_input=overwrite_x,
@@ -149,27 +136,15 @@ class _PyFFTW:
         out = self._empty((*x.shape[:-1], x.shape[-1] // 2 + 1), _complex_type(x.dtype))
         return self._execute(x, out, (-2, -1), "FFTW_FORWARD", workers)
 
-    def irfft2(self, x: np.ndarray, s: Sequence[int], workers: int) -> np.ndarray:
-        # FFTW's multi-dimensional complex-to-real transforms overwrite their input
-        half_plane = np.array(_fitted(_complex(x), (s[0], s[1] // 2 + 1)))
+    def irfft2(
+        self, x: np.ndarray, s: Sequence[int], workers: int, overwrite_x: bool
+    ) -> np.ndarray:
+        half_plane = _fitted(_complex(x), (s[0], s[1] // 2 + 1))
+        if not (overwrite_x and half_plane.flags.writeable):
+            # FFTW's complex-to-real transforms overwrite their input
+            half_plane = np.array(half_plane)
         out = self._empty((*half_plane.shape[:-1], s[1]), half_plane.real.dtype)
         return self._execute(half_plane, out, (-2, -1), "FFTW_BACKWARD", workers)
-
-    def ifft(self, x: np.ndarray, axis: int, workers: int, overwrite_x: bool) -> np.ndarray:
-        x = _complex(x)
-        out = x if overwrite_x and x.flags.writeable else self._empty(x.shape, x.dtype)
-        return self._execute(x, out, (axis,), "FFTW_BACKWARD", workers)
-
-    def irfft(
-        self, x: np.ndarray, n: int, axis: int, workers: int, overwrite_x: bool
-    ) -> np.ndarray:
-        fitted = _fitted_axis(_complex(x), axis, n // 2 + 1)
-        if not (overwrite_x and fitted.flags.writeable):
-            fitted = np.array(fitted)  # FFTW's complex-to-real transforms overwrite their input
-        shape = list(fitted.shape)
-        shape[axis] = n
-        out = self._empty(tuple(shape), fitted.real.dtype)
-        return self._execute(fitted, out, (axis,), "FFTW_BACKWARD", workers)
 
     def dctn(self, x: np.ndarray, workers: int) -> np.ndarray:
         x = _real(x)
@@ -344,29 +319,14 @@ def rfft2(x: np.ndarray, s: Sequence[int] | None = None, *, workers: int = 1) ->
     return _backend().rfft2(x, s, workers)
 
 
-def irfft2(x: np.ndarray, s: Sequence[int], *, workers: int = 1) -> np.ndarray:
-    """Inverse of :func:`rfft2` with output shape ``s``, divided by N (:func:`scipy.fft.irfft2`)."""
-    return _backend().irfft2(x, s, workers)
-
-
-def ifft(
-    x: np.ndarray, *, axis: int = -1, workers: int = 1, overwrite_x: bool = False
+def irfft2(
+    x: np.ndarray, s: Sequence[int], *, workers: int = 1, overwrite_x: bool = False
 ) -> np.ndarray:
-    """Inverse complex FFT along ``axis``, divided by N (as :func:`scipy.fft.ifft`).
+    """Inverse of :func:`rfft2` with output shape ``s``, divided by N (:func:`scipy.fft.irfft2`).
 
-    ``overwrite_x`` allows the result to take ``x``'s memory.
+    ``overwrite_x`` allows the transform to overwrite ``x`` (faster: no copy, no temporary).
     """
-    return _backend().ifft(x, axis, workers, overwrite_x)
-
-
-def irfft(
-    x: np.ndarray, n: int, *, axis: int = -1, workers: int = 1, overwrite_x: bool = False
-) -> np.ndarray:
-    """Inverse real FFT along ``axis`` to ``n`` real values (as :func:`scipy.fft.irfft`).
-
-    ``overwrite_x`` allows the transform to overwrite ``x``.
-    """
-    return _backend().irfft(x, n, axis, workers, overwrite_x)
+    return _backend().irfft2(x, s, workers, overwrite_x)
 
 
 def dctn(x: np.ndarray, *, workers: int = 1) -> np.ndarray:

@@ -63,8 +63,8 @@ def test_every_transform_agrees_with_scipy(fast, shape):
         "rfft2": scipy.fft.rfft2(x),
         "rfft2 padded": scipy.fft.rfft2(x, s=padded),
         "irfft2": scipy.fft.irfft2(spectrum, s=shape),
-        "ifft": scipy.fft.ifft(spectrum, axis=0),
-        "irfft": scipy.fft.irfft(spectrum, n=shape[1], axis=1),
+        "irfft2 in place": scipy.fft.irfft2(spectrum, s=shape),
+        "irfft2 padded": scipy.fft.irfft2(spectrum, s=padded),
         "dctn": scipy.fft.dctn(x, norm="ortho"),
     }
     with fft.use_backend(fast):
@@ -72,8 +72,8 @@ def test_every_transform_agrees_with_scipy(fast, shape):
             "rfft2": fft.rfft2(x, workers=2),
             "rfft2 padded": fft.rfft2(x, s=padded),
             "irfft2": fft.irfft2(spectrum, s=shape),
-            "ifft": fft.ifft(spectrum.copy(), axis=0, overwrite_x=True),
-            "irfft": fft.irfft(spectrum.copy(), shape[1], axis=1, overwrite_x=True),
+            "irfft2 in place": fft.irfft2(spectrum.copy(), s=shape, overwrite_x=True),
+            "irfft2 padded": fft.irfft2(spectrum, s=padded),
             "dctn": fft.dctn(x),
         }
     for name, values in expected.items():
@@ -85,12 +85,11 @@ def test_results_are_new_arrays_and_inputs_are_kept(fast):
     spectrum = scipy.fft.rfft2(np.random.default_rng(2).standard_normal((16, 18)))
     kept = spectrum.copy()
     with fft.use_backend(fast):
-        first = fft.irfft(spectrum, 18, axis=1)
+        first = fft.irfft2(spectrum, (16, 18))
         first_values = first.copy()
-        second = fft.irfft(spectrum, 18, axis=1)
-        columns = fft.ifft(spectrum, axis=0)
+        second = fft.irfft2(spectrum, (16, 18))
     assert np.array_equal(spectrum, kept)  # complex-to-real transforms overwrite unless allowed
-    assert not np.shares_memory(first, second) and not np.shares_memory(columns, spectrum)
+    assert not np.shares_memory(first, second)
     assert np.array_equal(first, first_values) and np.array_equal(first, second)
 
 

@@ -568,13 +568,12 @@ class _Lane:
     def _respond(
         self, responses: list, scale: int, spectrum: np.ndarray, half_filter: np.ndarray
     ) -> None:
-        """responses[scale] = irfft2(spectrum·half_filter): columns in place, then rows."""
+        """responses[scale] = irfft2(spectrum·half_filter), transformed in the lane's buffer."""
         np.multiply(spectrum, half_filter, out=self.buffer)
-        transformed = fft.ifft(self.buffer, axis=0, overwrite_x=True)
         # Release the previous orientation's response first so that the allocator hands its
         # pages to the new one: touching fresh pages costs nearly as much as the row pass.
         responses[scale] = None
-        responses[scale] = fft.irfft(transformed, n=self.shape[1], axis=1, overwrite_x=True)
+        responses[scale] = fft.irfft2(self.buffer, self.shape, overwrite_x=True)
 
     def _noise_threshold(self, noise_gain: float) -> float:
         """T_o from the smallest scale's responses (step 4; phasecong3 for kovesi2010)."""

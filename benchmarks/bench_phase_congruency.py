@@ -17,10 +17,10 @@ fusebench is timed with each installed FFT backend (:mod:`fusebench.fft`)
   the first), with the default threads and with ``workers=1`` (one core);
 - cold: the filter cache cleared before the call (default threads, automatic backend).
 
-It prints the agreement of ``kovesi2010`` with phasepack, where one core's time goes (the
-module's stages timed inside warm ``workers=1`` calls on the automatic backend, and the cold
-filter-bank build) and, in a subprocess per preset and backend (so that nothing else counts),
-the peak resident memory (``ru_maxrss``) of PC on a 4096×4096 float64 image, including the
+It prints the time of phase congruency's transforms alone with each backend, the agreement of
+``kovesi2010`` with phasepack, where one core's time goes (the module's stages timed inside warm
+``workers=1`` calls on the automatic backend, and the cold filter-bank build) and, in a
+subprocess per preset and backend (so that nothing else counts), the peak resident memory (``ru_maxrss``) of PC on a 4096×4096 float64 image, including the
 interpreter and the image itself.
 """
 
@@ -141,6 +141,46 @@ def time_interleaved(
             call()
             seconds[name].append(clock() - start)
     return seconds
+
+
+def transforms(backend: str, spectrum: np.ndarray, half_filter: np.ndarray, count: int) -> None:
+    """``count`` of phase congruency's transforms: spectrum × filter, irfft2 in place."""
+    buffer = np.empty_like(spectrum)
+    shape = (spectrum.shape[0], spectrum.shape[0])
+    with fft.use_backend(backend):
+        for _ in range(count):
+            np.multiply(spectrum, half_filter, out=buffer)
+            fft.irfft2(buffer, shape, overwrite_x=True)
+
+
+def transform_times(
+    backends: list[str], repeats: int, clock: Callable[[], float]
+) -> dict[tuple[int, str], tuple[float, float]]:
+    """(size, backend) → (median ms of 48 warm transforms, ms of the first at a new size).
+
+    One thread; sizes 512 (the spectra stream through memory) and 128 (they stay in cache,
+    48 × 8 transforms); the first call of a size includes planning (pyFFTW).
+    """
+    rng = np.random.default_rng(0)
+    results = {}
+    for size, count in ((512, 48), (128, 48 * 8)):
+        spectrum = rng.standard_normal((size, size // 2 + 1)) * (1 + 1j)
+        half_filter = rng.standard_normal(spectrum.shape)
+        first = {}
+        for backend in backends:
+            start = clock()
+            transforms(backend, spectrum, half_filter, 1)
+            first[backend] = clock() - start
+        seconds = {backend: [] for backend in backends}
+        for _ in range(repeats):
+            for backend in backends:
+                start = clock()
+                transforms(backend, spectrum, half_filter, count)
+                seconds[backend].append(clock() - start)
+        for backend in backends:
+            median = statistics.median(seconds[backend])
+            results[size, backend] = (median * 1e3, first[backend] * 1e3)
+    return results
 
 
 def agreement(image: np.ndarray) -> dict[str, float]:
@@ -268,6 +308,14 @@ def main() -> None:
         print(
             f"  {name:38s} {median * 1e3:8.1f} ms  (min {min(values) * 1e3:6.1f})"
             f"  phasepack/this {baseline / median:5.2f}×"
+        )
+
+    print("phase congruency's transforms alone, one thread (spectrum × filter, irfft2 in place):")
+    for (size, backend), (median, first) in transform_times(backends, args.repeats, clock).items():
+        count = 48 if size == 512 else 48 * 8
+        print(
+            f"  {size}×{size}, {count} transforms, {backend:6s} {median:7.1f} ms"
+            f"  (the first at this size: {first:6.1f} ms)"
         )
 
     print("kovesi2010 vs phasepack, largest absolute difference:")

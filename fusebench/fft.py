@@ -7,13 +7,13 @@ through this module. Three backends give the same results to rounding (the tests
 ``scipy``
     :mod:`scipy.fft` (pocketfft), always installed.
 ``ducc0``
-    ducc0's FFTs, the successor of pocketfft, with vectorised kernels for the machine it runs
-    on (GPL-2.0-or-later; ``pip install 'fusebench[fast]'``).
+    ducc0's FFTs, the successor of pocketfft (GPL-2.0-or-later; ``pip install
+    'fusebench[fast]'``).
 ``pyfftw``
-    FFTW through pyFFTW (GPL). Each problem (shape, type, axes, threads) is planned once with
-    ``FFTW_MEASURE``; FFTW's wisdom then gives every later call its plan in microseconds, made
-    on the caller's arrays, so results never share memory with pyFFTW's buffers and threads can
-    transform in parallel.
+    FFTW through pyFFTW (whose wheels contain FFTW, GPL-2.0-or-later). Each problem (shape,
+    type, axes, threads) is planned once with ``FFTW_MEASURE``; FFTW's wisdom then gives every
+    later call its plan in microseconds, made on the caller's arrays, so results never share
+    memory with pyFFTW's buffers and threads can transform in parallel.
 
 The automatic choice (:data:`AUTOMATIC_ORDER`) is the first installed of ducc0, pyFFTW and
 SciPy: ducc0 was the faster of the two fast ones on the development machine

@@ -20,8 +20,8 @@ fusebench is timed with each installed FFT backend (:mod:`fusebench.fft`)
 It prints the time of phase congruency's transforms alone with each backend, the agreement of
 ``kovesi2010`` with phasepack, where one core's time goes (the module's stages timed inside warm
 ``workers=1`` calls on the automatic backend, and the cold filter-bank build) and, in a
-subprocess per preset and backend (so that nothing else counts), the peak resident memory (``ru_maxrss``) of PC on a 4096×4096 float64 image, including the
-interpreter and the image itself.
+subprocess per preset and backend (so that nothing else counts), the peak resident memory
+(``ru_maxrss``) of PC on a 4096×4096 float64 image, including the interpreter and the image.
 """
 
 from __future__ import annotations

@@ -53,8 +53,9 @@ BACKENDS = ("scipy", "ducc0", "pyfftw")
 #: Tried in this order when no backend is forced: the first one installed is used.
 AUTOMATIC_ORDER = ("ducc0", "pyfftw", "scipy")
 BACKEND_VARIABLE = "FUSEBENCH_FFT"
-# the distribution whose version the provenance records
+# the distribution whose version the provenance records, and what installs it
 _DISTRIBUTIONS = {"scipy": "scipy", "ducc0": "ducc0", "pyfftw": "pyFFTW"}
+_INSTALLED_BY = {"scipy": "scipy", "ducc0": "'fusebench[fast]'", "pyfftw": "pyFFTW"}
 
 
 class _SciPy:
@@ -232,12 +233,13 @@ _CLASSES = {"scipy": _SciPy, "ducc0": _Ducc0, "pyfftw": _PyFFTW}
 @functools.cache
 def _loaded(name: str | None) -> _SciPy | _Ducc0 | _PyFFTW:
     """The backend called ``name`` (None: the automatic choice), imported once."""
-    if name is None:
-        for candidate in AUTOMATIC_ORDER:
+    if name is None:  # the first installed of AUTOMATIC_ORDER; the last, SciPy, always is
+        for candidate in AUTOMATIC_ORDER[:-1]:
             try:
                 return _loaded(candidate)
             except FuseBenchError:
-                continue
+                pass
+        return _loaded(AUTOMATIC_ORDER[-1])
     if name not in _CLASSES:
         close = difflib.get_close_matches(str(name), BACKENDS, n=1)
         hint = f"did you mean {close[0]}? " if close else ""
@@ -249,8 +251,8 @@ def _loaded(name: str | None) -> _SciPy | _Ducc0 | _PyFFTW:
         return _CLASSES[name]()
     except ImportError:
         raise FuseBenchError(
-            f"FFT backend {name} is not installed: pip install {_DISTRIBUTIONS[name]} "
-            f"(or 'fusebench[fast]'), or unset {BACKEND_VARIABLE}"
+            f"FFT backend {name} is not installed: pip install {_INSTALLED_BY[name]}, "
+            f"or unset {BACKEND_VARIABLE}"
         ) from None
 
 

@@ -1,6 +1,7 @@
 """The FFT backends (fusebench.fft): the same results as SciPy's, and how one is chosen."""
 
 import json
+import os
 import sys
 
 import numpy as np
@@ -167,16 +168,16 @@ def test_environment_variable_forces_a_backend(monkeypatch, fast):
 
 
 def test_set_backend_and_use_backend_choose_and_restore(monkeypatch):
-    fft.set_backend("scipy")
+    fft.set_backend(" SciPy ")
     assert fft.current_backend() == "scipy"
     # set in the environment, for the worker processes of a run
-    assert fft.BACKEND_VARIABLE in __import__("os").environ
+    assert os.environ[fft.BACKEND_VARIABLE] == "scipy"
     fft.set_backend(None)
     automatic = fft.current_backend()
     monkeypatch.setenv(fft.BACKEND_VARIABLE, "not-a-backend")  # restored, not checked
     with fft.use_backend("scipy"):
         assert fft.current_backend() == "scipy"
-    assert __import__("os").environ[fft.BACKEND_VARIABLE] == "not-a-backend"
+    assert os.environ[fft.BACKEND_VARIABLE] == "not-a-backend"
     with fft.use_backend(None):
         assert fft.current_backend() == automatic
 
@@ -210,9 +211,10 @@ def test_a_forced_backend_that_is_not_installed_is_one_line(monkeypatch):
         with pytest.raises(FuseBenchError) as error:
             fft.set_backend("pyfftw")
         assert one_line(error) == (
-            "FFT backend pyfftw is not installed: pip install pyFFTW (or 'fusebench[fast]'), "
-            "or unset FUSEBENCH_FFT"
+            "FFT backend pyfftw is not installed: pip install pyFFTW, or unset FUSEBENCH_FFT"
         )
+        # the automatic choice passes over it
+        assert fft.current_backend() in ("ducc0", "scipy")
     finally:
         fft._loaded.cache_clear()
 

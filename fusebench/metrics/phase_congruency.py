@@ -719,7 +719,7 @@ def _combine_block(
     """pc, M, m and orientation for a block of rows (steps 6 and 7).
 
     a = Σ_o (PC_o cos φ_o)²/(norient/2), c = Σ_o (PC_o sin φ_o)²/(norient/2) and
-    b = xy_factor·Σ_o (PC_o cos φ_o)(PC_o sin φ_o)/norient are one matrix product with PC_o².
+    b = xy_factor·Σ_o (PC_o cos φ_o)(PC_o sin φ_o)/norient are one product of a matrix with PC_o².
     The lanes' sums are added in lane order.
     """
     pc, maximum, minimum, orientation = (array[rows] for array in maps)
@@ -738,7 +738,9 @@ def _combine_block(
         ]
     )
     squared = np.square(pc_orient[:, rows]).reshape(norient, -1)
-    a, c, b = (weights @ squared).reshape(3, -1, cols)
+    # einsum's own loop, not BLAS: this runs on the PC's threads already, and a BLAS product per
+    # block started BLAS's threads on top of them (12 against 0.24 ms a block under load)
+    a, c, b = np.einsum("wo,on->wn", weights, squared).reshape(3, -1, cols)
     # d = √(b² + (a − c)²) + ε, M = (a + c + d)/2, m = (a + c − d)/2
     difference = np.subtract(a, c, out=energy)
     trace = np.add(a, c, out=a)

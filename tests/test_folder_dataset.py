@@ -45,7 +45,7 @@ def test_pairs_by_directory(tmp_path):
         },
     )
     (tmp_path / "ir" / ".DS_Store").write_bytes(b"hidden files are not images")
-    samples = folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"))
+    samples = list(folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png")))
     assert [s.id for s in samples] == ["0001", "0002", "0010"]
     for sample in samples:
         assert sample.source_names == ("ir", "vi")
@@ -68,7 +68,7 @@ def test_pairs_by_suffix_in_one_folder_with_any_extension(tmp_path):
             "deep_B.png": grey(top=65535),
         },
     )
-    samples = folder(root=str(tmp_path), sources=("*_A.*", "*_B.*"), names=("near", "far"))
+    samples = list(folder(root=str(tmp_path), sources=("*_A.*", "*_B.*"), names=("near", "far")))
     assert [s.id for s in samples] == ["deep", "lytro-01"]
     assert [s.data_range for s in samples] == [65535, 255]
     assert samples[1].source_names == ("near", "far")
@@ -81,8 +81,10 @@ def test_three_sources_with_reference(tmp_path):
         tmp_path,
         {f"{role}/{key}.png": grey() for role in ("ir", "nir", "vi", "gt") for key in ("a", "b")},
     )
-    samples = folder(
-        root=str(tmp_path), sources=("ir/*.png", "nir/*.png", "vi/*.png"), reference="gt/*.png"
+    samples = list(
+        folder(
+            root=str(tmp_path), sources=("ir/*.png", "nir/*.png", "vi/*.png"), reference="gt/*.png"
+        )
     )
     assert [s.id for s in samples] == ["a", "b"]
     for sample in samples:
@@ -117,8 +119,8 @@ def test_keys_from_directories(tmp_path):
 def test_order_and_values_are_deterministic(tmp_path):
     keys = ["b", "a10", "a2", "c"]
     write_all(tmp_path, {f"{band}/{key}.png": grey() for key in keys for band in ("x", "y")})
-    first = folder(root=str(tmp_path), sources=("x/*.png", "y/*.png"))
-    second = folder(root=str(tmp_path), sources=("x/*.png", "y/*.png"))
+    first = list(folder(root=str(tmp_path), sources=("x/*.png", "y/*.png")))
+    second = list(folder(root=str(tmp_path), sources=("x/*.png", "y/*.png")))
     assert [s.id for s in first] == [s.id for s in second] == sorted(keys)
     for a, b in zip(first, second):
         assert all(np.array_equal(x, y) for x, y in zip(a.sources, b.sources))
@@ -147,7 +149,7 @@ def test_every_problem_is_reported_in_one_error(tmp_path):
     )
     (tmp_path / "vi" / "broken.png").write_bytes(b"not a png at all")
     with pytest.raises(InputError) as info:
-        folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), reference="gt/*.png")
+        list(folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), reference="gt/*.png"))
     message = str(info.value)
     assert "\n" not in message and message.startswith(f"folder {tmp_path}: 5 problems: ")
     problems = message.split(": ", 2)[2].split("; ")
@@ -164,9 +166,9 @@ def test_every_problem_is_reported_in_one_error(tmp_path):
 def test_folder_level_problems(tmp_path):
     write_all(tmp_path, {"ir/a.png": grey(), "vi/a.png": grey(), "vi/a.bmp": grey()})
     with pytest.raises(InputError, match="does not exist"):
-        folder(root=str(tmp_path / "nowhere"), sources=("ir/*.png", "vi/*.png"))
+        list(folder(root=str(tmp_path / "nowhere"), sources=("ir/*.png", "vi/*.png")))
     with pytest.raises(InputError) as info:
-        folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.*", "tv/*.png"))
+        list(folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.*", "tv/*.png")))
     assert str(info.value) == (
         f"folder {tmp_path}: 2 problems: ambiguous: a has vi/a.bmp, vi/a.png "
         "for vi/*.*; tv/*.png matches no file"
@@ -192,7 +194,7 @@ def test_folder_level_problems(tmp_path):
 )
 def test_bad_parameters(params, message):
     with pytest.raises(ParameterError, match=message):
-        folder(**params)
+        list(folder(**params))
 
 
 def test_loads_through_the_public_api(tmp_path):
@@ -247,13 +249,17 @@ def test_masks_become_the_target_mask(tmp_path):
     write_image(tmp_path / "mask16" / "a.png", truth * 257, 65535)
     write_image(tmp_path / "mask16" / "b.png", truth[::-1] * 257, 65535)
     for pattern in ("mask/*.png", "mask16/*.png"):
-        first, second = folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), mask=pattern)
+        first, second = list(
+            folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), mask=pattern)
+        )
         np.testing.assert_array_equal(first.target_mask, truth > 0)
         np.testing.assert_array_equal(second.target_mask, truth[::-1] > 0)
         assert first.meta["mask_file"].endswith(pattern.replace("*", "a"))
         assert first.data_range == 255 and first.reference is None
     # the target metrics apply to such samples
-    (sample, _) = folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), mask="mask/*.png")
+    (sample, _) = list(
+        folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), mask="mask/*.png")
+    )
     value = fusebench.score(
         "target_contrast", sample.sources[0], target_mask=sample.target_mask, inner=0, outer=1
     )
@@ -273,7 +279,7 @@ def test_mask_problems_are_reported_together(tmp_path):
         },
     )
     with pytest.raises(InputError) as error:
-        folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), mask="mask/*.png")
+        list(folder(root=str(tmp_path), sources=("ir/*.png", "vi/*.png"), mask="mask/*.png"))
     message = str(error.value)
     assert "2 problems" in message
     assert "missing mask: b has ir/b.png, vi/b.png but no match for mask/*.png" in message

@@ -126,7 +126,7 @@ def archive(tmp_path):
 
 def test_tno_every_system(archive):
     root, images = archive
-    samples = tno(root=str(root))
+    samples = list(tno(root=str(root)))
     assert [s.id for s in samples] == [
         "Athena/APC_2/view_1",
         "Athena/bunker",
@@ -238,7 +238,7 @@ def test_tno_selection(archive):
     ]
 
     # bands pick sources in the order given; scenes recorded without one of them are not selected
-    triclobs = tno(root=str(root), systems=("Triclobs",), bands=("thermal", "visual"))
+    triclobs = list(tno(root=str(root), systems=("Triclobs",), bands=("thermal", "visual")))
     assert [s.id for s in triclobs] == [
         "Triclobs/Farm",
         "Triclobs/Marne_01",
@@ -260,14 +260,22 @@ def test_tno_selection(archive):
     (sample,) = fusebench.load_dataset("tno", root=str(root), systems="FEL", frames="7401")
     assert sample.id == "FEL/Duine/7401"
     with pytest.raises(InputError) as info:
-        tno(root=str(root), systems=("FEL",), sequences=("Dune",), frames=(9999,), exclude=("x",))
+        list(
+            tno(
+                root=str(root),
+                systems=("FEL",),
+                sequences=("Dune",),
+                frames=(9999,),
+                exclude=("x",),
+            )
+        )
     assert problems_of(info) == [
         "sequences: 'Dune' matches no sequence or scene of FEL",
         "frames: 9999 is in none of the selected sequences",
         "exclude: 'x' matches no sample of the selection",
     ]
     with pytest.raises(InputError, match="no sample matches the selection"):
-        tno(root=str(root), systems=("Athena",), bands=("nir",))
+        list(tno(root=str(root), systems=("Athena",), bands=("nir",)))
 
 
 @pytest.mark.parametrize(
@@ -285,19 +293,19 @@ def test_tno_selection(archive):
 )
 def test_tno_bad_parameters(params, message):
     with pytest.raises(ParameterError, match=message):
-        tno(**params)
+        list(tno(**params))
 
 
 def test_tno_folder_problems(tmp_path):
     with pytest.raises(InputError, match="does not exist"):
-        tno(root=str(tmp_path / "nowhere"))
+        list(tno(root=str(tmp_path / "nowhere")))
     with pytest.raises(
         InputError, match="holds none of the camera-system folders.*TNO_Image_Fusion"
     ):
-        tno(root=str(tmp_path))
+        list(tno(root=str(tmp_path)))
     write_all(tmp_path, {"tank/LWIR.tif": grey(), "tank/Vis.tif": grey()})
     with pytest.raises(InputError, match="1 problem: no folder FEL_images for system FEL$"):
-        tno(root=str(tmp_path), systems=("FEL", "tank"))
+        list(tno(root=str(tmp_path), systems=("FEL", "tank")))
 
 
 def test_tno_reports_every_problem_at_once(tmp_path):
@@ -328,7 +336,7 @@ def test_tno_reports_every_problem_at_once(tmp_path):
     )
     (tmp_path / "FEL_images/Duine_sequence/thermal/7403i.bmp").write_bytes(b"BM truncated")
     with pytest.raises(InputError) as info:
-        tno(root=str(tmp_path))
+        list(tno(root=str(tmp_path)))
     message = str(info.value)
     assert "\n" not in message and message.startswith(f"tno {tmp_path}: 9 problems: ")
     problems = problems_of(info)
@@ -353,18 +361,20 @@ def test_tno_reports_every_problem_at_once(tmp_path):
     ]
     # only the selection is checked: without the broken scenes, and without the band that is
     # missing, the rest loads
-    (sample,) = tno(
-        root=str(tmp_path),
-        systems=("Athena", "Triclobs"),
-        exclude=("Odd",),
-        bands=("visual", "nir"),
+    (sample,) = list(
+        tno(
+            root=str(tmp_path),
+            systems=("Athena", "Triclobs"),
+            exclude=("Odd",),
+            bands=("visual", "nir"),
+        )
     )
     assert sample.id == "Triclobs/Marne_01"
 
 
 def test_tno_real_fel(shared_data):
     root = shared_data / "TNO"
-    samples = tno(root=str(root))
+    samples = list(tno(root=str(root)))
     counts = {
         name: sum(s.meta["sequence"] == name for s in samples)
         for name in ("Duine", "Nato_camp", "Tree")
@@ -373,7 +383,7 @@ def test_tno_real_fel(shared_data):
     assert samples[0].id == "FEL/Duine/7400" and samples[-1].id == "FEL/Tree/4918"
     frames = [s.meta["frame"] for s in samples if s.meta["sequence"] == "Duine"]
     assert frames == list(range(7400, 7423))
-    thesis = tno(root=str(root), sequences=("Duine", "Tree"), frames=(7404, 4906, 4917))
+    thesis = list(tno(root=str(root), sequences=("Duine", "Tree"), frames=(7404, 4906, 4917)))
     assert [s.id for s in thesis] == ["FEL/Duine/7404", "FEL/Tree/4906", "FEL/Tree/4917"]
     for sample in thesis:
         assert sample.source_names == ("visual", "thermal") and sample.data_range == 255
@@ -399,7 +409,7 @@ def test_tno_problems_in_a_copy_of_the_real_data(shared_data, tmp_path):
     (copy / "visual" / "7401v.bmp").write_bytes(b"BM" + bytes(40))  # corrupt
     write_image(copy / "thermal" / "7402i.bmp", grey((270, 361)))  # mismatched
     with pytest.raises(InputError) as info:
-        tno(root=str(tmp_path))
+        list(tno(root=str(tmp_path)))
     problems = problems_of(info)
     assert len(problems) == 3
     assert problems[0] == (
@@ -417,7 +427,7 @@ def test_tno_problems_in_a_copy_of_the_real_data(shared_data, tmp_path):
 
 
 def test_vifb_real(shared_data):
-    samples = vifb(root=str(shared_data / "VIFB"))
+    samples = list(vifb(root=str(shared_data / "VIFB")))
     names = sorted(path.stem for path in (shared_data / "VIFB" / "IR").glob("*.jpg"))
     assert [s.id for s in samples] == names and len(samples) == 21
     for sample in samples:
@@ -427,7 +437,7 @@ def test_vifb_real(shared_data):
 
 
 def test_mfifb_real(shared_data):
-    samples = mfifb(root=str(shared_data / "MFIFB"))
+    samples = list(mfifb(root=str(shared_data / "MFIFB")))
     folders = sorted(path.name for path in (shared_data / "MFIFB").iterdir() if path.is_dir())
     # SOURCES.md announces 48 pairs, but lists lytro 20 + mffw 13 + stand 8 + 4 named ones: 45
     assert [s.id for s in samples] == folders and len(samples) == 45
@@ -449,16 +459,16 @@ def test_vifb_fixture_infrared_made_grey_and_problems(tmp_path):
     )
     (tmp_path / "VI" / "d.jpg").write_bytes(b"\xff\xd8 not really")
     with pytest.raises(InputError) as info:
-        vifb(root=str(tmp_path))
+        list(vifb(root=str(tmp_path)))
     assert str(info.value).startswith(f"vifb {tmp_path}: 3 problems: ")
     problems = problems_of(info)
     assert problems[0] == "missing partner: b has VI/b.jpg but no match for IR/*.jpg"
     assert problems[1] == "size mismatch in c: VI/c.jpg 6×9, IR/c.jpg 6×8"
     assert problems[2].startswith(f"{tmp_path / 'VI' / 'd.jpg'}: cannot read image")
     with pytest.raises(InputError, match=r"^vifb: root .* does not exist"):
-        vifb(root=str(tmp_path / "nowhere"))
+        list(vifb(root=str(tmp_path / "nowhere")))
     with pytest.raises(ParameterError, match="vifb: root is required"):
-        vifb()
+        list(vifb())
 
 
 def test_mfifb_fixture(tmp_path):
@@ -471,12 +481,12 @@ def test_mfifb_fixture(tmp_path):
             "p2/p2_B.jpg": grey(),
         },
     )
-    samples = mfifb(root=str(tmp_path))
+    samples = list(mfifb(root=str(tmp_path)))
     assert [s.id for s in samples] == ["p1", "p2"]
     np.testing.assert_array_equal(samples[0].sources[1], images["p1/p1_B.bmp"])
     write_all(tmp_path, {"p3/p3_A.png": grey(), "p4/p4_A.png": grey(), "p4/p4_B.png": grey((5, 8))})
     with pytest.raises(InputError) as info:
-        mfifb(root=str(tmp_path))
+        list(mfifb(root=str(tmp_path)))
     assert problems_of(info) == [
         "missing partner: p3 has p3/p3_A.png but no match for */*_B.*",
         "size mismatch in p4: p4/p4_A.png 6×8, p4/p4_B.png 5×8",
@@ -510,7 +520,7 @@ def test_msrs_and_llvip_fixtures(tmp_path):
             "test/Segmentation_labels/00004N.png": grey(),
         },
     )
-    assert [s.id for s in msrs(root=str(tmp_path / "MSRS"))] == ["00004N"]
+    assert [s.id for s in list(msrs(root=str(tmp_path / "MSRS")))] == ["00004N"]
     (train,) = fusebench.load_dataset("msrs", root=str(tmp_path / "MSRS"), split="train")
     assert train.id == "00001D" and train.source_names == ("visible", "infrared")
     with pytest.raises(ParameterError, match="split='val' is not one of 'test', 'train'"):
@@ -524,7 +534,7 @@ def test_msrs_and_llvip_fixtures(tmp_path):
         },
     )
     with pytest.raises(InputError) as info:
-        llvip(root=str(tmp_path / "LLVIP"))
+        list(llvip(root=str(tmp_path / "LLVIP")))
     assert problems_of(info) == [
         "missing partner: 190002 has infrared/test/190002.jpg but no match for visible/test/*.jpg"
     ]

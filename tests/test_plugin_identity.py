@@ -223,7 +223,7 @@ def test_a_dataset_plugin_s_identity_is_in_the_keys_of_its_samples(tmp_path, sco
     before = plan.build_plan(load_suite(suite))
     path.write_text(DATASET.format(note=" Edited."))  # the same samples, other code
     after = plan.build_plan(load_suite(suite))
-    assert before.samples[0][2] == after.samples[0][2]  # the content the workers check
+    assert before.samples[0].digest == after.samples[0].digest  # the content the workers check
     assert before.rows[0].fusion_key != after.rows[0].fusion_key
     assert before.rows[0].score_key != after.rows[0].score_key
     assert [r["plugin"] for r in after.plugins] == ["t_identity_pairs:default"]

@@ -353,9 +353,7 @@ def test_a_bad_import_timeout_setting_is_refused(monkeypatch, setting):
 def chunk_results(suite_table):
     """The scores of every task of a one-sample suite, run in this process as a worker would."""
     suite = parse_suite(suite_table)
-    [chunk] = pending_chunks(
-        build_plan(suite), suite, set(), {}, "/nonexistent", workers=1, embed_samples=True
-    )
+    [chunk] = pending_chunks(build_plan(suite), suite, set(), {}, "/nonexistent", workers=1)
     return {
         (result.key, score.key): (score.value, score.status, score.error)
         for result in run_chunk(chunk)

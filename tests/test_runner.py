@@ -306,9 +306,7 @@ def test_a_chunk_computes_the_sources_phase_congruency_once(monkeypatch):
             ],
         }
     )
-    [chunk] = pending_chunks(
-        build_plan(suite), suite, set(), {}, "/nonexistent", workers=1, embed_samples=True
-    )
+    [chunk] = pending_chunks(build_plan(suite), suite, set(), {}, "/nonexistent", workers=1)
     results = list(run_chunk(chunk))
     assert [len(r.scores) for r in results] == [3, 3, 3]
     assert all(s.status == "ok" for r in results for s in r.scores)

@@ -10,7 +10,7 @@ import pytest
 
 import fusebench
 from fusebench.bench import ResultStore, load_suite, run_info, run_suite
-from fusebench.bench.selection import SampleSelection, load_selected
+from fusebench.bench.selection import SampleSelection, SelectedSamples
 from fusebench.bench.suite import validate_suite
 from fusebench.datasets.folder import folder
 from fusebench.errors import FuseBenchError, SampleProblems
@@ -35,16 +35,29 @@ def params(root):
     return {"root": str(root), "sources": ("a/*.png", "b/*.png")}
 
 
+def load_selected(name, params, selection):
+    """The selection's samples (read to the end) and those it skipped."""
+    selected = SelectedSamples(name, params, selection)
+    selected.samples = list(selected)
+    return selected
+
+
 def ids(selected):
     return [sample.id for sample in selected.samples]
 
 
 def test_the_folder_loader_reports_its_rejected_and_accepted_samples(root):
+    taken = []
     with pytest.raises(SampleProblems) as info:
-        folder(**params(root))
+        for sample in folder(**params(root)):  # those without a problem, then the error
+            taken.append(sample)
+    assert [sample.id for sample in taken] == ["pair01", "pair03"]
     assert str(info.value) == f"folder {root}: 1 problem: {MISMATCH}"
     assert info.value.dataset == "folder" and info.value.general == []
     assert info.value.rejected == {"pair02": [MISMATCH]}
+    assert info.value.accepted == []  # yielded before
+    with pytest.raises(SampleProblems) as info:
+        fusebench.load_dataset("folder", **params(root))  # a list: they are in the error
     assert [sample.id for sample in info.value.accepted] == ["pair01", "pair03"]
     copy = pickle.loads(pickle.dumps(info.value))  # as an error crosses to another process
     assert (str(copy), copy.dataset, copy.rejected) == (
@@ -119,7 +132,7 @@ def test_an_error_passed_on_from_another_loader_is_not_skipped(root, scoped_regi
     @fusebench.register_dataset("t_select_wrapped", has_reference=False)
     def wrapped(root=""):
         """Folder pairs with their sources swapped (test plugin)."""
-        samples = folder(root=root, sources=("a/*.png", "b/*.png"))
+        samples = list(folder(root=root, sources=("a/*.png", "b/*.png")))
         return [replace(sample, sources=sample.sources[::-1]) for sample in samples]
 
     with pytest.raises(SampleProblems):

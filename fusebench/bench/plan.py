@@ -27,7 +27,7 @@ from __future__ import annotations
 import difflib
 import hashlib
 import json
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable, Iterator, Sequence
 from dataclasses import dataclass, field, replace
 from typing import Any, TypeVar
 from urllib.parse import quote
@@ -35,15 +35,16 @@ from urllib.parse import quote
 import numpy as np
 
 from .. import __version__
-from ..api import is_applicable
+from ..api import colour_note, is_applicable
+from ..color import is_colour
 from ..datasets.results import ResultsFound, file_hash, find_results, probe_result
 from ..datasets.sample import Sample
 from ..errors import FuseBenchError, ParameterError, UnknownNameError, first_of
 from ..images import is_integer_range
 from ..metrics.features import image_digest
-from ..registry import ALGORITHMS, DATASETS, METRICS
+from ..registry import ALGORITHMS, DATASETS, METRICS, Plugin
 from .identity import Identities
-from .selection import load_selected
+from .selection import SelectedSamples
 from .suite_config import PluginConfig, Suite
 
 SAFE_CHARACTERS = "-_.,=+()[]@"
@@ -109,9 +110,9 @@ class Task:
 class Chunk:
     """Tasks of one sample, run one after the other by one worker (sources read once).
 
-    ``sample`` travels with the chunk to local worker processes; with ``sample=None`` the worker
-    loads ``dataset`` itself and checks the sample's content against ``sample_digest``. The
-    worker imports the suite's ``plugins`` first, and with ``register`` aligns the sample's
+    No pixels travel with the chunk: the worker reads the sample ``sample_id`` of ``dataset``
+    itself (:mod:`fusebench.bench.loading`) and checks its content against ``sample_digest``.
+    The worker imports the suite's ``plugins`` first, and with ``register`` aligns the sample's
     sources before its tasks. ``colour`` is the suite's colour mode for scoring.
     """
 
@@ -122,7 +123,6 @@ class Chunk:
     run_dir: str
     tasks: tuple[Task, ...]
     plugins: tuple[str, ...] = ()
-    sample: Sample | None = None
     register: bool = False
     colour: str = "luminance"
 
@@ -145,11 +145,50 @@ class PlannedScore:
     metric_label: str = ""
 
 
+@dataclass(frozen=True)
+class PlannedSample:
+    """What the driver keeps of a sample once it is planned: no pixels.
+
+    Attributes
+    ----------
+    dataset : PluginConfig
+    id : str
+    digest : str
+        :func:`sample_digest`, which the worker checks the sample it reads against.
+    content : str
+        The sample's part of its fusion keys (the digest, marked as registered or with the
+        dataset plugin's identity where these apply).
+    size : tuple of int or None
+        H × W of its first source (or of its reference), for result files of another size.
+    data_range : float
+    applicable : tuple of PluginConfig
+        The suite's metrics that can score it.
+    colour_note : str
+        How its colour is fused (:func:`~fusebench.api.colour_note`; '' for grey sources).
+    in_colour : bool
+        Whether any source is in colour.
+    tasks : tuple of Task
+        Its tasks, with their scores once the suite's result files are found.
+    """
+
+    dataset: PluginConfig
+    id: str
+    digest: str
+    content: str
+    size: tuple[int, int] | None
+    data_range: float
+    applicable: tuple[PluginConfig, ...]
+    colour_note: str
+    in_colour: bool
+    tasks: tuple[Task, ...]
+
+
 @dataclass
 class Plan:
     """Every score of a suite (``rows``, in table order) and every task, per sample.
 
-    ``results`` describes what each ``[[results]]`` pattern found (for provenance and
+    ``samples`` holds what the run needs of each sample (:class:`PlannedSample`), never its
+    pixels. ``results`` describes what each ``[[results]]`` pattern found (for provenance and
     ``fusebench validate``), ``problems`` lists its missing, stray and ambiguous files;
     ``skipped`` the samples left out by a dataset's ``skip_invalid = true`` (dataset label,
     sample id, the loader's problems with it). ``identities`` maps ``(kind, "name:variant")`` to
@@ -158,7 +197,7 @@ class Plan:
     """
 
     rows: list[PlannedScore]
-    samples: list[tuple[PluginConfig, Sample, str, list[Task]]]  # dataset, sample, digest, tasks
+    samples: list[PlannedSample]
     results: list[dict[str, Any]] = field(default_factory=list)
     problems: list[str] = field(default_factory=list)
     identities: dict[tuple[str, str], str] = field(default_factory=dict)
@@ -191,13 +230,16 @@ def sample_digest(sample: Sample) -> str:
 
 
 def build_plan(suite: Suite) -> Plan:
-    """Load the suite's datasets, find its result files and name every task and score.
+    """Read the suite's datasets, find its result files and name every task and score.
+
+    The samples are read one at a time and only what the run needs of them is kept
+    (:class:`PlannedSample`): the driver's memory does not grow with the samples' pixels.
 
     Raises
     ------
     FuseBenchError
         A dataset cannot be loaded or its sample selection names unknown ids (prefixed with its
-        label; :func:`~fusebench.bench.selection.load_selected`), a sample has neither sources
+        label; :class:`~fusebench.bench.selection.SelectedSamples`), a sample has neither sources
         to fuse nor candidate images, or a result label is also another column's label.
     """
     metrics = [(config, METRICS.get(config.key)) for config in suite.metrics]
@@ -209,68 +251,95 @@ def build_plan(suite: Suite) -> Plan:
         config.label: identities.key_parts(ALGORITHMS.get(config.key))
         for config in suite.algorithms
     }
-    loaded = []
+    planned: list[PlannedSample] = []
     skipped = []
     for dataset in suite.datasets:
-        try:
-            selected = load_selected(dataset.key, dataset.params, dataset.selection)
-        except FuseBenchError as exc:
-            raise FuseBenchError(f"dataset {dataset.label}: {exc}") from exc
-        loaded.append((dataset, selected.samples))
+        dataset_parts = identities.key_parts(DATASETS.get(dataset.key))
+        selected = SelectedSamples(dataset.key, dataset.params, dataset.selection)
+        for sample in _labelled(dataset, selected):
+            planned.append(
+                _planned(dataset, sample, suite, dataset_parts, metrics, algorithm_parts)
+            )
         skipped += [
             {"dataset": dataset.label, "sample": sample, "problems": problems}
             for sample, problems in selected.skipped.items()
         ]
     plan = Plan([], [], skipped=skipped)
-    external = _find_results(suite, loaded, plan)
-    for dataset, samples in loaded:
-        dataset_parts = identities.key_parts(DATASETS.get(dataset.key))
-        for sample in samples:
-            digest = sample_digest(sample)
-            # registered sources are other images: their results get other keys
-            content = content_key("registered", digest) if suite.register else digest
-            if dataset_parts:  # the worker still checks the sample against its bare digest
-                content = content_key("dataset", content, *dataset_parts)
-            applicable = [config for config, plugin in metrics if is_applicable(plugin, sample)]
-            tasks = []
-            for task in _fusions(
-                sample,
-                content,
-                suite,
-                external.get((dataset.label, sample.id), {}),
-                algorithm_parts,
-            ):
-                jobs = tuple(
-                    ScoreJob(score_key(task.key, suite, m, identity=metric_parts[m.label]), m)
-                    for m in applicable
+    external = _find_results(suite, planned, plan)
+    for planned_sample in planned:
+        tasks = []
+        for task in planned_sample.tasks + _result_tasks(
+            planned_sample.content,
+            external.get((planned_sample.dataset.label, planned_sample.id), {}),
+        ):
+            jobs = tuple(
+                ScoreJob(score_key(task.key, suite, m, identity=metric_parts[m.label]), m)
+                for m in planned_sample.applicable
+            )
+            image_path = (
+                _image_path(planned_sample.dataset.label, planned_sample, task.label)
+                if task.origin != EXTERNAL and suite.keeps(task.label)
+                else None
+            )
+            tasks.append(replace(task, scores=jobs, image_path=image_path))
+            plan.rows.extend(
+                PlannedScore(
+                    len(plan.rows),
+                    job.key,
+                    task.key,
+                    planned_sample.dataset.label,
+                    planned_sample.id,
+                    task.label,
+                    task.params_json,
+                    job.metric.name,
+                    job.metric.variant,
+                    job.metric.params_json,
+                    task.origin,
+                    job.metric.label,
                 )
-                image_path = (
-                    _image_path(dataset.label, sample, task.label)
-                    if task.origin != EXTERNAL and suite.keeps(task.label)
-                    else None
-                )
-                tasks.append(replace(task, scores=jobs, image_path=image_path))
-                plan.rows.extend(
-                    PlannedScore(
-                        len(plan.rows),
-                        job.key,
-                        task.key,
-                        dataset.label,
-                        sample.id,
-                        task.label,
-                        task.params_json,
-                        job.metric.name,
-                        job.metric.variant,
-                        job.metric.params_json,
-                        task.origin,
-                        job.metric.label,
-                    )
-                    for job in jobs
-                )
-            plan.samples.append((dataset, sample, digest, tasks))
+                for job in jobs
+            )
+        plan.samples.append(replace(planned_sample, tasks=tuple(tasks)))
     plan.identities = dict(identities.found)
     plan.plugins = identities.records()
     return plan
+
+
+def _labelled(dataset: PluginConfig, samples: Iterable[Sample]) -> Iterator[Sample]:
+    """The samples; the dataset's errors prefixed with its label (not those of planning them)."""
+    try:
+        yield from samples
+    except FuseBenchError as exc:
+        raise FuseBenchError(f"dataset {dataset.label}: {exc}") from exc
+
+
+def _planned(
+    dataset: PluginConfig,
+    sample: Sample,
+    suite: Suite,
+    dataset_parts: tuple[str, ...],
+    metrics: list[tuple[PluginConfig, Plugin]],
+    algorithm_parts: dict[str, tuple[str, ...]],
+) -> PlannedSample:
+    """What the run needs of a sample: its digest, metrics and tasks (without their scores)."""
+    digest = sample_digest(sample)
+    # registered sources are other images: their results get other keys
+    content = content_key("registered", digest) if suite.register else digest
+    if dataset_parts:  # the worker still checks the sample against its bare digest
+        content = content_key("dataset", content, *dataset_parts)
+    like = sample.sources[0] if sample.sources else sample.reference
+    return PlannedSample(
+        dataset,
+        sample.id,
+        digest,
+        content,
+        None if like is None else (like.shape[0], like.shape[1]),
+        sample.data_range,
+        tuple(config for config, plugin in metrics if is_applicable(plugin, sample)),
+        colour_note(sample.sources),
+        any(is_colour(source) for source in sample.sources),
+        tuple(_fusions(sample, content, suite, algorithm_parts)),
+    )
 
 
 def score_key(
@@ -368,7 +437,7 @@ def _unknown_labels(unknown: list[str], valid: list[str]) -> UnknownNameError:
 
 
 def _find_results(
-    suite: Suite, loaded: list[tuple[PluginConfig, list[Sample]]], plan: Plan
+    suite: Suite, planned: list[PlannedSample], plan: Plan
 ) -> dict[tuple[str, str], dict[str, tuple[str, str]]]:
     """(dataset label, sample id) → result label → (file, SHA-256), for every ``[[results]]``.
 
@@ -379,10 +448,11 @@ def _find_results(
     found: dict[tuple[str, str], dict[str, tuple[str, str]]] = {}
     taken = {config.label for config in suite.algorithms}
     for number, config in enumerate(suite.results, start=1):
-        groups: dict[str, list[tuple[PluginConfig, list[Sample]]]] = {}
-        for dataset, samples in loaded:
+        groups: dict[str, list[tuple[PluginConfig, list[PlannedSample]]]] = {}
+        for dataset in suite.datasets:
             if config.serves(dataset.label):
                 root = dataset.params.get("root") if config.pattern.uses_root else None
+                samples = [sample for sample in planned if sample.dataset.label == dataset.label]
                 groups.setdefault(str(config.pattern.resolve(config.base, root)), []).append(
                     (dataset, samples)
                 )
@@ -407,7 +477,7 @@ def _find_results(
                             str(file),
                             hashes[str(file)],
                         )
-                        problem = probe_result(file, sample)  # its task fails with the reason
+                        problem = probe_result(file, sample.size)  # its task fails then
                         if problem is not None:
                             plan.problems.append(f"{where}: {label}: {problem}")
         clashes = sorted(labels & taken)
@@ -422,7 +492,7 @@ def _find_results(
 
 def _describe(
     result: ResultsFound,
-    served: list[tuple[PluginConfig, list[Sample]]],
+    served: list[tuple[PluginConfig, list[PlannedSample]]],
     where: str,
     hashes: dict[str, str],
 ) -> dict[str, Any]:
@@ -443,25 +513,21 @@ def _describe(
 
 
 def _fusions(
-    sample: Sample,
-    digest: str,
-    suite: Suite,
-    results: dict[str, tuple[str, str]],
-    identities: dict[str, tuple[str, ...]],
+    sample: Sample, content: str, suite: Suite, identities: dict[str, tuple[str, ...]]
 ) -> list[Task]:
-    """The tasks of a sample, without their scores.
+    """The tasks of a sample's candidates or of the suite's algorithms, without their scores.
 
-    Its candidates or the suite's algorithms, then its result files; ``identities`` maps each
-    algorithm label to its plugin's part of the key.
+    ``content`` is the sample's part of the keys, ``identities`` maps each algorithm label to its
+    plugin's part.
     """
     candidates = sample.meta.get("candidates")
     if candidates is not None:
-        tasks = [
+        return [
             Task(
                 content_key(
                     "candidate",
                     __version__,
-                    digest,
+                    content,
                     label,
                     image_digest(np.asarray(image, dtype=np.float64)),
                 ),
@@ -473,34 +539,37 @@ def _fusions(
             )
             for label, image in candidates.items()
         ]
-    else:
-        if not suite.algorithms and not suite.results:
-            raise FuseBenchError(
-                f"{suite.source}: sample {sample.id} has no candidate images and "
-                f"the suite lists no [[algorithms]]"
-            )
-        tasks = [
-            Task(
-                content_key(
-                    "fusion",
-                    __version__,
-                    digest,
-                    config.name,
-                    config.variant,
-                    config.params_json,
-                    *identities[config.label],
-                ),
-                config.label,
-                config,
-                config.params_json,
-                (),
-                None,
-            )
-            for config in suite.algorithms
-        ]
-    tasks += [
+    if not suite.algorithms and not suite.results:
+        raise FuseBenchError(
+            f"{suite.source}: sample {sample.id} has no candidate images and "
+            f"the suite lists no [[algorithms]]"
+        )
+    return [
         Task(
-            content_key("result", __version__, digest, file_digest),
+            content_key(
+                "fusion",
+                __version__,
+                content,
+                config.name,
+                config.variant,
+                config.params_json,
+                *identities[config.label],
+            ),
+            config.label,
+            config,
+            config.params_json,
+            (),
+            None,
+        )
+        for config in suite.algorithms
+    ]
+
+
+def _result_tasks(content: str, results: dict[str, tuple[str, str]]) -> tuple[Task, ...]:
+    """The tasks of a sample's result files (label → file, SHA-256), without their scores."""
+    return tuple(
+        Task(
+            content_key("result", __version__, content, file_digest),
             label,
             None,
             "{}",
@@ -510,8 +579,7 @@ def _fusions(
             result_hash=file_digest,
         )
         for label, (path, file_digest) in results.items()
-    ]
-    return tasks
+    )
 
 
 def pending_chunks(
@@ -521,7 +589,6 @@ def pending_chunks(
     stored: dict[str, str],
     run_dir: str,
     workers: int,
-    embed_samples: bool,
 ) -> list[Chunk]:
     """The chunks of work left: tasks with scores not in ``done``, grouped by sample.
 
@@ -534,17 +601,15 @@ def pending_chunks(
     workers : int
         Worker count; a sample's tasks are split into several chunks (at most one per worker)
         only when there are fewer samples than workers, so that no worker idles.
-    embed_samples : bool
-        Send the samples with the chunks (local workers) instead of letting workers load them.
     """
     # reading back a kept image gives exactly what the metrics saw only when it was clipped and
     # rounded to integers; otherwise the task fuses again
     reusable = suite.output == "image"
     per_sample = []
     seen: set[str] = set()  # one sample may be listed by several datasets: compute it once
-    for dataset, sample, digest, tasks in plan.samples:
+    for sample in plan.samples:
         left = []
-        for task in tasks:
+        for task in sample.tasks:
             jobs = tuple(job for job in task.scores if job.key not in done)
             if not jobs or task.key in seen:
                 continue
@@ -556,24 +621,23 @@ def pending_chunks(
             )
             left.append(replace(task, scores=jobs, stored_hash=stored_hash))
         if left:
-            per_sample.append((dataset, sample, digest, left))
+            per_sample.append((sample, left))
     # split a sample only when there are fewer samples than workers, and then at most once per
     # worker: each worker computes the sources' features once (no worker gets two parts of one
     # sample)
     parts = max(1, -(-workers // max(1, len(per_sample))))
     chunks = []
-    for dataset, sample, digest, tasks in per_sample:
+    for sample, tasks in per_sample:
         for part in _split(tasks, parts):
             chunks.append(
                 Chunk(
-                    dataset,
+                    sample.dataset,
                     sample.id,
-                    digest,
+                    sample.digest,
                     suite.output,
                     run_dir,
                     tuple(part),
                     suite.plugins,
-                    sample if embed_samples else None,
                     suite.register,
                     suite.colour,
                 )
@@ -593,7 +657,7 @@ def _split(items: Sequence[_T], parts: int) -> list[Sequence[_T]]:
     return runs
 
 
-def _image_path(dataset: str, sample: Sample, label: str) -> str:
+def _image_path(dataset: str, sample: PlannedSample, label: str) -> str:
     suffix = ".tif" if sample.data_range == 1.0 else ".png"  # PNG holds 8/16-bit integers only
     parts = [safe_path_component(text) for text in (dataset, sample.id, label)]
     return "/".join(["fused", *parts[:2], parts[2] + suffix])

@@ -30,9 +30,7 @@ import pandas as pd
 from tqdm import tqdm
 
 from .. import __version__
-from ..api import colour_note, scoring_note
-from ..color import is_colour
-from ..datasets.sample import Sample
+from ..api import scoring_note
 from ..errors import FuseBenchError, OutputError, ParameterError, writing
 from ..images import write_bytes
 from ..ranges import check_timeout
@@ -40,6 +38,7 @@ from ..registry import ALGORITHMS, DATASETS, METRICS, Registry, provider
 from .plan import (
     EXTERNAL,
     FUSED,
+    PlannedSample,
     Task,
     build_plan,
     pending_chunks,
@@ -195,7 +194,6 @@ def run_suite(
             stored,
             str(run_dir.resolve()),
             workers,
-            embed_samples=executor.name == "local",
         )
         tasks = {task.key: task for chunk in chunks for task in chunk.tasks}
         colour_notes = _colour_notes(plan.samples, suite.colour)
@@ -251,7 +249,7 @@ def run_suite(
     results.attrs["colour_notes"] = colour_notes
     _write_manifest(suite, run_dir, colour_notes, plan.results, plan.identities)
     write_results(results, run_dir / "results.csv")
-    total = len({task.key for *_, sample_tasks in plan.samples for task in sample_tasks})
+    total = len({task.key for sample in plan.samples for task in sample.tasks})
     return RunSummary(
         run_dir,
         run_id,
@@ -285,17 +283,15 @@ def _keep_image(
     return task.image_path, result.image_hash
 
 
-def _colour_notes(
-    samples: list[tuple[PluginConfig, Sample, str, list[Task]]], colour: str
-) -> dict[str, str]:
+def _colour_notes(samples: list[PlannedSample], colour: str) -> dict[str, str]:
     """Per dataset, how colour was fused (only where fusebench fused) and how it was scored."""
     notes: dict[str, dict[str, None]] = {}
-    for dataset, sample, _, tasks in samples:
-        found = notes.setdefault(dataset.label, {})
-        origins = {task.origin for task in tasks}
+    for sample in samples:
+        found = notes.setdefault(sample.dataset.label, {})
+        origins = {task.origin for task in sample.tasks}
         if FUSED in origins:
-            found[colour_note(sample.sources)] = None
-        if any(is_colour(source) for source in sample.sources) or EXTERNAL in origins:
+            found[sample.colour_note] = None
+        if sample.in_colour or EXTERNAL in origins:
             found[scoring_note(colour)] = None
     return {
         label: "; ".join(note for note in found if note)

@@ -16,20 +16,21 @@ Keys of a suite's ``[[datasets]]`` table beside the dataset's parameters (docs/r
     reported (a warning line, the run summary, the run's provenance) instead of failing the run.
 
 The suite file is checked when it is read; ids are checked against the dataset when it is loaded,
-by ``fusebench validate`` and ``fusebench run`` alike (:func:`load_selected`).
+by ``fusebench validate`` and ``fusebench run`` alike (:class:`SelectedSamples`).
 """
 
 from __future__ import annotations
 
 import difflib
 import json
-from collections.abc import Container, Mapping, Sequence
-from dataclasses import dataclass, field
+from collections.abc import Callable, Container, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass
+from functools import partial
 from typing import Any
 
-from ..api import load_dataset
-from ..datasets.sample import Sample
+from ..datasets.sample import Sample, checked_samples
 from ..errors import FuseBenchError, SampleProblems, first_of
+from ..registry import DATASETS
 
 SELECTION_KEYS = ("samples", "exclude", "limit", "skip_invalid")
 
@@ -72,21 +73,6 @@ class SampleSelection:
             "skip_invalid": self.skip_invalid,
         }
         return {key: value for key, value in given.items() if value not in ([], None, False)}
-
-
-@dataclass
-class Selected:
-    """A dataset's samples as a suite selects them, and those left out because they were invalid.
-
-    Attributes
-    ----------
-    samples : list of Sample
-    skipped : dict of str to list of str
-        Sample id → the loader's problems with it, for the samples ``skip_invalid`` left out.
-    """
-
-    samples: list[Sample]
-    skipped: dict[str, list[str]] = field(default_factory=dict)
 
 
 def split_selection(
@@ -149,8 +135,13 @@ def _ids(key: str, value: Any, problems: list[tuple[str, str]]) -> tuple[str, ..
     return tuple(dict.fromkeys(value))
 
 
-def load_selected(name: str, params: Mapping[str, Any], selection: SampleSelection) -> Selected:
-    """A dataset's samples as ``selection`` takes them.
+class SelectedSamples:
+    """A dataset's samples as ``selection`` takes them, each read as it is taken.
+
+    Iterating yields them in the dataset's order, one at a time (the dataset is read once per
+    iteration). What only reading every sample finds is raised at the end of the iteration,
+    after the samples before it were taken: the loader's rejected samples when the selection
+    neither excludes nor skips them, unknown ids, a selection that leaves no sample.
 
     Parameters
     ----------
@@ -160,62 +151,85 @@ def load_selected(name: str, params: Mapping[str, Any], selection: SampleSelecti
         Its parameters.
     selection : SampleSelection
 
-    Returns
-    -------
-    Selected
+    Attributes
+    ----------
+    skipped : dict of str to list of str
+        Sample id → the loader's problems with it, for the samples ``skip_invalid`` left out;
+        filled at the end of the iteration.
 
     Raises
     ------
     FuseBenchError
-        The loader's error, when it rejects samples the selection neither excludes nor skips
-        (then naming the options that go on without them) or has problems no selection gets past;
-        ids in ``samples`` or ``exclude`` that are no sample of the dataset (with the closest ids);
-        a selection that leaves no sample.
+        When iterated: the loader's error, when it rejects samples the selection neither excludes
+        nor skips (then naming the options that go on without them) or has problems no selection
+        gets past; ids in ``samples`` or ``exclude`` that are no sample of the dataset (with the
+        closest ids); a selection that leaves no sample.
+    """
+
+    def __init__(self, name: str, params: Mapping[str, Any], selection: SampleSelection):
+        self.name, self.params, self.selection = name, params, selection
+        self.skipped: dict[str, list[str]] = {}
+
+    def __iter__(self) -> Iterator[Sample]:
+        selection = self.selection
+        plugin = DATASETS.get(self.name)
+        produce = partial(plugin.func, **plugin.bind(self.params))
+        rejections: list[SampleProblems] = []
+        known, kept = [], 0
+        for sample in accepted_stream(plugin.key, produce, rejections):
+            known.append(sample.id)
+            if self._takes(sample.id) and (selection.limit is None or kept < selection.limit):
+                kept += 1
+                yield sample
+        rejected = rejections[0].rejected if rejections else {}
+        wanted = [sample for sample in rejected if self._takes(sample)]
+        if wanted and not selection.skip_invalid:
+            raise FuseBenchError(f"{rejections[0]}; {_how_to_go_on(wanted)}")
+        _check_ids(selection, known + list(rejected))
+        if not kept:
+            raise FuseBenchError(f"the selection ({_described(selection)}) leaves no sample")
+        self.skipped = {sample: rejected[sample] for sample in wanted}
+
+    def _takes(self, sample_id: str) -> bool:
+        """Whether ``samples`` and ``exclude`` take the sample (``limit`` aside)."""
+        return sample_id not in self.selection.exclude and (
+            not self.selection.samples or sample_id in self.selection.samples
+        )
+
+
+def accepted_stream(
+    name: str, produce: Callable[[], Iterable[Any]], rejections: list[SampleProblems]
+) -> Iterator[Sample]:
+    """The samples a dataset's loader accepts, one at a time, in its order.
+
+    Parameters
+    ----------
+    name : str
+        The dataset's ``name:variant``.
+    produce : callable
+        Calls the loader with its parameters (:func:`~fusebench.datasets.sample.checked_samples`).
+    rejections : list
+        Gets the :class:`~fusebench.errors.SampleProblems` of the samples the loader rejects
+        (at the end); problems of no single sample, or of a loader the dataset's loader calls,
+        are raised.
     """
     try:
-        samples, rejected = load_dataset(name, **params), {}
+        yield from checked_samples(name, produce)
     except SampleProblems as exc:
         if exc.general or exc.dataset != name.partition(":")[0]:
             raise  # a pattern matching nothing, or a loader's error passed on by another loader
-        samples, rejected = exc.accepted, exc.rejected
-        wanted = [
-            sample
-            for sample in rejected
-            if sample not in selection.exclude
-            and (not selection.samples or sample in selection.samples)
-        ]
-        if wanted and not selection.skip_invalid:
-            raise FuseBenchError(f"{exc}; {_how_to_go_on(wanted)}") from None
-    _check_ids(selection, [sample.id for sample in samples] + list(rejected))
-    kept = [
-        sample
-        for sample in samples
-        if sample.id not in selection.exclude
-        and (not selection.samples or sample.id in selection.samples)
-    ][: selection.limit]
-    if not kept:
-        raise FuseBenchError(f"the selection ({_described(selection)}) leaves no sample")
-    skipped = {
-        sample: problems
-        for sample, problems in rejected.items()
-        if sample not in selection.exclude
-        and (not selection.samples or sample in selection.samples)
-    }
-    return Selected(kept, skipped)
+        rejections.append(exc)
+        yield from exc.accepted  # a loader that returns a list holds its samples there
 
 
 def accepted_samples(name: str, params: Mapping[str, Any]) -> list[Sample]:
     """A dataset's samples, or those its loader accepts when it rejects others.
 
-    For the places that look samples up by id in a dataset a suite has run (a worker, a report):
-    the samples a suite skipped are never asked for.
+    For the places that look samples up by id in a dataset a suite has run (a report): the
+    samples a suite skipped are never asked for.
     """
-    try:
-        return load_dataset(name, **params)
-    except SampleProblems as exc:
-        if exc.general or exc.dataset != name.partition(":")[0]:
-            raise
-        return exc.accepted
+    plugin = DATASETS.get(name)
+    return list(accepted_stream(plugin.key, partial(plugin.func, **plugin.bind(params)), []))
 
 
 def skipped_line(skipped: Mapping[str, Any]) -> str:

@@ -28,8 +28,8 @@ from ..metrics.features import FeatureCache
 from ..metrics.phase_congruency import THREADS_VARIABLE
 from ..plugin_imports import import_plugins
 from .align import align_sample
+from .loading import dataset_reader
 from .plan import Chunk, Task, sample_digest
-from .selection import accepted_samples
 
 OK, FAILED = "ok", "failed"
 
@@ -104,7 +104,7 @@ def run_chunk(chunk: Chunk, on_metric: Callable[[str], None] | None = None) -> I
     os.environ[THREADS_VARIABLE] = "1"
     try:
         import_plugins(chunk.plugins)
-        sample = chunk.sample if chunk.sample is not None else _load_sample(chunk)
+        sample = _load_sample(chunk)
         _limit_blas_threads()
         registration = None
         if chunk.register and len(sample.sources) > 1:
@@ -233,20 +233,9 @@ def _fused(task: Task, sample: Sample, chunk: Chunk) -> tuple[np.ndarray, bool]:
     return sample.cropped(fused), False
 
 
-_loaded: dict[str, dict[str, Sample]] = {}
-
-
 def _load_sample(chunk: Chunk) -> Sample:
-    """The chunk's sample, from the dataset as this worker sees it (the last dataset is kept)."""
-    config = chunk.dataset
-    cache_key = f"{config.key} {config.params_json}"
-    if cache_key not in _loaded:
-        _loaded.clear()  # one dataset in memory per worker
-        # a suite that skips rejected samples never sends a worker one of them
-        _loaded[cache_key] = {s.id: s for s in accepted_samples(config.key, config.params)}
-    sample = _loaded[cache_key].get(chunk.sample_id)
-    if sample is None:
-        raise FuseBenchError(f"the worker's copy of the dataset has no sample {chunk.sample_id}")
+    """The chunk's sample, read by id from the dataset as this worker sees it."""
+    sample = dataset_reader(chunk.dataset).read(chunk.sample_id)
     if sample_digest(sample) != chunk.sample_digest:
         raise FuseBenchError(
             "the worker's copy of the sample differs from the driver's (datasets "

@@ -24,10 +24,12 @@ Sample key
     ``day/ir/07.png`` by ``*/ir/*.png`` → ``day/07``; ``scene3/far.png`` by ``*/far.png`` →
     ``scene3``. A pattern needs at least one capturing star.
 
-Problems are collected over the whole folder (every matched file is read) and raised together as
-one :class:`~fusebench.errors.SampleProblems` (an :class:`~fusebench.errors.InputError`), which
-also says which samples have problems and holds the others; no sample is dropped silently (a
-suite may leave the rejected ones out: ``exclude``, ``skip_invalid``).
+The folder is listed when the loader is called, and each sample's files are read as the sample is
+taken (:class:`~fusebench.datasets.listed.ListedSamples`: a worker reads its samples alone).
+Problems are collected over the whole folder (every matched file is read) and raised together,
+after the samples without a problem, as one :class:`~fusebench.errors.SampleProblems` (an
+:class:`~fusebench.errors.InputError`), which also says which samples have problems; no sample is
+dropped silently (a suite may leave the rejected ones out: ``exclude``, ``skip_invalid``).
 """
 
 from __future__ import annotations
@@ -45,6 +47,7 @@ from ..color import luminance
 from ..errors import ImageReadError, InputError, ParameterError
 from ..images import read_image
 from ..registry import register_dataset
+from .listed import ListedSamples
 from .problems import Problems
 from .sample import Sample
 
@@ -267,8 +270,9 @@ def folder(
 
     Returns
     -------
-    list of Sample
-        One per key, sorted by key (plain string order); the id is the key. Images are as
+    ListedSamples
+        One sample per key, sorted by key (plain string order), each read as it is taken (the
+        folder is listed at once); the id is the key. Images are as
         :func:`~fusebench.images.read_image` gives them (grey or colour, native scale);
         ``meta["source_files"]`` (and ``meta["reference_file"]``, ``meta["mask_file"]``) hold
         the paths.
@@ -279,51 +283,79 @@ def folder(
         ``root`` empty, fewer than two patterns, a pattern without a capturing star or with more
         than one in a component, ``names`` of the wrong length.
     InputError
-        A root that is no directory. Else one :class:`~fusebench.errors.SampleProblems` (an
-        InputError) listing every problem, separated by ``"; "``, and the samples it rejects: a
+        A root that is no directory (at once). Else, once the samples without a problem are
+        taken, one :class:`~fusebench.errors.SampleProblems` (an InputError) listing every
+        problem, separated by ``"; "``, and the samples it rejects: a
         pattern matching no file, a key matched by several files of one pattern, a key missing
         from some patterns (``missing partner: 0002 has ir/0002.png but no match for vi/*.png``)
         or from the reference or mask, unreadable files, and sizes (H × W) or data ranges (the
         mask's aside) that differ within a sample.
     """
+    return folder_layout(root, sources, reference, mask, names).samples()
+
+
+def folder_layout(
+    root: str, sources: Any, reference: str = "", mask: str = "", names: Any = ()
+) -> FolderLayout:
+    """The folder listed by the patterns, nothing read yet (:func:`folder`'s parameters)."""
     if not root:
         raise ParameterError("folder: root is required (the folder holding the images)")
     sources, names, roles, patterns = _patterns(sources, reference, mask, names)
     base = Path(root).expanduser()
     if not base.is_dir():
         raise InputError(f"folder: root {base} does not exist or is not a directory")
+    listed = Problems()
+    matches = [_match(base, pattern, listed) for pattern in patterns]
+    return FolderLayout(base, patterns, roles, names, len(sources), matches, listed)
 
-    problems = Problems()
-    matches = [_match(base, pattern, problems) for pattern in patterns]
-    read: dict[Path, tuple[np.ndarray, float] | None] = {}
-    samples = []
-    for key in sorted(set().union(*matches)):
-        files = [found.get(key) for found in matches]
-        problems.extend(_check_sample(key, files, patterns, roles, base, matches, read), key)
-        # the samples without a problem are built for a suite that skips the others
-        if problems.general or problems.rejects(key):
-            continue
-        images = [read[path] for path in files[: len(sources)]]
-        extra = dict(zip(roles[len(sources) :], files[len(sources) :]))
-        meta = {"source_files": tuple(str(path) for path in files[: len(sources)])}
-        if reference:
+
+@dataclass(frozen=True)
+class FolderLayout:
+    """What listing a folder found: every pattern's files by sample key, and the roles.
+
+    ``listed`` holds the problems of listing (a pattern matching no file, a key matched by several
+    files of one pattern); the files are read by :meth:`read`, one sample at a time.
+    """
+
+    base: Path
+    patterns: list[_Pattern]
+    roles: list[str]  # "source", "reference" or "mask", one per pattern
+    names: tuple[str, ...]
+    source_count: int
+    matches: list[dict[str, Path]]
+    listed: Problems
+
+    def samples(self) -> ListedSamples:
+        """The samples of every key, sorted by key."""
+        keys = sorted(set().union(*self.matches))
+        return ListedSamples(keys, self.read, self.listed, "folder", str(self.base))
+
+    def read(self, key: str, problems: Problems) -> Sample | None:
+        """The sample of ``key``, or None having added its problems (every file is read)."""
+        files = [found.get(key) for found in self.matches]
+        read: dict[Path, tuple[np.ndarray, float] | None] = {}
+        found = _check_sample(key, files, self.patterns, self.roles, self.base, self.matches, read)
+        problems.extend(found, key)
+        if found or problems.general or problems.rejects(key):
+            return None
+        count = self.source_count
+        images = [read[path] for path in files[:count]]
+        extra = dict(zip(self.roles[count:], files[count:]))
+        meta: dict[str, Any] = {"source_files": tuple(str(path) for path in files[:count])}
+        if "reference" in extra:
             meta["reference_file"] = str(extra["reference"])
-        if mask:
+        if "mask" in extra:
             image, data_range = read[extra["mask"]]
             meta["mask_file"] = str(extra["mask"])
             meta["target_mask"] = luminance(image) > data_range / 2
-        samples.append(
-            Sample(
-                id=key,
-                sources=[image for image, _ in images],
-                reference=read[extra["reference"]][0] if reference else None,
-                data_range=images[0][1],
-                source_names=names,
-                meta=meta,
-            )
+        return Sample(
+            id=key,
+            sources=[image for image, _ in images],
+            reference=read[extra["reference"]][0] if "reference" in extra else None,
+            data_range=images[0][1],
+            source_names=self.names,
+            meta=meta,
         )
-    problems.raise_if_any("folder", str(base), samples)
-    return samples
 
 
 def _check_sample(

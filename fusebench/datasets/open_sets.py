@@ -33,14 +33,18 @@ for images. Where to download each set and its terms are in
 
 from __future__ import annotations
 
+from dataclasses import replace
+from functools import partial
 from pathlib import Path
 
 import numpy as np
 
 from ..color import is_colour, luminance
-from ..errors import InputError, ParameterError, SampleProblems
+from ..errors import InputError, ParameterError
 from ..registry import register_dataset
-from .folder import folder
+from .folder import FolderLayout, folder_layout
+from .listed import ListedSamples
+from .problems import Problems
 from .sample import Sample
 
 SPLITS = ("test", "train")
@@ -65,8 +69,19 @@ def _load(
     names: tuple[str, ...],
     grey: tuple[str, ...] = (),
     checkout: bool = False,
-) -> list[Sample]:
-    """The folder loader on ``root`` with the set's patterns; roles in ``grey`` made grey.
+) -> ListedSamples:
+    """The folder loader on ``root`` with the set's patterns; roles in ``grey`` made grey."""
+    return (
+        _layout(dataset, root, sources, names, checkout)
+        .samples()
+        .converted(partial(_greyed, grey=grey), dataset)
+    )
+
+
+def _layout(
+    dataset: str, root: str, sources: tuple[str, ...], names: tuple[str, ...], checkout: bool
+) -> FolderLayout:
+    """The folder listed by the set's patterns; errors name ``dataset``.
 
     ``checkout``: the set is also read from a checkout of its benchmark repository, whose
     ``input/`` folder holds the pairs (so that one root serves the sources and the repository's
@@ -76,26 +91,23 @@ def _load(
         raise ParameterError(f"{dataset}: root is required (the folder holding the dataset)")
     if checkout and Path(root, CHECKOUT_INPUT).is_dir():
         root = str(Path(root, CHECKOUT_INPUT))
-    rejected = None
     try:
-        samples = folder(root=root, sources=sources, names=names)
-    except SampleProblems as exc:
-        # name the dataset the user asked for, not the loader underneath
-        rejected = exc.renamed(dataset + str(exc).removeprefix("folder"), dataset)
-        samples = exc.accepted  # made grey too, for a suite that skips the rejected ones
+        return folder_layout(root=root, sources=sources, names=names)
     except InputError as exc:
+        # name the dataset the user asked for, not the loader underneath
         raise InputError(dataset + str(exc).removeprefix("folder")) from None
-    for sample in samples:
-        converted = []
-        for i, role in enumerate(sample.source_names):
-            if role in grey and is_colour(sample.sources[i]):
-                sample.sources[i] = as_grey(sample.sources[i], sample.data_range)
-                converted.append(role)
-        if converted:
-            sample.meta["grey_from_colour"] = tuple(converted)
-    if rejected is not None:
-        raise rejected
-    return samples
+
+
+def _greyed(sample: Sample, grey: tuple[str, ...]) -> Sample:
+    """``sample`` with its colour sources of the roles in ``grey`` made grey (and listed)."""
+    converted = []
+    for i, role in enumerate(sample.source_names):
+        if role in grey and is_colour(sample.sources[i]):
+            sample.sources[i] = as_grey(sample.sources[i], sample.data_range)
+            converted.append(role)
+    if converted:
+        sample.meta["grey_from_colour"] = tuple(converted)
+    return sample
 
 
 @register_dataset(
@@ -117,7 +129,7 @@ def vifb(*, root: str = ""):
 
     Returns
     -------
-    list of Sample
+    ListedSamples
         Id ``<name>`` (``carLight``, ``fight`` …), sorted; sources (visible, infrared), visible in
         colour, infrared grey; no reference. ``meta["source_files"]`` holds the paths.
 
@@ -155,7 +167,7 @@ def mfifb(*, root: str = ""):
 
     Returns
     -------
-    list of Sample
+    ListedSamples
         Id ``<name>`` (``lytro_01``, ``temple`` …), sorted; sources (A, B) as read (colour or grey,
         any supported extension, which may differ between A and B); no reference — the set has no
         all-in-focus ground truth.
@@ -195,7 +207,7 @@ def mefb(*, root: str = ""):
 
     Returns
     -------
-    list of Sample
+    ListedSamples
         Id ``<name>`` from the files (``Garage``, ``AirBellowsGap`` …), sorted; sources (A, B),
         under- and over-exposed, colour; no reference.
 
@@ -207,23 +219,26 @@ def mefb(*, root: str = ""):
         Every problem at once, as the ``folder`` loader reports them, and two folders whose pairs
         have one name.
     """
-    rejected = None
-    try:
-        samples = _load("mefb", root, ("*/*_[Aa].*", "*/*_[Bb].*"), ("A", "B"), checkout=True)
-    except SampleProblems as exc:
-        rejected, samples = exc, exc.accepted  # named as below, for a suite that skips the others
-    for sample in samples:
-        sample.id = Path(sample.meta["source_files"][0]).name.rsplit("_", 1)[0]
-    named: dict[str, list[str]] = {}
-    for sample in samples:
-        named.setdefault(sample.id.lower(), []).append(sample.meta["source_files"][0])
-    clashes = [", ".join(files) for files in named.values() if len(files) > 1]
+    layout = _layout("mefb", root, ("*/*_[Aa].*", "*/*_[Bb].*"), ("A", "B"), checkout=True)
+    # named by the A file (a key without one is rejected, and keeps the folder's key)
+    named = {key: Path(file).name.rsplit("_", 1)[0] for key, file in layout.matches[0].items()}
+    keys: dict[str, list[str]] = {}
+    for key, name in named.items():
+        keys.setdefault(name.lower(), []).append(key)
+    clashes = [
+        ", ".join(str(layout.matches[0][key]) for key in found)
+        for found in keys.values()
+        if len(found) > 1
+    ]
     if clashes:
         raise InputError(f"mefb {root}: pairs with one name: {'; '.join(clashes)}")
-    samples = sorted(samples, key=lambda sample: sample.id)
-    if rejected is not None:
-        raise rejected.renamed(str(rejected), "mefb", samples)
-    return samples
+    by_id = {named.get(key, key): key for key in set().union(*layout.matches)}
+
+    def read(sample_id: str, problems: Problems) -> Sample | None:
+        sample = layout.read(by_id[sample_id], problems)
+        return None if sample is None else replace(sample, id=sample_id)
+
+    return ListedSamples(sorted(by_id), read, layout.listed, "mefb", str(layout.base))
 
 
 @register_dataset(
@@ -247,7 +262,7 @@ def roadscene(*, root: str = ""):
 
     Returns
     -------
-    list of Sample
+    ListedSamples
         Id ``<name>`` (``FLIR_00006`` …), sorted; sources (visible, infrared), visible in colour;
         no reference.
 
@@ -288,7 +303,7 @@ def msrs(*, root: str = "", split: str = "test"):
 
     Returns
     -------
-    list of Sample
+    ListedSamples
         Id ``<name>`` (``00004N``: N night, D day), sorted; sources (visible, infrared); no
         reference. Segmentation labels and other folders are not read.
 
@@ -332,7 +347,7 @@ def llvip(*, root: str = "", split: str = "test"):
 
     Returns
     -------
-    list of Sample
+    ListedSamples
         Id ``<name>`` (``190001`` …), sorted; sources (visible, infrared); no reference. The
         pedestrian annotations are not read.
 

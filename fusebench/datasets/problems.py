@@ -10,7 +10,6 @@ from __future__ import annotations
 from collections.abc import Iterable
 
 from ..errors import SampleProblems
-from .sample import Sample
 
 
 class Problems:
@@ -47,6 +46,14 @@ class Problems:
         for message in messages:
             self.add(message, sample)
 
+    def copy(self) -> Problems:
+        """A new collection holding the problems found so far."""
+        problems = Problems()
+        problems.messages = list(self.messages)
+        problems.general = list(self.general)
+        problems.rejected = {sample: list(found) for sample, found in self.rejected.items()}
+        return problems
+
     def rejects(self, sample: str) -> bool:
         """Whether ``sample`` has a problem."""
         return sample in self.rejected
@@ -54,11 +61,12 @@ class Problems:
     def __bool__(self) -> bool:
         return bool(self.messages)
 
-    def raise_if_any(self, dataset: str, where: str, accepted: list[Sample]) -> None:
+    def raise_if_any(self, dataset: str, where: str) -> None:
         """Raise every problem as one :class:`SampleProblems` of ``dataset``.
 
-        The message is ``"<dataset> <where>: 2 problems: a; b"``; ``accepted`` are the samples
-        built (those without a problem).
+        The message is ``"<dataset> <where>: 2 problems: a; b"``. The loader has yielded the
+        samples without a problem before: the exception's ``accepted`` is empty
+        (:func:`~fusebench.datasets.sample.collect_samples` fills it in).
         """
         if not self.messages:
             return
@@ -69,5 +77,4 @@ class Problems:
             dataset=dataset,
             rejected=self.rejected,
             general=self.general,
-            accepted=[] if self.general else accepted,
         )

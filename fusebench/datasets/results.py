@@ -336,11 +336,12 @@ def read_result(path: str | os.PathLike, sample: Sample) -> np.ndarray:
     return image
 
 
-def probe_result(path: str | os.PathLike, sample: Sample) -> str | None:
+def probe_result(path: str | os.PathLike, size: tuple[int, int] | None) -> str | None:
     """What is wrong with a result file, from its header alone (None: nothing seen).
 
-    Catches files that do not open as images and sizes that differ from the sample's before any
-    pixel is decoded; a file damaged further in fails when its task reads it.
+    Catches files that do not open as images and sizes that differ from the sample's (``size``,
+    H × W of its sources; None: not checked) before any pixel is decoded; a file damaged further
+    in fails when its task reads it.
     """
     from PIL import Image, UnidentifiedImageError
 
@@ -349,9 +350,8 @@ def probe_result(path: str | os.PathLike, sample: Sample) -> str | None:
             width, height = image.size
     except (OSError, UnidentifiedImageError, ValueError) as exc:
         return f"{path}: not an image file ({' '.join(str(exc).split()) or type(exc).__name__})"
-    like = sample.sources[0] if sample.sources else sample.reference
-    if like is not None and (height, width) != like.shape[:2]:
-        return f"{path}: {width}×{height} pixels, the sources are {like.shape[1]}×{like.shape[0]}"
+    if size is not None and (height, width) != size:
+        return f"{path}: {width}×{height} pixels, the sources are {size[1]}×{size[0]}"
     return None
 
 

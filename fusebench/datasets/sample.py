@@ -3,13 +3,13 @@
 from __future__ import annotations
 
 from collections import Counter
-from collections.abc import Callable, Iterable
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
-from ..errors import FuseBenchError, PluginError, first_of
+from ..errors import FuseBenchError, PluginError, SampleProblems, first_of
 from ..images import read_only
 
 
@@ -100,29 +100,32 @@ def _read_only(value: Any) -> Any:
     return value
 
 
-def collect_samples(name: str, produce: Callable[[], Iterable[Any]]) -> list[Sample]:
-    """The samples of a dataset plugin as a list; its faults as one-line errors naming it.
+def checked_samples(name: str, produce: Callable[[], Iterable[Any]]) -> Iterator[Sample]:
+    """The samples of a dataset plugin one at a time; its faults as one-line errors naming it.
 
     Parameters
     ----------
     name : str
         The dataset's ``name:variant``, for the messages.
     produce : callable
-        Calls the plugin's function: ``produce()`` returns its samples (a generator runs here).
+        Calls the plugin's function: ``produce()`` returns its samples (a generator runs as the
+        samples are taken).
 
-    Returns
-    -------
-    list of Sample
+    Yields
+    ------
+    Sample
 
     Raises
     ------
     FuseBenchError
-        The dataset's own errors (a missing folder …), as they are.
+        The dataset's own errors (a missing folder, a :class:`~fusebench.errors.SampleProblems`
+        after the samples it accepts), as they are.
     PluginError
         It raised any other exception (or called ``sys.exit``), yielded something that is not a
-        :class:`Sample`, or gave two samples one id (results are keyed by sample id).
+        :class:`Sample`, or gave two samples one id (results are keyed by sample id; found when
+        the samples are all taken).
     """
-    samples: list[Sample] = []
+    ids: Counter[str] = Counter()
     try:
         for sample in produce():
             if not isinstance(sample, Sample):
@@ -130,7 +133,8 @@ def collect_samples(name: str, produce: Callable[[], Iterable[Any]]) -> list[Sam
                     f"dataset plugin {name} yielded a {type(sample).__name__}, not a "
                     f"fusebench.Sample"
                 )
-            samples.append(sample)
+            ids[str(sample.id)] += 1  # the id as the store keeps it
+            yield sample
     except FuseBenchError:
         raise
     except (Exception, SystemExit) as exc:  # noqa: BLE001 - a plugin's error of any type
@@ -139,13 +143,27 @@ def collect_samples(name: str, produce: Callable[[], Iterable[Any]]) -> list[Sam
         if isinstance(exc, SystemExit):
             what = f"it called sys.exit({exc.code!r})"
         raise PluginError(
-            f"dataset plugin {name} failed after {len(samples)} sample(s): {what}"
+            f"dataset plugin {name} failed after {ids.total()} sample(s): {what}"
         ) from None
-    counts = Counter(str(sample.id) for sample in samples)  # the id as the store keeps it
-    repeated = [f"{id_!r} ({count} times)" for id_, count in counts.items() if count > 1]
+    repeated = [f"{id_!r} ({count} times)" for id_, count in ids.items() if count > 1]
     if repeated:
         raise PluginError(
             f"dataset plugin {name} yielded duplicate sample ids: {first_of(repeated)} "
             f"(every sample needs its own id)"
         )
+
+
+def collect_samples(name: str, produce: Callable[[], Iterable[Any]]) -> list[Sample]:
+    """:func:`checked_samples` as a list.
+
+    A :class:`~fusebench.errors.SampleProblems` raised after some samples were yielded holds
+    them in its ``accepted``, as it does for a loader that returns a list.
+    """
+    samples: list[Sample] = []
+    try:
+        samples.extend(checked_samples(name, produce))
+    except SampleProblems as exc:
+        if exc.general or not samples:
+            raise
+        raise exc.renamed(str(exc), exc.dataset, samples + exc.accepted) from None
     return samples

@@ -63,7 +63,7 @@ from __future__ import annotations
 
 import os
 import re
-from collections.abc import Mapping
+from collections.abc import Iterator, Mapping
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -210,7 +210,7 @@ def tno(
 
     Returns
     -------
-    list of Sample
+    iterator of Sample
         Id ``<system>/<sequence>/<frame>`` for frames (``FEL/Duine/7404``,
         ``DHV/Fire/part_1/12``) and ``<system>/<scene>`` for stills (``Triclobs/Marne_01``,
         ``Athena/APC_1/view_2``, ``tank``); ordered by system, sequence and frame number.
@@ -257,21 +257,26 @@ def tno(
         for scene in _discover(system, base / SYSTEMS[system], base, problems)
     ]
     selected, unmatched = _select(scenes, sequences, wanted_frames, wanted_bands, exclude)
-    read: dict[Path, tuple[np.ndarray, float] | None] = {}
-    samples = []
+    return _samples(selected, unmatched, base, problems)
+
+
+def _samples(selected, unmatched: list[str], base: Path, problems: Problems) -> Iterator[Sample]:
+    """The selected samples without a problem, read one at a time; then every problem raised."""
+    found = 0
     for scene, entries, needed, scene_problems in selected:
         problems.extend(scene_problems)
         for entry in entries:
             sample_id = scene.sample_id(entry)
+            read: dict[Path, tuple[np.ndarray, float] | None] = {}  # this sample's files only
             problems.extend(_entry_problems(scene, entry, needed, base, read), sample_id)
-            # the samples without a problem are built for a suite that skips the others
+            # the samples without a problem are yielded for a suite that skips the others
             if not problems.general and not problems.rejects(sample_id):
-                samples.append(_sample(scene, entry, needed, read))
+                found += 1
+                yield _sample(scene, entry, needed, read)
     problems.extend(unmatched)
-    if not samples and not problems:
+    if not found and not problems:
         problems.append("no sample matches the selection")
-    problems.raise_if_any("tno", str(base), samples)
-    return samples
+    problems.raise_if_any("tno", str(base))
 
 
 def _names(values) -> tuple[str, ...]:

@@ -2,9 +2,10 @@
 
     python benchmarks/bench_suite.py [--counts 40 400] [--size 512] [--workers 2]
 
-Generated grey pairs (``--size`` pixels square, 8-bit PNG, written once to a temporary folder
-and read by the ``folder`` dataset; nothing is downloaded) are run through ``run_suite`` in a new
-process per case, so that each process's peak memory is its own:
+Generated grey pairs (``--size`` pixels square, 8-bit PNG, written once to a temporary folder;
+nothing is downloaded) are run through ``run_suite`` in a new process per case, so that each
+process's peak memory is its own; each case reads its pairs with the ``folder`` dataset from a
+folder of its own (links to the first pairs):
 
 1. ``cheap``: ``average`` scored by ``mse_sources``, for each of ``--counts`` pairs;
 2. ``realistic``: three algorithms × three metrics on the first ``--realistic`` pairs.
@@ -75,12 +76,19 @@ def write_pairs(root: Path, count: int, size: int) -> None:
             write_image(root / role / f"{index:05d}.png", image)
 
 
-def suite_table(root: Path, case: dict, count: int) -> dict:
+def linked_pairs(pairs: Path, root: Path, count: int) -> Path:
+    """A folder of the first ``count`` pairs (links), so that each case's dataset is its own."""
+    for role in ("ir", "vi"):
+        (root / role).mkdir(parents=True)
+        for source in sorted((pairs / role).glob("*.png"))[:count]:
+            (root / role / source.name).symlink_to(source)
+    return root
+
+
+def suite_table(root: Path, case: dict) -> dict:
     return {
         "suite": {"name": "bench-suite", "metrics": case["metrics"]},
-        "datasets": [
-            {"name": "folder", "root": str(root), "sources": list(PATTERNS), "limit": count}
-        ],
+        "datasets": [{"name": "folder", "root": str(root), "sources": list(PATTERNS)}],
         "algorithms": [
             {"name": name, **({"levels": 4} if name == "laplacian" else {})}
             for name in case["algorithms"]
@@ -149,7 +157,7 @@ def child_calls(table: dict) -> dict:
     threadpool_limits(limits=1)
     dataset = table["datasets"][0]
     root = Path(dataset["root"])
-    names = sorted(path.name for path in (root / "ir").glob("*.png"))[: dataset["limit"]]
+    names = sorted(path.name for path in (root / "ir").glob("*.png"))
 
     def seconds(name: str) -> float:
         sources = [read_image(root / role / name)[0] for role in ("ir", "vi")]
@@ -180,8 +188,9 @@ def in_child(mode: str, table: dict, *args: object) -> dict:
     return json.loads(done.stdout.splitlines()[-1])
 
 
-def measure(root: Path, tmp: Path, label: str, case: dict, count: int, workers: int) -> dict:
-    table = suite_table(root, case, count)
+def measure(pairs: Path, tmp: Path, label: str, case: dict, count: int, workers: int) -> dict:
+    root = linked_pairs(pairs, tmp / f"pairs-{label}-{count}", count)
+    table = suite_table(root, case)
     run = in_child("run", table, str(tmp / f"run-{label}-{count}"), workers)
     calls = in_child("calls", table)["calls"]
     row = (
@@ -224,13 +233,13 @@ def main(argv=None) -> int:
     )
     with tempfile.TemporaryDirectory() as name:
         tmp = Path(name)
-        root = tmp / "pairs"
-        write_pairs(root, max(args.counts + [args.realistic]), args.size)
+        pairs = tmp / "pairs"
+        write_pairs(pairs, max(args.counts + [args.realistic]), args.size)
         print(ROW.format(*HEADER))
         driver = {}
         for count in args.counts:
-            driver[count] = measure(root, tmp, "cheap", CHEAP, count, args.workers)["driver_mb"]
-        measure(root, tmp, "realistic", REALISTIC, args.realistic, args.workers)
+            driver[count] = measure(pairs, tmp, "cheap", CHEAP, count, args.workers)["driver_mb"]
+        measure(pairs, tmp, "realistic", REALISTIC, args.realistic, args.workers)
     small, large = min(args.counts), max(args.counts)
     print(
         f"  driver peak memory, {large} vs {small} pairs: {driver[large] / driver[small]:.2f}× "

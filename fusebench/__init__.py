@@ -20,6 +20,7 @@ from .api import (
     score,
     score_many,
 )
+from .datasets.listed import ListedSamples
 from .datasets.results import load_results
 from .datasets.sample import Sample
 from .errors import (
@@ -65,6 +66,7 @@ __all__ = [
     "FuseBenchError",
     "ImageReadError",
     "InputError",
+    "ListedSamples",
     "ParameterError",
     "PluginError",
     "Sample",

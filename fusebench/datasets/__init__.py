@@ -21,6 +21,7 @@ from . import (
     tno,
     video,
 )
+from .listed import ListedSamples
 from .sample import Sample
 
-__all__ = ["Sample"]
+__all__ = ["ListedSamples", "Sample"]

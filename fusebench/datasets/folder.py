@@ -328,7 +328,7 @@ class FolderLayout:
     def samples(self) -> ListedSamples:
         """The samples of every key, sorted by key."""
         keys = sorted(set().union(*self.matches))
-        return ListedSamples(keys, self.read, self.listed, "folder", str(self.base))
+        return ListedSamples(keys, self.read, "folder", str(self.base), self.listed)
 
     def read(self, key: str, problems: Problems) -> Sample | None:
         """The sample of ``key``, or None having added its problems (every file is read)."""

@@ -11,7 +11,7 @@ samples they need and no other (docs/plugins.md, "Datasets larger than memory").
 from __future__ import annotations
 
 from collections.abc import Callable, Iterator, Sequence
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from functools import partial
 
 from ..errors import InputError
@@ -36,29 +36,30 @@ class ListedSamples:
         The sample ids, in the dataset's order (those the loader will reject included).
     read : callable
         ``read(sample_id, problems)``: the sample, or None having added its problems to
-        ``problems``.
-    listed : Problems
-        What listing found: problems of no single sample, and of samples it rejects unread.
+        ``problems`` (:class:`~fusebench.datasets.problems.Problems`: ``problems.add(message,
+        sample=sample_id)``).
     dataset : str
         The loader's name, for the error.
     where : str
         Where it read (its root), for the error.
+    listed : Problems
+        What listing found: problems of no single sample, and of samples it rejects unread.
 
     Examples
     --------
     >>> import numpy as np
     >>> def read(sample_id, problems):
     ...     return Sample(sample_id, [np.zeros((2, 2)), np.ones((2, 2))])
-    >>> listed = ListedSamples(("a", "b"), read, Problems(), "toy", "here")
+    >>> listed = ListedSamples(("a", "b"), read, "toy", "here")
     >>> [sample.id for sample in listed], listed.sample_loaders()["b"]().id
     (['a', 'b'], 'b')
     """
 
     ids: Sequence[str]
     read: Reader
-    listed: Problems
     dataset: str
-    where: str
+    where: str = ""
+    listed: Problems = field(default_factory=Problems)
 
     def __iter__(self) -> Iterator[Sample]:
         problems = self.listed.copy()

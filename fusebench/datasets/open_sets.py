@@ -238,7 +238,7 @@ def mefb(*, root: str = ""):
         sample = layout.read(by_id[sample_id], problems)
         return None if sample is None else replace(sample, id=sample_id)
 
-    return ListedSamples(sorted(by_id), read, layout.listed, "mefb", str(layout.base))
+    return ListedSamples(sorted(by_id), read, "mefb", str(layout.base), layout.listed)
 
 
 @register_dataset(

@@ -168,7 +168,11 @@ def logged_pairs(count: int = 6):
 
 @pytest.mark.slow
 @pytest.mark.parametrize("scheduler", ["local", "dask-local"])
-def test_workers_read_their_samples_by_id_and_a_rerun_reads_none(tmp_path, scheduler):
+def test_workers_read_their_samples_by_id_and_a_rerun_reads_none(
+    tmp_path, scoped_registries, scheduler
+):
+    if scheduler != "local":
+        pytest.importorskip("distributed")
     plugin, log = tmp_path / "logged.py", tmp_path / "reads.log"
     plugin.write_text(LOGGED.format(log=str(log)))
     suite = parse_suite(

@@ -196,3 +196,20 @@ def test_workers_read_their_samples_by_id_and_a_rerun_reads_none(
     assert sorted(line.split()[1] for line in log.read_text().splitlines()) == [
         f"p{i}" for i in range(6)
     ]  # planning only: no worker read a sample
+
+
+def test_a_listed_read_that_exits_is_one_error_naming_the_dataset(scoped_registries):
+    def read(sample_id, problems):
+        raise SystemExit(3)
+
+    @fusebench.register_dataset("t_exiting_pairs", has_reference=False)
+    def exiting_pairs():
+        """Pairs whose reading calls sys.exit (test plugin)."""
+        return fusebench.ListedSamples(["p0", "p1"], read, "t_exiting_pairs")
+
+    reader = DatasetReader(suite_of({"name": "t_exiting_pairs"}).datasets[0])
+    with pytest.raises(fusebench.PluginError) as info:
+        reader.read("p1")
+    assert str(info.value) == (
+        "dataset plugin t_exiting_pairs:default failed reading sample p1: it called sys.exit(3)"
+    )

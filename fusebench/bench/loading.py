@@ -17,14 +17,16 @@ from __future__ import annotations
 import threading
 from collections.abc import Callable, Iterable
 from functools import partial
-from typing import Any
+from typing import Any, TypeVar
 
 from ..datasets.listed import ListedSamples
-from ..datasets.sample import Sample
+from ..datasets.sample import Sample, dataset_fault
 from ..errors import FuseBenchError
 from ..registry import DATASETS
 from .selection import accepted_stream
 from .suite_config import PluginConfig
+
+_T = TypeVar("_T")
 
 
 class DatasetReader:
@@ -42,7 +44,7 @@ class DatasetReader:
         self.produce: Callable[[], Iterable[Any]] = partial(
             plugin.func, **plugin.bind(config.params)
         )
-        first = self.produce()
+        first = self._guarded(self.produce, "when called")
         self.loaders = first.sample_loaders() if isinstance(first, ListedSamples) else None
         # the first pass takes the samples of the call above (a loader returning a list has
         # read them all already)
@@ -62,7 +64,7 @@ class DatasetReader:
             load = self.loaders.get(sample_id)
             if load is None:
                 raise _missing(sample_id)
-            return load()
+            return self._guarded(load, f"reading sample {sample_id}")
         with self.lock:
             if sample_id in self.taken:  # behind: start again
                 self._restart()
@@ -76,6 +78,15 @@ class DatasetReader:
                 raise
             self._restart()
             raise _missing(sample_id)
+
+    def _guarded(self, call: Callable[[], _T], when: str) -> _T:
+        """``call()``; a plugin's fault as one error naming the dataset, as when iterating it."""
+        try:
+            return call()
+        except FuseBenchError:
+            raise
+        except (Exception, SystemExit) as exc:  # noqa: BLE001 - a plugin's error of any type
+            raise dataset_fault(self.name, exc, when) from None
 
     def _restart(self) -> None:
         # a suite that skips rejected samples never sends a worker one of them

@@ -65,7 +65,7 @@ class ListedSamples:
         problems = self.listed.copy()
         for sample_id in self.ids:
             sample = self.read(sample_id, problems)
-            if sample is not None and not problems.general and not problems.rejects(sample_id):
+            if sample is not None and not problems.general:  # nothing is taken past those
                 yield sample
         problems.raise_if_any(self.dataset, self.where)
 
@@ -85,7 +85,12 @@ class ListedSamples:
     def _read_one(self, sample_id: str) -> Sample:
         problems = self.listed.copy()
         sample = self.read(sample_id, problems)
-        if sample is None or problems.general or problems.rejects(sample_id):
-            found = problems.general + problems.rejected.get(sample_id, [])
-            raise InputError(f"{self.dataset} {self.where}: sample {sample_id}: {'; '.join(found)}")
+        if sample is None or problems.general:
+            found = (
+                problems.general
+                + self.listed.rejected.get(sample_id, [])
+                + problems.messages[len(self.listed.messages) :]  # those of reading it
+            )
+            listing = "; ".join(dict.fromkeys(found))
+            raise InputError(f"{self.dataset} {self.where}: sample {sample_id}: {listing}")
         return sample

@@ -1,7 +1,7 @@
 """Collecting a loader's problems per sample, so that one error reports them all.
 
 A loader adds each problem it finds with the sample it belongs to (or none: a pattern matching no
-file), builds the samples that have none, and at the end raises every problem in one
+file), yields the samples that have none, and at the end raises every problem in one
 :class:`~fusebench.errors.SampleProblems` (``"<loader> <root>: 3 problems: a; b; c"``).
 """
 

@@ -138,19 +138,22 @@ def checked_samples(name: str, produce: Callable[[], Iterable[Any]]) -> Iterator
     except FuseBenchError:
         raise
     except (Exception, SystemExit) as exc:  # noqa: BLE001 - a plugin's error of any type
-        why = " ".join(str(exc).split())
-        what = f"{type(exc).__name__}: {why}" if why else type(exc).__name__
-        if isinstance(exc, SystemExit):
-            what = f"it called sys.exit({exc.code!r})"
-        raise PluginError(
-            f"dataset plugin {name} failed after {ids.total()} sample(s): {what}"
-        ) from None
+        raise dataset_fault(name, exc, f"after {ids.total()} sample(s)") from None
     repeated = [f"{id_!r} ({count} times)" for id_, count in ids.items() if count > 1]
     if repeated:
         raise PluginError(
             f"dataset plugin {name} yielded duplicate sample ids: {first_of(repeated)} "
             f"(every sample needs its own id)"
         )
+
+
+def dataset_fault(name: str, exc: BaseException, when: str) -> PluginError:
+    """The one-line error of a dataset plugin that raised ``exc`` (``when``: "after 2 samples")."""
+    why = " ".join(str(exc).split())
+    what = f"{type(exc).__name__}: {why}" if why else type(exc).__name__
+    if isinstance(exc, SystemExit):
+        what = f"it called sys.exit({exc.code!r})"
+    return PluginError(f"dataset plugin {name} failed {when}: {what}")
 
 
 def collect_samples(name: str, produce: Callable[[], Iterable[Any]]) -> list[Sample]:

@@ -12,10 +12,13 @@ folder of its own (links to the first pairs):
 
 For each case it prints the stages' wall times (plan: reading the datasets and naming every
 task; run: the workers' fusions and scores, the store's writes included; store: the time spent
-in the store's calls, writes and the final read of the results), the ratio of the run's wall
-time to the per-call sum (each fusion and metric timed directly, one after the other on one core,
-on the same samples, in another process: the work without the runner), and the peak resident
-memory of the driver process (``ru_maxrss``) and of its largest worker (``RUSAGE_CHILDREN``).
+in the store's calls, writes and the final read of the results), the per-call sum (each fusion
+and metric timed directly, one after the other on one core, on the same samples, in another
+process: the work without the runner) and the run's wall time over it; then CPU seconds, which
+other load on the machine does not inflate: the driver's, the workers' together
+(``RUSAGE_CHILDREN``) and the calls', and what the workers spent per pair beyond the calls
+(reading the pair, checking its digest, the pipe); last the peak resident memory of the driver
+process (``ru_maxrss``) and of its largest worker.
 The last line compares the driver's peak memory at the largest and the smallest count (target:
 within 1.3×: the driver holds no pixels).
 
@@ -45,7 +48,7 @@ REALISTIC = {
     "metrics": ["mse_sources", "qabf", "mi_qu"],
 }
 PATTERNS = ("ir/*.png", "vi/*.png")
-ROW = "  {:9s} {:>6} {:>7} {:>7} {:>8} {:>6} {:>9} {:>7} {:>10} {:>10}  {}"
+ROW = "  {:9s} {:>5} {:>6} {:>6} {:>6} {:>7} {:>8} {:>7} {:>7} {:>7} {:>8} {:>9} {:>6} {:>6}  {}"
 HEADER = (
     "case",
     "pairs",
@@ -53,10 +56,14 @@ HEADER = (
     "plan s",
     "run s",
     "store s",
-    "call sum s",
+    "call sum",
     "run/sum",
-    "driver MB",
-    "worker MB",
+    "drv cpu",
+    "wkr cpu",
+    "call cpu",
+    "ms/pair +",
+    "drv MB",
+    "wkr MB",
     "scores by key",
 )
 
@@ -122,6 +129,8 @@ def child_run(table: dict, run_dir: str, workers: int) -> dict:
     summary = run_suite(suite, run_dir=run_dir, workers=workers, progress=False)
     total = time.perf_counter() - start
     assert summary.ok, summary.failures
+    driver = resource.getrusage(resource.RUSAGE_SELF)
+    workers = resource.getrusage(resource.RUSAGE_CHILDREN)  # the workers, ended and waited for
     return {
         "total": total,
         "plan": seconds["plan"],
@@ -129,8 +138,10 @@ def child_run(table: dict, run_dir: str, workers: int) -> dict:
         "store": seconds["store"],
         "scores": len(summary.results),
         "values": stored_scores(Path(run_dir)),
-        "driver_mb": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024,
-        "worker_mb": resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024,
+        "driver_cpu": driver.ru_utime + driver.ru_stime,
+        "worker_cpu": workers.ru_utime + workers.ru_stime,
+        "driver_mb": driver.ru_maxrss / 1024,
+        "worker_mb": workers.ru_maxrss / 1024,
     }
 
 
@@ -159,24 +170,26 @@ def child_calls(table: dict) -> dict:
     root = Path(dataset["root"])
     names = sorted(path.name for path in (root / "ir").glob("*.png"))
 
-    def seconds(name: str) -> float:
+    def seconds(name: str) -> np.ndarray:
+        """Wall and CPU seconds of the pair's calls."""
         sources = [read_image(root / role / name)[0] for role in ("ir", "vi")]
         features = FeatureCache()  # as the runner's, once per sample
-        spent = 0.0
+        spent = np.zeros(2)
         for algorithm in table["algorithms"]:
             params = {key: value for key, value in algorithm.items() if key != "name"}
-            start = time.perf_counter()
+            start = np.array([time.perf_counter(), time.process_time()])
             fused = fusebench.fuse(sources, algorithm["name"], **params)
-            spent += time.perf_counter() - start
+            spent += np.array([time.perf_counter(), time.process_time()]) - start
             view = output_image(fused, 255.0, "image")
             for metric in table["suite"]["metrics"]:
-                start = time.perf_counter()
+                start = np.array([time.perf_counter(), time.process_time()])
                 fusebench.score(metric, view, sources=sources, data_range=255.0, features=features)
-                spent += time.perf_counter() - start
+                spent += np.array([time.perf_counter(), time.process_time()]) - start
         return spent
 
     seconds(names[0])
-    return {"calls": sum(seconds(name) for name in names)}  # one pair in memory at a time
+    wall, cpu = sum(seconds(name) for name in names)  # one pair in memory at a time
+    return {"calls": wall, "calls_cpu": cpu}
 
 
 def in_child(mode: str, table: dict, *args: object) -> dict:
@@ -192,7 +205,7 @@ def measure(pairs: Path, tmp: Path, label: str, case: dict, count: int, workers:
     root = linked_pairs(pairs, tmp / f"pairs-{label}-{count}", count)
     table = suite_table(root, case)
     run = in_child("run", table, str(tmp / f"run-{label}-{count}"), workers)
-    calls = in_child("calls", table)["calls"]
+    calls = in_child("calls", table)
     row = (
         label,
         count,
@@ -200,8 +213,12 @@ def measure(pairs: Path, tmp: Path, label: str, case: dict, count: int, workers:
         f"{run['plan']:.2f}",
         f"{run['run']:.2f}",
         f"{run['store']:.2f}",
-        f"{calls:.2f}",
-        f"{run['run'] / calls:.2f}",
+        f"{calls['calls']:.2f}",
+        f"{run['run'] / calls['calls']:.2f}",
+        f"{run['driver_cpu']:.2f}",
+        f"{run['worker_cpu']:.2f}",
+        f"{calls['calls_cpu']:.2f}",
+        f"{1000 * (run['worker_cpu'] - calls['calls_cpu']) / count:.1f}",
         f"{run['driver_mb']:.0f}",
         f"{run['worker_mb']:.0f}",
         run["values"],

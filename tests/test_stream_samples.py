@@ -3,9 +3,12 @@
 import os
 import weakref
 from collections import Counter
+from pathlib import Path
 
 import numpy as np
+import pandas as pd
 import pytest
+from folder_pairs import folder_suite_table, write_folder_pairs
 
 import fusebench
 from fusebench.bench import parse_suite, run_suite
@@ -15,6 +18,7 @@ from fusebench.bench.work import run_chunk
 from fusebench.images import output_image, write_image
 
 IDS = [f"p{index}" for index in range(8)]
+DATA = Path(__file__).parent / "data"
 
 
 def pair(sample_id, size=16):
@@ -213,3 +217,20 @@ def test_a_listed_read_that_exits_is_one_error_naming_the_dataset(scoped_registr
     assert str(info.value) == (
         "dataset plugin t_exiting_pairs:default failed reading sample p1: it called sys.exit(3)"
     )
+
+
+@pytest.mark.slow
+def test_a_folder_suite_scores_what_it_scored_when_the_driver_sent_the_pixels(tmp_path):
+    """``data/folder_scores.csv``: this suite's results from fusebench before datasets streamed.
+
+    Made by commit 657dc33 (the driver then held every sample and sent its pixels to the local
+    workers), with ``folder_pairs.py`` and ``run_suite(..., workers=2)``.
+    """
+    write_folder_pairs(tmp_path / "data")
+    suite = parse_suite(folder_suite_table(tmp_path / "data"))
+    summary = run_suite(suite, run_dir=tmp_path / "run", workers=2, progress=False)
+    before = pd.read_csv(DATA / "folder_scores.csv", keep_default_na=False)
+    now = summary.results[list(before.columns)]
+    assert len(before) == 24
+    # read back from full-precision CSV, equal floats are equal bit for bit
+    pd.testing.assert_frame_equal(now, before, check_exact=True)

@@ -197,3 +197,37 @@ def test_the_pixel_limit_reads_every_format_s_header(tmp_path, monkeypatch, suff
     monkeypatch.setenv("FUSEBENCH_MAX_PIXELS", "lots")
     with pytest.raises(ImageReadError, match="FUSEBENCH_MAX_PIXELS must be a positive whole"):
         fusebench.read_image(path)
+
+
+@pytest.mark.parametrize("planes", [1, 3])
+@pytest.mark.parametrize("interlace", [False, True])
+def test_plain_8_bit_png_files_read_as_pypng_reads_them(tmp_path, planes, interlace):
+    """Such files are decoded by Pillow (faster): the values are pypng's, bit for bit."""
+    import png
+
+    from fusebench.images import _pillow_png
+
+    rng = np.random.default_rng(planes)
+    pixels = rng.integers(0, 256, (37, 41 * planes)).astype(np.uint8)
+    path = tmp_path / "plain.png"
+    with open(path, "wb") as handle:
+        png.Writer(41, 37, greyscale=planes == 1, interlace=interlace).write(handle, pixels)
+    width, height, rows, _ = png.Reader(filename=str(path)).asDirect()
+    by_pypng = np.vstack([np.asarray(row, dtype=np.uint8) for row in rows]).reshape(37, 41, planes)
+    assert _pillow_png(path) is not None  # the fast path is taken
+    image, data_range = fusebench.read_image(path)
+    assert data_range == 255 and image.dtype == np.float64
+    np.testing.assert_array_equal(image, by_pypng.squeeze(axis=-1) if planes == 1 else by_pypng)
+
+
+def test_a_png_file_with_a_bad_checksum_is_refused_as_pypng_refuses_it(tmp_path):
+    path = fusebench.write_image(tmp_path / "a.png", np.full((8, 8), 7.0), 255)
+    data = bytearray(path.read_bytes())
+    start = data.index(b"IDAT")
+    length = int.from_bytes(data[start - 4 : start], "big")
+    data[start + 4 + length] ^= 0xFF  # the pixel chunk's CRC: its data still inflate
+    path.write_bytes(bytes(data))
+    with pytest.raises(
+        ImageReadError, match="cannot read image .ChunkError: Checksum error in IDAT"
+    ):
+        fusebench.read_image(path)

@@ -234,3 +234,27 @@ def test_a_folder_suite_scores_what_it_scored_when_the_driver_sent_the_pixels(tm
     assert len(before) == 24
     # read back from full-precision CSV, equal floats are equal bit for bit
     pd.testing.assert_frame_equal(now, before, check_exact=True)
+
+
+def test_a_loader_that_builds_a_list_and_rejects_samples_still_works(scoped_registries):
+    from fusebench.bench.selection import SampleSelection, SelectedSamples
+    from fusebench.datasets.problems import Problems
+
+    @fusebench.register_dataset("t_list_set", has_reference=False)
+    def list_set():
+        """A list of pairs, p1 rejected (test plugin in the style of earlier loaders)."""
+        problems, samples = Problems(), []
+        for sample_id in ("p0", "p1", "p2"):
+            if sample_id == "p1":
+                problems.add("p1: unreadable", sample=sample_id)
+            else:
+                samples.append(fusebench.Sample(sample_id, pair(sample_id)))
+        problems.raise_if_any("t_list_set", "here", samples)
+        return samples
+
+    selected = SelectedSamples("t_list_set", {}, SampleSelection(skip_invalid=True))
+    assert [sample.id for sample in selected] == ["p0", "p2"]
+    assert selected.skipped == {"p1": ["p1: unreadable"]}
+    with pytest.raises(fusebench.InputError) as info:
+        fusebench.load_dataset("t_list_set")
+    assert [sample.id for sample in info.value.accepted] == ["p0", "p2"]

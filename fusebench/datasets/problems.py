@@ -7,9 +7,10 @@ file), yields the samples that have none, and at the end raises every problem in
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 
 from ..errors import SampleProblems
+from .sample import Sample
 
 
 class Problems:
@@ -61,12 +62,12 @@ class Problems:
     def __bool__(self) -> bool:
         return bool(self.messages)
 
-    def raise_if_any(self, dataset: str, where: str) -> None:
+    def raise_if_any(self, dataset: str, where: str, accepted: Sequence[Sample] = ()) -> None:
         """Raise every problem as one :class:`SampleProblems` of ``dataset``.
 
-        The message is ``"<dataset> <where>: 2 problems: a; b"``. The loader has yielded the
-        samples without a problem before: the exception's ``accepted`` is empty
-        (:func:`~fusebench.datasets.sample.collect_samples` fills it in).
+        The message is ``"<dataset> <where>: 2 problems: a; b"``. A loader that yields its samples
+        has yielded those without a problem before; one that builds a list passes them as
+        ``accepted`` (:func:`~fusebench.datasets.sample.collect_samples` adds the yielded ones).
         """
         if not self.messages:
             return
@@ -77,4 +78,5 @@ class Problems:
             dataset=dataset,
             rejected=self.rejected,
             general=self.general,
+            accepted=[] if self.general else list(accepted),
         )

@@ -334,8 +334,9 @@ def msrs(*, root: str = "", split: str = "test"):
 def llvip(*, root: str = "", split: str = "test"):
     """LLVIP: low-light pairs, ``visible/<split>/<name>.jpg`` with ``infrared/<split>/<name>.jpg``.
 
-    Every sample is read into memory: the test split (3463 pairs of 1280 × 1024) needs about
-    145 GB as float64, so point ``root`` at a folder of the same layout holding the pairs to study.
+    The test split (3463 pairs of 1280 × 1024) would need about 145 GB as float64: suites read it
+    one pair at a time, and so does iterating what this returns (:func:`fusebench.load_dataset`
+    makes a list of every pair).
 
     Parameters
     ----------

@@ -1,13 +1,13 @@
 """Collecting a loader's problems per sample, so that one error reports them all.
 
 A loader adds each problem it finds with the sample it belongs to (or none: a pattern matching no
-file), builds the samples that have none, and at the end raises every problem in one
+file), yields the samples that have none, and at the end raises every problem in one
 :class:`~fusebench.errors.SampleProblems` (``"<loader> <root>: 3 problems: a; b; c"``).
 """
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
 
 from ..errors import SampleProblems
 from .sample import Sample
@@ -47,6 +47,14 @@ class Problems:
         for message in messages:
             self.add(message, sample)
 
+    def copy(self) -> Problems:
+        """A new collection holding the problems found so far."""
+        problems = Problems()
+        problems.messages = list(self.messages)
+        problems.general = list(self.general)
+        problems.rejected = {sample: list(found) for sample, found in self.rejected.items()}
+        return problems
+
     def rejects(self, sample: str) -> bool:
         """Whether ``sample`` has a problem."""
         return sample in self.rejected
@@ -54,11 +62,12 @@ class Problems:
     def __bool__(self) -> bool:
         return bool(self.messages)
 
-    def raise_if_any(self, dataset: str, where: str, accepted: list[Sample]) -> None:
+    def raise_if_any(self, dataset: str, where: str, accepted: Sequence[Sample] = ()) -> None:
         """Raise every problem as one :class:`SampleProblems` of ``dataset``.
 
-        The message is ``"<dataset> <where>: 2 problems: a; b"``; ``accepted`` are the samples
-        built (those without a problem).
+        The message is ``"<dataset> <where>: 2 problems: a; b"``. A loader that yields its samples
+        has yielded those without a problem before; one that builds a list passes them as
+        ``accepted`` (:func:`~fusebench.datasets.sample.collect_samples` adds the yielded ones).
         """
         if not self.messages:
             return
@@ -69,5 +78,5 @@ class Problems:
             dataset=dataset,
             rejected=self.rejected,
             general=self.general,
-            accepted=[] if self.general else accepted,
+            accepted=[] if self.general else list(accepted),
         )

@@ -270,11 +270,7 @@ def summarise(
             for label in metrics
         },
         spread=means.where(np.isfinite(means)).std(axis=1, ddof=0, skipna=False),
-        agreement=pd.DataFrame(
-            [[_kendall_tau(goodness.loc[a], goodness.loc[b]) for b in metrics] for a in metrics],
-            index=metrics,
-            columns=metrics,
-        ),
+        agreement=pd.DataFrame(kendall_tau_matrix(goodness), index=metrics, columns=metrics),
     )
 
 
@@ -286,9 +282,43 @@ def _labelled(
     return rows.assign(value=rows["value"].astype(float).where(rows["status"] == "ok")), directions
 
 
-def _kendall_tau(x: pd.Series, y: pd.Series) -> float:
-    """Kendall's tau-b over the entries defined in both; NaN with fewer than 2 of them."""
-    both = x.notna() & y.notna()
-    if both.sum() < 2:
-        return math.nan  # scipy would warn about the small sample and return NaN anyway
-    return float(stats.kendalltau(x[both], y[both]).statistic)
+def kendall_tau_matrix(rows: ArrayLike) -> np.ndarray:
+    """Kendall's tau-b between every two rows, over the columns where both are defined.
+
+    As :func:`scipy.stats.kendalltau` on each pair of rows with their NaN columns left out, to
+    the last bit (the same integer counts, the same division), in one pass over all pairs: for
+    19 metrics scipy's 361 calls took most of a report's statistics.
+
+    Parameters
+    ----------
+    rows : array_like
+        m × k: a row per metric, a column per algorithm; NaN where undefined, ±inf allowed.
+
+    Returns
+    -------
+    numpy.ndarray
+        m × m; NaN where two rows share fewer than 2 defined columns, or where one of them is
+        constant over those columns (no order).
+
+    Examples
+    --------
+    >>> kendall_tau_matrix([[1.0, 2.0, 3.0], [3.0, 2.0, 1.0], [1.0, 1.0, np.nan]]).round(3)
+    array([[ 1., -1., nan],
+           [-1.,  1., nan],
+           [nan, nan, nan]])
+    """
+    values = np.asarray(rows, dtype=float)
+    defined = ~np.isnan(values)
+    # order[a, i, j]: +1, 0 or -1 as row a has column i above, tied with or below column j, and
+    # 0 where either is NaN (no comparison holds), so a product of two rows counts shared pairs
+    x, y = values[:, :, None], values[:, None, :]
+    order = (x > y).astype(np.int64) - (x < y)
+    pair = defined[:, :, None] & defined[:, None, :]
+    # every (i, j) pair appears twice, as (i, j) and (j, i), with the same products: halved
+    concordant_minus_discordant = np.einsum("aij,bij->ab", order, order) // 2
+    untied = np.einsum("aij,bij->ab", order * order, pair.astype(np.int64)) // 2
+    shared = defined.astype(np.int64) @ defined.T.astype(np.int64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = concordant_minus_discordant / np.sqrt(untied) / np.sqrt(untied.T)
+    tau[(shared < 2) | (untied == 0) | (untied.T == 0)] = np.nan
+    return np.clip(tau, -1.0, 1.0)

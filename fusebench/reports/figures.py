@@ -5,7 +5,9 @@ images, and scatter plots of subjective scores against a metric with the fitted 
 registration figure is in :mod:`.registration`).
 
 Every figure is drawn on a bare :class:`matplotlib.figure.Figure` (no pyplot, no global backend)
-and written as ``<stem>.png`` (150 dpi) and ``<stem>.pdf``. Labels come from users, so text is
+on a fixed grid sized from its text (:mod:`.fixed_layout`; no layout engine, which would draw
+the figure once more for each file) and written as ``<stem>.png`` (100 dpi, grey or palette;
+image grids may be JPEG) and ``<stem>.pdf``. Labels come from users, so text is
 rendered literally: mathtext and LaTeX are switched off while a figure is built and saved.
 Output is byte-for-byte reproducible (no timestamps in the metadata).
 """
@@ -15,26 +17,47 @@ from __future__ import annotations
 import io
 import math
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
-from typing import Any
 
 import matplotlib
 import numpy as np
 import pandas as pd
+from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
+from PIL import Image
 
 from .._moved import moved_names
 from ..errors import InputError, ParameterError
 from ..images import write_bytes
 from ..registry import DIRECTION_PHRASES
+from .fixed_layout import (
+    PAD,
+    PanelGrid,
+    add_suptitle,
+    suptitle_room,
+    text_size,
+    tick_room,
+    title_height,
+)
+from .raster import jpeg_bytes, png_bytes
 from .subjective import Fit, predict
 
-PNG_DPI = 150
+PNG_DPI = 100  # screen resolution: 8-point labels are 11 pixels high
+RASTERS = {"png": ".png", "jpeg": ".jpg"}  # raster format → file suffix
 MAX_COLUMNS = 4
 DIRECTION_NOTES = {direction: f"({phrase})" for direction, phrase in DIRECTION_PHRASES.items()}
 # set for building *and* saving: tick labels are created lazily at draw time
 LITERAL_TEXT = {"text.usetex": False, "text.parse_math": False}
 NOTE_SIZE = 8
+TICK_SIZE = 8  # of the labels of algorithms and metrics along an axis
+PANEL_TITLE_SIZE = 10
+# a title's height given, matplotlib does not look for the axis decorations to put it above
+TITLE_Y = 1.0
+CD_TEXT_SIZE = 9
+IMAGE_TITLE_SIZE = 9
+IMAGE_CELL = 2.56  # inches: an image 256 pixels wide at PNG_DPI is drawn at its own size
+COLOUR_BAR = (0.2, 0.2, 0.8)  # inches from the panel, inches wide, fraction of the panel's height
 
 
 def bar_chart(
@@ -204,6 +227,7 @@ def image_grid(
     title: str = "",
     columns: int = 4,
     pdf: bool = True,
+    raster: str = "png",
 ) -> list[Path]:
     """Labelled grid of images, e.g. the sources followed by each algorithm's fused image.
 
@@ -223,11 +247,14 @@ def image_grid(
         Figure title ('' for none).
     columns : int
         Images per row (fewer when there are fewer images).
+    raster : {"png", "jpeg"}
+        The raster file: lossless PNG, or ``<stem>.jpg``, a few times smaller for photographs.
 
     Returns
     -------
     list of pathlib.Path
-        ``[png_path, pdf_path]`` (``[png_path]`` with ``pdf=False``, which skips the slower PDF).
+        ``[png_path, pdf_path]`` (``[png_path]`` with ``pdf=False``, which skips the slower PDF;
+        ``.jpg`` for the JPEG).
 
     Raises
     ------
@@ -237,7 +264,9 @@ def image_grid(
         A ``data_range`` that is not positive and finite, or ``columns`` < 1.
     """
     with matplotlib.rc_context(LITERAL_TEXT):
-        return save_figure(_image_grid_figure(images, data_range, title, columns), stem, pdf)
+        return save_figure(
+            _image_grid_figure(images, data_range, title, columns), stem, pdf, raster
+        )
 
 
 def surface_views(
@@ -277,26 +306,31 @@ def surface_views(
         return save_figure(_surface_figure(images, title, max_side), stem, pdf)
 
 
-def save_figure(fig: Figure, stem: Path, pdf: bool = True) -> list[Path]:
-    """Write ``fig`` as ``<stem>.png`` (and ``<stem>.pdf``) without timestamps.
+def save_figure(fig: Figure, stem: Path, pdf: bool = True, raster: str = "png") -> list[Path]:
+    """Write ``fig`` as ``<stem>.png`` (or ``<stem>.jpg``) and ``<stem>.pdf``, without timestamps.
 
+    The figure is drawn once per file: once by Agg at :data:`PNG_DPI` for the raster file (a
+    grey or palette PNG, or a JPEG with ``raster="jpeg"``; :mod:`.raster`), once for the PDF.
     Each file is written whole or not at all (:func:`~fusebench.images.write_bytes`).
     """
     stem = Path(stem)
     # appended rather than Path.with_suffix, which would eat a dotted stem's tail ("fig.v2")
-    png = write_bytes(stem.with_name(stem.name + ".png"), _figure_bytes(fig, "png", dpi=PNG_DPI))
-    if not pdf:
-        return [png]
-    pdf_path = write_bytes(stem.with_name(stem.name + ".pdf"), _figure_bytes(fig, "pdf"))
-    return [png, pdf_path]
+    paths = [write_bytes(stem.with_name(stem.name + RASTERS[raster]), _figure_bytes(fig, raster))]
+    if pdf:
+        paths.append(write_bytes(stem.with_name(stem.name + ".pdf"), _figure_bytes(fig, "pdf")))
+    return paths
 
 
-def _figure_bytes(fig: Figure, format: str, **options: Any) -> bytes:
-    """The file of ``fig`` in ``format`` ("png" or "pdf"), without its timestamp."""
-    buffer = io.BytesIO()
-    metadata = {"Software": None} if format == "png" else {"CreationDate": None}
-    fig.savefig(buffer, format=format, metadata=metadata, **options)
-    return buffer.getvalue()
+def _figure_bytes(fig: Figure, format: str) -> bytes:
+    """The file of ``fig`` in ``format`` ("png", "jpeg" or "pdf"), without a timestamp."""
+    if format == "pdf":
+        buffer = io.BytesIO()
+        fig.savefig(buffer, format="pdf", metadata={"CreationDate": None})
+        return buffer.getvalue()
+    fig.set_dpi(PNG_DPI)  # the PDF's images are resampled at the same resolution
+    data, size = FigureCanvasAgg(fig).print_to_buffer()
+    image = Image.frombuffer("RGBA", size, data, "raw", "RGBA", 0, 1).convert("RGB")
+    return png_bytes(image) if format == "png" else jpeg_bytes(image)
 
 
 def _grid_shape(count: int, columns: int) -> tuple[int, int]:
@@ -337,25 +371,51 @@ def _bar_figure(
     # one colour per algorithm, the same in every panel
     colours = np.array([palette(i % palette.N) for i in positions])
     rows, columns = _grid_shape(len(mean.index), MAX_COLUMNS)
-    panel_width = max(3.0, 0.45 * len(algorithms) + 1.2)
-    fig = Figure(figsize=(panel_width * columns, 3.4 * rows), layout="constrained")
+    label_width, label_height = text_size(algorithms, TICK_SIZE)
+    reach = (label_width + label_height) / math.sqrt(2)  # of a label turned by 45°
+    grid = PanelGrid(
+        rows,
+        columns,
+        width=max(2.4, 0.45 * len(algorithms) + 0.6),
+        height=2.4,
+        top=title_height(PANEL_TITLE_SIZE),
+        bottom=PAD + tick_room() + reach,
+        header=suptitle_room(title),
+    )
+    fig = grid.figure()
+    panels = []
     for i, metric in enumerate(mean.index):
-        ax = fig.add_subplot(rows, columns, i + 1)
+        ax = grid.add_panel(fig, i)
         _bar_panel(ax, means[i], stds[i], positions, colours)
         note = DIRECTION_NOTES.get(directions.get(metric), "")
-        ax.set_title(f"{metric} {note}".strip(), fontsize=10)
+        ax.set_title(f"{metric} {note}".strip(), fontsize=PANEL_TITLE_SIZE, y=TITLE_Y)
         ax.set_xticks(
             positions,
             labels=algorithms,
             rotation=45,
             ha="right",
             rotation_mode="anchor",
-            fontsize=8,
+            fontsize=TICK_SIZE,
         )
         ax.set_xlim(-0.6, len(algorithms) - 0.4)
-    if title:
-        fig.suptitle(title)
+        panels.append(ax)
+    # the first label reaches left of its panel by its turned width less the room before it
+    overhang = reach - 0.6 / (len(algorithms) + 0.2) * grid.width
+    # the tick labels of the values follow from each panel's range, known only now
+    values_width = max(_tick_labels_width(ax.yaxis) for ax in panels)
+    grid = replace(grid, left=PAD + max(tick_room() + values_width, overhang))
+    grid.arrange(fig, panels)
+    add_suptitle(fig, title, grid.header)
     return fig
+
+
+def _tick_labels_width(axis) -> float:
+    """Width in inches of the widest major tick label ``axis`` will draw."""
+    low, high = sorted(axis.get_view_interval())
+    slack = 1e-9 * (high - low)
+    ticks = [tick for tick in axis.get_major_locator()() if low - slack <= tick <= high + slack]
+    size = matplotlib.rcParams[f"{axis.axis_name}tick.labelsize"]
+    return text_size(axis.get_major_formatter().format_ticks(ticks), size)[0]
 
 
 def _bar_panel(
@@ -450,11 +510,20 @@ def _cd_figure(mean_ranks: pd.Series, critical_difference: float, title: str) ->
     half = (count + 1) // 2
     bottom = first_row - row * (max(half, count - half) - 1) - 0.3
     top = 1.1
-    # the constrained layout makes room for the labels drawn outside the axes
-    fig = Figure(
-        figsize=(max(4.0, 0.8 * (right - left)), 0.9 * (top - bottom)), layout="constrained"
+    left_labels = [f"{name} ({value:.2f})" for name, value in zip(names[:half], values[:half])]
+    right_labels = [f"({value:.2f}) {name}" for name, value in zip(names[half:], values[half:])]
+    # 0.8 inches per rank, 0.9 per unit up; the labels are drawn beside the axes
+    grid = PanelGrid(
+        1,
+        1,
+        width=0.8 * (right - left),
+        height=0.9 * (top - bottom),
+        left=PAD + 0.05 * 0.8 + text_size(left_labels, CD_TEXT_SIZE)[0],
+        right=PAD + 0.05 * 0.8 + text_size(right_labels, CD_TEXT_SIZE)[0],
+        top=title_height("large") if title else PAD,
     )
-    ax = fig.add_subplot()
+    fig = grid.figure()
+    ax = grid.add_panel(fig, 0)
     ax.set_axis_off()
     ax.set_xlim(left, right)
     ax.set_ylim(bottom, top)
@@ -463,14 +532,14 @@ def _cd_figure(mean_ranks: pd.Series, critical_difference: float, title: str) ->
     ax.plot([1, count], [0, 0], **line)
     for tick in range(1, count + 1):
         ax.plot([tick, tick], [0, 0.1], **line)
-        ax.text(tick, 0.15, str(tick), ha="center", va="bottom", fontsize=9)
+        ax.text(tick, 0.15, str(tick), ha="center", va="bottom", fontsize=CD_TEXT_SIZE)
     for tick in np.arange(1.5, count):
         ax.plot([tick, tick], [0, 0.05], **line)
 
     ax.plot([1, 1 + cd], [0.7, 0.7], **line)
     for end in (1, 1 + cd):
         ax.plot([end, end], [0.65, 0.75], **line)
-    ax.text(1 + cd / 2, 0.78, f"CD = {cd:.2f}", ha="center", va="bottom", fontsize=9)
+    ax.text(1 + cd / 2, 0.78, f"CD = {cd:.2f}", ha="center", va="bottom", fontsize=CD_TEXT_SIZE)
 
     positions = dict(zip(names, values))
     for i, group in enumerate(groups):
@@ -489,14 +558,18 @@ def _cd_figure(mean_ranks: pd.Series, critical_difference: float, title: str) ->
     for j, (name, value) in enumerate(zip(names[:half], values[:half])):
         y = first_row - row * j
         ax.plot([value, value, left], [0, y, y], **line)
-        ax.text(left - 0.05, y, f"{name} ({value:.2f})", ha="right", va="center", fontsize=9)
+        ax.text(
+            left - 0.05, y, f"{name} ({value:.2f})", ha="right", va="center", fontsize=CD_TEXT_SIZE
+        )
     for j, (name, value) in enumerate(zip(names[half:][::-1], values[half:][::-1])):
         y = first_row - row * j
         ax.plot([value, value, right], [0, y, y], **line)
-        ax.text(right + 0.05, y, f"({value:.2f}) {name}", ha="left", va="center", fontsize=9)
+        ax.text(
+            right + 0.05, y, f"({value:.2f}) {name}", ha="left", va="center", fontsize=CD_TEXT_SIZE
+        )
     ax.plot(values, np.zeros(count), "o", color="black", markersize=3, clip_on=False)
     if title:
-        ax.set_title(title)
+        ax.set_title(title, y=TITLE_Y)
     return fig
 
 
@@ -514,9 +587,19 @@ def _heatmap_figure(tau: pd.DataFrame, title: str) -> Figure:
         raise InputError("agreement values must lie in [-1, 1]")
 
     count = values.shape[0]
-    side = 0.6 * count + 2.5
-    fig = Figure(figsize=(side + 1.0, side), layout="constrained")
-    ax = fig.add_subplot()
+    metrics = [str(c) for c in tau.columns]
+    label_width, label_height = text_size(metrics, TICK_SIZE)
+    reach = (label_width + label_height) / math.sqrt(2)  # of a label turned by 45°
+    grid = PanelGrid(
+        1,
+        1,
+        width=max(2.0, 0.55 * count),
+        height=max(2.0, 0.55 * count),
+        top=title_height("large") if title else PAD,
+        bottom=PAD + tick_room() + reach,
+    )
+    fig = grid.figure()
+    ax = grid.add_panel(fig, 0)
     cmap = matplotlib.colormaps["RdBu_r"].with_extremes(bad="lightgrey")
     image = ax.imshow(np.ma.masked_invalid(values), cmap=cmap, vmin=-1, vmax=1)
     for (i, j), value in np.ndenumerate(values):
@@ -525,19 +608,28 @@ def _heatmap_figure(tau: pd.DataFrame, title: str) -> Figure:
         else:
             # white on the dark ends of the colour map
             text, colour = f"{value:.2f}", "white" if abs(value) > 0.6 else "black"
-        ax.text(j, i, text, ha="center", va="center", fontsize=8, color=colour)
+        ax.text(j, i, text, ha="center", va="center", fontsize=TICK_SIZE, color=colour)
     ax.set_xticks(
         range(count),
-        labels=[str(c) for c in tau.columns],
+        labels=metrics,
         rotation=45,
         ha="right",
         rotation_mode="anchor",
-        fontsize=8,
+        fontsize=TICK_SIZE,
     )
-    ax.set_yticks(range(count), labels=[str(r) for r in tau.index], fontsize=8)
-    fig.colorbar(image, ax=ax, shrink=0.8)
+    ax.set_yticks(range(count), labels=[str(r) for r in tau.index], fontsize=TICK_SIZE)
+    bar = fig.colorbar(image, cax=fig.add_axes(grid.beside(0, COLOUR_BAR)))
     if title:
-        ax.set_title(title)
+        ax.set_title(title, y=TITLE_Y)
+    # the first label reaches left of the panel by its turned width less half a cell
+    overhang = reach - 0.5 * grid.width / count
+    grid = replace(
+        grid,
+        left=PAD + max(tick_room() + text_size(tau.index.astype(str), TICK_SIZE)[0], overhang),
+        right=sum(COLOUR_BAR[:2]) + tick_room() + _tick_labels_width(bar.ax.yaxis) + PAD,
+    )
+    grid.arrange(fig, [ax])
+    bar.ax.set_position(grid.beside(0, COLOUR_BAR))
     return fig
 
 
@@ -568,18 +660,28 @@ def _image_grid_figure(
 
     rows, columns = _grid_shape(len(images), columns)
     aspect = max(image.shape[0] / image.shape[1] for _, image in images)
-    cell = 2.6
-    fig = Figure(figsize=(cell * columns, (cell * aspect + 0.4) * rows), layout="constrained")
+    # a label wider than its image takes room from both sides of the cell
+    overhang = (text_size([label for label, _ in images], IMAGE_TITLE_SIZE)[0] - IMAGE_CELL) / 2
+    grid = PanelGrid(
+        rows,
+        columns,
+        width=IMAGE_CELL,
+        height=IMAGE_CELL * aspect,
+        left=PAD + max(overhang, 0.0),
+        right=PAD + max(overhang, 0.0),
+        top=title_height(IMAGE_TITLE_SIZE),
+        header=suptitle_room(title),
+    )
+    fig = grid.figure()
     for i, (label, image) in enumerate(images):
-        ax = fig.add_subplot(rows, columns, i + 1)
+        ax = grid.add_panel(fig, i)
         if image.ndim == 2:
             ax.imshow(image, cmap="gray", vmin=0, vmax=data_range)
         else:
             ax.imshow(np.clip(image / data_range, 0.0, 1.0))
-        ax.set_title(label, fontsize=9)
+        ax.set_title(label, fontsize=IMAGE_TITLE_SIZE, y=TITLE_Y)
         ax.set_axis_off()
-    if title:
-        fig.suptitle(title)
+    add_suptitle(fig, title, grid.header)
     return fig
 
 
@@ -604,9 +706,18 @@ def _surface_figure(images: Sequence[tuple[str, np.ndarray]], title: str, max_si
     if high <= low:
         high = low + 1.0
     rows, columns = _grid_shape(len(images), MAX_COLUMNS)
-    fig = Figure(figsize=(3.4 * columns, 3.2 * rows), layout="constrained")
+    # a 3-D axes draws its ticks and labels inside its box, short of the edges
+    grid = PanelGrid(
+        rows,
+        columns,
+        width=3.2,
+        height=2.8,
+        top=title_height(IMAGE_TITLE_SIZE),
+        header=suptitle_room(title),
+    )
+    fig = grid.figure()
     for i, (label, image) in enumerate(images):
-        ax = fig.add_subplot(rows, columns, i + 1, projection="3d")
+        ax = grid.add_panel(fig, i, projection="3d")
         y, x = np.mgrid[0 : image.shape[0], 0 : image.shape[1]]
         ax.plot_surface(
             x,
@@ -621,12 +732,11 @@ def _surface_figure(images: Sequence[tuple[str, np.ndarray]], title: str, max_si
             antialiased=False,
         )
         ax.set_zlim(low, high)
-        ax.set_title(label, fontsize=9)
+        ax.set_title(label, fontsize=IMAGE_TITLE_SIZE, y=TITLE_Y)
         ax.set_xlabel("x", fontsize=8)
         ax.set_ylabel("y", fontsize=8)
         ax.tick_params(labelsize=7)
-    if title:
-        fig.suptitle(title)
+    add_suptitle(fig, title, grid.header)
     return fig
 
 

@@ -229,10 +229,12 @@ def test_the_page_is_self_contained_utf8(page, request):
                 assert node.attrs[name].startswith(("data:", "#")), node.attrs[name]
     images = document.find("img")
     assert images
+    # plots are PNG, grids of (fused) images JPEG
+    magic = {"image/png": b"\x89PNG\r\n\x1a\n", "image/jpeg": b"\xff\xd8\xff"}
     for image in images:
-        prefix = "data:image/png;base64,"
-        assert image.attrs["src"].startswith(prefix)
-        assert base64.b64decode(image.attrs["src"][len(prefix) :]).startswith(b"\x89PNG\r\n\x1a\n")
+        media, data = image.attrs["src"].removeprefix("data:").split(";base64,")
+        assert media == ("image/jpeg" if "fused images" in image.attrs["alt"] else "image/png")
+        assert base64.b64decode(data).startswith(magic[media])
 
 
 def test_provenance_and_failure_counts(main_page):

@@ -1,11 +1,11 @@
 """A :class:`~fusebench.reports.report.Report` as one self-contained HTML file.
 
 The file needs no network: styles and the sorting script are inline and the figures are PNGs
-embedded as ``data:`` URIs. Every value cell says where it comes from in its ``title`` (shown on
-hover) and in ``data-*`` attributes (run, dataset, sample or sample count, algorithm,
-``metric:variant``, quantity) and holds the full-precision number in ``data-value``, which the
-script sorts by when a column header is clicked (missing values last). All text taken from the
-run is escaped, attributes included.
+(the image grids JPEGs) embedded as ``data:`` URIs. Every value cell says where it comes from
+in its ``title`` (shown on hover) and in ``data-*`` attributes (run, dataset, sample or sample
+count, algorithm, ``metric:variant``, quantity) and holds the full-precision number in
+``data-value``, which the script sorts by when a column header is clicked (missing values last).
+All text taken from the run is escaped, attributes included.
 """
 
 from __future__ import annotations
@@ -33,6 +33,7 @@ SHOWN = {"nan": MISSING, "inf": "∞", "-inf": "−∞"}
 EXTERNAL_MARK = "†"  # after the label of a column of result files made elsewhere
 # data-value spellings that JavaScript's Number() reads back (it reads "inf" as NaN)
 JS_NUMBERS = {math.inf: "Infinity", -math.inf: "-Infinity"}
+IMAGE_MEDIA_TYPES = {".png": "image/png", ".jpg": "image/jpeg"}  # of the embedded figures
 
 # A trace part: (data attribute name, raw value, how the title shows it; '' for not at all).
 Part = tuple[str, str, str]
@@ -602,8 +603,11 @@ def _agreement_table(
 
 
 def _figures(report: Report, index: int, dataset: DatasetReport, folder: Path) -> str:
-    """The dataset's figures, drawn into ``folder`` and embedded as PNG data URIs."""
-    figures = dataset_figures(report, index, dataset, folder, pdf=False)
+    """The dataset's figures, drawn into ``folder`` and embedded as data URIs.
+
+    The image grids are JPEG: as PNG the fused images of a run would make up most of the page.
+    """
+    figures = dataset_figures(report, index, dataset, folder, pdf=False, grid_raster="jpeg")
     pieces = [
         "<h3>Figures</h3>",
         *(embedded_figure(caption, paths) for kind, caption, paths in figures if kind == "plot"),
@@ -621,10 +625,12 @@ def _figures(report: Report, index: int, dataset: DatasetReport, folder: Path) -
 
 
 def embedded_figure(caption: str, paths: Sequence[Path]) -> str:
-    """A ``<figure>`` with the PNG at ``paths[0]`` embedded as a data URI, and its caption."""
-    data = base64.b64encode(Path(paths[0]).read_bytes()).decode("ascii")
+    """A ``<figure>`` with the PNG or JPEG at ``paths[0]`` as a data URI, and its caption."""
+    path = Path(paths[0])
+    media = IMAGE_MEDIA_TYPES[path.suffix]
+    data = base64.b64encode(path.read_bytes()).decode("ascii")
     return (
-        f'<figure><img src="data:image/png;base64,{data}" alt="{escape(caption)}">'
+        f'<figure><img src="data:{media};base64,{data}" alt="{escape(caption)}">'
         f"<figcaption>{escape(caption)}</figcaption></figure>"
     )
 

@@ -231,14 +231,21 @@ def _dataset_samples(run_dir: Path, dataset: str) -> dict:
 
 
 def dataset_figures(
-    report: Report, index: int, dataset: DatasetReport, folder: Path, pdf: bool = True
+    report: Report,
+    index: int,
+    dataset: DatasetReport,
+    folder: Path,
+    pdf: bool = True,
+    grid_raster: str = "png",
 ) -> list[tuple[str, str, list[Path]]]:
     """(kind, caption, paths) of a dataset's figures, drawn into ``folder``.
 
     Kinds: ``"plot"`` (bar chart, CD diagram when the Friedman test applies, agreement heat map)
     and ``"images"`` (a grid of sources and fused images for each of the first
     :data:`GRID_SAMPLES` samples, and their surface views when ``report.surfaces``). File names come
-    from ``index`` only, since labels may hold any character.
+    from ``index`` only, since labels may hold any character. Each figure is built once and
+    written as a raster file (PNG; the image grids as ``grid_raster``, "png" or "jpeg") and,
+    with ``pdf``, a PDF.
     """
     name, summary = dataset.dataset, dataset.summary
     stem = Path(folder) / f"dataset-{index}"
@@ -289,7 +296,12 @@ def dataset_figures(
                 "images",
                 f"sources and fused images, {name} / {sample}",
                 image_grid(
-                    images, sample_stem, data_range=data_range, title=f"{name} / {sample}", pdf=pdf
+                    images,
+                    sample_stem,
+                    data_range=data_range,
+                    title=f"{name} / {sample}",
+                    pdf=pdf,
+                    raster=grid_raster,
                 ),
             )
         )

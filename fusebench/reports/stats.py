@@ -10,6 +10,7 @@ algorithms and metrics keep their order of first appearance in the results.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -18,7 +19,15 @@ import pandas as pd
 from numpy.typing import ArrayLike
 from scipy import stats
 
-from .tables import MetricRecords, badness, best_marks, label_metrics, mean_ranks, mean_table
+from .tables import (
+    MetricRecords,
+    badness,
+    best_marks,
+    block_ranks,
+    label_metrics,
+    mean_ranks,
+    mean_table,
+)
 
 
 @dataclass(frozen=True)
@@ -124,8 +133,18 @@ def nemenyi_critical_difference(treatments: int, blocks: int, alpha: float = 0.0
     """
     if treatments < 2 or blocks < 1:
         raise ValueError(f"need at least 2 treatments and 1 block, got {treatments} and {blocks}")
-    q_alpha = stats.studentized_range.ppf(1 - alpha, treatments, np.inf) / math.sqrt(2)
+    q_alpha = _studentized_range_quantile(1 - alpha, treatments) / math.sqrt(2)
     return float(q_alpha * math.sqrt(treatments * (treatments + 1) / (6 * blocks)))
+
+
+@functools.lru_cache(maxsize=64)
+def _studentized_range_quantile(level: float, treatments: int) -> float:
+    """The studentized range quantile ``q(level; treatments, inf)``.
+
+    Kept: scipy integrates anew for each call (about 20 ms), and a report asks for the same
+    ``treatments`` once per test of a dataset.
+    """
+    return float(stats.studentized_range.ppf(level, treatments, np.inf))
 
 
 def friedman_test(values: ArrayLike, alpha: float = 0.05) -> Friedman | None:
@@ -235,10 +254,14 @@ def summarise(
         .unstack("algorithm")
         .reindex(index=metrics, columns=algorithms)
     )
-    ranks = pd.DataFrame(
-        [mean_ranks(group, directions) for _, group in rows.groupby("metric", sort=False)],
-        index=metrics,
-    ).reindex(columns=algorithms)
+    # a block is one sample and metric: the mean over a metric's blocks is its mean rank
+    ranks = (
+        block_ranks(rows, directions)
+        .groupby([rows["metric"], rows["algorithm"]], sort=False)
+        .mean()
+        .unstack("algorithm")
+        .reindex(index=metrics, columns=algorithms)
+    )
     # best_marks on one sample's values marks its winners exactly as the tables mark the best
     wins = sum(
         best_marks(mean_table(group), directions)

@@ -218,13 +218,18 @@ def mean_ranks(results: pd.DataFrame, directions: Mapping[str, str]) -> pd.Serie
     Ranks are averaged over every (sample, metric) an algorithm was scored on; NaN values are
     not ranked.
     """
-    turned = badness(results["value"], results["metric"].map(directions))
-    ranks = turned.groupby([results["sample"], results["metric"]]).rank(method="average")
     return (
-        ranks.groupby(results["algorithm"], sort=False)
+        block_ranks(results, directions)
+        .groupby(results["algorithm"], sort=False)
         .mean()
         .reindex(pd.unique(results["algorithm"]))
     )
+
+
+def block_ranks(results: pd.DataFrame, directions: Mapping[str, str]) -> pd.Series:
+    """Each value's rank in its (sample, metric) block: 1 = best, ties averaged, NaN unranked."""
+    turned = badness(results["value"], results["metric"].map(directions))
+    return turned.groupby([results["sample"], results["metric"]]).rank(method="average")
 
 
 def render_text(table: DatasetTable) -> str:

@@ -1,9 +1,14 @@
-"""Report figures: files written, reproducible bytes, CD groups, fixed grey scale, literal text."""
+"""Report figures: files written, reproducible bytes, CD groups, fixed grey scale, literal text,
+fixed grids with room for their labels, one draw per file, compact raster files."""
+
+import io
+from dataclasses import replace
 
 import numpy as np
 import pandas as pd
 import pytest
 from matplotlib.backends.backend_agg import FigureCanvasAgg
+from matplotlib.figure import Figure
 from PIL import Image
 
 from fusebench.errors import InputError, ParameterError
@@ -16,6 +21,8 @@ from fusebench.reports.figures import (
     image_grid,
     surface_views,
 )
+from fusebench.reports.fixed_layout import PAD, PanelGrid, text_size
+from fusebench.reports.raster import jpeg_bytes, png_bytes
 
 # "$\frac{$" fails to parse as mathtext, so rendering it proves the text is taken literally
 NASTY = ["$x$", "$\\frac{$", "<script>", "Düne/α"]
@@ -206,3 +213,107 @@ def test_surface_views_are_for_toy_images_only(tmp_path):
         surface_views([("rgb", RGB)], tmp_path / "unused")
     with pytest.raises(InputError, match="1×30"):
         surface_views([("line", np.zeros((1, 30)))], tmp_path / "unused")
+
+
+@pytest.mark.parametrize("name", sorted(DRAWINGS))
+def test_each_figure_is_drawn_once_per_file_without_a_layout_engine(tmp_path, name, monkeypatch):
+    drawn = []
+    draw = Figure.draw
+
+    def counted(fig, renderer):
+        assert fig.get_layout_engine() is None
+        drawn.append(fig)
+        return draw(fig, renderer)
+
+    monkeypatch.setattr(Figure, "draw", counted)
+    paths = DRAWINGS[name](tmp_path / name)
+    assert len(paths) == 2 and len(drawn) == 2 and drawn[0] is drawn[1]
+
+
+LONG = "a label much longer than any panel is wide, 60 characters of"
+
+
+@pytest.mark.parametrize(
+    "build",
+    [
+        lambda: figures._bar_figure(
+            MEAN.set_axis(["A", LONG, "C"], axis=1), STD.set_axis(["A", LONG, "C"], axis=1), "", {}
+        ),
+        lambda: figures._heatmap_figure(
+            TAU.set_axis([LONG, "b", "c"]).set_axis([LONG, "b", "c"], axis=1), LONG
+        ),
+        lambda: figures._cd_figure(RANKS.set_axis([LONG, "B", "C", LONG + "!"]), 1.0, LONG),
+        lambda: figures._image_grid_figure([(LONG, GRADIENT), ("b", GRADIENT)], 255, "t", 4),
+    ],
+    ids=["bar_chart", "agreement_heatmap", "cd_diagram", "image_grid"],
+)
+def test_the_fixed_grids_make_room_for_long_labels(build):
+    fig = build()
+    canvas = FigureCanvasAgg(fig)
+    canvas.draw()
+    drawn = fig.get_tightbbox(canvas.get_renderer())  # inches, of what was drawn
+    width, height = fig.get_size_inches()
+    assert drawn.x0 >= -0.01 and drawn.y0 >= -0.01
+    assert drawn.x1 <= width + 0.01 and drawn.y1 <= height + 0.01
+    panel = fig.axes[0].bbox  # the panels keep their size: the figure grows instead
+    assert panel.width >= 100 and panel.height >= 40
+
+
+def test_image_grid_shows_256_pixel_images_at_their_own_size():
+    fig = figures._image_grid_figure([("a", np.zeros((256, 256)))] * 5, 255, "title", 4)
+    fig.set_dpi(figures.PNG_DPI)
+    boxes = [ax.get_window_extent() for ax in fig.axes]
+    assert [(box.width, box.height) for box in boxes] == [pytest.approx((256, 256))] * 5
+    assert fig.get_size_inches() * figures.PNG_DPI == pytest.approx(
+        [4 * (256 + 2 * 100 * PAD), fig.get_size_inches()[1] * 100]
+    )
+
+
+def test_png_is_grey_or_a_palette_exact_up_to_256_colours():
+    rng = np.random.default_rng(0)
+    grey = np.repeat(rng.integers(0, 256, (20, 30, 1), dtype=np.uint8), 3, axis=2)
+    with Image.open(io.BytesIO(png_bytes(Image.fromarray(grey)))) as image:
+        assert image.mode == "L" and (np.asarray(image) == grey[..., 0]).all()
+
+    colours = rng.integers(0, 256, (256, 3), dtype=np.uint8)
+    few = colours[rng.integers(0, 256, (40, 50))]
+    with Image.open(io.BytesIO(png_bytes(Image.fromarray(few)))) as image:
+        assert image.mode == "P" and (np.asarray(image.convert("RGB")) == few).all()
+
+    # a colour beyond the 256 most frequent becomes its nearest palette colour
+    many = few.copy()
+    many[0, 0] = few[0, 0].astype(int) ^ 1  # a colour of its own, one pixel, off by one
+    with Image.open(io.BytesIO(png_bytes(Image.fromarray(many)))) as image:
+        shown = np.asarray(image.convert("RGB")).astype(int)
+    assert (shown[1:] == few[1:]).all() and np.abs(shown[0, 0] - many[0, 0]).max() <= 1
+
+
+def test_jpeg_is_grey_for_grey_images():
+    grey = np.repeat(np.tile(np.arange(64, dtype=np.uint8) * 4, (32, 1))[..., None], 3, axis=2)
+    with Image.open(io.BytesIO(jpeg_bytes(Image.fromarray(grey)))) as image:
+        assert image.format == "JPEG" and image.mode == "L" and image.size == (64, 32)
+        assert np.abs(np.asarray(image).astype(int) - grey[..., 0]).max() <= 4
+
+
+def test_text_size_and_panel_grid_geometry():
+    short, line = text_size(["ab"], 10)
+    wide, _ = text_size(["ab", "abcdefgh"], 10)
+    assert 0 < short < wide and text_size([], 10) == (0.0, line)
+    assert text_size(["ab"], 20)[0] == pytest.approx(2 * short, rel=0.05)
+
+    grid = PanelGrid(2, 3, width=2.0, height=1.0, left=0.5, right=0.1, top=0.2, bottom=0.3)
+    assert grid.size == pytest.approx((3 * 2.6, 2 * 1.5))
+    fig = grid.figure()
+    ax = grid.add_panel(fig, 4)  # second row, second column
+    x, y, w, h = ax.get_position().bounds
+    width, height = grid.size
+    assert (x * width, y * height, w * width, h * height) == pytest.approx(
+        (2.6 + 0.5, 0.3, 2.0, 1.0)
+    )
+    # a title wider than the grid widens the figure and centres the panels under it
+    titled = replace(grid, title="a title far wider than the three panels of this grid, " * 3)
+    assert titled.size[0] > grid.size[0] and titled.header > 0
+    fig = titled.figure()
+    first, last = titled.add_panel(fig, 0).get_position(), titled.add_panel(fig, 2).get_position()
+    width, _ = titled.size
+    assert first.x0 * width - 0.5 == pytest.approx((1 - last.x1) * width - 0.1)

@@ -33,9 +33,8 @@ from ..images import write_bytes
 from ..registry import DIRECTION_PHRASES
 from .fixed_layout import (
     PAD,
+    PNG_DPI,
     PanelGrid,
-    add_suptitle,
-    suptitle_room,
     text_size,
     tick_room,
     title_height,
@@ -43,7 +42,6 @@ from .fixed_layout import (
 from .raster import jpeg_bytes, png_bytes
 from .subjective import Fit, predict
 
-PNG_DPI = 100  # screen resolution: 8-point labels are 11 pixels high
 RASTERS = {"png": ".png", "jpeg": ".jpg"}  # raster format → file suffix
 MAX_COLUMNS = 4
 DIRECTION_NOTES = {direction: f"({phrase})" for direction, phrase in DIRECTION_PHRASES.items()}
@@ -380,7 +378,7 @@ def _bar_figure(
         height=2.4,
         top=title_height(PANEL_TITLE_SIZE),
         bottom=PAD + tick_room() + reach,
-        header=suptitle_room(title),
+        title=title,
     )
     fig = grid.figure()
     panels = []
@@ -399,14 +397,26 @@ def _bar_figure(
         )
         ax.set_xlim(-0.6, len(algorithms) - 0.4)
         panels.append(ax)
-    # the first label reaches left of its panel by its turned width less the room before it
-    overhang = reach - 0.6 / (len(algorithms) + 0.2) * grid.width
+    # tick j is j + 0.6 ticks into the panel; its label reaches left by its width / √2
+    overhang = _label_overhang(algorithms, 0.6, grid.width / (len(algorithms) + 0.2))
     # the tick labels of the values follow from each panel's range, known only now
     values_width = max(_tick_labels_width(ax.yaxis) for ax in panels)
     grid = replace(grid, left=PAD + max(tick_room() + values_width, overhang))
     grid.arrange(fig, panels)
-    add_suptitle(fig, title, grid.header)
     return fig
+
+
+def _label_overhang(labels: Sequence[str], first: float, spacing: float) -> float:
+    """How far in inches x tick labels turned by 45° reach left of their panel (≤ 0: not at all).
+
+    Label ``j`` hangs from its tick ``first + j`` tick spacings (``spacing`` inches) into the
+    panel, and reaches left of it by its width / √2.
+    """
+    reaches = [
+        text_size([label], TICK_SIZE)[0] / math.sqrt(2) - (first + j) * spacing
+        for j, label in enumerate(labels)
+    ]
+    return max(reaches, default=0.0)
 
 
 def _tick_labels_width(axis) -> float:
@@ -520,7 +530,7 @@ def _cd_figure(mean_ranks: pd.Series, critical_difference: float, title: str) ->
         height=0.9 * (top - bottom),
         left=PAD + 0.05 * 0.8 + text_size(left_labels, CD_TEXT_SIZE)[0],
         right=PAD + 0.05 * 0.8 + text_size(right_labels, CD_TEXT_SIZE)[0],
-        top=title_height("large") if title else PAD,
+        title=title,
     )
     fig = grid.figure()
     ax = grid.add_panel(fig, 0)
@@ -568,8 +578,6 @@ def _cd_figure(mean_ranks: pd.Series, critical_difference: float, title: str) ->
             right + 0.05, y, f"({value:.2f}) {name}", ha="left", va="center", fontsize=CD_TEXT_SIZE
         )
     ax.plot(values, np.zeros(count), "o", color="black", markersize=3, clip_on=False)
-    if title:
-        ax.set_title(title, y=TITLE_Y)
     return fig
 
 
@@ -595,8 +603,8 @@ def _heatmap_figure(tau: pd.DataFrame, title: str) -> Figure:
         1,
         width=max(2.0, 0.55 * count),
         height=max(2.0, 0.55 * count),
-        top=title_height("large") if title else PAD,
         bottom=PAD + tick_room() + reach,
+        title=title,
     )
     fig = grid.figure()
     ax = grid.add_panel(fig, 0)
@@ -619,10 +627,7 @@ def _heatmap_figure(tau: pd.DataFrame, title: str) -> Figure:
     )
     ax.set_yticks(range(count), labels=[str(r) for r in tau.index], fontsize=TICK_SIZE)
     bar = fig.colorbar(image, cax=fig.add_axes(grid.beside(0, COLOUR_BAR)))
-    if title:
-        ax.set_title(title, y=TITLE_Y)
-    # the first label reaches left of the panel by its turned width less half a cell
-    overhang = reach - 0.5 * grid.width / count
+    overhang = _label_overhang(metrics, 0.5, grid.width / count)
     grid = replace(
         grid,
         left=PAD + max(tick_room() + text_size(tau.index.astype(str), TICK_SIZE)[0], overhang),
@@ -670,7 +675,7 @@ def _image_grid_figure(
         left=PAD + max(overhang, 0.0),
         right=PAD + max(overhang, 0.0),
         top=title_height(IMAGE_TITLE_SIZE),
-        header=suptitle_room(title),
+        title=title,
     )
     fig = grid.figure()
     for i, (label, image) in enumerate(images):
@@ -681,7 +686,6 @@ def _image_grid_figure(
             ax.imshow(np.clip(image / data_range, 0.0, 1.0))
         ax.set_title(label, fontsize=IMAGE_TITLE_SIZE, y=TITLE_Y)
         ax.set_axis_off()
-    add_suptitle(fig, title, grid.header)
     return fig
 
 
@@ -713,7 +717,7 @@ def _surface_figure(images: Sequence[tuple[str, np.ndarray]], title: str, max_si
         width=3.2,
         height=2.8,
         top=title_height(IMAGE_TITLE_SIZE),
-        header=suptitle_room(title),
+        title=title,
     )
     fig = grid.figure()
     for i, (label, image) in enumerate(images):
@@ -736,7 +740,6 @@ def _surface_figure(images: Sequence[tuple[str, np.ndarray]], title: str, max_si
         ax.set_xlabel("x", fontsize=8)
         ax.set_ylabel("y", fontsize=8)
         ax.tick_params(labelsize=7)
-    add_suptitle(fig, title, grid.header)
     return fig
 
 

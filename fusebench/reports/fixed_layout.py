@@ -9,21 +9,26 @@ a long label makes the figure larger rather than the panels smaller.
 
 from __future__ import annotations
 
+import functools
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
 import matplotlib
 from matplotlib.axes import Axes
+from matplotlib.backends.backend_agg import RendererAgg
 from matplotlib.figure import Figure
 from matplotlib.font_manager import FontProperties
-from matplotlib.textpath import text_to_path
 
 POINTS = 72  # per inch
+PNG_DPI = 100  # of the raster files: screen resolution, 8-point labels are 11 pixels high
 PAD = 0.08  # inches between a panel's text and the edge of its cell
 
 
 def text_size(texts: Iterable[str], size: float | str) -> tuple[float, float]:
     """Width of the widest of ``texts`` and the height of one line, in inches, at ``size``.
+
+    Measured as Agg draws text at :data:`PNG_DPI` (its hinting makes text up to 2 % wider than
+    the font's outlines say); the PDF's text is no wider.
 
     Parameters
     ----------
@@ -44,11 +49,16 @@ def text_size(texts: Iterable[str], size: float | str) -> tuple[float, float]:
     True
     """
     font = FontProperties(size=size)
-    widths = [
-        text_to_path.get_text_width_height_descent(text, font, ismath=False)[0] for text in texts
-    ]
-    _, height, _ = text_to_path.get_text_width_height_descent("Ág", font, ismath=False)
-    return max(widths, default=0.0) / POINTS, height / POINTS
+    measure = _renderer().get_text_width_height_descent
+    widths = [measure(text, font, ismath=False)[0] for text in texts]
+    _, height, _ = measure("Ág", font, ismath=False)
+    return max(widths, default=0.0) / PNG_DPI, height / PNG_DPI
+
+
+@functools.cache
+def _renderer() -> RendererAgg:
+    """An Agg renderer at :data:`PNG_DPI`, to measure text with."""
+    return RendererAgg(1, 1, PNG_DPI)
 
 
 def title_height(size: float | str, pad: float | None = None) -> float:
@@ -65,11 +75,11 @@ def tick_room() -> float:
 
 @dataclass(frozen=True)
 class PanelGrid:
-    """Rows × columns of equal panels, each with fixed room around it, and a header above all.
+    """Rows × columns of equal panels, each with fixed room around it, under a figure title.
 
     All lengths are in inches: ``width`` × ``height`` is one panel's axes; ``left``, ``right``,
-    ``top`` and ``bottom`` the room for its labels within its cell; ``header`` the room above
-    the grid for the figure's title.
+    ``top`` and ``bottom`` the room for its labels within its cell. The ``title`` ('' for none)
+    is centred above the grid, and the figure is made wide enough for it.
     """
 
     rows: int
@@ -80,7 +90,7 @@ class PanelGrid:
     right: float = PAD
     top: float = PAD
     bottom: float = PAD
-    header: float = 0.0
+    title: str = ""
 
     @property
     def cell(self) -> tuple[float, float]:
@@ -88,14 +98,33 @@ class PanelGrid:
         return self.left + self.width + self.right, self.top + self.height + self.bottom
 
     @property
+    def header(self) -> float:
+        """Room above the grid for the title."""
+        if not self.title:
+            return 0.0
+        return text_size([], matplotlib.rcParams["figure.titlesize"])[1] + 2 * PAD
+
+    @property
     def size(self) -> tuple[float, float]:
         """Width and height of the whole figure."""
         cell_width, cell_height = self.cell
-        return self.columns * cell_width, self.header + self.rows * cell_height
+        title_width = text_size([self.title], matplotlib.rcParams["figure.titlesize"])[0]
+        width = max(self.columns * cell_width, title_width + 2 * PAD if self.title else 0.0)
+        return width, self.header + self.rows * cell_height
 
     def figure(self) -> Figure:
-        """A new figure of this size, without a layout engine."""
-        return Figure(figsize=self.size)
+        """A new figure of this size with its title, without a layout engine."""
+        fig = Figure(figsize=self.size)
+        if self.title:
+            fig.suptitle(self.title, y=1 - self.header / 2 / self.size[1], va="center")
+        return fig
+
+    def add_panel(self, fig: Figure, index: int, **options) -> Axes:
+        """Add the axes of panel ``index`` (row by row from the top left) to ``fig``.
+
+        ``options`` go to :meth:`matplotlib.figure.Figure.add_axes` (``projection="3d"``, ...).
+        """
+        return fig.add_axes(self._rectangle(index), **options)
 
     def arrange(self, fig: Figure, axes: Sequence[Axes]) -> None:
         """Resize ``fig`` to this grid and move ``axes`` (panels 0, 1, ...) to their cells.
@@ -105,13 +134,8 @@ class PanelGrid:
         fig.set_size_inches(self.size)
         for index, ax in enumerate(axes):
             ax.set_position(self._rectangle(index))
-
-    def add_panel(self, fig: Figure, index: int, **options) -> Axes:
-        """Add the axes of panel ``index`` (row by row from the top left) to ``fig``.
-
-        ``options`` go to :meth:`matplotlib.figure.Figure.add_axes` (``projection="3d"``, ...).
-        """
-        return fig.add_axes(self._rectangle(index), **options)
+        if self.title:
+            fig.suptitle(self.title, y=1 - self.header / 2 / self.size[1], va="center")
 
     def beside(
         self, index: int, placement: tuple[float, float, float]
@@ -135,20 +159,7 @@ class PanelGrid:
         """(left, bottom, width, height) of panel ``index``'s axes, in fractions of the figure."""
         row, column = divmod(index, self.columns)
         (cell_width, cell_height), (width, height) = self.cell, self.size
-        x = column * cell_width + self.left
+        # a title wider than the cells leaves them centred under it
+        x = (width - self.columns * cell_width) / 2 + column * cell_width + self.left
         y = height - self.header - row * cell_height - self.top - self.height
         return x / width, y / height, self.width / width, self.height / height
-
-
-def suptitle_room(title: str) -> float:
-    """Room in inches above a grid for the figure title ``title`` (none for '')."""
-    if not title:
-        return 0.0
-    return text_size([title], matplotlib.rcParams["figure.titlesize"])[1] + 2 * PAD
-
-
-def add_suptitle(fig: Figure, title: str, header: float) -> None:
-    """Centre ``title`` in the top ``header`` inches of ``fig`` (nothing for '')."""
-    if title:
-        _, height = fig.get_size_inches()
-        fig.suptitle(title, y=1 - (header / 2) / height, va="center")

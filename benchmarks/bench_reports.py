@@ -1,14 +1,14 @@
 """Report speed and size: every format of ``fusebench report`` against the run it describes.
 
-    python benchmarks/bench_reports.py [--repeats 3] [--run-repeats 3] [--baseline DIR]
+    python benchmarks/bench_reports.py [--repeats 3] [--baseline DIR]
 
-1. ``fusebench run suites/quickstart.toml`` into a fresh temporary directory, ``--run-repeats``
-   times: the run's wall time (a new process: Python start-up and imports included).
-2. Each report format of ``fusebench report`` on the last of those runs, each in a new process
-   writing a file (Markdown with its PNG and PDF figures, Markdown without figures, LaTeX, CSV,
-   JSON, HTML), ``--repeats`` times. With ``--baseline DIR`` (another checkout of fusebench, e.g.
-   ``git worktree add --detach /tmp/wt-reports-baseline main``) every command runs with that
-   code too, interleaved with this checkout's, on the same run.
+Each round runs ``fusebench run suites/quickstart.toml`` into a fresh temporary directory (a new
+process: Python start-up and imports included), then writes each report format of
+``fusebench report`` of that run, each in a new process (Markdown with its PNG and PDF figures,
+Markdown without figures, LaTeX, CSV, JSON, HTML). With ``--baseline DIR`` (another checkout of
+fusebench, e.g. ``git worktree add --detach /tmp/wt-reports-baseline main``) every report is also
+written with that code, right after this checkout's, on the same run; ``--repeats`` rounds.
+The machine's load changes during a round less than between rounds, so run and reports share one.
 
 Prints the median and minimum of each, each report's median against the run's (target: at most
 1.0), and the size of each report (target for the HTML: under 3 MB); the Markdown report's size
@@ -56,14 +56,13 @@ def fusebench(code: Path, *arguments: str) -> float:
 def size(path: Path) -> int:
     """Bytes of a report: its file, and for Markdown its figure folder beside it."""
     figures = path.with_name(path.stem + "_figures")
-    extra = sum(p.stat().st_size for p in figures.iterdir()) if figures.is_dir() else 0
-    return path.stat().st_size + extra
+    drawn = path.suffix == ".md" and figures.is_dir()
+    return path.stat().st_size + (sum(p.stat().st_size for p in figures.iterdir()) if drawn else 0)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--repeats", type=int, default=3, help="timings per report format")
-    parser.add_argument("--run-repeats", type=int, default=3, help="timed runs of the suite")
+    parser.add_argument("--repeats", type=int, default=3, help="rounds: a run and its reports")
     parser.add_argument(
         "--baseline", type=Path, help="another fusebench checkout to time the same reports with"
     )
@@ -74,19 +73,12 @@ def main() -> None:
 
     with tempfile.TemporaryDirectory(prefix="bench-reports-") as folder:
         work = Path(folder)
-        runs = []
-        for attempt in range(args.run_repeats):
-            run_dir = work / f"run-{attempt}"
-            runs.append(fusebench(PROJECT, "run", str(SUITE), "--run-dir", str(run_dir), "--quiet"))
-        run_median = statistics.median(runs)
-        print(
-            f"run  quickstart: median {run_median:.2f} s, min {min(runs):.2f} s "
-            f"({args.run_repeats} runs, {os.cpu_count()} CPUs)"
-        )
-
+        runs: list[float] = []
         times: dict[tuple[str, str], list[float]] = {}
         sizes: dict[tuple[str, str], int] = {}
         for repeat in range(args.repeats):
+            run_dir = work / f"run-{repeat}"
+            runs.append(fusebench(PROJECT, "run", str(SUITE), "--run-dir", str(run_dir), "--quiet"))
             for name, (options, written) in REPORTS.items():
                 for contender, code in contenders.items():
                     out = work / f"{contender}-{repeat}"
@@ -94,7 +86,12 @@ def main() -> None:
                     elapsed = fusebench(code, "report", str(run_dir), *given)
                     times.setdefault((contender, name), []).append(elapsed)
                     sizes[contender, name] = size(out / written)
-
+            print(f"round {repeat + 1}: run {runs[-1]:.2f} s", flush=True)
+    run_median = statistics.median(runs)
+    print(
+        f"run  quickstart: median {run_median:.2f} s, min {min(runs):.2f} s "
+        f"({args.repeats} runs, {os.cpu_count()} CPUs)"
+    )
     print(f"\n{'code':<9} {'report':<15} {'median':>8} {'min':>8} {'÷ run':>6} {'size':>10}")
     for name in REPORTS:
         for contender in contenders:

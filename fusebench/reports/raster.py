@@ -15,7 +15,7 @@ import numpy as np
 from PIL import Image
 
 PALETTE_COLOURS = 256  # the most an 8-bit PNG palette holds
-JPEG_QUALITY = 92  # high enough that no block or ringing artefact passes for a fusion artefact
+JPEG_QUALITY = 90  # high enough that no block or ringing artefact passes for a fusion artefact
 
 
 def png_bytes(image: Image.Image) -> bytes:

@@ -35,11 +35,15 @@ from .fixed_layout import (
     PAD,
     PNG_DPI,
     PanelGrid,
+    grid_shape,
+    label_overhang,
     text_size,
+    tick_labels_width,
     tick_room,
     title_height,
 )
 from .raster import jpeg_bytes, png_bytes
+from .stats import cd_groups, checked_critical_difference, sorted_ranks
 from .subjective import Fit, predict
 
 RASTERS = {"png": ".png", "jpeg": ".jpg"}  # raster format → file suffix
@@ -97,59 +101,6 @@ def bar_chart(
     """
     with matplotlib.rc_context(LITERAL_TEXT):
         return save_figure(_bar_figure(mean, std, title, directions), stem, pdf)
-
-
-def cd_groups(mean_ranks: pd.Series, critical_difference: float) -> list[tuple[str, ...]]:
-    """The groups of algorithms a critical-difference diagram joins with a line.
-
-    A group is a run of algorithms consecutive in rank order whose mean ranks differ by less than
-    ``critical_difference`` (largest minus smallest). Only maximal runs are returned — none lies
-    inside another — and only runs of at least two algorithms: an algorithm significantly
-    different from all others is in no group. Runs may overlap.
-
-    Parameters
-    ----------
-    mean_ranks : pandas.Series
-        Algorithm label → mean rank (1 = best).
-    critical_difference : float
-        Positive critical difference.
-
-    Returns
-    -------
-    list of tuple of str
-        The groups, each in rank order, ordered by their best member. Ties keep the input order.
-
-    Raises
-    ------
-    InputError
-        Empty or non-finite ranks.
-    ParameterError
-        A critical difference that is not a positive finite number.
-
-    Examples
-    --------
-    >>> ranks = pd.Series({"A": 1.0, "B": 1.5, "C": 3.0, "D": 3.2})
-    >>> cd_groups(ranks, 1.0)
-    [('A', 'B'), ('C', 'D')]
-    >>> cd_groups(ranks, 2.1)
-    [('A', 'B', 'C'), ('B', 'C', 'D')]
-    """
-    ranks = _sorted_ranks(mean_ranks)
-    cd = _checked_cd(critical_difference)
-    values = ranks.to_numpy()
-    names = [str(name) for name in ranks.index]
-    groups = []
-    previous_end = 0
-    for start, low in enumerate(values):
-        end = start
-        while end + 1 < len(values) and values[end + 1] - low < cd:
-            end += 1
-        # the last member of a run never moves left as the start moves right, so a run lies
-        # inside an earlier one exactly when it ends no later than its predecessor
-        if end > start and end > previous_end:
-            groups.append(tuple(names[start : end + 1]))
-        previous_end = end
-    return groups
 
 
 def cd_diagram(
@@ -331,12 +282,6 @@ def _figure_bytes(fig: Figure, format: str) -> bytes:
     return png_bytes(image) if format == "png" else jpeg_bytes(image)
 
 
-def _grid_shape(count: int, columns: int) -> tuple[int, int]:
-    """(rows, columns) of a grid holding ``count`` panels with at most ``columns`` per row."""
-    columns = min(columns, count)
-    return math.ceil(count / columns), columns
-
-
 def _bar_figure(
     mean: pd.DataFrame, std: pd.DataFrame, title: str, directions: Mapping[str, str] | None
 ) -> Figure:
@@ -368,7 +313,7 @@ def _bar_figure(
     palette = matplotlib.colormaps["tab10"]
     # one colour per algorithm, the same in every panel
     colours = np.array([palette(i % palette.N) for i in positions])
-    rows, columns = _grid_shape(len(mean.index), MAX_COLUMNS)
+    rows, columns = grid_shape(len(mean.index), MAX_COLUMNS)
     label_width, label_height = text_size(algorithms, TICK_SIZE)
     reach = (label_width + label_height) / math.sqrt(2)  # of a label turned by 45°
     grid = PanelGrid(
@@ -398,34 +343,12 @@ def _bar_figure(
         ax.set_xlim(-0.6, len(algorithms) - 0.4)
         panels.append(ax)
     # tick j is j + 0.6 ticks into the panel; its label reaches left by its width / √2
-    overhang = _label_overhang(algorithms, 0.6, grid.width / (len(algorithms) + 0.2))
+    overhang = label_overhang(algorithms, TICK_SIZE, 0.6, grid.width / (len(algorithms) + 0.2))
     # the tick labels of the values follow from each panel's range, known only now
-    values_width = max(_tick_labels_width(ax.yaxis) for ax in panels)
+    values_width = max(tick_labels_width(ax.yaxis) for ax in panels)
     grid = replace(grid, left=PAD + max(tick_room() + values_width, overhang))
     grid.arrange(fig, panels)
     return fig
-
-
-def _label_overhang(labels: Sequence[str], first: float, spacing: float) -> float:
-    """How far in inches x tick labels turned by 45° reach left of their panel (≤ 0: not at all).
-
-    Label ``j`` hangs from its tick ``first + j`` tick spacings (``spacing`` inches) into the
-    panel, and reaches left of it by its width / √2.
-    """
-    reaches = [
-        text_size([label], TICK_SIZE)[0] / math.sqrt(2) - (first + j) * spacing
-        for j, label in enumerate(labels)
-    ]
-    return max(reaches, default=0.0)
-
-
-def _tick_labels_width(axis) -> float:
-    """Width in inches of the widest major tick label ``axis`` will draw."""
-    low, high = sorted(axis.get_view_interval())
-    slack = 1e-9 * (high - low)
-    ticks = [tick for tick in axis.get_major_locator()() if low - slack <= tick <= high + slack]
-    size = matplotlib.rcParams[f"{axis.axis_name}tick.labelsize"]
-    return text_size(axis.get_major_formatter().format_ticks(ticks), size)[0]
 
 
 def _bar_panel(
@@ -482,29 +405,10 @@ def _bar_panel(
     ax.axhline(0.0, color="black", linewidth=0.6)
 
 
-def _sorted_ranks(mean_ranks: pd.Series) -> pd.Series:
-    """The mean ranks as floats, best first (stable for ties); refuses empty or non-finite ones."""
-    ranks = pd.Series(mean_ranks, dtype=float)
-    if ranks.empty:
-        raise InputError("no mean ranks given")
-    if not np.isfinite(ranks.to_numpy()).all():
-        bad = [str(name) for name, value in ranks.items() if not np.isfinite(value)]
-        raise InputError(f"mean ranks must be finite; not so for {', '.join(bad)}")
-    return ranks.sort_values(kind="stable")
-
-
-def _checked_cd(critical_difference: float) -> float:
-    """The critical difference as a float; refuses non-positive or non-finite values."""
-    cd = float(critical_difference)
-    if not (math.isfinite(cd) and cd > 0):
-        raise ParameterError(f"critical difference must be a positive number, not {cd}")
-    return cd
-
-
 def _cd_figure(mean_ranks: pd.Series, critical_difference: float, title: str) -> Figure:
     """The figure of :func:`cd_diagram`, in data units: ranks along x, the rank axis at y = 0."""
-    ranks = _sorted_ranks(mean_ranks)
-    cd = _checked_cd(critical_difference)
+    ranks = sorted_ranks(mean_ranks)
+    cd = checked_critical_difference(critical_difference)
     count = len(ranks)
     if count < 2:
         raise InputError("a critical-difference diagram needs at least two algorithms")
@@ -538,6 +442,7 @@ def _cd_figure(mean_ranks: pd.Series, critical_difference: float, title: str) ->
     ax.set_xlim(left, right)
     ax.set_ylim(bottom, top)
     line = {"color": "black", "linewidth": 1, "clip_on": False}
+    label = {"va": "center", "fontsize": CD_TEXT_SIZE}
 
     ax.plot([1, count], [0, 0], **line)
     for tick in range(1, count + 1):
@@ -568,15 +473,11 @@ def _cd_figure(mean_ranks: pd.Series, critical_difference: float, title: str) ->
     for j, (name, value) in enumerate(zip(names[:half], values[:half])):
         y = first_row - row * j
         ax.plot([value, value, left], [0, y, y], **line)
-        ax.text(
-            left - 0.05, y, f"{name} ({value:.2f})", ha="right", va="center", fontsize=CD_TEXT_SIZE
-        )
+        ax.text(left - 0.05, y, f"{name} ({value:.2f})", ha="right", **label)
     for j, (name, value) in enumerate(zip(names[half:][::-1], values[half:][::-1])):
         y = first_row - row * j
         ax.plot([value, value, right], [0, y, y], **line)
-        ax.text(
-            right + 0.05, y, f"({value:.2f}) {name}", ha="left", va="center", fontsize=CD_TEXT_SIZE
-        )
+        ax.text(right + 0.05, y, f"({value:.2f}) {name}", ha="left", **label)
     ax.plot(values, np.zeros(count), "o", color="black", markersize=3, clip_on=False)
     return fig
 
@@ -627,11 +528,11 @@ def _heatmap_figure(tau: pd.DataFrame, title: str) -> Figure:
     )
     ax.set_yticks(range(count), labels=[str(r) for r in tau.index], fontsize=TICK_SIZE)
     bar = fig.colorbar(image, cax=fig.add_axes(grid.beside(0, COLOUR_BAR)))
-    overhang = _label_overhang(metrics, 0.5, grid.width / count)
+    overhang = label_overhang(metrics, TICK_SIZE, 0.5, grid.width / count)
     grid = replace(
         grid,
         left=PAD + max(tick_room() + text_size(tau.index.astype(str), TICK_SIZE)[0], overhang),
-        right=sum(COLOUR_BAR[:2]) + tick_room() + _tick_labels_width(bar.ax.yaxis) + PAD,
+        right=sum(COLOUR_BAR[:2]) + tick_room() + tick_labels_width(bar.ax.yaxis) + PAD,
     )
     grid.arrange(fig, [ax])
     bar.ax.set_position(grid.beside(0, COLOUR_BAR))
@@ -663,7 +564,7 @@ def _image_grid_figure(
                 f"image {label!r} has shape {image.shape}; expected (H, W) grey or (H, W, 3) RGB"
             )
 
-    rows, columns = _grid_shape(len(images), columns)
+    rows, columns = grid_shape(len(images), columns)
     aspect = max(image.shape[0] / image.shape[1] for _, image in images)
     # a label wider than its image takes room from both sides of the cell
     overhang = (text_size([label for label, _ in images], IMAGE_TITLE_SIZE)[0] - IMAGE_CELL) / 2
@@ -709,7 +610,7 @@ def _surface_figure(images: Sequence[tuple[str, np.ndarray]], title: str, max_si
     high = max(float(np.nanmax(image)) for _, image in images)
     if high <= low:
         high = low + 1.0
-    rows, columns = _grid_shape(len(images), MAX_COLUMNS)
+    rows, columns = grid_shape(len(images), MAX_COLUMNS)
     # a 3-D axes draws its ticks and labels inside its box, short of the edges
     grid = PanelGrid(
         rows,

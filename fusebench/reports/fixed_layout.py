@@ -10,6 +10,7 @@ a long label makes the figure larger rather than the panels smaller.
 from __future__ import annotations
 
 import functools
+import math
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 
@@ -71,6 +72,34 @@ def tick_room() -> float:
     """Inches between an axis and its tick labels: the tick and the label's pad (rcParams)."""
     ticks = matplotlib.rcParams
     return (ticks["xtick.major.size"] + ticks["xtick.major.pad"]) / POINTS
+
+
+def grid_shape(count: int, columns: int) -> tuple[int, int]:
+    """(rows, columns) of a grid holding ``count`` panels with at most ``columns`` per row."""
+    columns = min(columns, count)
+    return math.ceil(count / columns), columns
+
+
+def label_overhang(labels: Sequence[str], size: float, first: float, spacing: float) -> float:
+    """How far in inches x tick labels turned by 45° reach left of their panel (≤ 0: not at all).
+
+    Label ``j`` (``size`` points) hangs from its tick ``first + j`` tick spacings (``spacing``
+    inches) into the panel, and reaches left of it by its width / √2.
+    """
+    reaches = [
+        text_size([label], size)[0] / math.sqrt(2) - (first + j) * spacing
+        for j, label in enumerate(labels)
+    ]
+    return max(reaches, default=0.0)
+
+
+def tick_labels_width(axis) -> float:
+    """Width in inches of the widest major tick label ``axis`` will draw."""
+    low, high = sorted(axis.get_view_interval())
+    slack = 1e-9 * (high - low)
+    ticks = [tick for tick in axis.get_major_locator()() if low - slack <= tick <= high + slack]
+    size = matplotlib.rcParams[f"{axis.axis_name}tick.labelsize"]
+    return text_size(axis.get_major_formatter().format_ticks(ticks), size)[0]
 
 
 @dataclass(frozen=True)

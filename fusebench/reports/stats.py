@@ -1,8 +1,9 @@
 """Summary statistics of one dataset's results (docs/reports.md).
 
 Mean ± std per (metric, algorithm), mean ranks, win counts, the Friedman test with the Nemenyi
-critical difference, each metric's spread across algorithms (the thesis' "discrimination") and
-the agreement between the algorithm rankings the metrics induce.
+critical difference and the groups of algorithms it does not tell apart (:func:`cd_groups`, drawn
+by the critical-difference diagram), each metric's spread across algorithms (the thesis'
+"discrimination") and the agreement between the algorithm rankings the metrics induce.
 
 Metrics are labelled and oriented as in :mod:`.tables` (``metric_label``, ``metric_direction``);
 algorithms and metrics keep their order of first appearance in the results.
@@ -19,6 +20,7 @@ import pandas as pd
 from numpy.typing import ArrayLike
 from scipy import stats
 
+from ..errors import InputError, ParameterError
 from .tables import (
     MetricRecords,
     badness,
@@ -345,3 +347,75 @@ def kendall_tau_matrix(rows: ArrayLike) -> np.ndarray:
         tau = concordant_minus_discordant / np.sqrt(untied) / np.sqrt(untied.T)
     tau[(shared < 2) | (untied == 0) | (untied.T == 0)] = np.nan
     return np.clip(tau, -1.0, 1.0)
+
+
+def cd_groups(mean_ranks: pd.Series, critical_difference: float) -> list[tuple[str, ...]]:
+    """The groups of algorithms a critical-difference diagram joins with a line.
+
+    A group is a run of algorithms consecutive in rank order whose mean ranks differ by less than
+    ``critical_difference`` (largest minus smallest). Only maximal runs are returned — none lies
+    inside another — and only runs of at least two algorithms: an algorithm significantly
+    different from all others is in no group. Runs may overlap.
+
+    Parameters
+    ----------
+    mean_ranks : pandas.Series
+        Algorithm label → mean rank (1 = best).
+    critical_difference : float
+        Positive critical difference.
+
+    Returns
+    -------
+    list of tuple of str
+        The groups, each in rank order, ordered by their best member. Ties keep the input order.
+
+    Raises
+    ------
+    InputError
+        Empty or non-finite ranks.
+    ParameterError
+        A critical difference that is not a positive finite number.
+
+    Examples
+    --------
+    >>> ranks = pd.Series({"A": 1.0, "B": 1.5, "C": 3.0, "D": 3.2})
+    >>> cd_groups(ranks, 1.0)
+    [('A', 'B'), ('C', 'D')]
+    >>> cd_groups(ranks, 2.1)
+    [('A', 'B', 'C'), ('B', 'C', 'D')]
+    """
+    ranks = sorted_ranks(mean_ranks)
+    cd = checked_critical_difference(critical_difference)
+    values = ranks.to_numpy()
+    names = [str(name) for name in ranks.index]
+    groups = []
+    previous_end = 0
+    for start, low in enumerate(values):
+        end = start
+        while end + 1 < len(values) and values[end + 1] - low < cd:
+            end += 1
+        # the last member of a run never moves left as the start moves right, so a run lies
+        # inside an earlier one exactly when it ends no later than its predecessor
+        if end > start and end > previous_end:
+            groups.append(tuple(names[start : end + 1]))
+        previous_end = end
+    return groups
+
+
+def sorted_ranks(mean_ranks: pd.Series) -> pd.Series:
+    """The mean ranks as floats, best first (stable for ties); refuses empty or non-finite ones."""
+    ranks = pd.Series(mean_ranks, dtype=float)
+    if ranks.empty:
+        raise InputError("no mean ranks given")
+    if not np.isfinite(ranks.to_numpy()).all():
+        bad = [str(name) for name, value in ranks.items() if not np.isfinite(value)]
+        raise InputError(f"mean ranks must be finite; not so for {', '.join(bad)}")
+    return ranks.sort_values(kind="stable")
+
+
+def checked_critical_difference(critical_difference: float) -> float:
+    """The critical difference as a float; refuses non-positive or non-finite values."""
+    cd = float(critical_difference)
+    if not (math.isfinite(cd) and cd > 0):
+        raise ParameterError(f"critical difference must be a positive number, not {cd}")
+    return cd

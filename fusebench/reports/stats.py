@@ -1,8 +1,9 @@
 """Summary statistics of one dataset's results (docs/reports.md).
 
 Mean ± std per (metric, algorithm), mean ranks, win counts, the Friedman test with the Nemenyi
-critical difference, each metric's spread across algorithms (the thesis' "discrimination") and
-the agreement between the algorithm rankings the metrics induce.
+critical difference and the groups of algorithms it does not tell apart (:func:`cd_groups`, drawn
+by the critical-difference diagram), each metric's spread across algorithms (the thesis'
+"discrimination") and the agreement between the algorithm rankings the metrics induce.
 
 Metrics are labelled and oriented as in :mod:`.tables` (``metric_label``, ``metric_direction``);
 algorithms and metrics keep their order of first appearance in the results.
@@ -10,6 +11,7 @@ algorithms and metrics keep their order of first appearance in the results.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass
 
@@ -18,7 +20,16 @@ import pandas as pd
 from numpy.typing import ArrayLike
 from scipy import stats
 
-from .tables import MetricRecords, badness, best_marks, label_metrics, mean_ranks, mean_table
+from ..errors import InputError, ParameterError
+from .tables import (
+    MetricRecords,
+    badness,
+    best_marks,
+    block_ranks,
+    label_metrics,
+    mean_ranks,
+    mean_table,
+)
 
 
 @dataclass(frozen=True)
@@ -124,8 +135,18 @@ def nemenyi_critical_difference(treatments: int, blocks: int, alpha: float = 0.0
     """
     if treatments < 2 or blocks < 1:
         raise ValueError(f"need at least 2 treatments and 1 block, got {treatments} and {blocks}")
-    q_alpha = stats.studentized_range.ppf(1 - alpha, treatments, np.inf) / math.sqrt(2)
+    q_alpha = _studentized_range_quantile(1 - alpha, treatments) / math.sqrt(2)
     return float(q_alpha * math.sqrt(treatments * (treatments + 1) / (6 * blocks)))
+
+
+@functools.lru_cache(maxsize=64)
+def _studentized_range_quantile(level: float, treatments: int) -> float:
+    """The studentized range quantile ``q(level; treatments, inf)``.
+
+    Kept: scipy integrates anew for each call (about 20 ms), and a report asks for the same
+    ``treatments`` once per test of a dataset.
+    """
+    return float(stats.studentized_range.ppf(level, treatments, np.inf))
 
 
 def friedman_test(values: ArrayLike, alpha: float = 0.05) -> Friedman | None:
@@ -235,10 +256,14 @@ def summarise(
         .unstack("algorithm")
         .reindex(index=metrics, columns=algorithms)
     )
-    ranks = pd.DataFrame(
-        [mean_ranks(group, directions) for _, group in rows.groupby("metric", sort=False)],
-        index=metrics,
-    ).reindex(columns=algorithms)
+    # a block is one sample and metric: the mean over a metric's blocks is its mean rank
+    ranks = (
+        block_ranks(rows, directions)
+        .groupby([rows["metric"], rows["algorithm"]], sort=False)
+        .mean()
+        .unstack("algorithm")
+        .reindex(index=metrics, columns=algorithms)
+    )
     # best_marks on one sample's values marks its winners exactly as the tables mark the best
     wins = sum(
         best_marks(mean_table(group), directions)
@@ -270,11 +295,7 @@ def summarise(
             for label in metrics
         },
         spread=means.where(np.isfinite(means)).std(axis=1, ddof=0, skipna=False),
-        agreement=pd.DataFrame(
-            [[_kendall_tau(goodness.loc[a], goodness.loc[b]) for b in metrics] for a in metrics],
-            index=metrics,
-            columns=metrics,
-        ),
+        agreement=pd.DataFrame(kendall_tau_matrix(goodness), index=metrics, columns=metrics),
     )
 
 
@@ -286,9 +307,115 @@ def _labelled(
     return rows.assign(value=rows["value"].astype(float).where(rows["status"] == "ok")), directions
 
 
-def _kendall_tau(x: pd.Series, y: pd.Series) -> float:
-    """Kendall's tau-b over the entries defined in both; NaN with fewer than 2 of them."""
-    both = x.notna() & y.notna()
-    if both.sum() < 2:
-        return math.nan  # scipy would warn about the small sample and return NaN anyway
-    return float(stats.kendalltau(x[both], y[both]).statistic)
+def kendall_tau_matrix(rows: ArrayLike) -> np.ndarray:
+    """Kendall's tau-b between every two rows, over the columns where both are defined.
+
+    As :func:`scipy.stats.kendalltau` on each pair of rows with their NaN columns left out, to
+    the last bit (the same integer counts, the same division), in one pass over all pairs: for
+    19 metrics scipy's 361 calls took most of a report's statistics.
+
+    Parameters
+    ----------
+    rows : array_like
+        m × k: a row per metric, a column per algorithm; NaN where undefined, ±inf allowed.
+
+    Returns
+    -------
+    numpy.ndarray
+        m × m; NaN where two rows share fewer than 2 defined columns, or where one of them is
+        constant over those columns (no order).
+
+    Examples
+    --------
+    >>> kendall_tau_matrix([[1.0, 2.0, 3.0], [3.0, 2.0, 1.0], [1.0, 1.0, np.nan]]).round(3)
+    array([[ 1., -1., nan],
+           [-1.,  1., nan],
+           [nan, nan, nan]])
+    """
+    values = np.asarray(rows, dtype=float)
+    defined = ~np.isnan(values)
+    # order[a, i, j]: +1, 0 or -1 as row a has column i above, tied with or below column j, and
+    # 0 where either is NaN (no comparison holds), so a product of two rows counts shared pairs
+    x, y = values[:, :, None], values[:, None, :]
+    order = (x > y).astype(np.int64) - (x < y)
+    pair = defined[:, :, None] & defined[:, None, :]
+    # every (i, j) pair appears twice, as (i, j) and (j, i), with the same products: halved
+    concordant_minus_discordant = np.einsum("aij,bij->ab", order, order) // 2
+    untied = np.einsum("aij,bij->ab", order * order, pair.astype(np.int64)) // 2
+    shared = defined.astype(np.int64) @ defined.T.astype(np.int64)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        tau = concordant_minus_discordant / np.sqrt(untied) / np.sqrt(untied.T)
+    tau[(shared < 2) | (untied == 0) | (untied.T == 0)] = np.nan
+    return np.clip(tau, -1.0, 1.0)
+
+
+def cd_groups(mean_ranks: pd.Series, critical_difference: float) -> list[tuple[str, ...]]:
+    """The groups of algorithms a critical-difference diagram joins with a line.
+
+    A group is a run of algorithms consecutive in rank order whose mean ranks differ by less than
+    ``critical_difference`` (largest minus smallest). Only maximal runs are returned — none lies
+    inside another — and only runs of at least two algorithms: an algorithm significantly
+    different from all others is in no group. Runs may overlap.
+
+    Parameters
+    ----------
+    mean_ranks : pandas.Series
+        Algorithm label → mean rank (1 = best).
+    critical_difference : float
+        Positive critical difference.
+
+    Returns
+    -------
+    list of tuple of str
+        The groups, each in rank order, ordered by their best member. Ties keep the input order.
+
+    Raises
+    ------
+    InputError
+        Empty or non-finite ranks.
+    ParameterError
+        A critical difference that is not a positive finite number.
+
+    Examples
+    --------
+    >>> ranks = pd.Series({"A": 1.0, "B": 1.5, "C": 3.0, "D": 3.2})
+    >>> cd_groups(ranks, 1.0)
+    [('A', 'B'), ('C', 'D')]
+    >>> cd_groups(ranks, 2.1)
+    [('A', 'B', 'C'), ('B', 'C', 'D')]
+    """
+    ranks = sorted_ranks(mean_ranks)
+    cd = checked_critical_difference(critical_difference)
+    values = ranks.to_numpy()
+    names = [str(name) for name in ranks.index]
+    groups = []
+    previous_end = 0
+    for start, low in enumerate(values):
+        end = start
+        while end + 1 < len(values) and values[end + 1] - low < cd:
+            end += 1
+        # the last member of a run never moves left as the start moves right, so a run lies
+        # inside an earlier one exactly when it ends no later than its predecessor
+        if end > start and end > previous_end:
+            groups.append(tuple(names[start : end + 1]))
+        previous_end = end
+    return groups
+
+
+def sorted_ranks(mean_ranks: pd.Series) -> pd.Series:
+    """The mean ranks as floats, best first (stable for ties); refuses empty or non-finite ones."""
+    ranks = pd.Series(mean_ranks, dtype=float)
+    if ranks.empty:
+        raise InputError("no mean ranks given")
+    if not np.isfinite(ranks.to_numpy()).all():
+        bad = [str(name) for name, value in ranks.items() if not np.isfinite(value)]
+        raise InputError(f"mean ranks must be finite; not so for {', '.join(bad)}")
+    return ranks.sort_values(kind="stable")
+
+
+def checked_critical_difference(critical_difference: float) -> float:
+    """The critical difference as a float; refuses non-positive or non-finite values."""
+    cd = float(critical_difference)
+    if not (math.isfinite(cd) and cd > 0):
+        raise ParameterError(f"critical difference must be a positive number, not {cd}")
+    return cd

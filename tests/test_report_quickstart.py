@@ -13,6 +13,7 @@ from PIL import Image
 
 from fusebench.cli import main
 from fusebench.reports import build_report, figures
+from fusebench.reports import report as report_module
 
 pytestmark = pytest.mark.slow  # a whole run of the quickstart suite
 
@@ -40,7 +41,8 @@ def quickstart(tmp_path_factory):
 
 @pytest.fixture
 def counted(monkeypatch):
-    """Counts of figures built, per builder, and of draws, per figure."""
+    """Counts of figures built, per builder, and of draws, per figure (drawn in this process)."""
+    monkeypatch.setattr(report_module, "FIGURE_PROCESSES", 1)
     built, drawn = collections.Counter(), collections.Counter()
     for name in BUILT:
         build = getattr(figures, name)
@@ -108,3 +110,20 @@ def test_html_has_every_figure_compact_at_the_resolution_set(quickstart, tmp_pat
                 assert image.mode in ("L", "P")  # grey or a palette, never 24-bit RGB
             if alt == f"mean scores ± std, {bars.dataset}":
                 assert image.size == pytest.approx(tuple(bar_inches * figures.PNG_DPI), abs=1)
+
+
+def test_figures_drawn_in_parallel_are_those_drawn_one_by_one(quickstart, tmp_path, monkeypatch):
+    """The forked processes that draw the figures write exactly what one process would."""
+    written = {}
+    for processes in (1, 2):
+        monkeypatch.setattr(report_module, "FIGURE_PROCESSES", processes)
+        folder = tmp_path / str(processes)
+        assert main(["report", str(quickstart), "-f", "html", "-o", str(folder / "r.html")]) == 0
+        assert main(["report", str(quickstart), "-o", str(folder / "r.md")]) == 0
+        figures_folder = folder / "r_figures"
+        written[processes] = {
+            "html": (folder / "r.html").read_bytes(),
+            **{path.name: path.read_bytes() for path in figures_folder.glob("*.png")},
+        }
+    assert sorted(written[2]) == sorted(written[1]) and len(written[1]) == 1 + len(SAMPLES) * 3 + 5
+    assert written[2] == written[1]

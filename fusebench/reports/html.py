@@ -23,7 +23,7 @@ from ..bench.identity import identity_text
 from ..images import write_bytes
 from .detection import SCORE_COLUMNS
 from .render import number_cells
-from .report import GRID_SAMPLES, MISSING, DatasetReport, Report, dataset_figures
+from .report import GRID_SAMPLES, MISSING, DatasetReport, Figure, Report, report_figures
 from .stats import Friedman, Summary
 from .tables import MEAN_RANK_LABEL, SIGNIFICANT_DIGITS, DatasetTable, MetricRecords, label_metrics
 
@@ -145,8 +145,10 @@ def html_document(report: Report, digits: int | None = SIGNIFICANT_DIGITS) -> st
         f"fusebench report: {report.run.get('suite_name') or 'run'} (run {report.run['run_id']})"
     )
     with tempfile.TemporaryDirectory(prefix="fusebench-html-") as folder:
+        # the image grids are JPEG: as PNG the fused images of a run would make up most of the page
+        figures = report_figures(report, Path(folder), pdf=False, grid_raster="jpeg")
         sections = [
-            _dataset_section(report, index, dataset, keys, digits, Path(folder))
+            _dataset_section(report, index, dataset, keys, digits, figures[index])
             for index, dataset in enumerate(report.datasets)
         ]
     body = [
@@ -295,7 +297,7 @@ def _dataset_section(
     dataset: DatasetReport,
     keys: Mapping[str, str],
     digits: int | None,
-    folder: Path,
+    figures: Sequence[Figure],
 ) -> str:
     name, summary, table = dataset.dataset, dataset.summary, dataset.table
     run = str(report.run["run_id"])
@@ -358,7 +360,7 @@ def _dataset_section(
         _spread_table(summary, trace, digits),
         _agreement_table(summary, trace, keys, digits),
         _detection_tables(dataset, trace, digits),
-        _figures(report, index, dataset, folder),
+        _figures(dataset, figures),
         _sample_tables(run, dataset, keys, digits),
         "</section>",
     ]
@@ -602,12 +604,8 @@ def _agreement_table(
     )
 
 
-def _figures(report: Report, index: int, dataset: DatasetReport, folder: Path) -> str:
-    """The dataset's figures, drawn into ``folder`` and embedded as data URIs.
-
-    The image grids are JPEG: as PNG the fused images of a run would make up most of the page.
-    """
-    figures = dataset_figures(report, index, dataset, folder, pdf=False, grid_raster="jpeg")
+def _figures(dataset: DatasetReport, figures: Sequence[Figure]) -> str:
+    """The dataset's drawn figures, embedded as data URIs."""
     pieces = [
         "<h3>Figures</h3>",
         *(embedded_figure(caption, paths) for kind, caption, paths in figures if kind == "plot"),

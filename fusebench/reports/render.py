@@ -17,7 +17,7 @@ import pandas as pd
 
 from ..bench.identity import identity_line
 from .detection import SCORE_COLUMNS
-from .report import GRID_SAMPLES, MISSING, DatasetReport, Report, dataset_figures
+from .report import GRID_SAMPLES, MISSING, DatasetReport, Figure, Report, report_figures
 from .tables import MEAN_RANK_LABEL, DatasetTable, format_row
 
 MARKDOWN_SPECIAL = str.maketrans({c: "\\" + c for c in "\\`*_[]<>|#"})
@@ -96,8 +96,13 @@ def render_markdown(
         ),
         "",
     ]
-    for dataset in report.datasets:
-        lines += _markdown_dataset(report, dataset, digits, figures_dir, link_base)
+    figures = (
+        report_figures(report, figures_dir)
+        if figures_dir is not None
+        else [None] * len(report.datasets)
+    )
+    for dataset, dataset_figures in zip(report.datasets, figures):
+        lines += _markdown_dataset(dataset, digits, dataset_figures, link_base)
     failures = report.failures
     if not failures.empty:
         lines += [
@@ -123,10 +128,9 @@ def render_markdown(
 
 
 def _markdown_dataset(
-    report: Report,
     dataset: DatasetReport,
     digits: int | None,
-    figures_dir: Path | None,
+    figures: Sequence[Figure] | None,
     link_base: Path | None,
 ) -> list[str]:
     table, summary = dataset.table, dataset.summary
@@ -208,8 +212,8 @@ def _markdown_dataset(
             detection_markdown(*dataset.detection, digits),
             "",
         ]
-    if figures_dir is not None:
-        lines += _markdown_figures(report, dataset, figures_dir, link_base)
+    if figures is not None:
+        lines += _markdown_figures(dataset, figures, link_base)
     lines += ["### Per sample", ""]
     for sample, sample_table in dataset.samples:
         lines += [
@@ -292,11 +296,10 @@ def markdown_table(
 
 
 def _markdown_figures(
-    report: Report, dataset: DatasetReport, figures_dir: Path, link_base: Path | None
+    dataset: DatasetReport, figures: Sequence[Figure], link_base: Path | None
 ) -> list[str]:
-    index = report.datasets.index(dataset)
     lines = ["### Figures", ""]
-    for _, caption, paths in dataset_figures(report, index, dataset, figures_dir):
+    for _, caption, paths in figures:
         target = paths[0].relative_to(link_base) if link_base is not None else paths[0]
         lines += [f"![{escape_markdown(caption)}]({target.as_posix()})", ""]
     if len(dataset.samples) > GRID_SAMPLES:

@@ -3,9 +3,13 @@
 from __future__ import annotations
 
 import json
+import multiprocessing
+import os
 import warnings
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
+from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any
 
@@ -230,6 +234,12 @@ def _dataset_samples(run_dir: Path, dataset: str) -> dict:
     return {s.id: s for s in samples}
 
 
+# at most this many processes draw a report's figures (None: one per CPU)
+FIGURE_PROCESSES: int | None = None
+# (kind, caption, paths) of a drawn figure: dataset_figures
+Figure = tuple[str, str, list[Path]]
+
+
 def dataset_figures(
     report: Report,
     index: int,
@@ -237,8 +247,62 @@ def dataset_figures(
     folder: Path,
     pdf: bool = True,
     grid_raster: str = "png",
-) -> list[tuple[str, str, list[Path]]]:
+) -> list[Figure]:
     """(kind, caption, paths) of a dataset's figures, drawn into ``folder``.
+
+    :func:`report_figures` draws those of every dataset at once, in parallel.
+    """
+    return [
+        (kind, caption, draw())
+        for kind, caption, draw in _figure_jobs(report, index, dataset, folder, pdf, grid_raster)
+    ]
+
+
+def report_figures(
+    report: Report, folder: Path, pdf: bool = True, grid_raster: str = "png"
+) -> list[list[Figure]]:
+    """:func:`dataset_figures` of every dataset of the report, in the report's order.
+
+    Matplotlib draws on one core, and the bar charts of a run with many metrics take seconds
+    each, so the figures are drawn by up to one forked process per CPU (where the platform
+    forks; else, or with one CPU, one after the other). Each figure writes its own files.
+    """
+    jobs = [
+        _figure_jobs(report, index, dataset, folder, pdf, grid_raster)
+        for index, dataset in enumerate(report.datasets)
+    ]
+    drawn = iter(_draw_all([draw for dataset_jobs in jobs for _, _, draw in dataset_jobs]))
+    return [
+        [(kind, caption, next(drawn)) for kind, caption, _ in dataset_jobs] for dataset_jobs in jobs
+    ]
+
+
+def _draw_all(draws: Sequence[Callable[[], list[Path]]]) -> list[list[Path]]:
+    """Every ``draw()``, in order: in forked processes where that pays (:func:`report_figures`)."""
+    cpus = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else os.cpu_count()
+    processes = min(len(draws), FIGURE_PROCESSES or cpus or 1)
+    if processes < 2 or "fork" not in multiprocessing.get_all_start_methods():
+        return [draw() for draw in draws]
+    # fork: the children have matplotlib and the report's data already; a new interpreter would
+    # spend seconds importing them
+    context = multiprocessing.get_context("fork")
+    with ProcessPoolExecutor(processes, mp_context=context) as pool:
+        return list(pool.map(_call, draws))
+
+
+def _call(draw: Callable[[], list[Path]]) -> list[Path]:
+    return draw()
+
+
+def _figure_jobs(
+    report: Report,
+    index: int,
+    dataset: DatasetReport,
+    folder: Path,
+    pdf: bool,
+    grid_raster: str,
+) -> list[tuple[str, str, Callable[[], list[Path]]]]:
+    """(kind, caption, draw) of a dataset's figures: ``draw()`` writes one into ``folder``.
 
     Kinds: ``"plot"`` (bar chart, CD diagram when the Friedman test applies, agreement heat map)
     and ``"images"`` (a grid of sources and fused images for each of the first
@@ -253,7 +317,8 @@ def dataset_figures(
         (
             "plot",
             f"mean scores ± std, {name}",
-            bar_chart(
+            partial(
+                bar_chart,
                 summary.mean,
                 summary.std,
                 stem.with_name(f"{stem.name}-means"),
@@ -268,7 +333,8 @@ def dataset_figures(
             (
                 "plot",
                 f"critical-difference diagram (Nemenyi, α = {summary.friedman.alpha:g}), {name}",
-                cd_diagram(
+                partial(
+                    cd_diagram,
                     summary.mean_ranks,
                     summary.friedman.critical_difference,
                     stem.with_name(f"{stem.name}-cd"),
@@ -281,8 +347,12 @@ def dataset_figures(
         (
             "plot",
             f"agreement between metrics (Kendall's τ), {name}",
-            agreement_heatmap(
-                summary.agreement, stem.with_name(f"{stem.name}-agreement"), title=name, pdf=pdf
+            partial(
+                agreement_heatmap,
+                summary.agreement,
+                stem.with_name(f"{stem.name}-agreement"),
+                title=name,
+                pdf=pdf,
             ),
         )
     )
@@ -295,7 +365,8 @@ def dataset_figures(
             (
                 "images",
                 f"sources and fused images, {name} / {sample}",
-                image_grid(
+                partial(
+                    image_grid,
                     images,
                     sample_stem,
                     data_range=data_range,
@@ -311,7 +382,8 @@ def dataset_figures(
                 (
                     "images",
                     f"surface views, {name} / {sample}",
-                    surface_views(
+                    partial(
+                        surface_views,
                         grey,
                         sample_stem.with_name(sample_stem.name + "-surfaces"),
                         title=f"{name} / {sample}",

@@ -42,7 +42,7 @@ PRELOADED = ("fusebench.algorithms", "fusebench.metrics", "fusebench.datasets")
 
 def _worker_main(connection: Connection) -> None:
     """A local worker: run the chunks it receives until told to stop or the driver is gone."""
-    threading.Thread(target=_exit_with_the_driver, daemon=True).start()
+    exit_with_the_parent()
     try:
         while True:
             chunk = connection.recv()
@@ -54,16 +54,22 @@ def _worker_main(connection: Connection) -> None:
         return  # the driver stopped or was killed
 
 
-def _exit_with_the_driver() -> None:
-    """End this worker as soon as the driver is gone, even in the middle of a (hung) task.
+def exit_with_the_parent() -> None:
+    """End this child process as soon as its parent is gone, even in the middle of a task.
 
-    The sentinel multiprocessing hands a child is a pipe whose other end only the driver holds:
-    it becomes readable when the driver exits or is killed.
+    A daemon thread waits on the sentinel multiprocessing hands a child, a pipe whose other end
+    only the parent (and children forked after this one, which end the same way) holds: it
+    becomes readable when the parent exits or is killed. Without it a child of a killed parent
+    would wait for work forever.
     """
     parent = multiprocessing.parent_process()
-    if parent is not None:
-        wait([parent.sentinel])
-        os._exit(1)
+
+    def wait_for_the_parent() -> None:
+        if parent is not None:
+            wait([parent.sentinel])
+            os._exit(1)
+
+    threading.Thread(target=wait_for_the_parent, daemon=True).start()
 
 
 class _Worker:

@@ -16,6 +16,7 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..bench.schedulers import exit_with_the_parent
 from ..bench.selection import accepted_samples
 from ..bench.store import ResultStore
 from ..errors import FuseBenchError
@@ -286,7 +287,10 @@ def _draw_all(draws: Sequence[Callable[[], list[Path]]]) -> list[list[Path]]:
     # fork: the children have matplotlib and the report's data already; a new interpreter would
     # spend seconds importing them
     context = multiprocessing.get_context("fork")
-    with ProcessPoolExecutor(processes, mp_context=context) as pool:
+    # a drawing process ends with the report's (killed, say) instead of waiting for work forever
+    with ProcessPoolExecutor(
+        processes, mp_context=context, initializer=exit_with_the_parent
+    ) as pool:
         return list(pool.map(_call, draws))
 
 

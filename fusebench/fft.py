@@ -89,7 +89,14 @@ class _SciPy:
 
 
 class _Ducc0:
-    """ducc0.fft: ``inorm=2`` divides an inverse by N, as SciPy's."""
+    """ducc0.fft: ``inorm=2`` divides an inverse by N, as SciPy's.
+
+    One thread per transform, whatever ``workers`` says: ducc0 (like FFTW) splits a transform
+    differently for each thread count, and the last bits of the result follow the split
+    (r2c of a 512 × 512 image: 4e-12 between one and two threads). SciPy's threads take whole
+    1-D transforms, so its results do not depend on them; with one thread neither do these, and
+    phase congruency still spreads its orientations over threads.
+    """
 
     name = "ducc0"
 
@@ -99,7 +106,7 @@ class _Ducc0:
         self.fft = ducc0.fft
 
     def rfft2(self, x: np.ndarray, s: Sequence[int] | None, workers: int) -> np.ndarray:
-        return self.fft.r2c(_fitted(_real(x), s), axes=(-2, -1), nthreads=workers)
+        return self.fft.r2c(_fitted(_real(x), s), axes=(-2, -1), nthreads=1)
 
     def irfft2(
         self, x: np.ndarray, s: Sequence[int], workers: int, overwrite_x: bool
@@ -111,18 +118,21 @@ class _Ducc0:
             forward=False,
             inorm=2,
             allow_overwriting_input=overwrite_x,
-            nthreads=workers,
+            nthreads=1,
         )
 
     def dctn(self, x: np.ndarray, workers: int) -> np.ndarray:
-        return self.fft.dct(_real(x), type=2, inorm=1, nthreads=workers)  # inorm=1: orthonormal
+        return self.fft.dct(_real(x), type=2, inorm=1, nthreads=1)  # inorm=1: orthonormal
 
     def next_fast_len(self, n: int, real: bool) -> int:
         return int(self.fft.good_size(n, real))
 
 
 class _PyFFTW:
-    """pyFFTW's FFTW objects, planned once per problem (see the module notes)."""
+    """pyFFTW's FFTW objects, planned once per problem (see the module notes).
+
+    One thread per transform, as :class:`_Ducc0` and for the same reason.
+    """
 
     name = "pyfftw"
     effort = "FFTW_MEASURE"
@@ -135,7 +145,7 @@ class _PyFFTW:
     def rfft2(self, x: np.ndarray, s: Sequence[int] | None, workers: int) -> np.ndarray:
         x = _fitted(_real(x), s)
         out = self._empty((*x.shape[:-1], x.shape[-1] // 2 + 1), _complex_type(x.dtype))
-        return self._execute(x, out, (-2, -1), "FFTW_FORWARD", workers)
+        return self._execute(x, out, (-2, -1), "FFTW_FORWARD")
 
     def irfft2(
         self, x: np.ndarray, s: Sequence[int], workers: int, overwrite_x: bool
@@ -145,13 +155,13 @@ class _PyFFTW:
             # FFTW's complex-to-real transforms overwrite their input
             half_plane = np.array(half_plane)
         out = self._empty((*half_plane.shape[:-1], s[1]), half_plane.real.dtype)
-        return self._execute(half_plane, out, (-2, -1), "FFTW_BACKWARD", workers)
+        return self._execute(half_plane, out, (-2, -1), "FFTW_BACKWARD")
 
     def dctn(self, x: np.ndarray, workers: int) -> np.ndarray:
         x = _real(x)
         out = self._empty(x.shape, x.dtype)
         axes = tuple(range(x.ndim))
-        self._execute(x, out, axes, ["FFTW_REDFT10"] * x.ndim, workers)
+        self._execute(x, out, axes, ["FFTW_REDFT10"] * x.ndim)
         # FFTW's REDFT10 is 2·Σ x_n cos(πk(2n + 1)/2N): orthonormal with 1/√(2N) per axis and a
         # further 1/√2 on each axis's first coefficient
         out *= 1 / math.sqrt(math.prod(2 * size for size in x.shape))
@@ -166,15 +176,13 @@ class _PyFFTW:
         return self.pyfftw.empty_aligned(shape, dtype=dtype)
 
     def _execute(
-        self, x: np.ndarray, out: np.ndarray, axes: tuple[int, ...], direction: Any, workers: int
+        self, x: np.ndarray, out: np.ndarray, axes: tuple[int, ...], direction: Any
     ) -> np.ndarray:
         """Transform ``x`` into ``out`` with a plan made for these two arrays, scaled as SciPy's."""
         fftw = self.pyfftw.FFTW
 
         def plan(flags: tuple[str, ...], source: np.ndarray, target: np.ndarray) -> Any:
-            return fftw(
-                source, target, axes=axes, direction=direction, flags=flags, threads=workers
-            )
+            return fftw(source, target, axes=axes, direction=direction, flags=flags, threads=1)
 
         try:
             transform = plan((self.effort, "FFTW_WISDOM_ONLY"), x, out)
@@ -316,7 +324,8 @@ def backend_record() -> dict[str, str | None]:
 def rfft2(x: np.ndarray, s: Sequence[int] | None = None, *, workers: int = 1) -> np.ndarray:
     """2-D FFT of a real array over its last two axes, the half plane (as :func:`scipy.fft.rfft2`).
 
-    ``s`` cuts or zero-pads the input first; ``workers`` is the number of threads.
+    ``s`` cuts or zero-pads the input first; ``workers`` is the number of SciPy's threads (the
+    fast backends transform on one, so that no result depends on the thread count).
     """
     return _backend().rfft2(x, s, workers)
 

@@ -232,3 +232,20 @@ def test_runs_record_the_backend_and_info_shows_it(capsys, tmp_path, monkeypatch
     exported = tmp_path / "runs.json"
     assert cli.main(["export", str(run_dir), "--format", "json", "-o", str(exported)]) == 0
     assert json.loads(exported.read_text())  # the run's scores are there
+
+
+@pytest.mark.parametrize("backend", ["scipy", "ducc0", "pyfftw"])
+def test_results_do_not_depend_on_the_thread_count(backend):
+    """ducc0 and FFTW split a transform by thread count, and the last bits follow the split:
+    fusebench's transforms (and so phase congruency's maps) are the same on one thread or two."""
+    pytest.importorskip(backend)
+    image = np.random.default_rng(3).random((96, 130)) * 255
+    with fft.use_backend(backend):
+        one = fft.rfft2(image, workers=1)
+        two = fft.rfft2(image, workers=2)
+        np.testing.assert_array_equal(one, two)
+        np.testing.assert_array_equal(
+            fft.irfft2(one, s=image.shape, workers=1), fft.irfft2(one, s=image.shape, workers=2)
+        )
+        first = phase_congruency(image, workers=1)
+        np.testing.assert_array_equal(first.pc_orient, phase_congruency(image, workers=2).pc_orient)

@@ -16,9 +16,11 @@ from typing import Any
 import numpy as np
 import pandas as pd
 
+from ..bench.loading import DatasetReader
 from ..bench.schedulers import exit_with_the_parent
-from ..bench.selection import accepted_samples
 from ..bench.store import ResultStore
+from ..bench.suite_config import PluginConfig
+from ..datasets.sample import Sample
 from ..errors import FuseBenchError
 from ..images import read_image
 from ..plugin_imports import import_plugins
@@ -92,8 +94,8 @@ class Report:
     fused_images: dict[tuple[str, str], list[tuple[str, Path]]] = field(default_factory=dict)
     surfaces: bool = False
     metrics: MetricRecords | None = None
-    # dataset label → its samples, loaded once for the image grids (see sample_images)
-    loaded: dict[str, dict] = field(default_factory=dict, repr=False, compare=False)
+    # dataset label → its reader (None: it cannot be loaded), for the image grids' samples
+    loaded: dict[str, DatasetReader | None] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def failures(self) -> pd.DataFrame:
@@ -133,7 +135,7 @@ def build_report(run_dir: str | Path, alpha: float = 0.05, surfaces: bool = Fals
     results.attrs["colour_notes"] = manifest.get("colour_notes", {})
     datasets = []
     tables = {table.dataset: table for table in build_tables(results, metrics=metrics)}
-    loaded: dict[str, dict] = {}
+    loaded: dict[str, DatasetReader | None] = {}
     for dataset, rows in results.groupby("dataset", sort=False):
         if not (rows["status"] == "ok").any():
             continue
@@ -212,8 +214,8 @@ def sample_images(
     images: list[tuple[str, np.ndarray]] = []
     data_range = 255.0
     if dataset not in report.loaded:
-        report.loaded[dataset] = _dataset_samples(report.run_dir, dataset)
-    found = report.loaded[dataset].get(sample)
+        report.loaded[dataset] = _dataset_reader(report.run_dir, dataset)
+    found = _read(report.loaded[dataset], sample)
     if found is not None:
         images += list(zip(found.source_names, found.sources))
         data_range = found.data_range
@@ -225,14 +227,27 @@ def sample_images(
     return images, data_range
 
 
-def _dataset_samples(run_dir: Path, dataset: str) -> dict:
-    """Sample id → Sample of a dataset of the run, or {} when it cannot be loaded."""
+def _dataset_reader(run_dir: Path, dataset: str) -> DatasetReader | None:
+    """A reader of the run's dataset ``dataset`` by sample id, or None when it cannot be loaded.
+
+    Only the samples of the image grids are read, as a run's workers read theirs: never the
+    whole dataset.
+    """
     try:
         config = next(d for d in _manifest(run_dir)["datasets"] if d["label"] == dataset)
-        samples = accepted_samples(f"{config['name']}:{config['variant']}", config["params"])
+        return DatasetReader(
+            PluginConfig(dataset, config["name"], config["variant"], config["params"])
+        )
     except (OSError, ValueError, KeyError, StopIteration, FuseBenchError):
-        return {}
-    return {s.id: s for s in samples}
+        return None
+
+
+def _read(reader: DatasetReader | None, sample: str) -> Sample | None:
+    """The sample from ``reader``, or None when it is gone or rejected now."""
+    try:
+        return None if reader is None else reader.read(sample)
+    except (OSError, ValueError, FuseBenchError):
+        return None
 
 
 # at most this many processes draw a report's figures (None: one per CPU)

@@ -213,13 +213,13 @@ def test_report_command_writes_markdown_with_figures(run_dir, tmp_path, capsys):
 
 
 def test_surface_views_are_drawn_for_toy_samples_when_asked(run_dir, tmp_path):
-    from fusebench.reports.report import dataset_figures
+    from fusebench.reports.report import report_figures
 
     report = build_report(run_dir, surfaces=True)
     drawn = [
         paths
-        for index, dataset in enumerate(report.datasets)
-        for kind, caption, paths in dataset_figures(report, index, dataset, tmp_path, pdf=False)
+        for figures in report_figures(report, tmp_path, pdf=False)
+        for kind, caption, paths in figures
         if caption.startswith("surface views")
     ]
     assert len(drawn) == 1 + 2  # bars (32 px) and both multifocus samples (64 px)

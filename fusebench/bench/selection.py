@@ -222,16 +222,6 @@ def accepted_stream(
         yield from exc.accepted  # a loader that returns a list holds its samples there
 
 
-def accepted_samples(name: str, params: Mapping[str, Any]) -> list[Sample]:
-    """A dataset's samples, or those its loader accepts when it rejects others.
-
-    For the places that look samples up by id in a dataset a suite has run (a report): the
-    samples a suite skipped are never asked for.
-    """
-    plugin = DATASETS.get(name)
-    return list(accepted_stream(plugin.key, partial(plugin.func, **plugin.bind(params)), []))
-
-
 def skipped_line(skipped: Mapping[str, Any]) -> str:
     """One line on a sample left out by ``skip_invalid`` (a :class:`~.plan.Plan`'s ``skipped``)."""
     return (

@@ -252,32 +252,16 @@ def _read(reader: DatasetReader | None, sample: str) -> Sample | None:
 
 # at most this many processes draw a report's figures (None: one per CPU)
 FIGURE_PROCESSES: int | None = None
-# (kind, caption, paths) of a drawn figure: dataset_figures
+# (kind, caption, paths) of a drawn figure
 Figure = tuple[str, str, list[Path]]
-
-
-def dataset_figures(
-    report: Report,
-    index: int,
-    dataset: DatasetReport,
-    folder: Path,
-    pdf: bool = True,
-    grid_raster: str = "png",
-) -> list[Figure]:
-    """(kind, caption, paths) of a dataset's figures, drawn into ``folder``.
-
-    :func:`report_figures` draws those of every dataset at once, in parallel.
-    """
-    return [
-        (kind, caption, draw())
-        for kind, caption, draw in _figure_jobs(report, index, dataset, folder, pdf, grid_raster)
-    ]
 
 
 def report_figures(
     report: Report, folder: Path, pdf: bool = True, grid_raster: str = "png"
 ) -> list[list[Figure]]:
-    """:func:`dataset_figures` of every dataset of the report, in the report's order.
+    """Each dataset's figures (kind, caption, paths), drawn into ``folder``, in report order.
+
+    :func:`_figure_jobs` says which figures a dataset has.
 
     Matplotlib draws on one core, and the bar charts of a run with many metrics take seconds
     each, so the figures are drawn by up to one forked process per CPU (where the platform
